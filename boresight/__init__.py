@@ -1,0 +1,12 @@
+"""boresight: alignment of aircraft electro-optical cameras to the AHRS with RTK GPS.
+
+The method is that of Opromolla et al. / CIRA (Sensors 2010, "Boresighting of airborne EO sensors
+with CDGPS and AHRS"): target lines of sight measured in each camera image and, independently, from
+RTK GPS positions and static AHRS attitude; Davenport's q-method gives each camera's rotation.
+Conventions (frames, units, matrix names) are in docs/architecture.md.
+"""
+
+from .solve import q_method
+
+__version__ = "0.1.0"
+__all__ = ["q_method", "__version__"]

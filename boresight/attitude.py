@@ -1,0 +1,89 @@
+"""Attitude conventions: the paper's 3-2-1 Euler matrix (Eq. 2), its inverse, quaternions, circular means.
+
+``M321(yaw, pitch, roll) = R1(roll) @ R2(pitch) @ R3(yaw)`` with the passive elementary rotations
+``R3(a) = [[c, s, 0], [-s, c, 0], [0, 0, 1]]`` etc. It maps vectors of the reference frame into the
+rotated frame: ``M_body_ned = M321(heading, pitch, roll)`` and ``M_cam_body = M321(yaw, pitch, roll)``.
+All angles in radians; every function broadcasts over leading axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def M321(yaw, pitch, roll) -> np.ndarray:
+    """Paper Eq. (2): rotation (..., 3, 3) for 3-2-1 Euler angles (rad)."""
+    psi, theta, phi = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (yaw, pitch, roll)))
+    cps, sps = np.cos(psi), np.sin(psi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    cph, sph = np.cos(phi), np.sin(phi)
+    return np.stack([
+        np.stack([cth * cps, cth * sps, -sth], axis=-1),
+        np.stack([sph * sth * cps - cph * sps, sph * sth * sps + cph * cps, sph * cth], axis=-1),
+        np.stack([cph * sth * cps + sph * sps, cph * sth * sps - sph * cps, cph * cth], axis=-1),
+    ], axis=-2)
+
+
+def euler321_from_matrix(M) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse of :func:`M321`: (yaw, pitch, roll) in rad, yaw and roll in (-pi, pi], pitch in
+    [-pi/2, pi/2]. At pitch = +-90 deg yaw and roll are not separable; roll is then set to 0."""
+    M = np.asarray(M, dtype=float)
+    pitch = -np.arcsin(np.clip(M[..., 0, 2], -1.0, 1.0))
+    gimbal = np.abs(M[..., 0, 2]) > 1.0 - 1e-12
+    yaw = np.where(gimbal, np.arctan2(-M[..., 1, 0], M[..., 1, 1]), np.arctan2(M[..., 0, 1], M[..., 0, 0]))
+    roll = np.where(gimbal, 0.0, np.arctan2(M[..., 1, 2], M[..., 2, 2]))
+    return yaw, pitch, roll
+
+
+def quaternion_wxyz_from_matrix(M) -> np.ndarray:
+    """Scalar-first unit quaternion of the same rotation as ``M`` in scipy's convention
+    (``Rotation.from_quat(q, scalar_first=True).as_matrix() == M``), with w >= 0."""
+    M = np.asarray(M, dtype=float)
+    q = Rotation.from_matrix(M.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    q = q * np.where(q[:, :1] < 0, -1.0, 1.0)
+    return q.reshape(M.shape[:-2] + (4,))
+
+
+def matrix_from_quaternion_wxyz(q) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix().reshape(q.shape[:-1] + (3, 3))
+
+
+def rotation_angle(M) -> np.ndarray:
+    """Angle (rad) of the rotation matrix ``M`` (..., 3, 3)."""
+    tr = np.trace(np.asarray(M, dtype=float), axis1=-2, axis2=-1)
+    return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+
+
+def small_rotation_vector(M) -> np.ndarray:
+    """Rotation vector (rad, (..., 3)) of a near-identity rotation ``M``: M ~ I - [phi x]."""
+    M = np.asarray(M, dtype=float)
+    return 0.5 * np.stack([M[..., 1, 2] - M[..., 2, 1], M[..., 2, 0] - M[..., 0, 2],
+                           M[..., 0, 1] - M[..., 1, 0]], axis=-1)
+
+
+def circular_mean(angles_rad, axis=-1):
+    """Mean direction of angles (rad) along ``axis``, in (-pi, pi]. 359.9 and 0.1 deg average to 0."""
+    a = np.asarray(angles_rad, dtype=float)
+    return np.arctan2(np.sin(a).mean(axis=axis), np.cos(a).mean(axis=axis))
+
+
+def circular_std(angles_rad, axis=-1):
+    """Standard deviation (rad) of angles about their circular mean (small-spread formula)."""
+    a = np.asarray(angles_rad, dtype=float)
+    m = circular_mean(a, axis=axis)
+    d = wrap_pi(a - np.expand_dims(m, axis))
+    n = a.shape[axis]
+    return np.sqrt((d ** 2).sum(axis=axis) / max(n - 1, 1))
+
+
+def wrap_pi(a):
+    """Wrap angles (rad) into (-pi, pi]."""
+    a = np.asarray(a, dtype=float)
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+def wrap_deg(a_deg):
+    """Wrap angles (deg) into (-180, 180]."""
+    return np.degrees(wrap_pi(np.radians(a_deg)))

@@ -1,0 +1,35 @@
+"""Input errors with a one-line message that names the file, the line and the field."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class InputError(Exception):
+    """Bad input: the CLI prints ``str(err)`` on one line and exits with code 2.
+
+    ``file`` is the offending file (or folder), ``line`` a 1-based line number, ``field`` a column,
+    TOML key or parameter name. All are optional; the message says what is wrong.
+    """
+
+    def __init__(self, message: str, *, file: str | Path | None = None, line: int | None = None,
+                 field: str | None = None):
+        self.message = " ".join(str(message).split())  # always one line
+        self.file = None if file is None else str(file)
+        self.line = line
+        self.field = field
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        where = ""
+        if self.file is not None:
+            where = self.file + (f":{self.line}" if self.line is not None else "") + ": "
+        elif self.line is not None:
+            where = f"line {self.line}: "
+        field = f"{self.field}: " if self.field else ""
+        return f"{where}{field}{self.message}"
+
+
+class SolveError(Exception):
+    """The data are valid but no trustworthy answer exists (too few points, degenerate geometry,
+    an estimate implausibly far from the nominal mounting). Also exit code 2, one line."""
