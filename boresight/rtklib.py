@@ -104,7 +104,7 @@ def _parse_time(t1, t2, path, line):
                              field="time")
         y, mo, dd = (int(g) for g in d.groups())
         hh, mm, ss = int(c.group(1)), int(c.group(2)), float(c.group(3))
-        if not (1 <= mo <= 12 and 1 <= dd <= 31 and hh < 24 and mm < 60 and ss < 61):
+        if not (1900 <= y <= 2200 and 1 <= mo <= 12 and 1 <= dd <= 31 and hh < 24 and mm < 60 and ss < 61):
             raise InputError(f"'{t1} {t2}' is not a valid date and time", file=path, line=line, field="time")
         try:
             day = np.datetime64(f"{y:04d}-{mo:02d}-{dd:02d}", "ns")
@@ -116,6 +116,8 @@ def _parse_time(t1, t2, path, line):
     if not t1.isdigit() or len(t1) > 5:
         raise InputError(f"'{t1} {t2}' is not a time (week tow or yyyy/mm/dd hh:mm:ss)", file=path, line=line,
                          field="time")
+    if int(t1) > 10000:
+        raise InputError(f"GPS week {t1} is implausible (> 10000)", file=path, line=line, field="time")
     tow = _number(t2, path, line, "time")
     if not 0 <= tow < timescales.SECONDS_PER_WEEK + 1:
         raise InputError(f"time of week {tow} s is outside [0, 604800)", file=path, line=line, field="time")

@@ -232,7 +232,7 @@ def _times(values, lines, path, column, scale):
             except ValueError:
                 day = None
             hh, mm, ss = int(m[4]), int(m[5]), int(m[6])
-            if (day is not None and str(day.astype("datetime64[D]")) == f"{m[1]}-{m[2]}-{m[3]}"
+            if (day is not None and 1900 <= int(m[1]) <= 2200 and str(day.astype("datetime64[D]")) == f"{m[1]}-{m[2]}-{m[3]}"
                     and hh < 24 and mm < 60 and ss < 60):
                 frac = int((m[7] or ".")[1:].ljust(9, "0"))
                 out[k] = int(day.astype(np.int64)) + (hh * 3600 + mm * 60 + ss) * 10**9 + frac
@@ -448,7 +448,13 @@ def load_session(path: str | Path) -> Session:
         read(c.position_file)
         camera_positions[c.id] = read_pos(c.position_file)
         read(c.intrinsics_file)
-        intrinsics[c.id] = read_intrinsics(c.intrinsics_file)
+        try:
+            intrinsics[c.id] = read_intrinsics(c.intrinsics_file)
+        except InputError:
+            raise
+        except Exception as e:  # OpenCV's parser can raise cv2.error / SystemError on garbled YAML
+            raise InputError(f"not a readable OpenCV FileStorage YAML file ({type(e).__name__})",
+                             file=c.intrinsics_file) from None
 
     # acquisitions.csv
     def check_header(header):

@@ -317,3 +317,17 @@ def test_fuzz_garbled_csv_and_toml(sess):
         except InputError as e:
             assert "\n" not in str(e)
         (sess / name).write_bytes(originals[name])
+
+
+def test_garbled_intrinsics_is_input_error(sess):
+    rng = np.random.default_rng(5)
+    orig = (sess / "intrinsics/vis.yaml").read_bytes()
+    for _ in range(30):
+        b = bytearray(orig)
+        k = int(rng.integers(0, len(b)))
+        del b[k: k + int(rng.integers(1, 30))]
+        (sess / "intrinsics/vis.yaml").write_bytes(bytes(b))
+        try:
+            load_session(sess)
+        except InputError as e:
+            assert "\n" not in str(e)
