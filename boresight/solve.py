@@ -54,10 +54,153 @@ def q_method(b_cam, r_body, weights=None) -> np.ndarray:
 
     ``b_cam``, ``r_body``: unit vectors of shape (..., N, 3) (N >= 2, not all parallel);
     ``weights``: (..., N) or None for equal weights. Vectorized over the leading axes.
+
+    The optimum is the eigenvector of largest eigenvalue of Davenport's K (reference:
+    :func:`_q_method_eigh`); it is computed here without LAPACK by :func:`_q_method_fast`, which hands
+    the rare problems it cannot certify (degenerate or nearly degenerate eigenvalue) to ``eigh``.
     """
-    K = davenport_K(attitude_profile(b_cam, r_body, weights))
-    _, vecs = np.linalg.eigh(K)
+    b = np.asarray(b_cam, dtype=float)
+    r = np.asarray(r_body, dtype=float)
+    w = None if weights is None else np.asarray(weights, dtype=float)
+    lead = np.broadcast_shapes(b.shape[:-2], r.shape[:-2], () if w is None else w.shape[:-1])
+    n = np.broadcast_shapes(b.shape[-2:-1], r.shape[-2:-1], () if w is None else w.shape[-1:])[0]
+    b = np.broadcast_to(b, lead + (n, 3)).reshape(-1, n, 3)
+    r = np.broadcast_to(r, lead + (n, 3)).reshape(-1, n, 3)
+    if w is not None:
+        w = np.broadcast_to(w, lead + (n,)).reshape(-1, n)
+    out = np.empty((b.shape[0], 3, 3))
+    for s in range(0, b.shape[0], _CHUNK):
+        sl = slice(s, s + _CHUNK)
+        out[sl] = _q_method_fast(b[sl], r[sl], None if w is None else w[sl])
+    return out.reshape(lead + (3, 3))
+
+
+_CHUNK = 4096          # problems per block: keeps the scalar temporaries of _q_method_fast in cache
+_NEWTON_MAX_ITER = 30
+_NEWTON_RTOL = 1e-12   # Newton stops when every step is below this fraction of lambda0 = sum(w)
+_DP_RTOL = 1e-4        # eigh fallback when p'(lambda) = prod(lambda - lambda_i) < _DP_RTOL * lambda0**3
+
+
+def _q_method_eigh(b, r, w) -> np.ndarray:
+    """Reference: LAPACK ``eigh`` of Davenport's K, (m, N, 3) -> (m, 3, 3)."""
+    _, vecs = np.linalg.eigh(davenport_K(attitude_profile(b, r, w)))
     return matrix_from_q(vecs[..., :, -1])
+
+
+def _q_method_fast(b, r, w) -> np.ndarray:
+    """q-method for one block of problems (m, N, 3) -> (m, 3, 3), on scalar arrays of length m.
+
+    1. ``B = sum_i w_i b_i r_i^T`` by one batched matmul.
+    2. Davenport's characteristic polynomial (Shuster & Oh 1981, QUEST)
+       ``p(l) = (l^2 - a)(l^2 - b) - c l + (c sigma - d)``, ``a = sigma^2 - tr adj S``, ``b = sigma^2 + z.z``,
+       ``c = det S + z.S z``, ``d = z.S^2 z``.
+    3. Newton from ``l0 = sum w``. For unit vectors ``l0 >= lambda_max``, so the iterates decrease
+       monotonically onto lambda_max. The root found is certified the largest when p'(l), p''(l) and
+       p'''(l) = 24 l are all > 0 (Budan-Fourier: no sign change, no root above l). It is also required
+       that p'(l) = prod_{i != max}(l - l_i) >= 1e-4 l0^3: then the gap to the next eigenvalue is
+       >= 2.5e-5 l0 and the rounding error of l (~ eps l0^4 / p') is <= ~1e-7 of that gap.
+    4. ``adj(K - l I) = prod_{i != max} (l_i - l) q q^T``. Its column j with the largest diagonal entry
+       (|q_j| >= 1/2, so 180 deg rotations are no special case) is parallel to q; multiplying it once
+       more by the adjugate squares the error left by an inexact l.
+    Problems failing the certificate or the Newton convergence test are re-solved by
+    :func:`_q_method_eigh` (in practice: nearly collinear observations).
+    """
+    bt = np.swapaxes(b, -1, -2)
+    if w is None:
+        B = bt @ r
+        lam0 = np.full(b.shape[0], float(b.shape[-2]))
+    else:
+        B = (bt * w[:, None, :]) @ r
+        lam0 = w.sum(-1)
+    m = B.shape[0]
+    B00, B01, B02, B10, B11, B12, B20, B21, B22 = B.reshape(m, 9).T.copy()
+    sig = B00 + B11 + B22
+    S00, S11, S22 = 2.0 * B00, 2.0 * B11, 2.0 * B22
+    S01, S02, S12 = B01 + B10, B02 + B20, B12 + B21
+    z0, z1, z2 = B12 - B21, B20 - B02, B01 - B10
+    # cofactors of the symmetric 3x3 S
+    A00 = S11 * S22 - S12 * S12
+    A11 = S00 * S22 - S02 * S02
+    A22 = S00 * S11 - S01 * S01
+    A01 = S02 * S12 - S01 * S22
+    A02 = S01 * S12 - S02 * S11
+    detS = S00 * A00 + S01 * A01 + S02 * A02
+    Sz0 = S00 * z0 + S01 * z1 + S02 * z2
+    Sz1 = S01 * z0 + S11 * z1 + S12 * z2
+    Sz2 = S02 * z0 + S12 * z1 + S22 * z2
+    sig2 = sig * sig
+    ca = sig2 - (A00 + A11 + A22)
+    cb = sig2 + (z0 * z0 + z1 * z1 + z2 * z2)
+    cc = detS + (z0 * Sz0 + z1 * Sz1 + z2 * Sz2)
+    cd = Sz0 * Sz0 + Sz1 * Sz1 + Sz2 * Sz2
+    apb = ca + cb
+    p0 = ca * cb + cc * sig - cd
+    # Newton on p(l) = l^4 - apb l^2 - cc l + p0
+    lam = lam0.copy()
+    tol = _NEWTON_RTOL * lam0
+    for _ in range(_NEWTON_MAX_ITER):
+        l2 = lam * lam
+        step = ((l2 - apb) * l2 - cc * lam + p0) / ((4.0 * l2 - 2.0 * apb) * lam - cc)
+        lam -= step
+        small = np.abs(step) <= tol
+        if small.all():
+            break
+    l2 = lam * lam
+    dp = (4.0 * l2 - 2.0 * apb) * lam - cc
+    ok = small & (lam > 0) & (6.0 * l2 - apb > 0) & (dp > _DP_RTOL * lam0 ** 3)
+    # H = K - lam I with K = [[S - sigma I, z], [z^T, sigma]]
+    h00, h11, h22, h33 = S00 - sig - lam, S11 - sig - lam, S22 - sig - lam, sig - lam
+    h01, h02, h12, h03, h13, h23 = S01, S02, S12, z0, z1, z2
+    # adjugate of the symmetric 4x4 H from the 2x2 minors of rows 0-1 (s*) and rows 2-3 (c*)
+    s0 = h00 * h11 - h01 * h01
+    s1 = h00 * h12 - h01 * h02
+    s2 = h00 * h13 - h01 * h03
+    s3 = h01 * h12 - h11 * h02
+    s4 = h01 * h13 - h11 * h03
+    s5 = h02 * h13 - h12 * h03
+    c5 = h22 * h33 - h23 * h23
+    c4 = h12 * h33 - h13 * h23
+    c3 = h12 * h23 - h13 * h22
+    c2 = h02 * h33 - h03 * h23
+    c1 = h02 * h23 - h03 * h22
+    adj = np.empty((4, 4, m))
+    adj[0, 0] = h11 * c5 - h12 * c4 + h13 * c3
+    adj[1, 1] = h00 * c5 - h02 * c2 + h03 * c1
+    adj[2, 2] = h03 * s4 - h13 * s2 + h33 * s0
+    adj[3, 3] = h02 * s3 - h12 * s1 + h22 * s0
+    adj[0, 1] = adj[1, 0] = -h01 * c5 + h02 * c4 - h03 * c3
+    adj[0, 2] = adj[2, 0] = h13 * s5 - h23 * s4 + h33 * s3
+    adj[0, 3] = adj[3, 0] = -h12 * s5 + h22 * s4 - h23 * s3
+    adj[1, 2] = adj[2, 1] = -h03 * s5 + h23 * s2 - h33 * s1
+    adj[1, 3] = adj[3, 1] = h02 * s5 - h22 * s2 + h23 * s1
+    adj[2, 3] = adj[3, 2] = -h02 * s4 + h12 * s2 - h23 * s0
+    # column of largest |diagonal| (diag adj = -|prod| q_j^2 since the three l_i - l are < 0)
+    best, v = -adj[0, 0], adj[:, 0]
+    for k in (1, 2, 3):
+        dk = -adj[k, k]
+        take = dk > best
+        best = np.maximum(best, dk)
+        v = np.where(take, adj[:, k], v)
+    v = (adj * v).sum(1)
+    with np.errstate(invalid="ignore", divide="ignore"):   # degenerate problems: sent to eigh below
+        qx, qy, qz, qw = v / np.sqrt((v * v).sum(0))
+    ok &= np.isfinite(qw)
+    xx, yy, zz, ww = qx * qx, qy * qy, qz * qz, qw * qw
+    xy, xz, yz, wx, wy, wz = qx * qy, qx * qz, qy * qz, qw * qx, qw * qy, qw * qz
+    out = np.empty((m, 3, 3))
+    out[:, 0, 0] = ww + xx - yy - zz
+    out[:, 1, 1] = ww - xx + yy - zz
+    out[:, 2, 2] = ww - xx - yy + zz
+    out[:, 0, 1] = 2.0 * (xy + wz)
+    out[:, 1, 0] = 2.0 * (xy - wz)
+    out[:, 0, 2] = 2.0 * (xz - wy)
+    out[:, 2, 0] = 2.0 * (xz + wy)
+    out[:, 1, 2] = 2.0 * (yz + wx)
+    out[:, 2, 1] = 2.0 * (yz - wx)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        out[bad] = _q_method_eigh(b[bad], r[bad], None if w is None else w[bad])
+    return out
 
 
 def q_method_eigenvalues(b_cam, r_body, weights=None) -> np.ndarray:

@@ -1,0 +1,190 @@
+"""q-method against scipy's align_vectors and eigh, batched shapes, residuals, and property tests."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from boresight.attitude import M321, euler321_from_matrix
+from boresight.solve import (_q_method_eigh, attitude_profile, azimuth_elevation, davenport_K,
+                             q_method, q_method_eigenvalues, residuals)
+
+
+def unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def random_problem(rng, n, angle_rad=None, noise=0.0):
+    """r (n, 3) random unit vectors, M (3, 3) a random rotation (of angle_rad if given), b = M r + noise."""
+    r = unit(rng.standard_normal((n, 3)))
+    if angle_rad is None:
+        rot = Rotation.random(random_state=rng)
+    else:
+        rot = Rotation.from_rotvec(unit(rng.standard_normal(3)) * angle_rad)
+    M = rot.as_matrix()
+    b = unit(r @ M.T + noise * rng.standard_normal((n, 3)))
+    return b, r, M
+
+
+def scipy_M(b, r, w=None):
+    return Rotation.align_vectors(b, r, weights=w)[0].as_matrix()
+
+
+def well_posed(b, r, w=None, rel_gap=1e-2):
+    ev = q_method_eigenvalues(b, r, w)
+    total = len(b) if w is None else np.sum(w)
+    return (ev[-1] - ev[-2]) / total > rel_gap
+
+
+@pytest.mark.parametrize("n", [2, 3, 15])
+@pytest.mark.parametrize("angle", [None, np.pi, np.pi - 1e-7, np.pi - 1e-3, 1e-9])
+@pytest.mark.parametrize("weighted", [False, True])
+def test_q_method_matches_scipy_align_vectors(n, angle, weighted):
+    rng = np.random.default_rng(n * 100 + weighted)
+    count = 0
+    while count < 20:
+        b, r, _ = random_problem(rng, n, angle, noise=0.01)
+        w = rng.uniform(0.2, 3.0, n) if weighted else None
+        if not well_posed(b, r, w):
+            continue
+        count += 1
+        M = q_method(b, r, w)
+        np.testing.assert_allclose(M, scipy_M(b, r, w), atol=1e-12)
+        np.testing.assert_allclose(M, _q_method_eigh(b[None], r[None], None if w is None else w[None])[0],
+                                   atol=1e-12)
+
+
+def test_noise_free_recovery_batched_with_two_leading_axes():
+    rng = np.random.default_rng(7)
+    M_true = Rotation.random(2 * 3, random_state=1).as_matrix().reshape(2, 3, 3, 3)
+    r = unit(rng.standard_normal((2, 3, 15, 3)))
+    b = np.einsum("...ij,...nj->...ni", M_true, r)
+    M = q_method(b, r)
+    assert M.shape == (2, 3, 3, 3)
+    np.testing.assert_allclose(M, M_true, atol=1e-13)
+    np.testing.assert_allclose(M @ np.swapaxes(M, -1, -2), np.broadcast_to(np.eye(3), M.shape), atol=1e-13)
+    # weights (N,) broadcast over the batch; each element equals its own unbatched solve
+    w = rng.uniform(0.5, 2.0, 15)
+    Mw = q_method(b, r, w)
+    np.testing.assert_allclose(Mw[1, 2], q_method(b[1, 2], r[1, 2], w), atol=1e-15)
+    np.testing.assert_allclose(Mw, M_true, atol=1e-13)
+
+
+def test_large_batch_mixes_fast_path_and_eigh_fallback():
+    # degenerate problems (all vectors parallel) are sent to eigh; the others must be unaffected
+    rng = np.random.default_rng(11)
+    M_true = Rotation.random(5000, random_state=2).as_matrix()
+    r = unit(rng.standard_normal((5000, 4, 3)))
+    r[::7] = unit(np.array([1.0, 2.0, 3.0]) + 1e-9 * rng.standard_normal((len(r[::7]), 4, 3)))
+    b = np.einsum("kij,knj->kni", M_true, r)
+    M = q_method(b, r)
+    good = np.ones(5000, bool)
+    good[::7] = False
+    np.testing.assert_allclose(M[good], M_true[good], atol=1e-12)
+    np.testing.assert_allclose(M[~good], _q_method_eigh(b[~good], r[~good], None), atol=1e-12)
+
+
+def test_davenport_K_largest_eigenvalue_is_sum_of_weights_without_noise():
+    rng = np.random.default_rng(3)
+    b, r, _ = random_problem(rng, 6)
+    w = rng.uniform(1, 2, 6)
+    K = davenport_K(attitude_profile(b, r, w))
+    np.testing.assert_allclose(K, np.swapaxes(K, -1, -2))
+    assert np.linalg.eigvalsh(K)[-1] == pytest.approx(w.sum(), rel=1e-13)
+
+
+def test_eigenvalue_gap_is_small_for_nearly_collinear_points():
+    rng = np.random.default_rng(5)
+    axis = np.array([1.0, 0.0, 0.0])
+    gaps = {}
+    for spread in (0.3, 1e-3):
+        r = unit(axis + spread * rng.standard_normal((15, 3)))
+        b = r @ M321(0.1, 0.2, 0.3).T
+        ev = q_method_eigenvalues(b, r)
+        assert np.all(np.diff(ev) >= 0)
+        gaps[spread] = (ev[-1] - ev[-2]) / 15
+    assert gaps[1e-3] < 1e-5 < 1e-2 < gaps[0.3]
+
+
+def test_azimuth_elevation_signs():
+    az, el = azimuth_elevation(unit([[1, 1, 0], [1, 0, -1], [1, 0, 0]]))
+    np.testing.assert_allclose(np.degrees(az), [45, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(np.degrees(el), [0, 45, 0], atol=1e-12)
+
+
+def test_residuals_against_closed_forms():
+    az = np.radians([1.0, -2.0, 0.5, 10.0])
+    el = np.radians([0.5, 1.5, -3.0, -20.0])
+    b = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), -np.sin(el)], -1)
+    r = np.tile([1.0, 0.0, 0.0], (4, 1))
+    angle, d_az, d_el = residuals(b, r, np.eye(3))
+    np.testing.assert_allclose(angle, np.arccos(np.cos(el) * np.cos(az)), atol=1e-14)
+    np.testing.assert_allclose(d_az, az, atol=1e-14)
+    np.testing.assert_allclose(d_el, el, atol=1e-14)
+    # a pure yaw of the camera moves the predicted point left by yaw: d_az = +yaw, d_el = 0
+    yaw = np.radians(3.0)
+    angle, d_az, d_el = residuals(np.tile([1.0, 0, 0], (2, 1)), np.tile([1.0, 0, 0], (2, 1)), M321(yaw, 0, 0))
+    np.testing.assert_allclose(angle, yaw, atol=1e-14)
+    np.testing.assert_allclose(d_az, yaw, atol=1e-14)
+    np.testing.assert_allclose(d_el, 0, atol=1e-14)
+
+
+def test_residuals_wrap_azimuth_across_180():
+    b = unit([[-1.0, -1e-3, 0.0]])
+    p = unit([[-1.0, 1e-3, 0.0]])
+    _, d_az, _ = residuals(b, p, np.eye(3))
+    # az(b) = -180 + 0.057 deg, az(p) = 180 - 0.057 deg: the difference is +0.115 deg, not -359.9 deg
+    np.testing.assert_allclose(d_az, [2e-3], rtol=1e-6)
+
+
+# ---- property tests ------------------------------------------------------------------------------
+
+finite = dict(allow_nan=False, allow_infinity=False)
+vec3 = st.tuples(*[st.floats(-1, 1, **finite)] * 3).filter(lambda v: np.linalg.norm(v) > 1e-2)
+
+
+@st.composite
+def rotations(draw):
+    """Random rotation matrices, half of them within 1e-3 rad of a 180 deg turn."""
+    axis = unit(draw(vec3))
+    if draw(st.booleans()):
+        angle = np.pi - draw(st.floats(0, 1e-3, **finite))
+    else:
+        angle = draw(st.floats(0, np.pi, **finite))
+    return Rotation.from_rotvec(axis * angle).as_matrix()
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(M=rotations(), pts=st.lists(vec3, min_size=2, max_size=6),
+       noise=st.floats(0, 0.05, **finite), seed=st.integers(0, 2**31), weighted=st.booleans())
+def test_property_q_method_equals_scipy(M, pts, noise, seed, weighted):
+    rng = np.random.default_rng(seed)
+    r = unit(np.array(pts))
+    b = unit(r @ M.T + noise * rng.standard_normal(r.shape))
+    w = rng.uniform(0.1, 2.0, len(r)) if weighted else None
+    assume(well_posed(b, r, w))
+    np.testing.assert_allclose(q_method(b, r, w), scipy_M(b, r, w), atol=1e-11)
+    if noise == 0:
+        np.testing.assert_allclose(q_method(b, r, w), M, atol=1e-11)
+
+
+angle = st.floats(-np.pi, np.pi, **finite)
+near_vertical = st.floats(-1e-3, 1e-3, **finite).map(lambda d: np.pi / 2 - abs(d))
+
+
+@settings(max_examples=200, deadline=None)
+@given(yaw=angle, roll=angle, pitch=st.one_of(st.floats(-1.5, 1.5, **finite), near_vertical,
+                                                  near_vertical.map(lambda p: -p)))
+def test_property_M321_round_trip_and_scipy(yaw, pitch, roll):
+    M = M321(yaw, pitch, roll)
+    np.testing.assert_allclose(M, Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix().T, atol=1e-14)
+    y, p, r = euler321_from_matrix(M)
+    assert -np.pi / 2 <= p <= np.pi / 2 and -np.pi <= y <= np.pi and -np.pi <= r <= np.pi
+    # matrix round trip: exact away from the gimbal lock; within cos(pitch) <~ 1.5e-6 of it, roll is set
+    # to 0 and yaw absorbs yaw -+ roll, which leaves an error of order cos(pitch)
+    np.testing.assert_allclose(M321(y, p, r), M, atol=1e-12 + 2.0 * abs(np.cos(pitch)) * (abs(np.cos(pitch)) < 2e-6))
+    if np.cos(pitch) > 1e-3:
+        np.testing.assert_allclose([np.cos(y - yaw), np.cos(r - roll)], [1, 1], atol=1e-12)
+        assert p == pytest.approx(pitch, abs=1e-9)
