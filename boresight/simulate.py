@@ -39,7 +39,7 @@ import json
 import os
 import shutil
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -170,6 +170,10 @@ def make_config(preset: str = "paper", **overrides) -> SimConfig:
     cfg = SimConfig(**kw)
     cams = cfg.cameras
     if camera_ids is not None:
+        unknown = set(camera_ids) - {c.id for c in cams}
+        if unknown or not camera_ids:
+            raise InputError(f"unknown camera ids {sorted(unknown)} (known: {[c.id for c in cams]})",
+                             field="camera_ids")
         cams = tuple(c for c in cams if c.id in set(camera_ids))
     if grid is not None:
         g = grid if isinstance(grid, dict) else {c.id: grid for c in cams}

@@ -224,6 +224,8 @@ def test_refuses_a_non_empty_folder_and_bad_parameters(tmp_path):
     assert (tmp_path / "x" / "keep.txt").read_text() == "mine" and (tmp_path / "x" / "session.toml").is_file()
     with pytest.raises(InputError, match="distance_mm"):
         make_config(distance_mm=4.0)
+    with pytest.raises(InputError, match="camera_ids"):
+        make_config(camera_ids=("tv",))
     with pytest.raises(InputError, match="preset"):
         make_config("nope")
 
