@@ -258,6 +258,10 @@ def write_pos(path, time_gpst, ecef_m, Q, ns, cov_ecef_m2, *, layout="llh", time
     rat = np.zeros(n) if ratio is None else np.broadcast_to(np.asarray(ratio, float), (n,))
     if xyz.shape[0] != n:
         raise ValueError(f"{n} times but {xyz.shape[0]} positions")
+    if np.isnat(t).any() or not (np.isfinite(xyz).all() and np.isfinite(cov).all()):
+        raise ValueError("times, positions and covariances must be finite")
+    if ((Q < 1) | (Q > 6)).any() or (ns < 0).any():
+        raise ValueError("Q must be in 1..6 and ns >= 0")
     t_scale = timescales.from_gpst(t, time_scale)
     stamps = _time_strings(t_scale, time_format)
     lines = [f"% program   : {program}"]
