@@ -40,10 +40,62 @@ def _add_solve(sub):
     p.set_defaults(func=run)
 
 
+def _add_plan(sub):
+    p = sub.add_parser("plan", help="pre-test planning: FOV/IFOV table, target distance, predicted sigma")
+    p.add_argument("--fov-deg", nargs=2, type=float, required=True, metavar=("H", "V"), help="field of view")
+    p.add_argument("--ifov-deg", type=float, required=True, help="instantaneous field of view (one pixel)")
+    p.add_argument("--gps-sigma-mm", type=float, required=True, help="RTK rms, constant part (mm)")
+    p.add_argument("--gps-ppm", type=float, required=True, help="RTK rms, part proportional to the baseline")
+    p.add_argument("--baseline-m", type=float, default=10.0, help="RTK base to target (default 10 m)")
+    p.add_argument("--distances", default="2,4,5,10,20", help="target distances in m, comma-separated")
+    p.add_argument("--points", default="15", help="number(s) of target points, comma-separated")
+    p.add_argument("--ahrs-sigma-deg", nargs="+", type=float, default=[0.1], metavar="DEG",
+                   help="AHRS absolute attitude error: one value or yaw pitch roll (default 0.1)")
+    p.add_argument("--pixel-sigma-px", type=float, default=0.5, help="target pixel extraction error")
+    p.add_argument("--camera-sigma-mm", type=float, help="camera position survey error (default: GPS rms)")
+    p.add_argument("--declination-sigma-deg", type=float, default=0.0)
+    p.add_argument("--spread", type=float, default=0.8, help="fraction of the FOV covered by the grid")
+    p.add_argument("--json", metavar="FILE", help="write the plan JSON here")
+
+    def run(args):
+        import json
+
+        from .planning import format_plan, plan
+
+        def numbers(text, field, kind=float):
+            try:
+                values = [kind(v) for v in text.split(",") if v.strip()]
+            except ValueError:
+                raise InputError(f"expected comma-separated numbers, got {text!r}", field=field) from None
+            if not values or min(values) <= 0:
+                raise InputError(f"expected positive values, got {text!r}", field=field)
+            return values
+
+        if len(args.ahrs_sigma_deg) not in (1, 3):
+            raise InputError("give one value or three (yaw pitch roll)", field="--ahrs-sigma-deg")
+        if not (0 < args.fov_deg[0] < 180 and 0 < args.fov_deg[1] < 180 and args.ifov_deg > 0):
+            raise InputError("FOV must be in (0, 180) deg and IFOV > 0", field="--fov-deg")
+        if not 0 < args.spread <= 1:
+            raise InputError(f"expected 0 < spread <= 1, got {args.spread}", field="--spread")
+        result = plan(hfov_deg=args.fov_deg[0], vfov_deg=args.fov_deg[1], ifov_deg=args.ifov_deg,
+                      gps_sigma_mm=args.gps_sigma_mm, gps_ppm=args.gps_ppm, baseline_m=args.baseline_m,
+                      distances_m=numbers(args.distances, "--distances"),
+                      points=numbers(args.points, "--points", int),
+                      ahrs_sigma_deg=args.ahrs_sigma_deg, pixel_sigma_px=args.pixel_sigma_px,
+                      camera_sigma_m=None if args.camera_sigma_mm is None else args.camera_sigma_mm * 1e-3,
+                      declination_sigma_deg=args.declination_sigma_deg, spread=args.spread)
+        print(format_plan(result))
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(result, f, indent=2)
+                f.write("\n")
+    p.set_defaults(func=run)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="boresight", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_simulate, _add_solve):
+    for add in (_add_simulate, _add_solve, _add_plan):
         add(sub)
     return parser
 
