@@ -29,8 +29,8 @@ def euler321_from_matrix(M) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inverse of :func:`M321`: (yaw, pitch, roll) in rad, yaw and roll in (-pi, pi], pitch in
     [-pi/2, pi/2]. At pitch = +-90 deg yaw and roll are not separable; roll is then set to 0."""
     M = np.asarray(M, dtype=float)
-    pitch = -np.arcsin(np.clip(M[..., 0, 2], -1.0, 1.0))
-    gimbal = np.abs(M[..., 0, 2]) > 1.0 - 1e-12
+    pitch = np.arctan2(-M[..., 0, 2], np.hypot(M[..., 0, 0], M[..., 0, 1]))  # arcsin loses digits near 90
+    gimbal = np.hypot(M[..., 0, 0], M[..., 0, 1]) < 1e-14
     yaw = np.where(gimbal, np.arctan2(-M[..., 1, 0], M[..., 1, 1]), np.arctan2(M[..., 0, 1], M[..., 0, 0]))
     roll = np.where(gimbal, 0.0, np.arctan2(M[..., 1, 2], M[..., 2, 2]))
     return yaw, pitch, roll

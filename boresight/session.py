@@ -88,6 +88,7 @@ class Session:
     intrinsics: dict[str, Intrinsics]
     pixels: pd.DataFrame | None
     files: dict[str, str] = field(default_factory=dict)
+    acquisitions_file: Path | None = None
 
 
 # ----------------------------------------------------------------------------------------------- TOML
@@ -554,4 +555,4 @@ def load_session(path: str | Path) -> Session:
     return Session(root=root, name=name, time_scale=time_scale, heading_reference=heading_reference,
                    declination=declination, cameras=tuple(cameras), errors=errors, quality=quality,
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
-                   intrinsics=intrinsics, pixels=pixels, files=files)
+                   intrinsics=intrinsics, pixels=pixels, files=files, acquisitions_file=acq_file)

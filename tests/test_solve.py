@@ -182,12 +182,8 @@ def test_property_M321_round_trip_and_scipy(yaw, pitch, roll):
     np.testing.assert_allclose(M, Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix().T, atol=1e-14)
     y, p, r = euler321_from_matrix(M)
     assert -np.pi / 2 <= p <= np.pi / 2 and -np.pi <= y <= np.pi and -np.pi <= r <= np.pi
-    # matrix round trip. pitch = -arcsin(M[0, 2]) loses digits near +-90 deg (error ~ eps / cos(pitch));
-    # within cos(pitch) <~ 1.5e-6 of the gimbal lock roll is set to 0 and yaw absorbs yaw -+ roll, which
-    # leaves an error of order cos(pitch)
-    c = abs(np.cos(pitch))
-    np.testing.assert_allclose(M321(y, p, r), M, atol=1e-12 + min(1e-15 / max(c, 1e-300), 1e-7)
-                               + 2.0 * c * (c < 2e-6))
+    # matrix round trip, to rounding even next to the gimbal lock (pitch from atan2, not arcsin)
+    np.testing.assert_allclose(M321(y, p, r), M, atol=1e-13)
     if np.cos(pitch) > 1e-3:
         np.testing.assert_allclose([np.cos(y - yaw), np.cos(r - roll)], [1, 1], atol=1e-12)
         assert p == pytest.approx(pitch, abs=1e-9)
