@@ -127,10 +127,11 @@ def _log_candidates(g, radii_px, sign, min_strength):
 
 
 def _suppress(cands):
-    """Non-maximum suppression across scales: a weaker candidate inside a stronger one's disc goes."""
+    """Non-maximum suppression across scales: a weaker candidate overlapping a stronger one goes
+    (this also removes the LoG's side responses around a strong blob)."""
     kept = []
     for c in sorted(cands, key=lambda c: -c[3]):
-        if all(np.hypot(c[0] - k[0], c[1] - k[1]) > max(k[2], c[2], 2.0) for k in kept):
+        if all(np.hypot(c[0] - k[0], c[1] - k[1]) > max(k[2] + c[2], 2.0) for k in kept):
             kept.append(c)
     return kept
 
@@ -169,7 +170,7 @@ def _fit_disc(g, u0, v0, r0, blur0=1.0):
     p0 = np.clip(p0, np.add(lo, 1e-6), np.subtract(hi, 1e-6))
     try:
         sol = least_squares(resid, p0, bounds=(lo, hi), x_scale=[0.5, 0.5, 0.5, 0.3], xtol=1e-8, ftol=1e-10,
-                            max_nfev=40)
+                            max_nfev=30)
     except (ValueError, np.linalg.LinAlgError):
         return None
     p = sol.x
@@ -218,11 +219,10 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
     psig = float(predicted_sigma_px) if predicted_sigma_px else None
     if pred is not None and psig is None:
         psig = 0.05 * float(max(g.shape))  # a prediction without a sigma: 5 % of the image size
+    if pred is not None:  # only candidates within the prediction gate can be chosen
+        cands = [c for c in cands if np.hypot(c[0] - pred[0], c[1] - pred[1]) <= _GATE_SIGMA * psig + c[2]]
     # a blob far weaker than the strongest cannot win (or rival) without the prediction's help
-    to_fit = [c for c in cands[:_MAX_REFINED] if c[3] >= 0.2 * cands[0][3]]
-    if pred is not None:  # also refine the strongest candidates near the prediction
-        near = [c for c in cands if np.hypot(c[0] - pred[0], c[1] - pred[1]) <= _GATE_SIGMA * psig + c[2]]
-        to_fit += [c for c in near[:_MAX_REFINED] if c not in to_fit]
+    to_fit = [c for c in cands[:_MAX_REFINED] if pred is not None or c[3] >= 0.2 * cands[0][3]]
 
     plausible = []
     for u0, v0, r0, strength, sign in to_fit:

@@ -1,0 +1,104 @@
+"""Synthetic target images (render.py) and target extraction (target.py)."""
+
+import cv2
+import numpy as np
+import pytest
+
+from boresight.errors import InputError
+from boresight.render import render_target_image
+from boresight.target import Detection, detect_target, read_image, thumbnail
+
+
+def _centroid(img):
+    im = img.astype(float) - img.min()
+    vv, uu = np.mgrid[: im.shape[0], : im.shape[1]]
+    return (im * uu).sum() / im.sum(), (im * vv).sum() / im.sum()
+
+
+def test_render_types_ranges_and_exact_centre():
+    mono = render_target_image(320, 240, (100.3, 80.7), 8, kind="mono8", rng=0)
+    rgb = render_target_image(320, 240, (100.3, 80.7), 8, kind="rgb8", rng=0)
+    ir = render_target_image(320, 240, (100.3, 80.7), 6, kind="ir16", rng=0)
+    assert mono.dtype == np.uint8 and mono.shape == (240, 320)
+    assert rgb.dtype == np.uint8 and rgb.shape == (240, 320, 3)
+    assert ir.dtype == np.uint16 and ir.shape == (240, 320) and 7000 <= ir.min() and ir.max() <= 9000
+    assert mono[80, 100] > mono[10, 10]  # bright target by default
+    clean = render_target_image(64, 64, (30.3, 31.7), 6, noise_sigma=0, rng=0)
+    assert np.allclose(_centroid(clean), (30.3, 31.7), atol=0.01)  # radially symmetric about centre_uv
+    dark = render_target_image(64, 64, (30.0, 30.0), 6, polarity=-1, noise_sigma=0)
+    assert dark[30, 30] < dark[2, 2]
+    assert np.array_equal(render_target_image(64, 48, (20, 20), 4, background="clutter", rng=3),
+                          render_target_image(64, 48, (20, 20), 4, background="clutter", rng=3))
+
+
+@pytest.mark.parametrize("kind,size,radius", [("mono8", (1280, 960), 15), ("ir16", (320, 240), 6),
+                                              ("rgb8", (640, 480), 10)])
+def test_centre_accuracy(kind, size, radius):
+    rng = np.random.default_rng(1)
+    w, h = size
+    n = 50 if kind == "ir16" else 12
+    err = []
+    for _ in range(n):
+        c = rng.uniform([40, 40], [w - 40, h - 40])
+        img = render_target_image(w, h, c, radius, kind=kind, background="gradient", rng=rng)
+        det = detect_target(img, expected_radius_px=radius)
+        assert det.ok and det.method == "extracted", det.reason
+        err.append(np.hypot(det.u_px - c[0], det.v_px - c[1]))
+        assert abs(det.radius_px - radius) < 1.0
+    err = np.array(err)
+    assert err.max() < 0.1
+    assert np.sqrt(np.mean(err**2)) < 0.05
+
+
+def test_dark_target_on_clutter():
+    img = render_target_image(640, 480, (321.4, 200.2), 10, polarity=-1, background="clutter", rng=4)
+    det = detect_target(img, polarity="dark", expected_radius_px=10)
+    assert det.ok and np.hypot(det.u_px - 321.4, det.v_px - 200.2) < 0.1 and det.contrast < 0
+    auto = detect_target(img, polarity="auto", expected_radius_px=10)
+    assert auto.ok and np.hypot(auto.u_px - 321.4, auto.v_px - 200.2) < 0.1
+
+
+def test_prediction_picks_target_among_distractors():
+    truth = (400.6, 300.3)
+    img = render_target_image(640, 480, truth, 10, background="clutter",
+                              distractors=[(150, 120, 11, 0.6), (520, 80, 9, 0.5)], rng=5)
+    det = detect_target(img, predicted_uv=(410, 292), predicted_sigma_px=15, expected_radius_px=10)
+    assert det.ok and np.hypot(det.u_px - truth[0], det.v_px - truth[1]) < 0.1
+    # the same image, the prediction near a distractor: it picks the distractor, not the target
+    det2 = detect_target(img, predicted_uv=(155, 125), predicted_sigma_px=15, expected_radius_px=10)
+    assert det2.ok and np.hypot(det2.u_px - 150, det2.v_px - 120) < 0.3
+
+
+def test_two_identical_candidates_without_prediction_is_ambiguous():
+    img = render_target_image(320, 240, (100.0, 120.0), 8, distractors=[(220.0, 120.0, 8, 0.5)], rng=6)
+    det = detect_target(img)
+    assert det.ambiguous and not det.ok and det.n_candidates >= 2
+    assert "ambiguous" in det.reason and det.confidence < 0.6
+
+
+def test_empty_and_blank_images_not_ok():
+    empty = detect_target(np.zeros((0, 0), np.uint8))
+    assert not empty.ok and empty.reason and np.isnan(empty.u_px)
+    blank = detect_target(np.full((240, 320), 90, np.uint8))
+    assert not blank.ok and "no blob" in blank.reason
+    far = detect_target(render_target_image(320, 240, (60, 60), 6, rng=7), predicted_uv=(250, 200),
+                        predicted_sigma_px=5)
+    assert not far.ok and "no blob" in far.reason
+
+
+def test_read_image_and_thumbnail(tmp_path):
+    ir = render_target_image(320, 240, (100.3, 80.7), 6, kind="ir16", rng=8)
+    p = tmp_path / "ir.png"
+    cv2.imwrite(str(p), ir)
+    back = read_image(p)
+    assert back.dtype == np.uint16 and np.array_equal(back, ir)
+    det = detect_target(back)
+    thumb = thumbnail(back, det, size_px=64)
+    assert thumb.shape == (64, 64, 3) and thumb.dtype == np.uint8
+    assert thumbnail(back, Detection(np.nan, np.nan, 0, False, "x", False, 0, np.nan), 32).shape == (32, 32, 3)
+    bad = tmp_path / "corrupt.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n not really")
+    with pytest.raises(InputError, match="corrupt.png"):
+        read_image(bad)
+    with pytest.raises(InputError, match="not found"):
+        read_image(tmp_path / "missing.png")
