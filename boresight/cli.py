@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from .errors import InputError, SolveError
 
@@ -92,10 +93,52 @@ def _add_plan(sub):
     p.set_defaults(func=run)
 
 
+def _report_error(args, err) -> SystemExit:
+    print(f"boresight {args.command}: error: {err}", file=sys.stderr)
+    return SystemExit(2)
+
+
+def _add_report(sub):
+    p = sub.add_parser("report", help="execute the report notebook on a session: report.html + result.json")
+    p.add_argument("session", help="session folder")
+    p.add_argument("--out", help="output folder (default: reports/<session folder name>/)")
+    p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--lever-arm-m", type=float, default=1.0,
+                   help="camera-AHRS separation for the parallax figure (m, default 1; not in the session)")
+
+    def run(args):
+        from .report import ReportError, run_report
+        try:
+            run_report(args.session, args.out, mc_trials=args.mc, lever_arm_m=args.lever_arm_m)
+        except ReportError as err:
+            raise _report_error(args, err) from None
+        print(f"wrote {args.out or 'reports/' + Path(args.session).resolve().name}/report.html")
+    p.set_defaults(func=run)
+
+
+def _add_batch(sub):
+    p = sub.add_parser("batch", help="report many sessions in parallel and compare them in index.html")
+    p.add_argument("sessions", nargs="+", help="session folders")
+    p.add_argument("--out", required=True, help="output folder: one sub-folder per session and index.html")
+    p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: CPUs)")
+    p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+
+    def run(args):
+        from .report import run_batch
+        rows = run_batch(args.sessions, args.out, jobs=args.jobs, mc_trials=args.mc)
+        failed = [r for r in rows if not r["ok"]]
+        for r in failed:
+            print(f"boresight batch: {r['name']}: {r['error']}", file=sys.stderr)
+        print(f"wrote {Path(args.out) / 'index.html'} ({len(rows) - len(failed)} of {len(rows)} sessions reported)")
+        if failed:
+            raise SystemExit(1)
+    p.set_defaults(func=run)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="boresight", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_simulate, _add_solve, _add_plan):
+    for add in (_add_simulate, _add_solve, _add_plan, _add_report, _add_batch):
         add(sub)
     return parser
 
