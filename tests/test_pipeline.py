@@ -1,0 +1,76 @@
+"""End to end: simulate the paper's session, solve it, recover the true mounting within the error model."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from boresight.attitude import M321
+from boresight.pipeline import result_dict
+
+
+def test_recovers_true_angles_within_3_sigma(paper_session, paper_solution):
+    _, truth = paper_session
+    for cam_id, sol in paper_solution.cameras.items():
+        t = truth["cameras"][cam_id]
+        est = np.array(sol.ypr_deg)
+        true = np.array([t["yaw_deg"], t["pitch_deg"], t["roll_deg"]])
+        sigma = np.array([sol.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")])
+        assert np.all(np.abs(est - true) < 3 * sigma), (cam_id, est - true, sigma)
+        assert sol.n_used >= 8
+
+
+def test_every_image_is_accounted_for(paper_session, paper_solution):
+    folder, _ = paper_session
+    import pandas as pd
+    acq = pd.read_csv(folder / "acquisitions.csv", keep_default_na=False)
+    for cam_id, sol in paper_solution.cameras.items():
+        listed = set(acq.loc[acq[cam_id] != "", "id"].astype(str))
+        assert set(sol.points["acquisition"]) == listed
+        bad = sol.points[~sol.points["used"]]
+        assert bad["reason"].map(lambda r: isinstance(r, str) and len(r) > 5).all()
+
+
+def test_result_json_matches_the_matrix_and_quaternion(paper_solution):
+    d = result_dict(paper_solution)
+    json.dumps(d, allow_nan=False)
+    assert d["schema"] == "boresight.result/1"
+    for c in d["cameras"]:
+        M = np.array(c["M_cam_body"])
+        np.testing.assert_allclose(M321(*np.radians([c["yaw_deg"], c["pitch_deg"], c["roll_deg"]])), M, atol=1e-12)
+        w, x, y, z = c["quaternion_wxyz"]
+        # rotation matrix of a unit quaternion (scipy / Hamilton convention, as in docs/architecture.md)
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        np.testing.assert_allclose(R, M, atol=1e-12)
+        used = [p["residual_deg"] for p in c["points"] if p["used"]]
+        assert c["rms_deg"] == pytest.approx(np.sqrt(np.mean(np.square(used))))
+        assert c["n_used"] == len(used)
+
+
+def test_rms_residual_is_what_the_target_noise_predicts(paper_session, paper_solution):
+    # simulated window-mean target error: 1 cm horizontal, 2 cm vertical at ~4 m -> per point residual
+    # angle rms ~ sqrt(0.01^2 + 0.02^2)/4 rad ~ 0.32 deg (minus the 3 fitted degrees of freedom)
+    for sol in paper_solution.cameras.values():
+        assert 0.15 < sol.rms_deg < 0.45
+
+
+def test_cli_solve_prints_the_table_and_writes_json(paper_session, tmp_path):
+    folder, _ = paper_session
+    out = tmp_path / "r.json"
+    p = subprocess.run([sys.executable, "-m", "boresight", "solve", str(folder), "--json", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    for cam in ("pan", "colour", "ir"):
+        assert cam in p.stdout
+    assert json.loads(out.read_text())["cameras"][0]["id"] == "pan"
+
+
+def test_cli_bad_input_exits_2_with_one_line(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "boresight", "solve", str(tmp_path / "nope")],
+                       capture_output=True, text=True)
+    assert p.returncode == 2
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
