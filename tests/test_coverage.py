@@ -1,0 +1,84 @@
+"""Calibration of the error model: over many simulated sessions the stated 1-sigma must be honest.
+
+Sessions are drawn at the level of the window means (what the pipeline averages the files into), with
+the noise model of the simulator's paper preset written out here independently of
+``boresight.uncertainty``: target window-mean error N(0, C_enu) per acquisition, camera survey error,
+one AHRS bias and one declination error per session, in-window AHRS noise of the means, pixel noise.
+The analytic sigma of each angle must give normalised errors with mean square ~1 and 68% coverage.
+"""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from boresight.attitude import euler321_from_matrix, wrap_pi
+from boresight.camera import pixel_to_cam
+from boresight.geodesy import ecef_to_geodetic, enu_cov_to_ecef
+from boresight.observations import CameraObservations, line_of_sight_body
+from boresight.simulate import design_geometry, make_config
+from boresight.solve import q_method
+from boresight.uncertainty import analytic_covariance
+
+N_SESSIONS = 2000
+TARGET_ENU_M = np.array([0.01, 0.01, 0.02])
+CAMERA_M = 0.004
+BIAS_DEG = np.array([0.1, 0.05, 0.05])
+NOISE_OF_MEAN_DEG = np.array([0.05, 0.01, 0.01]) / np.sqrt(400)  # 20 Hz x 20 s windows
+DECL_DEG = 0.05
+PIXEL_PX = 0.1
+
+
+def enu_to_ecef(v, lat, lon):
+    s, c = np.sin, np.cos
+    E = np.array([-s(lon), c(lon), 0.0])
+    N = np.array([-s(lat) * c(lon), -s(lat) * s(lon), c(lat)])
+    U = np.array([c(lat) * c(lon), c(lat) * s(lon), s(lat)])
+    return v[..., :1] * E + v[..., 1:2] * N + v[..., 2:3] * U
+
+
+@pytest.mark.parametrize("cam_index", [0, 1, 2], ids=["pan", "colour", "ir"])
+def test_normalised_errors_have_unit_mean_square_and_68_percent_coverage(cam_index):
+    cfg = make_config("paper")
+    geo = design_geometry(cfg, np.random.default_rng(11))
+    cam = cfg.cameras[cam_index]
+    intr = cam.intrinsics()
+    seen = geo["seen"][:, cam_index]
+    target = geo["target_ecef_m"][seen]
+    uv_true = geo["uv_px"][seen, cam_index]
+    cam_ecef = geo["camera_ecef_m"][cam_index]
+    lat, lon, _ = ecef_to_geodetic(cam_ecef)
+    lat0, lon0 = np.radians(cfg.lat_deg), np.radians(cfg.lon_deg)
+    ypr_true = np.radians([cfg.heading_deg, cfg.pitch_deg, cfg.roll_deg])
+    n = len(target)
+    truth = np.array(cam.ypr_deg)
+
+    rng = np.random.default_rng(2024 + cam_index)
+    S = N_SESSIONS
+    d_target = enu_to_ecef(TARGET_ENU_M * rng.standard_normal((S, n, 3)), lat0, lon0)
+    d_cam = CAMERA_M * rng.standard_normal((S, 3))
+    d_ypr = (np.radians(BIAS_DEG) * rng.standard_normal((S, 1, 3))
+             + np.radians(NOISE_OF_MEAN_DEG) * rng.standard_normal((S, n, 3)))
+    d_ypr[..., 0] += np.radians(DECL_DEG) * rng.standard_normal((S, 1))
+    uv = uv_true + PIXEL_PX * rng.standard_normal((S, n, 2))
+
+    r = line_of_sight_body(target + d_target, cam_ecef + d_cam, ypr_true + d_ypr, float(lat), float(lon))
+    M = q_method(pixel_to_cam(uv, intr), r)
+    err_deg = np.degrees(wrap_pi(np.stack(euler321_from_matrix(M), -1) - np.radians(truth)))
+
+    obs = CameraObservations(
+        camera_id=cam.id, acquisition_ids=tuple(map(str, range(n))), uv_px=uv_true,
+        b_cam=pixel_to_cam(uv_true, intr), target_ecef_m=target,
+        target_cov_ecef_m2=np.broadcast_to(enu_cov_to_ecef(np.diag(TARGET_ENU_M ** 2), lat0, lon0), (n, 3, 3)),
+        camera_ecef_m=cam_ecef, camera_cov_ecef_m2=np.eye(3) * CAMERA_M ** 2,
+        ypr_rad=np.broadcast_to(ypr_true, (n, 3)),
+        ypr_noise_sigma_rad=np.broadcast_to(np.radians(NOISE_OF_MEAN_DEG), (n, 3)),
+        lat_rad=float(lat), lon_rad=float(lon), intrinsics=intr, declination_sigma_deg=DECL_DEG)
+    errors = SimpleNamespace(ahrs_bias_sigma_deg=BIAS_DEG, pixel_sigma_px=PIXEL_PX)
+    cov, _ = analytic_covariance(obs, cam.M_cam_body(), errors)
+    z = err_deg / np.degrees(np.sqrt(np.diag(cov)))
+
+    mean_square = (z ** 2).mean(axis=0)        # sd of the estimate: sqrt(2 / S) = 0.03
+    coverage = (np.abs(z) < 1).mean(axis=0)    # sd of the estimate: sqrt(0.68 * 0.32 / S) = 0.010
+    np.testing.assert_allclose(mean_square, 1.0, atol=0.12)
+    np.testing.assert_allclose(coverage, 0.6827, atol=0.05)
