@@ -31,10 +31,17 @@ def _add_solve(sub):
     p = sub.add_parser("solve", help="solve a session: each camera's rotation with respect to the body frame")
     p.add_argument("session", help="session folder")
     p.add_argument("--json", metavar="FILE", help="write the result JSON here")
+    p.add_argument("--mc", type=int, default=0, metavar="N",
+                   help="also run an N-trial Monte Carlo of the whole procedure (mc_sigma_deg)")
+    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
     def run(args):
         from .pipeline import format_table, solve_session, write_result
-        result = solve_session(args.session)
+        if args.mc < 0:
+            raise InputError("must be >= 0", field="--mc")
+        result = solve_session(args.session, mc_trials=args.mc, seed=args.seed,
+                               progress=not args.no_progress and sys.stderr.isatty())
         print(format_table(result))
         if args.json:
             write_result(result, args.json)
