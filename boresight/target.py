@@ -138,15 +138,16 @@ def _suppress(cands):
 
 def _fit_disc(g, u0, v0, r0, blur0=1.0):
     """Least-squares blurred-disc fit around (u0, v0). Returns dict or None if the window is degenerate."""
-    h = int(np.ceil(1.6 * r0 + 3 * blur0 + 4))
+    h = int(np.ceil(1.2 * r0 + 3 * blur0 + 4))  # a round window: as little of any neighbour as possible
     c0, c1 = max(0, int(round(u0)) - h), min(g.shape[1], int(round(u0)) + h + 1)
     r0_, r1 = max(0, int(round(v0)) - h), min(g.shape[0], int(round(v0)) + h + 1)
     if c1 - c0 < 5 or r1 - r0_ < 5:
         return None
-    win = g[r0_:r1, c0:c1].astype(float).ravel()
     vv, uu = np.mgrid[r0_:r1, c0:c1]
-    uu = uu.ravel().astype(float)
-    vv = vv.ravel().astype(float)
+    inside_window = np.hypot(uu - u0, vv - v0) <= h
+    win = g[r0_:r1, c0:c1][inside_window].astype(float)
+    uu = uu[inside_window].astype(float)
+    vv = vv[inside_window].astype(float)
     du, dv = uu - u0, vv - v0
 
     def design(p):
@@ -177,7 +178,10 @@ def _fit_disc(g, u0, v0, r0, blur0=1.0):
     X = design(p)
     coef = solve_linear(X)
     rms = float(np.sqrt(np.mean((X @ coef - win) ** 2)))
-    inside = (c0 + 1 <= p[0] <= c1 - 2) and (r0_ + 1 <= p[1] <= r1 - 2) and p[2] < h
+    # a sane fit: centre inside the window, edge blur not at its bound, contrast not beyond the data's range
+    span = float(np.percentile(win, 99.5) - np.percentile(win, 0.5))
+    inside = ((c0 + 1 <= p[0] <= c1 - 2) and (r0_ + 1 <= p[1] <= r1 - 2) and p[2] < h
+              and p[3] < hi[3] - 0.05 and abs(coef[0]) <= 1.3 * span + 1.0)
     return dict(u=float(p[0]), v=float(p[1]), r=float(p[2]), s=float(np.exp(p[3])), A=float(coef[0]),
                 rms=rms, inside=inside)
 
@@ -239,22 +243,25 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
         size = 1.0
         if expected_radius_px:
             size = float(np.exp(-0.5 * (np.log(fit["r"] / expected_radius_px) / 0.3) ** 2))
-            if size < 0.01:
+            if not r_lo <= fit["r"] <= r_hi:
                 continue
         prior = 1.0
         if pred is not None:
             d = np.hypot(fit["u"] - pred[0], fit["v"] - pred[1]) / psig
             if d > _GATE_SIGMA:
                 continue
-            prior = float(np.exp(-0.5 * d * d))
-        if any(np.hypot(fit["u"] - q["u"], fit["v"] - q["v"]) < max(1.0, 0.5 * q["r"]) for q in plausible):
-            continue  # two seeds converged on the same blob
-        plausible.append(dict(fit, snr=snr, score=snr * shape * size * prior))
+            prior = 1.0 / (1.0 + 0.5 * d * d)  # heavy-tailed: the prediction itself may be off by 2-3 sigma
+        plausible.append(dict(fit, snr=snr, score=np.sqrt(snr) * shape * size * prior))
 
     if not plausible:
         return _not_found("no blob found" + (" near the predicted pixel" if pred is not None else ""),
                           n=len(cands))
     plausible.sort(key=lambda q: -q["score"])
+    distinct = []  # a fit overlapping a better one is the same blob (or a side response of it)
+    for q in plausible:
+        if all(np.hypot(q["u"] - k["u"], q["v"] - k["v"]) > max(q["r"] + k["r"], 2.0) for k in distinct):
+            distinct.append(q)
+    plausible = distinct
     best = plausible[0]
     total = sum(q["score"] for q in plausible)
     conf = best["score"] / total * min(1.0, best["snr"] / 20.0)
