@@ -1,0 +1,164 @@
+"""Bayesian posterior of one camera's mounting angles, sampled with emcee (affine-invariant ensemble).
+
+Model (all angles in rad, positions in m, frames as in docs/architecture.md):
+
+* parameters ``theta = (phi, z)``:
+
+  - ``phi`` (3,): a small rotation vector of the mounting in the ``cam`` frame,
+    ``M_cam_body(phi) = exp([phi x]) @ M_hat`` -- flat (improper) prior; the data determine it;
+  - ``z`` (K,): the common-mode nuisances in *whitened* units, standard normal prior, mapped to
+    ``nu = S @ z`` = (camera survey offset, ECEF m (3); AHRS bias of heading, pitch, roll, rad (3);
+    declination error, rad (1)), ``S S^T`` = their prior covariance from the error model
+    (``obs.camera_cov_ecef_m2``, ``errors.ahrs_bias_sigma_deg``, ``obs.declination_sigma_deg``).
+    Nuisances with zero prior variance are not sampled (K <= 7).
+
+* likelihood: for every point i the residual (measured ``b_cam_i`` minus predicted
+  ``M_cam_body(phi) @ r_body_i(target_i, camera + offset, ypr_i + bias + (declination, 0, 0))``) in the
+  point's azimuth/elevation tangent plane is ``N(0, C_i)``, ``C_i`` = :func:`uncertainty.point_covariances`
+  (target GPS + AHRS in-window noise + pixel; evaluated once at ``M_hat``). Points are independent.
+
+The model is nearly linear around ``M_hat``, so the posterior of ``phi`` is close to Gaussian; its
+covariance is that of the weighted least-squares estimate with the nuisances marginalised -- the same
+as :func:`uncertainty.analytic_covariance` when the per-point errors are about equal and isotropic
+(the q-method weights every point alike). Walkers start from the Gauss-Newton (Laplace) approximation.
+The samples returned are the Euler 3-2-1 angle deviations (yaw, pitch, roll) of ``M_cam_body(phi)``
+from ``M_hat``'s angles, flattened step-major (sample k = step k // n_walkers, walker k % n_walkers).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .attitude import euler321_from_matrix, wrap_pi
+from .observations import CameraObservations, line_of_sight_body
+from .uncertainty import ANGLES, _tangent_basis, point_covariances
+
+
+class _Model:
+    """Vectorised log-posterior of ``theta`` (W, 3 + K) for one camera."""
+
+    def __init__(self, obs: CameraObservations, M_hat: np.ndarray, errors):
+        self.obs, self.M_hat = obs, np.asarray(M_hat, float)
+        C = point_covariances(obs, self.M_hat, errors)                       # (N, 2, 2) rad^2
+        try:
+            L = np.linalg.cholesky(C)
+        except np.linalg.LinAlgError:
+            raise ValueError("per-point covariance is singular: the error model needs some per-point "
+                             "noise (target GPS, AHRS in-window noise or pixel)") from None
+        self.whiten = np.linalg.inv(L)                                        # w_i = L_i^-1 e_i
+        self.E = _tangent_basis(obs.b_cam)                                    # (N, 2, 3)
+        cols = []                                                             # columns of S (7, K)
+        vals, vecs = np.linalg.eigh(np.asarray(obs.camera_cov_ecef_m2, float))
+        for v, u in zip(vals, vecs.T):
+            if v > 1e-12 * max(vals.max(), 0.0) and v > 0:
+                cols.append(np.r_[np.sqrt(v) * u, np.zeros(4)])
+        for k, s in enumerate(np.radians(np.asarray(errors.ahrs_bias_sigma_deg, float))):
+            if s > 0:
+                cols.append(np.eye(7)[3 + k] * s)
+        s = np.radians(float(obs.declination_sigma_deg))
+        if s > 0:
+            cols.append(np.eye(7)[6] * s)
+        self.S = np.array(cols).T.reshape(7, len(cols))
+        self.ndim = 3 + len(cols)
+
+    def mounting(self, phi):
+        """(..., 3, 3) ``exp([phi x]) @ M_hat`` for rotation vectors ``phi`` (..., 3)."""
+        phi = np.asarray(phi, float)
+        R = Rotation.from_rotvec(phi.reshape(-1, 3)).as_matrix().reshape(phi.shape[:-1] + (3, 3))
+        return R @ self.M_hat
+
+    def residuals(self, theta):
+        """(W, 2N + K): whitened residuals and the whitened nuisances; log-posterior = -|.|^2 / 2."""
+        theta = np.atleast_2d(theta)
+        o = self.obs
+        z = theta[:, 3:]
+        nu = z @ self.S.T                                                     # (W, 7)
+        ypr = o.ypr_rad + nu[:, None, 3:6]
+        ypr = ypr + np.stack([nu[:, 6], 0 * nu[:, 6], 0 * nu[:, 6]], -1)[:, None, :]
+        r = line_of_sight_body(o.target_ecef_m, o.camera_ecef_m + nu[:, :3], ypr, o.lat_rad, o.lon_rad)
+        p = np.einsum("wij,wnj->wni", self.mounting(theta[:, :3]), r)
+        e = np.einsum("nai,wni->wna", self.E, o.b_cam - p)
+        w = np.einsum("nab,wnb->wna", self.whiten, e)
+        return np.concatenate([w.reshape(len(theta), -1), z], axis=1)
+
+    def log_prob(self, theta):
+        return -0.5 * np.sum(self.residuals(theta) ** 2, axis=1)
+
+    def laplace(self, iterations=2):
+        """Gauss-Newton mode and covariance of ``theta`` (numerical Jacobian, all columns in one call)."""
+        theta = np.zeros(self.ndim)
+        h = np.r_[np.full(3, 1e-6), np.full(self.ndim - 3, 1e-3)]
+        for _ in range(iterations):
+            steps = np.concatenate([np.diag(h), -np.diag(h)]) + theta
+            f = self.residuals(np.vstack([theta, steps]))
+            J = ((f[1:1 + self.ndim] - f[1 + self.ndim:]) / (2 * h[:, None])).T   # (2N + K, ndim)
+            H = J.T @ J
+            theta = theta - np.linalg.solve(H, J.T @ f[0])
+        return theta, np.linalg.inv(H)
+
+    def angles(self, phi):
+        """(n, 3) yaw, pitch, roll deviations (rad) of ``M_cam_body(phi)`` from ``M_hat``'s angles."""
+        ref = np.array(euler321_from_matrix(self.M_hat))
+        return wrap_pi(np.stack(euler321_from_matrix(self.mounting(phi)), -1) - ref)
+
+
+def posterior_samples(obs: CameraObservations, M_hat, errors, *, n_walkers: int = 32, n_steps: int = 2000,
+                      burn: int = 500, seed: int = 0, progress: bool = False) -> np.ndarray:
+    """Posterior samples (n_walkers * (n_steps - burn), 3) of the (yaw, pitch, roll) deviations, rad, of
+    one camera's mounting from ``M_hat``'s Euler 3-2-1 angles (see the module docstring for the model).
+
+    ``errors`` has ``ahrs_bias_sigma_deg`` (yaw, pitch, roll) and ``pixel_sigma_px`` (a session's
+    ``errors``). Sampled with ``emcee.EnsembleSampler(vectorize=True)``, walkers started from the
+    Laplace approximation, the first ``burn`` steps discarded."""
+    import emcee
+
+    model = _Model(obs, M_hat, errors)
+    if n_walkers < 2 * model.ndim:
+        raise ValueError(f"n_walkers must be >= {2 * model.ndim} (2 x the {model.ndim} parameters)")
+    if not 0 <= burn < n_steps:
+        raise ValueError("need 0 <= burn < n_steps")
+    mode, cov = model.laplace()
+    rng = np.random.default_rng(seed)
+    p0 = mode + rng.standard_normal((n_walkers, model.ndim)) @ np.linalg.cholesky(cov).T
+    sampler = emcee.EnsembleSampler(n_walkers, model.ndim, model.log_prob, vectorize=True)
+    sampler.random_state = np.random.RandomState(seed).get_state()
+    sampler.run_mcmc(p0, n_steps, progress=progress)
+    chain = sampler.get_chain(discard=burn, flat=True)                        # step-major
+    return model.angles(chain[:, :3])
+
+
+def posterior_summary(samples, n_walkers: int | None = 32) -> dict:
+    """Mean and 1-sigma (deg) per angle, covariance (deg^2) and, when ``samples`` is an emcee chain from
+    :func:`posterior_samples` drawn with ``n_walkers`` walkers (``None`` otherwise), the acceptance
+    fraction (share of walker steps that moved), the integrated autocorrelation time per angle (steps),
+    the effective sample size per angle (samples / tau) and ``autocorr_reliable`` (chain longer than
+    50 tau, emcee's rule of thumb; tau is rougher, not meaningless, below that)."""
+    import emcee
+
+    x = np.degrees(np.asarray(samples, float))
+    out = {"n_samples": len(x),
+           "mean_deg": dict(zip(ANGLES, x.mean(0).tolist())),
+           "sigma_deg": dict(zip(ANGLES, x.std(0, ddof=1).tolist())),
+           "covariance_deg2": np.cov(x.T).tolist(),
+           "acceptance_fraction": None, "autocorr_steps": None, "ess": None, "autocorr_reliable": None}
+    if n_walkers and len(x) % n_walkers == 0 and len(x) // n_walkers > 1:
+        chain = x.reshape(-1, n_walkers, 3)                                     # (steps, walkers, 3)
+        out["acceptance_fraction"] = float(np.any(chain[1:] != chain[:-1], axis=-1).mean())
+        tau = emcee.autocorr.integrated_time(chain, tol=0)                       # no length check
+        if np.all(np.isfinite(tau)) and np.all(tau > 0):
+            out["autocorr_steps"] = dict(zip(ANGLES, tau.tolist()))
+            out["ess"] = dict(zip(ANGLES, (len(x) / tau).tolist()))
+            # emcee's rule of thumb: the estimate of tau itself is reliable for chains longer than ~50 tau
+            out["autocorr_reliable"] = bool(len(chain) >= 50 * tau.max())
+    return out
+
+
+def plot_posterior(samples, truths=None):
+    """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad."""
+    import corner
+
+    return corner.corner(np.degrees(np.asarray(samples, float)),
+                         labels=[f"{a} deviation (deg)" for a in ANGLES],
+                         truths=None if truths is None else np.degrees(np.asarray(truths, float)),
+                         quantiles=(0.16, 0.5, 0.84), show_titles=True, title_fmt=".4f")
