@@ -18,6 +18,7 @@ Nothing is dropped silently: every acquisition and every point stays in the resu
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import tempfile
@@ -101,7 +102,8 @@ def acquisition_table(session: Session, declination_deg: float) -> pd.DataFrame:
     Columns: ``id, start, end, n_ahrs, heading_deg`` (true), ``pitch_deg, roll_deg``,
     ``heading_std_deg, pitch_std_deg, roll_std_deg, heading_drift_deg, pitch_drift_deg, roll_drift_deg``,
     ``n_epochs, n_fixed, target_x_m, target_y_m, target_z_m, target_cov_ecef_m2`` (3x3, error of the mean),
-    ``target_sd_max_m, used, reason``.
+    ``target_sd_max_m, target_spread_m`` (rms scatter of the fixed positions along their widest axis),
+    ``used, reason`` (``None`` or the gates that failed, joined by ``"; "``).
     """
     q = session.quality
     ahrs = session.ahrs
@@ -156,7 +158,8 @@ def acquisition_table(session: Session, declination_deg: float) -> pd.DataFrame:
         if len(fixed) == 0:
             reasons.insert(0, f"no fixed RTK epoch in window ({n_epochs} epochs, none with Q=1)")
             row.update(target_x_m=np.nan, target_y_m=np.nan, target_z_m=np.nan,
-                       target_cov_ecef_m2=np.full((3, 3), np.nan), target_sd_max_m=np.nan)
+                       target_cov_ecef_m2=np.full((3, 3), np.nan), target_sd_max_m=np.nan,
+                       target_spread_m=np.nan)
         else:
             mean = xyz[fixed].mean(axis=0)
             # RTK errors are time-correlated: the sd columns are the error of the window's mean, so the
@@ -165,12 +168,18 @@ def acquisition_table(session: Session, declination_deg: float) -> pd.DataFrame:
             if session.errors.target_sigma_m is not None:
                 c = np.eye(3) * session.errors.target_sigma_m ** 2
             sd_max = float(np.sqrt(np.max(np.diag(cov[fixed].mean(axis=0)))))
+            # scatter of the fixed positions themselves: a static target does not move; a target that was
+            # still being carried (mistimed window, wrong time scale) does
+            spread = (float(np.sqrt(np.linalg.eigvalsh(np.cov(xyz[fixed].T))[-1])) if len(fixed) > 1 else 0.0)
             row.update(target_x_m=mean[0], target_y_m=mean[1], target_z_m=mean[2],
-                       target_cov_ecef_m2=c, target_sd_max_m=sd_max)
+                       target_cov_ecef_m2=c, target_sd_max_m=sd_max, target_spread_m=spread)
             if len(fixed) < q.min_fixed_epochs:
                 reasons.append(f"{len(fixed)} fixed RTK epochs in window < {q.min_fixed_epochs}")
             if sd_max > q.max_rtk_sd_m:
                 reasons.append(f"RTK sd {100 * sd_max:.1f} cm > {100 * q.max_rtk_sd_m:.1f} cm")
+            if spread > q.max_target_spread_m:
+                reasons.append(f"target moved during the window: RTK positions spread {100 * spread:.1f} cm > "
+                               f"{100 * q.max_target_spread_m:.1f} cm (window mistimed? check time_scale)")
         row["used"] = not reasons
         row["reason"] = "; ".join(reasons) if reasons else None
         rows.append(row)
@@ -308,22 +317,25 @@ def _align(session, sol, acq, cam_ecef, cam_cov, lat, lon, intr, declination_sig
 
     used = points["used"].to_numpy(bool) & ok_px
     points["used"] = used
-    # iterated outlier test: refit without the worst point while its normalised residual is too large
+    # iterated outlier test: refit without the worst point while its normalised residual is too large.
+    # One point at a time, worst first, so a gross point that drags the fit cannot make good points look
+    # bad; if the test would have to go below min_points the camera is refused (no silent "best effort").
     while True:
         if used.sum() < q.min_points:
-            raise SolveError(f"camera {sol.id}: only {int(used.sum())} usable points (need {q.min_points}); "
-                             + _rejection_summary(points))
+            points["used"] = used
+            raise SolveError(_too_few_message(session, sol, points, int(used.sum()), q.min_points))
         M = q_method(b_all[used], r_all[used])
         obs = observations(used)
         z = normalised_residuals(obs, M, session.errors)
         worst = int(np.argmax(z))
-        if z[worst] <= q.outlier_sigma or used.sum() <= q.min_points:
+        if z[worst] <= q.outlier_sigma:
             break
         k = np.flatnonzero(used)[worst]
         used[k] = False
         points.loc[points.index[k], "reason"] = (f"outlier: normalised residual {z[worst]:.1f} > "
-                                                 f"{q.outlier_sigma:.1f} sigma")
+                                                 f"{q.outlier_sigma:.1f} sigma of the error model")
     points["used"] = used
+    _check_geometry(session, sol, b_all[used])
 
     angle, d_az, d_el = residuals(b_all, np.nan_to_num(r_all), M)
     ok = ok_px & np.all(np.isfinite(r_all), axis=1)
@@ -342,6 +354,68 @@ def _align(session, sol, acq, cam_ecef, cam_cov, lat, lon, intr, declination_sig
     return sol
 
 
+def point_spread_deg(b_cam: np.ndarray) -> tuple[float, float]:
+    """RMS angular spread (deg) of unit vectors about their mean direction along the two principal axes of
+    their gnomonic projection on the plane normal to it: ``(along, across)`` the best-fit line."""
+    b = np.asarray(b_cam, float)
+    m = b.sum(axis=0)
+    m /= np.linalg.norm(m)
+    e1 = np.cross(m, [0.0, 0.0, 1.0] if abs(m[2]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(m, e1)
+    p = np.stack([b @ e1, b @ e2], -1) / (b @ m)[:, None]
+    p -= p.mean(axis=0)
+    s = np.linalg.svd(p, compute_uv=False) / np.sqrt(len(b))
+    return float(np.degrees(np.arctan(s[0]))), float(np.degrees(np.arctan(s[1])))
+
+
+def _check_geometry(session, sol, b_used):
+    """Refuse a camera whose used points are bunched in one spot or lie nearly on one line in the image."""
+    q = session.quality
+    along, across = point_spread_deg(b_used)
+    n = len(b_used)
+    if along < q.min_point_spread_deg:
+        raise SolveError(
+            f"camera {sol.id}: degenerate geometry: the {n} used points are bunched in the image (rms spread "
+            f"{along:.3f} deg < [quality] min_point_spread_deg {q.min_point_spread_deg:g} deg): the rotation "
+            "about the line of sight is not determined; spread the target positions over the field of view")
+    ratio = across / along if along > 0 else 0.0
+    if ratio < q.min_spread_ratio:
+        raise SolveError(
+            f"camera {sol.id}: degenerate geometry: the {n} used points are nearly collinear in the image (rms "
+            f"spread across their best-fit line {across:.3f} deg = {100 * ratio:.1f} % of the {along:.2f} deg "
+            f"along it < [quality] min_spread_ratio {q.min_spread_ratio:g}); place targets off that line")
+
+
+def _heading_radians_hint(session) -> str | None:
+    """A hint when the AHRS headings look like radians: all within [-2 pi, 2 pi] (deg columns)."""
+    h = session.ahrs["heading_deg"].to_numpy()
+    if len(h) and np.all(np.abs(h) <= 2 * np.pi + 1e-6):
+        name = Path(session.ahrs_file).name if getattr(session, "ahrs_file", None) else "ahrs.csv"
+        return (f"{name} heading_deg values all lie in {h.min():.2f} .. {h.max():.2f}: heading given in "
+                "radians instead of degrees?")
+    return None
+
+
+def _too_few_message(session, sol, points, n_used, need):
+    msg = f"camera {sol.id}: only {n_used} usable points (need {need}; [quality] min_points)"
+    reasons = points["reason"].map(lambda r: r if isinstance(r, str) else "").tolist()
+    n_pred = sum("near the predicted pixel" in r for r in reasons)
+    hints = []
+    if n_pred and n_pred >= len(points) / 2:
+        hints.append(f"the target was not found near the pixel predicted from nominal_ypr_deg in {n_pred} of "
+                     f"{len(points)} images: a unit, declination, time or frame mistake, or a wrong "
+                     "nominal_ypr_deg")
+    n_moved = sum("target moved during the window" in r for r in reasons)
+    if n_moved and n_moved >= len(points) / 2:
+        hints.append(f"the target RTK positions move during {n_moved} of {len(points)} windows: acquisitions.csv "
+                     f"times and the .pos times do not match (session.toml time_scale = {session.time_scale!r}?)")
+    radians = _heading_radians_hint(session)
+    if radians and n_pred:
+        hints.append(radians)
+    return "; ".join([msg] + hints) + "; " + _rejection_summary(points)
+
+
 def _check_plausible(session, sol):
     from .attitude import rotation_angle
 
@@ -349,11 +423,14 @@ def _check_plausible(session, sol):
     deviation = float(np.degrees(rotation_angle(sol.M_cam_body @ _M(cam.nominal_ypr_deg).T)))
     limit = session.quality.max_nominal_deviation_deg
     if deviation > limit:
+        radians = _heading_radians_hint(session)
         raise SolveError(
             f"camera {sol.id}: estimated mounting (yaw {sol.ypr_deg[0]:.2f}, pitch {sol.ypr_deg[1]:.2f}, "
-            f"roll {sol.ypr_deg[2]:.2f} deg) is {deviation:.1f} deg from nominal_ypr_deg "
-            f"{list(cam.nominal_ypr_deg)} (limit {limit:g} deg): the signature of a unit, declination or "
-            "frame mistake (heading in radians? magnetic vs true? camera axes?)")
+            f"roll {sol.ypr_deg[2]:.2f} deg) is {deviation:.1f} deg from session.toml nominal_ypr_deg "
+            f"{list(cam.nominal_ypr_deg)} (limit [quality] max_nominal_deviation_deg {limit:g} deg): "
+            + (radians + " " if radians else "")
+            + "the signature of a unit, declination or frame mistake (heading in radians? magnetic vs true or "
+            "declination sign? camera axes?) or a wrong nominal_ypr_deg")
 
 
 def _M(ypr_deg):
@@ -365,11 +442,18 @@ def _join(a, b):
     return f"{a}; {b}" if isinstance(a, str) and a else b
 
 
-def _rejection_summary(points) -> str:
+def _rejection_summary(points, limit: int = 4) -> str:
+    """One line: the rejected points, grouped by reason (the first ``limit`` reasons in full)."""
     bad = points[~points["used"].astype(bool)]
     if bad.empty:
         return "no point was rejected"
-    return "rejected: " + "; ".join(f"{r.acquisition}: {r.reason}" for r in bad.itertuples())
+    groups: dict[str, list[str]] = {}
+    for r in bad.itertuples():
+        groups.setdefault(_text(r.reason) or "no pixel", []).append(str(r.acquisition))
+    parts = [f"{', '.join(ids)}: {reason}" for reason, ids in list(groups.items())[:limit]]
+    if len(groups) > limit:
+        parts.append(f"and {sum(len(v) for v in list(groups.values())[limit:])} more")
+    return f"rejected {len(bad)}: " + "; ".join(parts)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -444,12 +528,15 @@ def result_dict(sol: Solution) -> dict:
                     "n_ahrs": int(a.n_ahrs), "n_epochs": int(a.n_epochs), "n_fixed": int(a.n_fixed),
                     "heading_deg": _num(a.heading_deg), "pitch_deg": _num(a.pitch_deg), "roll_deg": _num(a.roll_deg),
                     "heading_std_deg": _num(a.heading_std_deg), "pitch_std_deg": _num(a.pitch_std_deg),
-                    "roll_std_deg": _num(a.roll_std_deg), "target_sd_max_m": _num(a.target_sd_max_m)})
+                    "roll_std_deg": _num(a.roll_std_deg), "heading_drift_deg": _num(a.heading_drift_deg),
+                    "pitch_drift_deg": _num(a.pitch_drift_deg), "roll_drift_deg": _num(a.roll_drift_deg),
+                    "target_sd_max_m": _num(a.target_sd_max_m), "target_spread_m": _num(a.target_spread_m)})
     return {
         "schema": SCHEMA, "session": s.name, "software": {"name": "boresight", "version": __version__},
         "declination": {"deg": sol.declination_deg, "sigma_deg": sol.declination_sigma_deg,
                         "source": sol.declination_source},
         "time_scale": s.time_scale, "files": dict(s.files),
+        "quality": {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(s.quality).items()},
         "cameras": cams, "acquisitions": acq,
     }
 
@@ -489,6 +576,10 @@ def format_table(sol: Solution) -> str:
         lines.append(line)
         for w in c.warnings:
             lines.append(f"  warning: {w}")
+        acq_used = dict(zip(sol.acquisitions["id"], sol.acquisitions["used"]))
+        for p in c.points[~c.points["used"].astype(bool)].itertuples():
+            if acq_used.get(p.acquisition, True):  # rejected acquisitions are listed below
+                lines.append(f"  point {p.acquisition} not used: {_text(p.reason)}")
     n_rej = int((~sol.acquisitions["used"]).sum())
     if n_rej:
         lines.append(f"{n_rej} acquisition(s) rejected:")

@@ -63,10 +63,13 @@ class QualitySpec:
     min_ahrs_samples: int = 10
     min_fixed_epochs: int = 5
     max_rtk_sd_m: float = 0.05
+    max_target_spread_m: float = 0.05
     min_detection_confidence: float = 0.5
     outlier_sigma: float = 4.0
     max_nominal_deviation_deg: float = 10.0
     min_points: int = 3
+    min_point_spread_deg: float = 0.5
+    min_spread_ratio: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -89,6 +92,7 @@ class Session:
     pixels: pd.DataFrame | None
     files: dict[str, str] = field(default_factory=dict)
     acquisitions_file: Path | None = None
+    ahrs_file: Path | None = None
 
 
 # ----------------------------------------------------------------------------------------------- TOML
@@ -420,12 +424,16 @@ def load_session(path: str | Path) -> Session:
         min_ahrs_samples=T.number(q_t, "min_ahrs_samples", "quality", 1, 10**9, q.min_ahrs_samples, integer=True),
         min_fixed_epochs=T.number(q_t, "min_fixed_epochs", "quality", 1, 10**9, q.min_fixed_epochs, integer=True),
         max_rtk_sd_m=T.number(q_t, "max_rtk_sd_m", "quality", 0.0, math.inf, q.max_rtk_sd_m, lo_open=True),
+        max_target_spread_m=T.number(q_t, "max_target_spread_m", "quality", 0.0, math.inf, q.max_target_spread_m,
+                                     lo_open=True),
         min_detection_confidence=T.number(q_t, "min_detection_confidence", "quality", 0.0, 1.0,
                                           q.min_detection_confidence),
         outlier_sigma=T.number(q_t, "outlier_sigma", "quality", 0.0, math.inf, q.outlier_sigma, lo_open=True),
         max_nominal_deviation_deg=T.number(q_t, "max_nominal_deviation_deg", "quality", 0.0, 180.0,
                                            q.max_nominal_deviation_deg, lo_open=True),
-        min_points=T.number(q_t, "min_points", "quality", 2, 10**9, q.min_points, integer=True))
+        min_points=T.number(q_t, "min_points", "quality", 2, 10**9, q.min_points, integer=True),
+        min_point_spread_deg=T.number(q_t, "min_point_spread_deg", "quality", 0.0, 90.0, q.min_point_spread_deg),
+        min_spread_ratio=T.number(q_t, "min_spread_ratio", "quality", 0.0, 1.0, q.min_spread_ratio))
 
     # ahrs.csv
     read(ahrs_file)
@@ -555,4 +563,5 @@ def load_session(path: str | Path) -> Session:
     return Session(root=root, name=name, time_scale=time_scale, heading_reference=heading_reference,
                    declination=declination, cameras=tuple(cameras), errors=errors, quality=quality,
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
-                   intrinsics=intrinsics, pixels=pixels, files=files, acquisitions_file=acq_file)
+                   intrinsics=intrinsics, pixels=pixels, files=files, acquisitions_file=acq_file,
+                   ahrs_file=ahrs_file)

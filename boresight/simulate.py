@@ -146,12 +146,33 @@ class SimConfig:
     saturate_fraction: float = 0.0
     polarity: int = +1
     nominal_round_deg: float = 1.0    # nominal_ypr_deg = truth rounded to this step
+    # injected faults (see FAULTS): {category: acquisition ids}; None = a clean session
+    faults: dict | None = None
+    fault_ahrs_sigma_deg: tuple[float, float, float] = (0.6, 0.12, 0.12)  # "ahrs_disturbed" in-window noise
+    fault_rtk_offset_m: float = 0.20      # "rtk_float": horizontal offset of the float epochs
+    fault_rtk_sigma_m: float = 0.15       # "rtk_float": sd columns of the float epochs
+    fault_target_offset_px: float = 40.0  # "wrong_target": the blob is this far from the true pixel
+
+
+#: Fault categories ``simulate_session(faults={category: [acquisition ids]})`` can inject, and what each
+#: does to the acquisition's window / images (the clean data are drawn first, so the rest of the session
+#: is identical to the clean session of the same seed):
+FAULTS = {
+    "ahrs_disturbed": "extra white AHRS noise (fault_ahrs_sigma_deg) in the window, as from a person "
+                      "walking in the aircraft",
+    "rtk_float": "every target epoch in the window is a float solution (Q=2) offset by fault_rtk_offset_m "
+                 "horizontally, sd columns fault_rtk_sigma_m",
+    "wrong_target": "the target is hidden and an identical blob is rendered fault_target_offset_px from its "
+                    "true pixel (towards the image centre) in every image of the acquisition",
+}
 
 
 PRESETS: dict[str, dict] = {
     "paper": {},
     "hard": dict(contrast=0.2, blur_sigma_px=2.0, noise_sigma=0.03, backgrounds=("gradient", "clutter"),
                  n_distractors=3, saturate_fraction=0.25, pixel_sigma_px=0.3),
+    # the paper's session with the kinds of bad data a real session brings (needs >= 9 acquisitions)
+    "faults": dict(faults={"ahrs_disturbed": ("T03", "T07"), "rtk_float": ("T05",), "wrong_target": ("T09",)}),
 }
 
 
@@ -180,7 +201,21 @@ def make_config(preset: str = "paper", **overrides) -> SimConfig:
         cams = tuple(dataclasses.replace(c, grid=tuple(g.get(c.id, c.grid))) for c in cams)
     if cfg.time_scale not in ("GPST", "UTC"):
         raise InputError("must be GPST or UTC", field="time_scale")
-    return dataclasses.replace(cfg, cameras=cams)
+    faults = None
+    if cfg.faults:
+        if not isinstance(cfg.faults, dict):
+            raise InputError("must be a dict {category: [acquisition ids]}", field="faults")
+        faults, seen = {}, {}
+        for category, ids in cfg.faults.items():
+            if category not in FAULTS:
+                raise InputError(f"unknown fault category {category!r} (known: {', '.join(FAULTS)})", field="faults")
+            ids = (ids,) if isinstance(ids, str) else tuple(ids)
+            for a in ids:
+                if a in seen:
+                    raise InputError(f"acquisition {a!r} has two faults ({seen[a]}, {category})", field="faults")
+                seen[a] = category
+            faults[category] = ids
+    return dataclasses.replace(cfg, cameras=cams, faults=faults)
 
 
 # ----------------------------------------------------------------------------------------- geometry
@@ -329,13 +364,25 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
     cfg = make_config(preset, **overrides)
     out = Path(out)
     _prepare(out, overwrite)
-    rng_geom, rng_ahrs, rng_decl, rng_rtk, rng_survey, rng_img = (
-        np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(6))
+    # the first six streams are those of a clean session; faults draw from their own seventh stream
+    rng_geom, rng_ahrs, rng_decl, rng_rtk, rng_survey, rng_img, rng_fault = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(7))
 
     geo = design_geometry(cfg, rng_geom)
     cams, ncam = cfg.cameras, len(cfg.cameras)
     n_acq = len(geo["target_ecef_m"])
     tl = _timeline(cfg, ncam, n_acq)
+    acq_ids = [f"T{i + 1:02d}" for i in range(n_acq)]
+    fault_of = {}  # acquisition index -> fault category
+    for category, ids in (cfg.faults or {}).items():
+        for a in ids:
+            if a not in acq_ids:
+                raise InputError(f"fault {category!r}: no acquisition {a!r} in this session ({acq_ids[0]} .. "
+                                 f"{acq_ids[-1]})" if acq_ids else "the session has no acquisition", field="faults")
+            fault_of[acq_ids.index(a)] = category
+
+    def in_window(t, i):
+        return (t >= tl["win_start"][i]) & (t <= tl["win_end"][i])
     lat0, lon0 = np.radians(cfg.lat_deg), np.radians(cfg.lon_deg)
     scale = cfg.time_scale
 
@@ -348,6 +395,10 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
     bias_deg = np.asarray(cfg.ahrs_bias_sigma_deg, float) * rng_ahrs.standard_normal(3)
     n_ahrs = len(tl["ahrs_t"])
     noise_deg = np.asarray(cfg.ahrs_noise_sigma_deg, float) * rng_ahrs.standard_normal((n_ahrs, 3))
+    for i, category in sorted(fault_of.items()):
+        if category == "ahrs_disturbed":
+            w = in_window(tl["ahrs_t"], i)
+            noise_deg[w] += np.asarray(cfg.fault_ahrs_sigma_deg, float) * rng_fault.standard_normal((int(w.sum()), 3))
     ypr_written = np.array([cfg.heading_deg - decl_true, cfg.pitch_deg, cfg.roll_deg]) + bias_deg + noise_deg
     heading_mag = np.round(np.mod(ypr_written[:, 0], 360.0), 4) % 360.0
     with open(out / "ahrs.csv", "w", newline="") as f:
@@ -377,6 +428,16 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
     white[:nf] += cfg.float_sigma_m * rng_rtk.standard_normal((nf, 3))
     cov[:nf] = np.eye(3) * cfg.float_sigma_m ** 2 + C_ecef
     ns = np.clip(np.round(13 + np.cumsum(rng_rtk.normal(0, 0.05, n_rtk))), 8, 18).astype(int)
+    rtk_fault_offset = {}
+    for i, category in sorted(fault_of.items()):
+        if category == "rtk_float":
+            w = in_window(t_rtk, i)
+            az = rng_fault.uniform(0, 2 * np.pi)
+            off = _enu_to_ecef_vec(cfg.fault_rtk_offset_m * np.array([np.sin(az), np.cos(az), 0.0]), lat0, lon0)
+            rtk_fault_offset[acq_ids[i]] = off.tolist()
+            white[w] += off + 0.3 * cfg.fault_rtk_sigma_m * rng_fault.standard_normal((int(w.sum()), 3))
+            Q[w] = 2
+            cov[w] = np.eye(3) * cfg.fault_rtk_sigma_m ** 2
     rtklib.write_pos(out / "gnss" / "target.pos", t_rtk, truth_pos + err + white, Q, ns, cov,
                      time_scale=scale, age_s=1.0, ratio=np.where(Q == 1, 30.0, 1.5), program="boresight simulate")
 
@@ -397,7 +458,6 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
         write_intrinsics(out / "intrinsics" / f"{cam.id}.yaml", intr)
 
     # --- images: parameters drawn in a fixed order, rendered and written in threads (seeded per image)
-    acq_ids = [f"T{i + 1:02d}" for i in range(n_acq)]
     jobs, image_truth = [], [dict() for _ in range(n_acq)]
     for i in range(n_acq):
         for k, cam in enumerate(cams):
@@ -410,10 +470,17 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
                       saturate=bool(rng_img.uniform() < cfg.saturate_fraction),
                       distractors=_distractors(cfg, cam, uv, r, rng_img), rng=int(rng_img.integers(2**63)))
             path = f"images/{cam.id}/{acq_ids[i]}.png"
-            jobs.append((out / path, cam.width, cam.height, uv, r, kw))
+            uv_drawn = uv
+            if fault_of.get(i) == "wrong_target":  # hide the target, draw the same blob beside it
+                towards = np.array([(cam.width - 1) / 2, (cam.height - 1) / 2]) - uv
+                n_ = np.linalg.norm(towards)
+                uv_drawn = uv + cfg.fault_target_offset_px * (towards / n_ if n_ > 1 else np.array([1.0, 0.0]))
+            jobs.append((out / path, cam.width, cam.height, uv_drawn, r, kw))
             image_truth[i][cam.id] = dict(image=path, u_px=float(uv[0]), v_px=float(uv[1]), radius_px=float(r),
                                           background=kw["background"], saturated=kw["saturate"],
                                           distractors=[list(map(float, d)) for d in kw["distractors"]])
+            if uv_drawn is not uv:
+                image_truth[i][cam.id].update(blob_u_px=float(uv_drawn[0]), blob_v_px=float(uv_drawn[1]))
     for cam in cams:
         (out / "images" / cam.id).mkdir(parents=True)
 
@@ -466,6 +533,7 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
         "cameras": {},
         "acquisitions": [],
         "noise_model": _noise_model(cfg),
+        "faults": {category: list(ids) for category, ids in (cfg.faults or {}).items()},
     }
     for k, (cam, intr) in enumerate(zip(cams, intrs)):
         M = cam.M_cam_body()
@@ -489,7 +557,10 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
             "target_ecef_m": geo["target_ecef_m"][i].tolist(),
             "target_window_error_ecef_m": win_err[i].tolist(),
             "images": image_truth[i],
+            "fault": fault_of.get(i),
         })
+        if acq_ids[i] in rtk_fault_offset:
+            truth["acquisitions"][-1]["rtk_float_offset_ecef_m"] = rtk_fault_offset[acq_ids[i]]
     truth = json.loads(json.dumps(truth, default=float))  # plain JSON types
     (out / "truth.json").write_text(json.dumps(truth, indent=1) + "\n")
     return truth
