@@ -18,6 +18,7 @@ install: $(STAMP)
 demo: $(STAMP)
 	test -f sessions/demo/session.toml || $(VENV)/bin/boresight simulate sessions/demo --preset paper --seed 1
 	$(VENV)/bin/boresight solve sessions/demo --json reports/demo/result.json
+	$(VENV)/bin/boresight report sessions/demo --out reports/demo
 
 test: $(STAMP)
 	$(PY) -m pytest

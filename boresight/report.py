@@ -26,6 +26,7 @@ import platform
 import shutil
 import tempfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -81,7 +82,9 @@ def _table(table_id: str, header: list[str], rows: list[list[tuple[str, str]]], 
 STYLE = """<style>
 table.boresight {border-collapse: collapse; margin: 0.5em 0 1em 0; font-size: 13px;}
 table.boresight th, table.boresight td {border: 1px solid #ccc; padding: 3px 8px; text-align: right;}
+table.boresight th {background: #f3f3f3;}
 table.boresight td.text, table.boresight td.camera, table.boresight td.reason {text-align: left;}
+details {margin: 0.5em 0 1em 0;} summary {cursor: pointer; font-weight: bold;}
 table.boresight caption {caption-side: top; text-align: left; font-weight: bold; padding: 4px 0;}
 td.ok {color: #1a7f37;} td.failed {color: #c62828;}
 </style>"""
@@ -117,11 +120,13 @@ def provenance_html(sol, session_path=None) -> str:
                          f"scipy {scipy.__version__}, pandas {pd.__version__}, matplotlib {matplotlib.__version__})"),
             ("heading reference", getattr(s, "heading_reference", "")),
             ("declination applied", f"{sol.declination_deg:.3f} deg +- {sol.declination_sigma_deg:.3f} deg (1-sigma)"),
-            ("declination source", sol.declination_source), ("time scale", getattr(s, "time_scale", ""))]
+            ("declination source", sol.declination_source), ("time scale", getattr(s, "time_scale", "")),
+            ("report made", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))]
     rows = [[("text key", _e(k)), ("text value", _e(v))] for k, v in info]
     files = [[("text file", _e(f)), ("text sha256", f"<code>{_e(h)}</code>")] for f, h in sorted(s.files.items())]
     return (_table("provenance", ["item", "value"], rows, "Provenance")
-            + _table("files", ["input file", "SHA-256"], files, f"Input files ({len(files)})"))
+            + f"<details><summary>Input files ({len(files)}) and their SHA-256</summary>"
+            + _table("files", ["input file", "SHA-256"], files) + "</details>")
 
 
 def rejections(sol) -> pd.DataFrame:
@@ -231,7 +236,8 @@ def run_report(session, out=None, *, mc_trials: int = 2000, lever_arm_m: float =
         try:
             papermill.execute_notebook(str(notebook_path()), str(staging / NOTEBOOK_NAME), parameters=params,
                                        kernel_name="python3", progress_bar=False, log_output=False,
-                                       cwd=str(staging), execution_timeout=timeout_s)
+                                       cwd=str(staging), execution_timeout=timeout_s,
+                                       extra_arguments=["--Application.log_level=ERROR"])
         except PapermillExecutionError as err:
             raise _execution_error(err) from None
         nb = nbformat.read(staging / NOTEBOOK_NAME, as_version=4)
