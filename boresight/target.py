@@ -10,9 +10,10 @@ Method (``detect_target``):
    ``r = sqrt(2) sigma`` (a pyramid keeps large scales cheap), non-maximum suppressed across scales.
    For a disc of contrast ``A`` the response peaks at ``-0.736 A`` at ``sigma = r / sqrt(2)``.
 3. Each of the strongest candidates is refined by a least-squares fit, in a window around it, of a
-   blurred disc ``b0 + bu du + bv dv + A * erfc((rho - r) / (sqrt(2) s)) / 2`` (``rho`` distance to the
-   centre; the plane models a non-uniform background). The centre, radius ``r``, edge blur ``s`` are the
-   non-linear parameters; ``A, b0, bu, bv`` are solved linearly inside (variable projection).
+   blurred disc ``A * erfc((rho - r) / (sqrt(2) s)) / 2`` (``rho`` distance to the centre) on a quadratic
+   background polynomial in (du, dv) (a non-uniform background). The centre, radius ``r``, edge blur ``s``
+   are the non-linear parameters; ``A`` and the 6 background coefficients are solved linearly inside
+   (variable projection).
    The model is radially symmetric, so its mismatch (a small disc's blurred profile is not exactly an erfc)
    does not bias the centre.
 4. A fitted candidate is plausible if it converged inside its window, with the requested polarity, a
@@ -148,12 +149,12 @@ def _fit_disc(g, u0, v0, r0, blur0=1.0):
     win = g[r0_:r1, c0:c1][inside_window].astype(float)
     uu = uu[inside_window].astype(float)
     vv = vv[inside_window].astype(float)
-    du, dv = uu - u0, vv - v0
+    du, dv = (uu - u0) / h, (vv - v0) / h  # quadratic background, scaled for conditioning
 
     def design(p):
         rho = np.hypot(uu - p[0], vv - p[1])
         disc = 0.5 * erfc((rho - p[2]) / (np.sqrt(2) * np.exp(p[3])))
-        return np.column_stack([disc, np.ones_like(du), du, dv])
+        return np.column_stack([disc, np.ones_like(du), du, dv, du * du, du * dv, dv * dv])
 
     def solve_linear(X):
         try:
