@@ -63,10 +63,24 @@ def _matrix(fs, key, shape, path):
 
 
 def read_intrinsics(path: str | Path) -> Intrinsics:
-    """Read an OpenCV FileStorage YAML intrinsics file, validating every field."""
+    """Read an OpenCV FileStorage YAML intrinsics file, validating every field. Any bytes give either the
+    intrinsics or an ``InputError`` (OpenCV's parser errors, ``cv2.error`` or ``SystemError``, included)."""
     path = Path(path)
     if not path.is_file():
         raise InputError("intrinsics file not found", file=path)
+    try:
+        return _read_intrinsics(path)
+    except InputError:
+        raise
+    except (cv2.error, SystemError, ValueError, TypeError, OverflowError) as e:
+        lines = str(e).strip().splitlines() or [type(e).__name__]
+        detail = lines[-1].strip()
+        if isinstance(e, SystemError) or not detail:
+            detail = "OpenCV's parser failed"
+        raise InputError(f"not a readable OpenCV FileStorage YAML file ({detail})", file=path) from None
+
+
+def _read_intrinsics(path: Path) -> Intrinsics:
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_YAML)
     except cv2.error as e:

@@ -29,7 +29,8 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from .attitude import circular_mean, circular_std, euler321_from_matrix, quaternion_wxyz_from_matrix, wrap_pi
+from .attitude import (circular_mean, circular_std, euler321_from_matrix, quaternion_wxyz_from_matrix, wrap_deg,
+                       wrap_pi)
 from .camera import cam_to_pixel, pixel_to_cam
 from .declination import decimal_year, wmm_declination_deg
 from .errors import InputError, SolveError
@@ -156,7 +157,8 @@ def acquisition_table(session: Session, declination_deg: float) -> pd.DataFrame:
         row["n_epochs"] = n_epochs
         row["n_fixed"] = len(fixed)
         if len(fixed) == 0:
-            reasons.insert(0, f"no fixed RTK epoch in window ({n_epochs} epochs, none with Q=1)")
+            reasons.insert(0, f"no fixed RTK epoch in window ({n_epochs} epochs of {Path(session.target.path).name}, "
+                              "none with Q=1)")
             row.update(target_x_m=np.nan, target_y_m=np.nan, target_z_m=np.nan,
                        target_cov_ecef_m2=np.full((3, 3), np.nan), target_sd_max_m=np.nan,
                        target_spread_m=np.nan)
@@ -205,15 +207,44 @@ def session_declination(session: Session) -> tuple[float, float, str]:
     if session.heading_reference == "true":
         return 0.0, 0.0, "none (AHRS heading is true)"
     if session.declination == "wmm":
-        cam = next(iter(session.camera_positions.values())).epochs
-        lat, lon, h = ecef_to_geodetic(cam[["x_m", "y_m", "z_m"]].to_numpy().mean(axis=0))
-        t = session.acquisitions["start"].min()
+        lat, lon, h, t = _site_and_date(session)
         decl, sigma = wmm_declination_deg(np.degrees(lat), np.degrees(lon), float(h), decimal_year(t))
         if errors.declination_sigma_deg is not None:
             sigma = errors.declination_sigma_deg
         return decl, sigma, f"WMM2025 at {np.degrees(lat):.5f}, {np.degrees(lon):.5f} on {str(t)[:10]}"
     sigma = errors.declination_sigma_deg if errors.declination_sigma_deg is not None else 0.0
-    return float(session.declination), float(sigma), "session.toml"
+    decl = float(session.declination)
+    # a stated declination far from the World Magnetic Model is a sign error (east is positive), a value
+    # for another place or epoch, or degrees/radians: refuse it rather than rotate every camera by it
+    lat, lon, h, t = _site_and_date(session)
+    try:
+        wmm, wmm_sigma = wmm_declination_deg(np.degrees(lat), np.degrees(lon), float(h), decimal_year(t))
+    except InputError:  # outside WMM2025's validity: nothing to compare with
+        wmm = None
+    limit = session.quality.max_declination_deviation_deg
+    if wmm is not None and abs(wrap_deg(decl - wmm)) > limit:
+        raise InputError(
+            f"{decl:g} deg differs from the World Magnetic Model (WMM2025: {wmm:.2f} +- {wmm_sigma:.2f} deg at "
+            f"{np.degrees(lat):.4f}, {np.degrees(lon):.4f} on {str(t)[:10]}) by {abs(wrap_deg(decl - wmm)):.1f} deg "
+            f"> [quality] max_declination_deviation_deg {limit:g}: wrong sign (east is positive), place, epoch "
+            "or unit?", file=session.root / "session.toml", line=_toml_line(session, "declination_deg"),
+            field="ahrs.declination_deg")
+    return decl, float(sigma), "session.toml"
+
+
+def _toml_line(session, key):
+    import re
+    try:
+        lines = (session.root / "session.toml").read_text().splitlines()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return next((i + 1 for i, t in enumerate(lines) if re.match(rf"\s*{key}\s*=", t)), None)
+
+
+def _site_and_date(session):
+    cam = next(iter(session.camera_positions.values())).epochs
+    lat, lon, h = ecef_to_geodetic(cam[["x_m", "y_m", "z_m"]].to_numpy().mean(axis=0))
+    return float(lat), float(lon), float(h), session.acquisitions["start"].min()
 
 
 # ----------------------------------------------------------------------------------------------
@@ -378,13 +409,15 @@ def _check_geometry(session, sol, b_used):
         raise SolveError(
             f"camera {sol.id}: degenerate geometry: the {n} used points are bunched in the image (rms spread "
             f"{along:.3f} deg < [quality] min_point_spread_deg {q.min_point_spread_deg:g} deg): the rotation "
-            "about the line of sight is not determined; spread the target positions over the field of view")
+            "about the line of sight is not determined; spread the target positions of acquisitions.csv over the "
+            "field of view")
     ratio = across / along if along > 0 else 0.0
     if ratio < q.min_spread_ratio:
         raise SolveError(
             f"camera {sol.id}: degenerate geometry: the {n} used points are nearly collinear in the image (rms "
             f"spread across their best-fit line {across:.3f} deg = {100 * ratio:.1f} % of the {along:.2f} deg "
-            f"along it < [quality] min_spread_ratio {q.min_spread_ratio:g}); place targets off that line")
+            f"along it < [quality] min_spread_ratio {q.min_spread_ratio:g}); add target positions of acquisitions.csv "
+            "off that line")
 
 
 def _heading_radians_hint(session) -> str | None:
@@ -428,9 +461,9 @@ def _check_plausible(session, sol):
             f"camera {sol.id}: estimated mounting (yaw {sol.ypr_deg[0]:.2f}, pitch {sol.ypr_deg[1]:.2f}, "
             f"roll {sol.ypr_deg[2]:.2f} deg) is {deviation:.1f} deg from session.toml nominal_ypr_deg "
             f"{list(cam.nominal_ypr_deg)} (limit [quality] max_nominal_deviation_deg {limit:g} deg): "
-            + (radians + " " if radians else "")
-            + "the signature of a unit, declination or frame mistake (heading in radians? magnetic vs true or "
-            "declination sign? camera axes?) or a wrong nominal_ypr_deg")
+            + (radians if radians else
+               "the signature of a unit, declination or frame mistake (heading in radians? magnetic vs true or "
+               "declination sign? camera axes?) or a wrong nominal_ypr_deg"))
 
 
 def _M(ypr_deg):
@@ -447,10 +480,15 @@ def _rejection_summary(points, limit: int = 4) -> str:
     bad = points[~points["used"].astype(bool)]
     if bad.empty:
         return "no point was rejected"
-    groups: dict[str, list[str]] = {}
+    import re
+    groups: dict[str, list] = {}  # reasons that differ only in their numbers form one group
     for r in bad.itertuples():
-        groups.setdefault(_text(r.reason) or "no pixel", []).append(str(r.acquisition))
-    parts = [f"{', '.join(ids)}: {reason}" for reason, ids in list(groups.items())[:limit]]
+        reason = _text(r.reason) or "no pixel"
+        groups.setdefault(re.sub(r"\d+(\.\d+)?", "#", reason), []).append((str(r.acquisition), reason))
+    parts = []
+    for members in list(groups.values())[:limit]:
+        ids = ", ".join(a for a, _ in members)
+        parts.append(f"{ids}: {members[0][1]}" if len(members) == 1 else f"{ids}: e.g. {members[0][0]}: {members[0][1]}")
     if len(groups) > limit:
         parts.append(f"and {sum(len(v) for v in list(groups.values())[limit:])} more")
     return f"rejected {len(bad)}: " + "; ".join(parts)

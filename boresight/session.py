@@ -67,6 +67,7 @@ class QualitySpec:
     min_detection_confidence: float = 0.5
     outlier_sigma: float = 4.0
     max_nominal_deviation_deg: float = 10.0
+    max_declination_deviation_deg: float = 5.0
     min_points: int = 3
     min_point_spread_deg: float = 0.5
     min_spread_ratio: float = 0.05
@@ -431,6 +432,8 @@ def load_session(path: str | Path) -> Session:
         outlier_sigma=T.number(q_t, "outlier_sigma", "quality", 0.0, math.inf, q.outlier_sigma, lo_open=True),
         max_nominal_deviation_deg=T.number(q_t, "max_nominal_deviation_deg", "quality", 0.0, 180.0,
                                            q.max_nominal_deviation_deg, lo_open=True),
+        max_declination_deviation_deg=T.number(q_t, "max_declination_deviation_deg", "quality", 0.0, 360.0,
+                                               q.max_declination_deviation_deg, lo_open=True),
         min_points=T.number(q_t, "min_points", "quality", 2, 10**9, q.min_points, integer=True),
         min_point_spread_deg=T.number(q_t, "min_point_spread_deg", "quality", 0.0, 90.0, q.min_point_spread_deg),
         min_spread_ratio=T.number(q_t, "min_spread_ratio", "quality", 0.0, 1.0, q.min_spread_ratio))
