@@ -89,7 +89,7 @@ def plot_angular_positions(cam) -> Figure:
            title=f"{cam.id}: target angular positions ({cam.n_used} points used)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    fig.legend(loc="outside lower center", ncol=3, fontsize=8)
     return fig
 
 
@@ -272,7 +272,9 @@ def plot_distortions(sol) -> Figure:
     fig, axes = _grid(len(ids), 3, 4.6, 3.9)
     for ax, cid in zip(axes, ids):
         plot_distortion(sol.session.intrinsics[cid], ax=ax)
-        ax.set_title(f"{cid}: {ax.get_title()}" if ax.get_title() else cid, fontsize=9)
+        ax.set_title(f"{cid}: {ax.get_title().splitlines()[-1]}" if ax.get_title() else cid, fontsize=8)
+    fig.suptitle("Lens distortion: arrows from the ideal pinhole to the observed pixel (not to scale), "
+                 "contours of the shift (px)", fontsize=10)
     return fig
 
 
@@ -359,11 +361,16 @@ def plot_batch_angles(rows: list[dict]) -> Figure:
                 y.append(np.nan if c is None else c[f"{angle}_deg"])
                 e.append(np.nan if c is None else c.get("sigma_deg", {}).get(angle, np.nan))
             ax.errorbar(x, y, yerr=e, fmt="o", color=f"C{j}", capsize=3)
+            y, w = np.array(y, float), 1.0 / np.square(np.array(e, float))
+            ok = np.isfinite(y) & np.isfinite(w)
+            if ok.any():  # the sessions' weighted mean: a point far from it is a mounting that moved
+                ax.axhline(np.sum(w[ok] * y[ok]) / np.sum(w[ok]), color="0.5", ls="--", lw=0.8)
+            ax.margins(x=0.25)
             ax.grid(alpha=0.3)
             ax.set_xticks(x, names if i == 2 else [""] * len(x), rotation=45, ha="right", fontsize=8)
             if i == 0:
                 ax.set_title(cid)
             if j == 0:
                 ax.set_ylabel(f"{angle} (deg)")
-    fig.suptitle("Camera angles across sessions (1-sigma error bars)")
+    fig.suptitle("Camera angles across sessions (1-sigma error bars; dashed: weighted mean)")
     return fig

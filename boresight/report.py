@@ -119,7 +119,7 @@ def provenance_html(sol, session_path=None) -> str:
             ("software", f"boresight {__version__} (Python {platform.python_version()}, numpy {np.__version__}, "
                          f"scipy {scipy.__version__}, pandas {pd.__version__}, matplotlib {matplotlib.__version__})"),
             ("heading reference", getattr(s, "heading_reference", "")),
-            ("declination applied", f"{sol.declination_deg:.3f} deg +- {sol.declination_sigma_deg:.3f} deg (1-sigma)"),
+            ("declination applied", f"{sol.declination_deg:.3f} deg ± {sol.declination_sigma_deg:.3f} deg (1-sigma)"),
             ("declination source", sol.declination_source), ("time scale", getattr(s, "time_scale", "")),
             ("report made", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))]
     rows = [[("text key", _e(k)), ("text value", _e(v))] for k, v in info]
@@ -256,8 +256,6 @@ def run_report(session, out=None, *, mc_trials: int = 2000, lever_arm_m: float =
 def _report_job(session, out, kw):
     try:
         return {"ok": True, "result": run_report(session, out, **kw), "error": None}
-    except (InputError, SolveError, ReportError) as err:
-        return {"ok": False, "result": None, "error": f"{type(err).__name__}: {' '.join(str(err).split())}"}
     except Exception as err:  # noqa: BLE001 - a batch lists every failure and carries on
         return {"ok": False, "result": None, "error": f"{type(err).__name__}: {' '.join(str(err).split())}"}
 

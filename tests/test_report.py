@@ -189,6 +189,18 @@ def test_index_html_lists_failures(report):
     assert 'href="a/report.html"' in index_html(rows)
 
 
+def test_cli_exit_codes(tmp_path, capsys):
+    from boresight.cli import main
+
+    assert main(["report", str(tmp_path / "missing"), "--out", str(tmp_path / "r")]) == 2
+    assert "session folder not found" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["batch", str(tmp_path / "missing"), "--out", str(tmp_path / "b"), "--jobs", "1"])
+    assert exc.value.code == 1
+    assert "missing: InputError" in capsys.readouterr().err
+    assert "session folder not found" in (tmp_path / "b" / "index.html").read_text()
+
+
 def _chromium():
     return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 
