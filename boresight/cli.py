@@ -64,6 +64,8 @@ def _add_plan(sub):
     p.add_argument("--declination-sigma-deg", type=float, default=0.0)
     p.add_argument("--spread", type=float, default=0.8, help="fraction of the FOV covered by the grid")
     p.add_argument("--json", metavar="FILE", help="write the plan JSON here")
+    p.add_argument("--report", metavar="DIR",
+                   help="also write the planning report DIR/planning.html (+ the executed notebook)")
 
     def run(args):
         import json
@@ -97,6 +99,19 @@ def _add_plan(sub):
             with open(args.json, "w") as f:
                 json.dump(result, f, indent=2)
                 f.write("\n")
+        if args.report:
+            from .planning import run_planning_report
+            from .report import ReportError
+            params = dict(hfov_deg=args.fov_deg[0], vfov_deg=args.fov_deg[1], ifov_deg=args.ifov_deg,
+                          gps_sigma_mm=args.gps_sigma_mm, gps_ppm=args.gps_ppm, baseline_m=args.baseline_m,
+                          ahrs_sigma_deg=list(args.ahrs_sigma_deg), pixel_sigma_px=args.pixel_sigma_px,
+                          declination_sigma_deg=args.declination_sigma_deg, camera_sigma_mm=args.camera_sigma_mm,
+                          distances_m=numbers(args.distances, "--distances"),
+                          points=numbers(args.points, "--points", int), spread=args.spread)
+            try:
+                print(f"wrote {run_planning_report(args.report, params)}")
+            except ReportError as err:
+                raise _report_error(args, err) from None
     p.set_defaults(func=run)
 
 
