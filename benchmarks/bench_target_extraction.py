@@ -45,8 +45,10 @@ def accuracy(n, rng, width=640, height=480, radius=10.0, kind="mono8", contrast=
 
 
 def robustness(n, rng, psig=15.0):
-    """n images with clutter and 1-4 distractors; in a third of them a distractor lies within 2 sigma of the
-    prediction. Counts right / wrong (ok but > 2 px off) / ambiguous / not found."""
+    """n images (mono8/rgb8 640x480, ir16 320x240, random polarity, radius, blur, noise) with clutter and 1-4
+    distractors (amplitude 0.3-1.3 x the target's, radius 0.6-1.5 x); the prediction is off by N(0, psig)
+    and in a third of the images the first distractor is placed at N(prediction, 2 psig) (adversarial).
+    Counts right / wrong (ok but > 2 px off) / ambiguous / not found; keeps wrong cases as examples."""
     counts = dict(right=0, wrong=0, ambiguous=0, not_found=0)
     errs, examples = [], []
     for i in range(n):
@@ -66,14 +68,19 @@ def robustness(n, rng, psig=15.0):
                                   polarity=int(rng.choice([1, -1])), noise_sigma=rng.uniform(0.005, 0.02),
                                   blur_sigma_px=rng.uniform(0.7, 1.5), rng=rng)
         det = detect_target(img, predicted_uv=pred, predicted_sigma_px=psig, expected_radius_px=rad)
+        wrong = False
         if det.ok:
             e = np.hypot(det.u_px - c[0], det.v_px - c[1])
-            counts["wrong" if e > 2 else "right"] += 1
-            if e <= 2:
+            wrong = e > 2
+            counts["wrong" if wrong else "right"] += 1
+            if not wrong:
                 errs.append(e)
         else:
             counts["ambiguous" if det.ambiguous else "not_found"] += 1
-        if len(examples) < 4 and (i % 3 == 1 or not det.ok):
+        if wrong:
+            print(f"  WRONG image {i}: truth {c}, prediction {pred}, distractors {dis}, {det}")
+            examples.insert(0, (img, det, c))
+        elif len(examples) < 4 and (i % 3 == 1 or not det.ok):
             examples.append((img, det, c))
     return counts, float(np.sqrt(np.mean(np.square(errs)))), examples
 
@@ -108,7 +115,7 @@ def main():
     for name, values in sweeps.items():
         sweep_res[name] = [run(f"sweep 640x480 mono8 {name}={v}", **{keymap[name]: v}) for v in values]
     run("clutter 640x480 mono8 r=10", background="clutter")
-    run("clutter 640x480 dark-free auto r=10 ir16", background="clutter", kind="ir16")
+    run("clutter 640x480 ir16 r=10", background="clutter", kind="ir16")
 
     t = time.perf_counter()
     counts, rms_robust, examples = robustness(args.n_robust, rng)

@@ -18,12 +18,14 @@ Method (``detect_target``):
    does not bias the centre.
 4. A fitted candidate is plausible if it converged inside its window, with the requested polarity, a
    contrast ``|A| >= 6 sigma_n``, a radius within the expected range and a residual consistent with a disc.
-   Its score is ``SNR * shape * size * prior`` where ``SNR = |A| / sigma_n``, ``shape`` penalises a poor fit,
+   Its score is ``sqrt(SNR) * shape * size * prior`` where ``SNR = |A| / sigma_n``, ``shape`` penalises a poor fit,
    ``size`` the radius mismatch to ``expected_radius_px`` (log-normal, 30 %), and ``prior`` is the
-   Gaussian likelihood ``exp(-d^2 / 2)`` of the distance ``d`` (in ``predicted_sigma_px``) to the
-   predicted pixel; candidates farther than 5 sigma from the prediction are implausible.
-5. The best candidate is chosen unless the second-best scores at least half as much: then the result is
-   ``ambiguous`` and not ``ok`` (flag, never guess).
+   heavy-tailed ``1 / (1 + d^2 / 2)`` of the distance ``d`` (in ``predicted_sigma_px``) to the predicted
+   pixel; candidates farther than 5 sigma from the prediction are implausible.
+5. The best candidate is chosen unless a rival scores at least half as much, or a rival within 4 sigma of
+   the prediction looks at least half as target-like (``sqrt(SNR) * shape * size``) - the prediction alone
+   never decides between two look-alike blobs: then the result is ``ambiguous`` and not ``ok`` (flag,
+   never guess).
 
 ``Detection.confidence`` (0..1) = the winner's share of the summed scores of all plausible candidates
 (1 = no rival) times ``min(1, SNR / 20)`` (detection strength).
@@ -45,6 +47,7 @@ _LOG_PEAK = 2.0 / np.e  # |sigma^2 LoG| at the centre of a unit-contrast disc, s
 _MIN_SNR = 6.0          # minimum fitted contrast / noise of a plausible candidate
 _AMBIGUITY_RATIO = 0.5  # runner-up score / best score at or above which the result is ambiguous
 _GATE_SIGMA = 5.0       # candidates farther than this many predicted sigmas are implausible
+_RIVAL_SIGMA = 4.0      # a look-alike blob this close to the prediction makes the result ambiguous
 _MAX_REFINED = 8        # candidates refined by the fit (strongest first, plus the nearest the prediction)
 
 
@@ -246,13 +249,14 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
             size = float(np.exp(-0.5 * (np.log(fit["r"] / expected_radius_px) / 0.3) ** 2))
             if not r_lo <= fit["r"] <= r_hi:
                 continue
-        prior = 1.0
+        prior, d = 1.0, np.nan
         if pred is not None:
             d = np.hypot(fit["u"] - pred[0], fit["v"] - pred[1]) / psig
             if d > _GATE_SIGMA:
                 continue
             prior = 1.0 / (1.0 + 0.5 * d * d)  # heavy-tailed: the prediction itself may be off by 2-3 sigma
-        plausible.append(dict(fit, snr=snr, score=np.sqrt(snr) * shape * size * prior))
+        looks = np.sqrt(snr) * shape * size  # how much it looks like the target, regardless of where it is
+        plausible.append(dict(fit, snr=snr, d=d, looks=looks, score=looks * prior))
 
     if not plausible:
         return _not_found("no blob found" + (" near the predicted pixel" if pred is not None else ""),
@@ -267,12 +271,16 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
     total = sum(q["score"] for q in plausible)
     conf = best["score"] / total * min(1.0, best["snr"] / 20.0)
     n = len(plausible)
-    if n > 1 and plausible[1]["score"] >= _AMBIGUITY_RATIO * best["score"]:
-        second = plausible[1]
-        reason = (f"{sum(q['score'] >= _AMBIGUITY_RATIO * best['score'] for q in plausible)} candidates with "
-                  f"similar scores (best at ({best['u']:.1f}, {best['v']:.1f}), runner-up at "
-                  f"({second['u']:.1f}, {second['v']:.1f}) scores {second['score'] / best['score']:.2f} "
-                  "of it): ambiguous")
+    # rivals: a similar total score, or (the prediction alone must not decide) a blob that looks at least
+    # half as much like the target within _RIVAL_SIGMA of the predicted pixel
+    rivals = [q for q in plausible[1:] if q["score"] >= _AMBIGUITY_RATIO * best["score"]
+              or (q["d"] <= _RIVAL_SIGMA and q["looks"] >= _AMBIGUITY_RATIO * best["looks"])]
+    if rivals:
+        q = rivals[0]
+        where = f", {q['d']:.1f} sigma from the prediction" if pred is not None else ""
+        reason = (f"{1 + len(rivals)} candidates alike: best at ({best['u']:.1f}, {best['v']:.1f}), rival at "
+                  f"({q['u']:.1f}, {q['v']:.1f}){where} scoring {q['score'] / best['score']:.2f} of it and "
+                  f"looking {q['looks'] / best['looks']:.2f} as target-like: ambiguous")
         return Detection(best["u"], best["v"], float(conf), False, reason, True, n, best["r"], "extracted",
                          best["A"], best["snr"])
     return Detection(best["u"], best["v"], float(conf), True, None, False, n, best["r"], "extracted",
