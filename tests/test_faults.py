@@ -1,0 +1,141 @@
+"""Injected faults: a session with two disturbed AHRS windows, one float RTK window 20 cm off and one
+wrong target solves to the clean session's angles (same seed) within 1 sigma and rejects exactly the
+injected faults, each for the right reason. Target extraction runs on every image here."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from boresight.errors import InputError, SolveError
+from boresight.pipeline import result_dict, solve_session
+from boresight.simulate import FAULTS, make_config, simulate_session
+
+FAULTS_INJECTED = {"ahrs_disturbed": ["T03", "T07"], "rtk_float": ["T05"], "wrong_target": ["T09"]}
+KW = dict(preset="paper", seed=1, grid=(5, 3), camera_ids=("pan",))
+
+
+@pytest.fixture(scope="module")
+def sessions(tmp_path_factory):
+    root = tmp_path_factory.mktemp("faults")
+    out = {}
+    for name, faults in (("clean", None), ("faulty", FAULTS_INJECTED)):
+        truth = simulate_session(root / name, faults=faults, **KW)
+        out[name] = (root / name, truth, solve_session(root / name))
+    return out
+
+
+def category(reason: str) -> str:
+    """The fault category a rejection reason points to."""
+    if reason.startswith("AHRS "):
+        return "ahrs_disturbed"
+    if reason.startswith("no fixed RTK epoch") or reason.startswith("RTK sd"):
+        return "rtk_float"
+    if reason.startswith(("outlier:", "target not extracted", "detection confidence")):
+        return "wrong_target"
+    return "other: " + reason
+
+
+def rejected(d: dict) -> dict:
+    """{acquisition id: category} of every rejected acquisition and every rejected point."""
+    out = {a["id"]: category(a["reason"]) for a in d["acquisitions"] if not a["used"]}
+    for c in d["cameras"]:
+        for p in c["points"]:
+            if not p["used"]:
+                out.setdefault(p["acquisition"], category(p["reason"]))
+    return out
+
+
+def test_truth_records_the_injected_faults(sessions):
+    _, truth, _ = sessions["faulty"]
+    assert truth["faults"] == FAULTS_INJECTED
+    by_id = {a["id"]: a["fault"] for a in truth["acquisitions"]}
+    assert {k: v for k, v in by_id.items() if v} == {a: c for c, ids in FAULTS_INJECTED.items() for a in ids}
+    offset = np.array(next(a for a in truth["acquisitions"] if a["id"] == "T05")["rtk_float_offset_ecef_m"])
+    assert np.linalg.norm(offset) == pytest.approx(0.20)
+    im = next(a for a in truth["acquisitions"] if a["id"] == "T09")["images"]["pan"]
+    assert np.hypot(im["blob_u_px"] - im["u_px"], im["blob_v_px"] - im["v_px"]) == pytest.approx(40.0)
+    assert sessions["clean"][1]["faults"] == {}
+
+
+def test_the_clean_session_rejects_nothing(sessions):
+    d = result_dict(sessions["clean"][2])
+    assert rejected(d) == {}
+
+
+def test_exactly_the_injected_faults_are_rejected(sessions):
+    d = result_dict(sessions["faulty"][2])
+    expected = {a: c for c, ids in FAULTS_INJECTED.items() for a in ids}
+    assert rejected(d) == expected
+    reasons = {a["id"]: a["reason"] for a in d["acquisitions"]}
+    assert reasons["T05"].startswith("no fixed RTK epoch in window")
+    assert "AHRS heading std" in reasons["T03"] and "AHRS heading std" in reasons["T07"]
+    t09 = next(p for p in d["cameras"][0]["points"] if p["acquisition"] == "T09")
+    assert t09["used"] is False and t09["pixel_source"] == "extracted"
+    # the rejected acquisitions' points stay in the camera's points with their reason
+    for a in ("T03", "T05", "T07"):
+        p = next(p for p in d["cameras"][0]["points"] if p["acquisition"] == a)
+        assert p["used"] is False and p["reason"].startswith(reasons[a])
+    assert d["cameras"][0]["n_used"] == 11 and d["cameras"][0]["n_rejected"] == 4
+
+
+def test_faulty_session_gives_the_clean_angles_within_1_sigma(sessions):
+    clean, faulty = sessions["clean"][2].cameras["pan"], sessions["faulty"][2].cameras["pan"]
+    sigma = np.array([clean.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")])
+    diff = np.array(faulty.ypr_deg) - np.array(clean.ypr_deg)
+    assert np.all(np.abs(diff) < sigma), (diff, sigma)
+    # and both agree with the truth within 3 sigma
+    t = sessions["clean"][1]["cameras"]["pan"]
+    true = np.array([t["yaw_deg"], t["pitch_deg"], t["roll_deg"]])
+    assert np.all(np.abs(np.array(faulty.ypr_deg) - true) < 3 * sigma)
+
+
+def test_faults_change_only_their_own_windows_and_images(sessions):
+    c_dir, f_dir = sessions["clean"][0], sessions["faulty"][0]
+    for name in ("acquisitions.csv", "session.toml", "gnss/pan.pos", "intrinsics/pan.yaml"):
+        assert (c_dir / name).read_bytes() == (f_dir / name).read_bytes(), name
+    for png in sorted((c_dir / "images/pan").iterdir()):
+        same = png.read_bytes() == (f_dir / "images/pan" / png.name).read_bytes()
+        assert same == (png.stem != "T09"), png.name
+    windows = [(np.datetime64(a["start"]), np.datetime64(a["end"])) for a in sessions["clean"][1]["acquisitions"]
+               if a["id"] in ("T03", "T07")]
+    c_lines = (c_dir / "ahrs.csv").read_text().splitlines()
+    f_lines = (f_dir / "ahrs.csv").read_text().splitlines()
+    assert len(c_lines) == len(f_lines)
+    for a, b in zip(c_lines[1:], f_lines[1:]):
+        t = np.datetime64(a.split(",")[0])
+        assert (a != b) <= any(s <= t <= e for s, e in windows)
+
+
+def test_faults_preset_and_bad_fault_arguments(tmp_path):
+    assert make_config("faults").faults == {"ahrs_disturbed": ("T03", "T07"), "rtk_float": ("T05",),
+                                            "wrong_target": ("T09",)}
+    assert set(FAULTS) == {"ahrs_disturbed", "rtk_float", "wrong_target"}
+    with pytest.raises(InputError, match="unknown fault category 'gremlins'"):
+        make_config(faults={"gremlins": ["T01"]})
+    with pytest.raises(InputError, match="two faults"):
+        make_config(faults={"rtk_float": ["T01"], "wrong_target": ["T01"]})
+    with pytest.raises(InputError, match="no acquisition 'T99'"):
+        simulate_session(tmp_path / "s", preset="paper", seed=0, grid=(2, 2), camera_ids=("ir",),
+                         faults={"rtk_float": ["T99"]})
+
+
+def test_heading_in_radians_is_refused_with_a_hint_when_extracting(sessions, tmp_path):
+    # with automatic extraction the radians heading sends the predicted pixel ~117 deg off: either no
+    # point is extracted or the solution is implausible; either way the refusal says radians
+    folder = shutil.copytree(sessions["clean"][0], tmp_path / "s")
+    lines = (folder / "ahrs.csv").read_text().splitlines()
+    out = [lines[0]]
+    for ln in lines[1:]:
+        t, h, p, r = ln.split(",")
+        out.append(f"{t},{np.radians(float(h)):.6f},{p},{r}")
+    (folder / "ahrs.csv").write_text("\n".join(out) + "\n")
+    with pytest.raises(SolveError) as e:
+        solve_session(folder, uncertainty=False)
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert "nominal_ypr_deg" in msg and "heading_deg values all lie in" in msg and "radians" in msg
+    assert json.loads((folder / "truth.json").read_text())["faults"] == {}
