@@ -20,7 +20,11 @@ Model (all angles in rad, positions in m, frames as in docs/architecture.md):
 The model is nearly linear around ``M_hat``, so the posterior of ``phi`` is close to Gaussian; its
 covariance is that of the weighted least-squares estimate with the nuisances marginalised -- the same
 as :func:`uncertainty.analytic_covariance` when the per-point errors are about equal and isotropic
-(the q-method weights every point alike). Walkers start from the Gauss-Newton (Laplace) approximation.
+(the q-method weights every point alike). With unequal or anisotropic per-point errors (e.g. RTK sd
+larger in height, targets at different ranges) the posterior is that of the *weighted* estimate: its
+sigma can be smaller than the q-method's analytic sigma and its mean can sit a fraction of a sigma away
+from ``M_hat`` (simulated paper session: roll 0.11 vs 0.135 deg for the visible cameras).
+Walkers start from the Gauss-Newton (Laplace) approximation.
 The samples returned are the Euler 3-2-1 angle deviations (yaw, pitch, roll) of ``M_cam_body(phi)``
 from ``M_hat``'s angles, flattened step-major (sample k = step k // n_walkers, walker k % n_walkers).
 """
