@@ -237,29 +237,37 @@ def plot_rtk_uncertainty(sol) -> Figure:
 
 # ------------------------------------------------------------------------------------ images, optics
 
-def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 8) -> Figure:
+def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 10) -> Figure:
     """Crops around every extracted target of one camera with the found centre marked (green cross: ok,
-    red: not ok), titled with the acquisition, the confidence and whether the point was used.
-    ``size_px`` (default: about three target diameters, at least 48 px) is the side of each crop."""
+    red: not ok), labelled with the acquisition and the confidence (red label: point not used), drawn as
+    one mosaic. ``size_px`` (default: about two target diameters, at least 48 px) is each crop's side."""
     from .target import thumbnail
 
     dets = cam.detections
     if size_px is None:
         radii = [d.radius_px for d, _ in dets.values() if np.isfinite(d.radius_px)]
-        size_px = int(max(48, 2 * np.ceil(3 * np.median(radii)))) if radii else 64
+        size_px = int(max(48, 2 * np.ceil(2 * np.median(radii)))) if radii else 64
     used = dict(zip(cam.points["acquisition"], cam.points["used"].astype(bool)))
     n = len(dets)
-    fig, axes = _grid(max(n, 1), ncols, 1.5, 1.75)
-    for ax, (acq, (det, image)) in zip(axes, dets.items()):
-        ax.imshow(thumbnail(image, det, size_px)[:, :, ::-1], interpolation="nearest")
-        tag = "" if used.get(acq, False) else " x"
-        ax.set_title(f"{acq} {det.confidence:.2f}{tag}", fontsize=7, color="k" if used.get(acq) else "tab:red")
-    for ax in axes:
-        ax.set_xticks([])
-        ax.set_yticks([])
+    ncols = max(1, min(ncols, n))
+    nrows = max(1, int(np.ceil(n / ncols)))
+    gap, label = 2, 14  # px between crops, px for the label above each crop
+    cell_w, cell_h = size_px + gap, size_px + gap + label
+    mosaic = np.full((nrows * cell_h, ncols * cell_w, 3), 255, np.uint8)
+    fig = _figure(max(3.0, ncols * cell_w / 100), max(1.2, nrows * cell_h / 100 + 0.4))
+    ax = fig.subplots()
+    for k, (acq, (det, image)) in enumerate(dets.items()):
+        r, c = divmod(k, ncols)
+        y0, x0 = r * cell_h + label, c * cell_w
+        mosaic[y0:y0 + size_px, x0:x0 + size_px] = thumbnail(image, det, size_px)[:, :, ::-1]
+        ax.text(x0 + size_px / 2, y0 - 2, f"{acq} {det.confidence:.2f}", ha="center", va="bottom", fontsize=6.5,
+                color="k" if used.get(acq, False) else "tab:red")
+    ax.imshow(mosaic, interpolation="nearest")
+    ax.set_axis_off()
     if n == 0:
-        axes[0].text(0.5, 0.5, "no extracted target\n(pixels picked by hand)", ha="center", va="center")
-    fig.suptitle(f"{cam.id}: target crops {size_px} px (title: acquisition, confidence; x = not used)",
+        ax.text(0.5, 0.5, "no extracted target (pixels picked by hand)", ha="center", va="center",
+                transform=ax.transAxes)
+    ax.set_title(f"{cam.id}: target crops {size_px} px (label: acquisition, confidence; red = not used)",
                  fontsize=9)
     return fig
 
