@@ -203,7 +203,8 @@ def _execution_error(err) -> Exception:
         return InputError(evalue)
     if ename == "SolveError":
         return SolveError(evalue)
-    return ReportError(f"report notebook failed: {ename}: {evalue}")
+    cell = getattr(err, "exec_count", None)
+    return ReportError(f"report notebook failed{f' in cell {cell}' if cell else ''}: {ename}: {evalue}")
 
 
 def to_html(nb) -> str:

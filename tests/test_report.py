@@ -176,6 +176,18 @@ def test_failed_report_leaves_nothing(tmp_path, session):
     assert list((tmp_path / "reports").iterdir()) == []
 
 
+def test_cell_errors_become_one_line_library_errors():
+    from papermill.exceptions import PapermillExecutionError
+
+    from boresight.errors import SolveError
+    from boresight.report import ReportError, _execution_error
+
+    err = _execution_error(PapermillExecutionError(3, 5, "src", "SolveError", "camera ir: only 2 usable points", []))
+    assert isinstance(err, SolveError) and str(err) == "camera ir: only 2 usable points"
+    err = _execution_error(PapermillExecutionError(3, 5, "src", "KeyError", "'x'\n more", []))
+    assert isinstance(err, ReportError) and str(err) == "report notebook failed in cell 5: KeyError: 'x' more"
+
+
 def test_index_html_lists_failures(report):
     rows = [{"name": "a", "session": "a", "ok": True, "result": report["result"], "error": None},
             {"name": "b", "session": "b", "ok": True, "result": report["result"], "error": None},
