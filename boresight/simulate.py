@@ -30,6 +30,11 @@ files; the sigmas are in ``SimConfig`` and echoed in truth.json and session.toml
 * pixels: the target is rendered at its true pixel by :func:`boresight.render.render_target_image`;
   the renderer's noise (and blur, clutter, distractors) is the only pixel error. ``pixel_sigma_px`` is
   the 1-sigma declared for extraction in ``[errors]``.
+
+Faults (``faults={"ahrs_disturbed": [...], "rtk_float": [...], "wrong_target": [...]}`` by acquisition id,
+or ``preset="faults"``; see ``FAULTS``): drawn from a seventh random stream after the clean data, so a
+faulty session equals the clean session of the same seed except inside the faulty windows and images.
+truth.json records them (``faults`` and each acquisition's ``fault``).
 """
 
 from __future__ import annotations
@@ -351,8 +356,9 @@ def _enu_to_ecef_vec(v_enu, lat, lon):
 def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool = False, **overrides) -> dict:
     """Write a simulated session folder at ``out`` and return its truth (the content of truth.json).
 
-    ``preset``: "paper" (the paper's set-up) or "hard" (clutter, gradients, distractors, blur, low
-    contrast, some saturated targets). ``overrides``: any :class:`SimConfig` field (e.g.
+    ``preset``: "paper" (the paper's set-up), "hard" (clutter, gradients, distractors, blur, low
+    contrast, some saturated targets) or "faults" (paper + two disturbed AHRS windows, a float RTK window
+    and a wrong target). ``faults``: {category: acquisition ids} (see ``FAULTS``). ``overrides``: any :class:`SimConfig` field (e.g.
     ``distance_m``, ``heading_deg``, ``time_scale="UTC"``, ``ahrs_noise_sigma_deg``) plus ``grid`` and
     ``camera_ids`` (see :func:`make_config`). Raises ``InputError`` if ``out`` exists and is not empty
     and ``overwrite`` is false.
