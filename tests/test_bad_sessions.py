@@ -505,3 +505,20 @@ def test_write_result_is_atomic_when_interrupted(tmp_path, monkeypatch):
         pipeline.atomic_write_text(target, '{"new": true}\n')
     assert target.read_text() == '{"old": true}\n'
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]  # no temporary left behind
+
+
+def test_point_spread_along_and_across_the_best_fit_line():
+    from boresight.pipeline import point_spread_deg
+
+    def unit(az_el_deg):
+        az, el = np.radians(np.asarray(az_el_deg, float)).T
+        return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), -np.sin(el)], -1)
+    grid = unit([(a, e) for a in (-10, 0, 10) for e in (-8, 8)])
+    along, across = point_spread_deg(grid)
+    assert along == pytest.approx(np.degrees(np.arctan(np.tan(np.radians(10)) * np.sqrt(2 / 3))), rel=0.05)
+    assert across / along > 0.7
+    line = unit([(a, 0.3 * a + 2) for a in (-10, -3, 4, 10)])
+    along, across = point_spread_deg(line)
+    assert along > 5 and across < 0.05 * along
+    along, across = point_spread_deg(unit([(5, 5), (5.01, 5), (5, 5.01)]))
+    assert along < 0.01

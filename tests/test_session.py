@@ -155,9 +155,21 @@ TOML_CASES = [
     ("min_points = 2", "max_rtk_sd_m = -0.01", 27, "quality.max_rtk_sd_m", "outside"),
     ("min_points = 2", "ahrs_max_std_deg = [0.2, true, 0.1]", 27, "quality.ahrs_max_std_deg", "3 numbers"),
     ("pixel_sigma_px = 0.3", "target_sigma_m = -1", 24, "errors.target_sigma_m", "outside"),
+    ("min_points = 2", "max_target_spread_m = 0", 27, "quality.max_target_spread_m", r"outside \(0, inf\]"),
+    ("min_points = 2", "min_spread_ratio = 1.5", 27, "quality.min_spread_ratio", "outside"),
+    ("min_points = 2", "min_point_spread_deg = -1", 27, "quality.min_point_spread_deg", "outside"),
+    ("min_points = 2", "max_declination_deviation_deg = 0", 27, "quality.max_declination_deviation_deg", "outside"),
     ('name = "tiny"', 'name = "tiny', 1, None, "TOML syntax error"),
     ("[target]", "[target", 9, None, "TOML syntax error"),
 ]
+
+
+def test_new_quality_keys_load(sess):
+    edit(sess / "session.toml", "min_points = 2", "min_points = 2\nmax_target_spread_m = 0.1\nmin_spread_ratio = 0\n"
+         "min_point_spread_deg = 0.25\nmax_declination_deviation_deg = 180")
+    q = load_session(sess).quality
+    assert (q.max_target_spread_m, q.min_spread_ratio, q.min_point_spread_deg, q.max_declination_deviation_deg) == \
+        (0.1, 0.0, 0.25, 180.0)
 
 
 @pytest.mark.parametrize("old,new,line,field,match", TOML_CASES)
