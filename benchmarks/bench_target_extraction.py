@@ -32,9 +32,9 @@ def accuracy(n, rng, width=640, height=480, radius=10.0, kind="mono8", contrast=
         c = rng.uniform([radius + 20, radius + 20], [width - radius - 20, height - radius - 20])
         img = render_target_image(width, height, c, radius, kind=kind, contrast=contrast, blur_sigma_px=blur,
                                   noise_sigma=noise, background=background, rng=rng)
-        t = time.perf_counter()
+        t = time.process_time()  # CPU time: the machine may be shared
         det = detect_target(img, expected_radius_px=radius)
-        times.append(time.perf_counter() - t)
+        times.append(time.process_time() - t)
         if not det.ok:
             failed += 1
             continue
@@ -95,7 +95,7 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
 
     rows = []
-    print(f"{'condition':44s} {'rms px':>8s} {'max px':>8s} {'not ok':>6s} {'ms/img':>7s}")
+    print(f"{'condition':44s} {'rms px':>8s} {'max px':>8s} {'not ok':>6s} {'cpu ms':>7s}")
 
     def run(label, **kw):
         r = accuracy(args.n, rng, **kw)
@@ -117,11 +117,11 @@ def main():
     run("clutter 640x480 mono8 r=10", background="clutter")
     run("clutter 640x480 ir16 r=10", background="clutter", kind="ir16")
 
-    t = time.perf_counter()
+    t = time.process_time()
     counts, rms_robust, examples = robustness(args.n_robust, rng)
-    dt = time.perf_counter() - t
+    dt = time.process_time() - t
     print(f"\nrobustness over {args.n_robust} images with clutter + distractors (prediction sigma 15 px): {counts}"
-          f"; rms of right ones {rms_robust:.4f} px; {1e3 * dt / args.n_robust:.0f} ms/img")
+          f"; rms of right ones {rms_robust:.4f} px; {1e3 * dt / args.n_robust:.0f} cpu ms/img (render + detect)")
 
     fig, axes = plt.subplots(2, 4, figsize=(15, 7))
     for ax, (name, values) in zip(axes[0], sweeps.items()):

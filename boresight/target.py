@@ -159,29 +159,34 @@ def _fit_disc(g, u0, v0, r0, blur0=1.0):
         disc = 0.5 * erfc((rho - p[2]) / (np.sqrt(2) * np.exp(p[3])))
         return np.column_stack([disc, np.ones_like(du), du, dv, du * du, du * dv, dv * dv])
 
+    sw = np.ones_like(win)  # sqrt of the robust (Huber) weights, set after the first pass
+
     def solve_linear(X):
+        Xw, yw = X * sw[:, None], win * sw
         try:
-            return np.linalg.solve(X.T @ X, X.T @ win)
+            return np.linalg.solve(Xw.T @ Xw, Xw.T @ yw)
         except np.linalg.LinAlgError:
-            return np.linalg.lstsq(X, win, rcond=None)[0]
+            return np.linalg.lstsq(Xw, yw, rcond=None)[0]
 
     def resid(p):
         X = design(p)
-        return X @ solve_linear(X) - win
+        return (X @ solve_linear(X) - win) * sw
 
-    p0 = np.array([u0, v0, max(r0, 1.0), np.log(max(blur0, 0.5))])
+    p = np.array([u0, v0, max(r0, 1.0), np.log(max(blur0, 0.5))])
     lo = [c0 - 0.5, r0_ - 0.5, 0.5, np.log(0.2)]
     hi = [c1 - 0.5, r1 - 0.5, max(2.0 * h, 2.0), np.log(max(10.0, r0))]
-    p0 = np.clip(p0, np.add(lo, 1e-6), np.subtract(hi, 1e-6))
-    try:
-        sol = least_squares(resid, p0, bounds=(lo, hi), x_scale=[0.5, 0.5, 0.5, 0.3], xtol=1e-8, ftol=1e-10,
-                            max_nfev=30)
-    except (ValueError, np.linalg.LinAlgError):
-        return None
-    p = sol.x
-    X = design(p)
-    coef = solve_linear(X)
-    rms = float(np.sqrt(np.mean((X @ coef - win) ** 2)))
+    for _ in range(2):  # least squares, then Huber-reweighted: a neighbour or an edge in part of the window
+        p = np.clip(p, np.add(lo, 1e-6), np.subtract(hi, 1e-6))
+        try:
+            p = least_squares(resid, p, bounds=(lo, hi), x_scale=[0.5, 0.5, 0.5, 0.3], xtol=1e-8, ftol=1e-10,
+                              max_nfev=30).x
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+        X = design(p)
+        coef = solve_linear(X)
+        res = X @ coef - win
+        rms = 1.4826 * float(np.median(np.abs(res)))  # robust rms of the residual
+        sw = np.sqrt(np.minimum(1.0, 2.5 * max(rms, 0.5) / np.maximum(np.abs(res), 1e-12)))
     # a sane fit: centre inside the window, edge blur not at its bound, contrast not beyond the data's range
     span = float(np.percentile(win, 99.5) - np.percentile(win, 0.5))
     inside = ((c0 + 1 <= p[0] <= c1 - 2) and (r0_ + 1 <= p[1] <= r1 - 2) and p[2] < h
