@@ -9,7 +9,6 @@ import shutil
 import subprocess
 import tempfile
 from html.parser import HTMLParser
-from pathlib import Path
 
 import nbformat
 import numpy as np
