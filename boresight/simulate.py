@@ -169,6 +169,7 @@ FAULTS = {
                  "horizontally, sd columns fault_rtk_sigma_m",
     "wrong_target": "the target is hidden and an identical blob is rendered fault_target_offset_px from its "
                     "true pixel (towards the image centre) in every image of the acquisition",
+    "target_hidden": "the target is not in the images of the acquisition (hidden behind a wheel)",
 }
 
 
@@ -176,8 +177,9 @@ PRESETS: dict[str, dict] = {
     "paper": {},
     "hard": dict(contrast=0.2, blur_sigma_px=2.0, noise_sigma=0.03, backgrounds=("gradient", "clutter"),
                  n_distractors=3, saturate_fraction=0.25, pixel_sigma_px=0.3),
-    # the paper's session with the kinds of bad data a real session brings (needs >= 9 acquisitions)
-    "faults": dict(faults={"ahrs_disturbed": ("T03", "T07"), "rtk_float": ("T05",), "wrong_target": ("T09",)}),
+    # the paper's session with the kinds of bad data a real session brings (needs >= 12 acquisitions)
+    "faults": dict(faults={"ahrs_disturbed": ("T03", "T07"), "rtk_float": ("T05",), "wrong_target": ("T09",),
+                           "target_hidden": ("T12",)}),
 }
 
 
@@ -358,7 +360,7 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
 
     ``preset``: "paper" (the paper's set-up), "hard" (clutter, gradients, distractors, blur, low
     contrast, some saturated targets) or "faults" (paper + two disturbed AHRS windows, a float RTK window
-    and a wrong target). ``faults``: {category: acquisition ids} (see ``FAULTS``). ``overrides``: any :class:`SimConfig` field (e.g.
+    a wrong and a hidden target). ``faults``: {category: acquisition ids} (see ``FAULTS``). ``overrides``: any :class:`SimConfig` field (e.g.
     ``distance_m``, ``heading_deg``, ``time_scale="UTC"``, ``ahrs_noise_sigma_deg``) plus ``grid`` and
     ``camera_ids`` (see :func:`make_config`). Raises ``InputError`` if ``out`` exists and is not empty
     and ``overwrite`` is false.
@@ -481,12 +483,16 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
                 towards = np.array([(cam.width - 1) / 2, (cam.height - 1) / 2]) - uv
                 n_ = np.linalg.norm(towards)
                 uv_drawn = uv + cfg.fault_target_offset_px * (towards / n_ if n_ > 1 else np.array([1.0, 0.0]))
+            elif fault_of.get(i) == "target_hidden":  # rendered far outside the frame: not in the image
+                uv_drawn = np.array([-10.0 * cam.width, -10.0 * cam.height])
             jobs.append((out / path, cam.width, cam.height, uv_drawn, r, kw))
             image_truth[i][cam.id] = dict(image=path, u_px=float(uv[0]), v_px=float(uv[1]), radius_px=float(r),
                                           background=kw["background"], saturated=kw["saturate"],
                                           distractors=[list(map(float, d)) for d in kw["distractors"]])
-            if uv_drawn is not uv:
+            if fault_of.get(i) == "wrong_target":
                 image_truth[i][cam.id].update(blob_u_px=float(uv_drawn[0]), blob_v_px=float(uv_drawn[1]))
+            elif fault_of.get(i) == "target_hidden":
+                image_truth[i][cam.id]["hidden"] = True
     for cam in cams:
         (out / "images" / cam.id).mkdir(parents=True)
 

@@ -1,5 +1,5 @@
-"""Injected faults: a session with two disturbed AHRS windows, one float RTK window 20 cm off and one
-wrong target solves to the clean session's angles (same seed) within 1 sigma and rejects exactly the
+"""Injected faults: a session with two disturbed AHRS windows, one float RTK window 20 cm off, one
+wrong target (a blob 40 px from the hidden target) and one hidden target solves to the clean session's angles (same seed) within 1 sigma and rejects exactly the
 injected faults, each for the right reason. Target extraction runs on every image here."""
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ from boresight.errors import InputError, SolveError
 from boresight.pipeline import result_dict, solve_session
 from boresight.simulate import FAULTS, make_config, simulate_session
 
-FAULTS_INJECTED = {"ahrs_disturbed": ["T03", "T07"], "rtk_float": ["T05"], "wrong_target": ["T09"]}
+FAULTS_INJECTED = {"ahrs_disturbed": ["T03", "T07"], "rtk_float": ["T05"], "wrong_target": ["T09"],
+                   "target_hidden": ["T12"]}
 KW = dict(preset="paper", seed=1, grid=(5, 3), camera_ids=("pan",))
 
 
@@ -34,8 +35,10 @@ def category(reason: str) -> str:
         return "ahrs_disturbed"
     if reason.startswith("no fixed RTK epoch") or reason.startswith("RTK sd"):
         return "rtk_float"
-    if reason.startswith(("outlier:", "target not extracted", "detection confidence")):
+    if reason.startswith(("outlier:", "detection confidence")):
         return "wrong_target"
+    if reason.startswith("target not extracted"):
+        return "target_hidden"
     return "other: " + reason
 
 
@@ -79,7 +82,9 @@ def test_exactly_the_injected_faults_are_rejected(sessions):
     for a in ("T03", "T05", "T07"):
         p = next(p for p in d["cameras"][0]["points"] if p["acquisition"] == a)
         assert p["used"] is False and p["reason"].startswith(reasons[a])
-    assert d["cameras"][0]["n_used"] == 11 and d["cameras"][0]["n_rejected"] == 4
+    assert d["cameras"][0]["n_used"] == 10 and d["cameras"][0]["n_rejected"] == 5
+    t12 = next(p for p in d["cameras"][0]["points"] if p["acquisition"] == "T12")
+    assert t12["reason"].startswith("target not extracted")
 
 
 def test_faulty_session_gives_the_clean_angles_within_1_sigma(sessions):
@@ -99,7 +104,7 @@ def test_faults_change_only_their_own_windows_and_images(sessions):
         assert (c_dir / name).read_bytes() == (f_dir / name).read_bytes(), name
     for png in sorted((c_dir / "images/pan").iterdir()):
         same = png.read_bytes() == (f_dir / "images/pan" / png.name).read_bytes()
-        assert same == (png.stem != "T09"), png.name
+        assert same == (png.stem not in ("T09", "T12")), png.name
     windows = [(np.datetime64(a["start"]), np.datetime64(a["end"])) for a in sessions["clean"][1]["acquisitions"]
                if a["id"] in ("T03", "T07")]
     c_lines = (c_dir / "ahrs.csv").read_text().splitlines()
@@ -112,8 +117,8 @@ def test_faults_change_only_their_own_windows_and_images(sessions):
 
 def test_faults_preset_and_bad_fault_arguments(tmp_path):
     assert make_config("faults").faults == {"ahrs_disturbed": ("T03", "T07"), "rtk_float": ("T05",),
-                                            "wrong_target": ("T09",)}
-    assert set(FAULTS) == {"ahrs_disturbed", "rtk_float", "wrong_target"}
+                                            "wrong_target": ("T09",), "target_hidden": ("T12",)}
+    assert set(FAULTS) == {"ahrs_disturbed", "rtk_float", "wrong_target", "target_hidden"}
     with pytest.raises(InputError, match="unknown fault category 'gremlins'"):
         make_config(faults={"gremlins": ["T01"]})
     with pytest.raises(InputError, match="two faults"):
