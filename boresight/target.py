@@ -125,8 +125,15 @@ def _log_candidates(g, radii_px, sign, min_strength):
         strength = resp[vs, us] / _LOG_PEAK
         keep = np.argsort(strength)[::-1][:50]
         scale = 2.0**lvl
-        for i in keep:  # pyramid level pixel centre -> level-0 pixel (pyrDown keeps pixel centres at 2x+0.5)
-            out.append((us[i] * scale + (scale - 1) / 2, vs[i] * scale + (scale - 1) / 2, r, float(strength[i])))
+        for i in keep:  # parabolic sub-pixel peak; pyrDown's pixel i is centred on level-0 pixel 2 i
+            y, x = vs[i], us[i]
+            du = dv = 0.0
+            if 0 < x < resp.shape[1] - 1 and 0 < y < resp.shape[0] - 1:
+                a, b, c = resp[y, x - 1], resp[y, x], resp[y, x + 1]
+                du = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
+                a, c = resp[y - 1, x], resp[y + 1, x]
+                dv = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
+            out.append(((x + du) * scale, (y + dv) * scale, r, float(strength[i])))
     return out
 
 
