@@ -206,6 +206,10 @@ def main(argv=None) -> int:
     except (InputError, SolveError) as err:
         print(f"boresight {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a file that cannot be written (permissions, full disk): no traceback
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"boresight {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"boresight {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -74,3 +74,32 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
                        capture_output=True, text=True)
     assert p.returncode == 2
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+
+
+def test_result_file_is_world_readable_and_unwritable_path_is_a_clean_error(paper_session, tmp_path):
+    import os
+    import stat
+    folder, _ = paper_session
+    out = tmp_path / "r.json"
+    from boresight.cli import main
+    assert main(["solve", str(folder), "--json", str(out)]) == 0
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~_umask()
+    blocked = tmp_path / "ro"
+    blocked.mkdir()
+    os.chmod(blocked, 0o500)
+    if os.access(blocked, os.W_OK):  # root ignores permissions: use a path under a regular file instead
+        target = tmp_path / "file" / "r.json"
+        (tmp_path / "file").write_text("")
+    else:
+        target = blocked / "r.json"
+    p = subprocess.run([sys.executable, "-m", "boresight", "solve", str(folder), "--json", str(target)],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+
+
+def _umask():
+    import os
+    m = os.umask(0)
+    os.umask(m)
+    return m
