@@ -82,3 +82,48 @@ def test_normalised_errors_have_unit_mean_square_and_68_percent_coverage(cam_ind
     coverage = (np.abs(z) < 1).mean(axis=0)    # sd of the estimate: sqrt(0.68 * 0.32 / S) = 0.010
     np.testing.assert_allclose(mean_square, 1.0, atol=0.12)
     np.testing.assert_allclose(coverage, 0.6827, atol=0.05)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The same through files: 200 simulated sessions written, loaded and solved like any session.
+
+N_FILE_SESSIONS = 200
+
+
+def _normalised_error_of_one_session(seed: int) -> list[float]:
+    """Simulate (paper preset, camera pan) with its own seed, give the target pixels in pixels.csv as the
+    true pixel + N(0, declared pixel sigma) (the error model is under test here, not the extractor),
+    solve, and return (estimate - truth) / sigma_deg for yaw, pitch, roll."""
+    import tempfile
+    from pathlib import Path
+
+    from boresight.pipeline import solve_session
+    from boresight.simulate import simulate_session
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "s"
+        truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",))
+        rng = np.random.default_rng(10_000 + seed)
+        sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
+        rows = ["acquisition,camera,u_px,v_px"]
+        for acq in truth["acquisitions"]:
+            img = acq["images"].get("pan")
+            if img:
+                u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
+                rows.append(f"{acq['id']},pan,{u:.4f},{v:.4f}")
+        (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+        cam = solve_session(folder).cameras["pan"]
+    t = truth["cameras"]["pan"]
+    err = np.array(cam.ypr_deg) - np.array([t["yaw_deg"], t["pitch_deg"], t["roll_deg"]])
+    return (err / np.array([cam.uncertainty["sigma_deg"][a] for a in ("yaw", "pitch", "roll")])).tolist()
+
+
+def test_sigma_is_honest_over_200_simulated_session_folders():
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2) as pool:
+        z = np.array(list(pool.map(_normalised_error_of_one_session, range(1, N_FILE_SESSIONS + 1))))
+    mean_square = (z ** 2).mean(axis=0)       # sd of the estimate sqrt(2 / 200) = 0.10
+    coverage = (np.abs(z) < 1).mean(axis=0)   # sd of the estimate sqrt(0.68 * 0.32 / 200) = 0.033
+    np.testing.assert_allclose(mean_square, 1.0, atol=0.3)
+    np.testing.assert_allclose(coverage, 0.6827, atol=0.05)
