@@ -241,8 +241,20 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
         psig = 0.05 * float(max(g.shape))  # a prediction without a sigma: 5 % of the image size
     if pred is not None:  # only candidates within the prediction gate can be chosen
         cands = [c for c in cands if np.hypot(c[0] - pred[0], c[1] - pred[1]) <= _GATE_SIGMA * psig + c[2]]
-    # a blob far weaker than the strongest cannot win (or rival) without the prediction's help
-    to_fit = [c for c in cands[:_MAX_REFINED] if pred is not None or c[3] >= 0.2 * cands[0][3]]
+    # a blob far weaker than the strongest cannot win (or rival) without the prediction's help; with a
+    # prediction, rank by strength x the prediction prior, so a weak blob at the predicted pixel is still
+    # refined but the noise peaks around the image are not (each refinement is a least-squares fit)
+    if pred is None:
+        to_fit = [c for c in cands[:_MAX_REFINED] if c[3] >= 0.2 * cands[0][3]]
+    else:
+        # side lobes: the opposite-sign ring of a strong blob's filter response, just outside it
+        cands = [c for c in cands if not any(k[4] != c[4] and k[3] >= 3 * c[3]
+                                             and np.hypot(c[0] - k[0], c[1] - k[1]) < 1.5 * (c[2] + k[2])
+                                             for k in cands)]
+        d2 = [(np.hypot(c[0] - pred[0], c[1] - pred[1]) / psig) ** 2 for c in cands]
+        rank = [c[3] / (1.0 + 0.5 * d) for c, d in zip(cands, d2)]
+        order = np.argsort(rank)[::-1][:_MAX_REFINED]
+        to_fit = [cands[i] for i in order if rank[i] >= 0.05 * rank[order[0]]] if len(cands) else []
 
     plausible = []
     for u0, v0, r0, strength, sign in to_fit:
