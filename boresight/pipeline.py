@@ -272,50 +272,78 @@ def solve_camera(session: Session, acq: pd.DataFrame, cam, *, declination_sigma_
         picked = {r.acquisition: (r.u_px, r.v_px) for r in sel.itertuples(index=False)}
     M_nominal = _M(cam.nominal_ypr_deg)
     sigma_pred_px = float(intr.K[0, 0] * np.radians(NOMINAL_SIGMA_DEG))
+    size = {}  # the target's apparent radius x range (px m), from the first good detection
+
+    def detect(row, img, M, sigma_px):
+        """Extract the target near the pixel predicted by mounting M; fill the row's pixel fields."""
+        pred = cam_to_pixel(M @ row["r_body"], intr) if np.all(np.isfinite(row["r_body"])) else None
+        if pred is not None and not np.all(np.isfinite(pred)):
+            pred = None
+        expected = size["px_m"] / row["range_m"] if size and np.isfinite(row["range_m"]) else None
+        det = detect_target(img, predicted_uv=pred, predicted_sigma_px=sigma_px, expected_radius_px=expected)
+        if det.ok and not size and np.isfinite(row["range_m"]):
+            size["px_m"] = det.radius_px * row["range_m"]
+        detections[row["acquisition"]] = (det, img)
+        row["pixel_source"], row["confidence"] = "extracted", det.confidence
+        row["u_px"], row["v_px"] = det.u_px, det.v_px
+        row["detection_reason"] = None
+        if not det.ok:
+            row["detection_reason"] = f"target not extracted: {det.reason}"
+        elif det.confidence < session.quality.min_detection_confidence:
+            row["detection_reason"] = (f"detection confidence {det.confidence:.2f} < "
+                                       f"{session.quality.min_detection_confidence:.2f}")
+        return det
 
     rows, detections = [], {}
     for a in acq.itertuples(index=False):
         image = str(images.get(a.id, "") or "")
         if not image and a.id not in picked:
             continue
-        row = {"acquisition": a.id, "image": image, "used": bool(a.used), "reason": _text(a.reason),
-               "pixel_source": None, "u_px": np.nan, "v_px": np.nan, "confidence": np.nan}
+        row = {"acquisition": a.id, "image": image, "window_ok": bool(a.used), "window_reason": _text(a.reason),
+               "pixel_source": None, "u_px": np.nan, "v_px": np.nan, "confidence": np.nan,
+               "detection_reason": None}
         target = np.array([a.target_x_m, a.target_y_m, a.target_z_m])
         ypr = np.radians([a.heading_deg, a.pitch_deg, a.roll_deg])
         if np.all(np.isfinite(target)):
-            r_body = line_of_sight_body(target[None], cam_ecef, ypr[None], lat, lon)[0]
-            row["r_body"] = r_body
-            pred = cam_to_pixel(M_nominal @ r_body, intr)
+            row["r_body"] = line_of_sight_body(target[None], cam_ecef, ypr[None], lat, lon)[0]
+            row["range_m"] = float(np.linalg.norm(target - cam_ecef))
         else:
-            row["r_body"] = np.full(3, np.nan)
-            pred = None
+            row["r_body"], row["range_m"] = np.full(3, np.nan), np.nan
         if a.id in picked:
             row["u_px"], row["v_px"] = picked[a.id]
             row["pixel_source"], row["confidence"] = "picked", 1.0
         else:
-            img = read_image(session.root / image)
-            det = detect_target(img, predicted_uv=None if pred is None or not np.all(np.isfinite(pred)) else pred,
-                                predicted_sigma_px=sigma_pred_px)
-            detections[a.id] = (det, img)
-            row["pixel_source"], row["confidence"] = "extracted", det.confidence
-            row["u_px"], row["v_px"] = det.u_px, det.v_px
-            if not det.ok:
-                row["used"] = False
-                row["reason"] = _join(row["reason"], f"target not extracted: {det.reason}")
-            elif det.confidence < session.quality.min_detection_confidence:
-                row["used"] = False
-                row["reason"] = _join(row["reason"], f"detection confidence {det.confidence:.2f} < "
-                                      f"{session.quality.min_detection_confidence:.2f}")
+            detect(row, read_image(session.root / image), M_nominal, sigma_pred_px)
         rows.append(row)
         if progress is not None:
             progress.update(1)
 
-    points = pd.DataFrame(rows, columns=["acquisition", "image", "used", "reason", "pixel_source", "u_px", "v_px",
-                                         "confidence", "r_body"])
+    def table():
+        pts = pd.DataFrame(rows, columns=["acquisition", "image", "window_ok", "window_reason", "pixel_source",
+                                          "u_px", "v_px", "confidence", "detection_reason", "r_body"])
+        pts["used"] = pts["window_ok"] & pts["detection_reason"].isna()
+        pts["reason"] = [_join(w, d) if isinstance(w, str) else d
+                         for w, d in zip(pts["window_reason"], pts["detection_reason"])]
+        return pts.drop(columns=["window_ok", "window_reason", "detection_reason"])
+
+    points = table()
     sol = CameraSolution(cam.id, None, None, None, points, None, detections=detections)
     if points.empty:
         sol.error = f"camera {cam.id}: no acquisition lists an image for it"
         return sol
+    # second pass: where the nominal mounting's wide prediction left the target ambiguous or not found,
+    # look again near the pixel predicted by a first solve (a few pixels instead of ~3 deg)
+    retry = [r for r in rows if r["detection_reason"] and r["window_ok"] and np.all(np.isfinite(r["r_body"]))]
+    if retry and int(points["used"].sum()) >= session.quality.min_points:
+        try:
+            first = _align(session, sol, acq, cam_ecef, cam_cov, lat, lon, intr, declination_sigma_deg)
+        except SolveError:
+            first = None
+        if first is not None:
+            sigma_px = float(intr.K[0, 0] * np.radians(max(2.0 * first.rms_deg, 0.1)))
+            for row in retry:
+                detect(row, detections[row["acquisition"]][1], first.M_cam_body, sigma_px)
+            sol = CameraSolution(cam.id, None, None, None, table(), None, detections=detections)
     return _align(session, sol, acq, cam_ecef, cam_cov, lat, lon, intr, declination_sigma_deg)
 
 

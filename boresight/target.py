@@ -28,7 +28,8 @@ Method (``detect_target``):
    never guess).
 
 ``Detection.confidence`` (0..1) = the winner's share of the summed scores of all plausible candidates
-(1 = no rival) times ``min(1, SNR / 20)`` (detection strength).
+(1 = no rival) times ``min(1, SNR / 10)`` (detection strength: a blob at SNR >= 10 is a sure detection;
+blobs below SNR 6 are not accepted at all, so strength alone takes confidence down to 0.6 at most).
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ _MIN_SNR = 6.0          # minimum fitted contrast / noise of a plausible candida
 _AMBIGUITY_RATIO = 0.5  # runner-up score / best score at or above which the result is ambiguous
 _GATE_SIGMA = 5.0       # candidates farther than this many predicted sigmas are implausible
 _RIVAL_SIGMA = 4.0      # a look-alike blob this close to the prediction makes the result ambiguous
+_SURE_SNR = 10.0        # a blob at this SNR or more is a sure detection (confidence factor 1)
 _MAX_REFINED = 8        # candidates refined by the fit (strongest first, plus the nearest the prediction)
 
 
@@ -70,7 +72,7 @@ def read_image(path) -> np.ndarray:
 class Detection:
     """Result of ``detect_target``. ``u_px, v_px`` the sub-pixel centre (NaN if not found).
 
-    ``confidence`` in 0..1: the winner's share of all plausible candidates' scores times ``min(1, SNR/20)``.
+    ``confidence`` in 0..1: the winner's share of all plausible candidates' scores times ``min(1, SNR/10)``.
     ``ok`` is False when nothing plausible was found or the choice is ambiguous; ``reason`` says why.
     ``method`` is "extracted" here; the pipeline writes "picked" for pixels given by hand.
     """
@@ -161,23 +163,40 @@ def _fit_disc(g, u0, v0, r0, blur0=1.0):
     vv = vv[inside_window].astype(float)
     du, dv = (uu - u0) / h, (vv - v0) / h  # quadratic background, scaled for conditioning
 
-    def design(p):
+    bg = np.column_stack([np.ones_like(du), du, dv, du * du, du * dv, dv * dv])  # quadratic background
+
+    def disc(p):
         rho = np.hypot(uu - p[0], vv - p[1])
-        disc = 0.5 * erfc((rho - p[2]) / (np.sqrt(2) * np.exp(p[3])))
-        return np.column_stack([disc, np.ones_like(du), du, dv, du * du, du * dv, dv * dv])
+        return 0.5 * erfc((rho - p[2]) / (np.sqrt(2) * np.exp(p[3])))
 
-    sw = np.ones_like(win)  # sqrt of the robust (Huber) weights, set after the first pass
+    def weighted(sw):
+        """The background's part of the weighted normal equations, fixed for one weighting pass."""
+        bw = bg * sw[:, None]
+        return sw, bw, win * sw, bw.T @ bw, bw.T @ (win * sw)
 
-    def solve_linear(X):
-        Xw, yw = X * sw[:, None], win * sw
+    W = weighted(np.ones_like(win))  # sqrt of the robust (Huber) weights: all 1 in the first pass
+
+    def solve_linear(d):
+        """Amplitude and background coefficients for the disc profile d (variable projection)."""
+        sw, bw, yw, btb, bty = W
+        dw = d * sw
+        A = np.empty((7, 7))
+        A[0, 0] = dw @ dw
+        A[0, 1:] = A[1:, 0] = dw @ bw
+        A[1:, 1:] = btb
+        b = np.concatenate([[dw @ yw], bty])
         try:
-            return np.linalg.solve(Xw.T @ Xw, Xw.T @ yw)
+            return np.linalg.solve(A, b)
         except np.linalg.LinAlgError:
-            return np.linalg.lstsq(Xw, yw, rcond=None)[0]
+            return np.linalg.lstsq(np.column_stack([dw, bw]), yw, rcond=None)[0]
+
+    def model(p):
+        d = disc(p)
+        coef = solve_linear(d)
+        return coef[0] * d + bg @ coef[1:], coef
 
     def resid(p):
-        X = design(p)
-        return (X @ solve_linear(X) - win) * sw
+        return (model(p)[0] - win) * W[0]
 
     p = np.array([u0, v0, max(r0, 1.0), np.log(max(blur0, 0.5))])
     lo = [c0 - 0.5, r0_ - 0.5, 0.5, np.log(0.2)]
@@ -189,11 +208,10 @@ def _fit_disc(g, u0, v0, r0, blur0=1.0):
                               max_nfev=30).x
         except (ValueError, np.linalg.LinAlgError):
             return None
-        X = design(p)
-        coef = solve_linear(X)
-        res = X @ coef - win
+        fitted, coef = model(p)
+        res = fitted - win
         rms = 1.4826 * float(np.median(np.abs(res)))  # robust rms of the residual
-        sw = np.sqrt(np.minimum(1.0, 2.5 * max(rms, 0.5) / np.maximum(np.abs(res), 1e-12)))
+        W = weighted(np.sqrt(np.minimum(1.0, 2.5 * max(rms, 0.5) / np.maximum(np.abs(res), 1e-12))))
     # a sane fit: centre inside the window, edge blur not at its bound, contrast not beyond the data's range
     span = float(np.percentile(win, 99.5) - np.percentile(win, 0.5))
     inside = ((c0 + 1 <= p[0] <= c1 - 2) and (r0_ + 1 <= p[1] <= r1 - 2) and p[2] < h
@@ -293,7 +311,7 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
     plausible = distinct
     best = plausible[0]
     total = sum(q["score"] for q in plausible)
-    conf = best["score"] / total * min(1.0, best["snr"] / 20.0)
+    conf = best["score"] / total * min(1.0, best["snr"] / _SURE_SNR)
     n = len(plausible)
     # rivals: a similar total score, or (the prediction alone must not decide) a blob that looks at least
     # half as much like the target within _RIVAL_SIGMA of the predicted pixel
