@@ -322,7 +322,7 @@ def solve_camera(session: Session, acq: pd.DataFrame, cam, *, declination_sigma_
         pts = pd.DataFrame(rows, columns=["acquisition", "image", "window_ok", "window_reason", "pixel_source",
                                           "u_px", "v_px", "confidence", "detection_reason", "r_body"])
         pts["used"] = pts["window_ok"] & pts["detection_reason"].isna()
-        pts["reason"] = [_join(w, d) if isinstance(w, str) else d
+        pts["reason"] = ["; ".join(x for x in (w, d) if isinstance(x, str) and x) or None
                          for w, d in zip(pts["window_reason"], pts["detection_reason"])]
         return pts.drop(columns=["window_ok", "window_reason", "detection_reason"])
 
@@ -497,10 +497,6 @@ def _check_plausible(session, sol):
 def _M(ypr_deg):
     from .attitude import M321
     return M321(*np.radians(ypr_deg))
-
-
-def _join(a, b):
-    return f"{a}; {b}" if isinstance(a, str) and a else b
 
 
 def _rejection_summary(points, limit: int = 4) -> str:

@@ -103,3 +103,22 @@ def _umask():
     m = os.umask(0)
     os.umask(m)
     return m
+
+
+def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
+    # clutter, gradients, distractor blobs, more blur, low contrast, some saturated targets
+    from boresight.pipeline import solve_session
+    from boresight.simulate import simulate_session
+
+    truth = simulate_session(tmp_path / "hard", preset="hard", seed=2, camera_ids=("pan", "ir"))
+    sol = solve_session(tmp_path / "hard")
+    for cam_id, cam in sol.cameras.items():
+        t = truth["cameras"][cam_id]
+        err = np.array(cam.ypr_deg) - [t["yaw_deg"], t["pitch_deg"], t["roll_deg"]]
+        sigma = np.array([cam.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")])
+        assert np.all(np.abs(err) < 3 * sigma), (cam_id, err, sigma)
+        assert cam.n_used >= 0.8 * len(cam.points)
+        # the points it used were extracted correctly: within 0.5 px of the true centre
+        for p in cam.points[cam.points["used"]].itertuples():
+            img = next(a for a in truth["acquisitions"] if a["id"] == p.acquisition)["images"][cam_id]
+            assert np.hypot(p.u_px - img["u_px"], p.v_px - img["v_px"]) < 0.5
