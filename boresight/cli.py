@@ -125,13 +125,16 @@ def _add_report(sub):
     p.add_argument("session", help="session folder")
     p.add_argument("--out", help="output folder (default: reports/<session folder name>/)")
     p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--posterior-steps", type=int, default=1500, metavar="N",
+                   help="emcee steps of the posterior section (default 1500; 0 = off)")
     p.add_argument("--lever-arm-m", type=float, default=1.0,
                    help="camera-AHRS separation for the parallax figure (m, default 1; not in the session)")
 
     def run(args):
         from .report import ReportError, run_report
         try:
-            run_report(args.session, args.out, mc_trials=args.mc, lever_arm_m=args.lever_arm_m)
+            run_report(args.session, args.out, mc_trials=args.mc, posterior_steps=args.posterior_steps,
+                       lever_arm_m=args.lever_arm_m)
         except ReportError as err:
             raise _report_error(args, err) from None
         print(f"wrote {args.out or 'reports/' + Path(args.session).resolve().name}/report.html")

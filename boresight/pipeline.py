@@ -58,6 +58,7 @@ class CameraSolution:
     eigenvalues: np.ndarray | None = None
     detections: dict = field(default_factory=dict)
     uncertainty: dict = field(default_factory=dict)
+    mc_draws_rad: np.ndarray | None = None  # (trials, 3) Monte Carlo yaw/pitch/roll errors, when run
     warnings: list = field(default_factory=list)
     error: str | None = None
 

@@ -382,3 +382,22 @@ def plot_batch_angles(rows: list[dict]) -> Figure:
                 ax.set_ylabel(f"{angle} (deg)")
     fig.suptitle("Camera angles across sessions (1-sigma error bars; dashed: weighted mean)")
     return fig
+
+
+def plot_monte_carlo(cam) -> Figure:
+    """Histograms of the Monte Carlo errors of yaw, pitch and roll (deg) with the analytic first-order
+    Gaussian drawn over them: the two propagations of the same error model, side by side."""
+    draws = np.degrees(cam.mc_draws_rad)
+    sigma = cam.uncertainty["sigma_deg"]
+    fig, axes = _grid(3, 3, 3.6, 2.9)
+    for ax, j, angle in zip(axes, range(3), ANGLES):
+        x = draws[:, j]
+        ax.hist(x, bins=60, density=True, color=f"C{j}", alpha=0.55, label=f"Monte Carlo ({len(x)} trials)")
+        s = sigma[angle]
+        grid = np.linspace(-4 * s, 4 * s, 200)
+        ax.plot(grid, np.exp(-0.5 * (grid / s) ** 2) / (s * np.sqrt(2 * np.pi)), "k-", lw=1.2,
+                label=f"analytic, 1-sigma {s:.3f}")
+        ax.set(xlabel=f"{angle} error (deg)", title=f"{cam.id} {angle}: MC 1-sigma {x.std(ddof=1):.3f} deg")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    return fig

@@ -162,7 +162,11 @@ def plot_posterior(samples, truths=None):
     """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad."""
     import corner
 
-    return corner.corner(np.degrees(np.asarray(samples, float)),
-                         labels=[f"{a} deviation (deg)" for a in ANGLES],
-                         truths=None if truths is None else np.degrees(np.asarray(truths, float)),
-                         quantiles=(0.16, 0.5, 0.84), show_titles=True, title_fmt=".4f")
+    import matplotlib.pyplot as plt
+
+    fig = corner.corner(np.degrees(np.asarray(samples, float)),
+                        labels=[f"{a} deviation (deg)" for a in ANGLES],
+                        truths=None if truths is None else np.degrees(np.asarray(truths, float)),
+                        quantiles=(0.16, 0.5, 0.84), show_titles=True, title_fmt=".4f")
+    plt.close(fig)  # corner draws through pyplot: detach, so a notebook shows it only where displayed
+    return fig

@@ -167,6 +167,21 @@ def acquisitions_html(sol) -> str:
     return _table("acquisitions", header, rows, "Acquisitions (angles in deg; std and drift inside the window)")
 
 
+def posterior_html(rows: list[tuple[str, dict, dict]]) -> str:
+    """Analytic vs emcee posterior 1-sigma per camera: rows of (camera id, analytic sigma_deg, summary)."""
+    header = ["camera"] + [f"{k} 1-sigma {a}" for a in ANGLES for k in ("analytic", "posterior")] + [
+        "acceptance", "effective samples (min)"]
+    body = []
+    for cam_id, analytic, summ in rows:
+        row = [("camera", cam_id)]
+        for a in ANGLES:
+            row += [(f"analytic_{a}", _f(analytic[a], 3)), (f"posterior_{a}", _f(summ["sigma_deg"][a], 3))]
+        row.append(("acceptance", _f(summ["acceptance_fraction"], 2)))
+        row.append(("ess", "-" if not summ["ess"] else f"{min(summ['ess'].values()):.0f}"))
+        body.append(row)
+    return _table("posterior", header, body, "1-sigma (deg): first-order propagation vs emcee posterior")
+
+
 def uncertainty_html(sol) -> str:
     """Analytic vs Monte Carlo 1-sigma, the chi-square test and the observability, per camera."""
     sig_rows, chi_rows = [], []
@@ -216,8 +231,8 @@ def to_html(nb) -> str:
     return body
 
 
-def run_report(session, out=None, *, mc_trials: int = 2000, lever_arm_m: float = 1.0,
-               timeout_s: float | None = 600) -> dict:
+def run_report(session, out=None, *, mc_trials: int = 2000, posterior_steps: int = 1500,
+               lever_arm_m: float = 1.0, timeout_s: float | None = 600) -> dict:
     """Report one session into the folder ``out`` (default ``reports/<session name>/``); returns the
     result dict (``result.json``). Raises ``InputError``/``SolveError``/``ReportError``."""
     import nbformat
@@ -233,7 +248,7 @@ def run_report(session, out=None, *, mc_trials: int = 2000, lever_arm_m: float =
     staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
     try:
         params = {"session": str(session), "out": str(staging), "mc_trials": int(mc_trials),
-                  "lever_arm_m": float(lever_arm_m)}
+                  "posterior_steps": int(posterior_steps), "lever_arm_m": float(lever_arm_m)}
         try:
             papermill.execute_notebook(str(notebook_path()), str(staging / NOTEBOOK_NAME), parameters=params,
                                        kernel_name="python3", progress_bar=False, log_output=False,

@@ -248,6 +248,7 @@ def attach_uncertainty(solution, *, mc_trials: int = 0, seed: int = 0, progress:
              "observability": observability(obs)}
         if mc_trials:
             draws = monte_carlo(obs, M, errors, mc_trials, seed=seed, progress=progress)
+            cam.mc_draws_rad = draws
             u["mc_sigma_deg"] = dict(zip(ANGLES, np.degrees(draws.std(axis=0, ddof=1)).tolist()))
             u["mc_trials"] = int(mc_trials)
         cam.uncertainty = u

@@ -19,12 +19,14 @@ from boresight.errors import InputError
 from boresight.report import DECIMALS, NOTEBOOK_NAME, index_html, notebook_path, run_report
 
 SECTIONS = ["Summary", "Target angular positions", "Angular error per point", "Residual vectors",
-            "AHRS and RTK stability", "Target detections", "Intrinsics: distortion", "Parallax", "Uncertainty"]
+            "AHRS and RTK stability", "Target detections", "Intrinsics: distortion", "Parallax", "Uncertainty",
+            "Monte Carlo against the analytic propagation", "Posterior (emcee)"]
 
 
 def expected_figures(n_cameras: int) -> int:
-    # per camera: angular positions, thumbnails; once: errors, quivers, AHRS, RTK, distortion, parallax, budget
-    return 2 * n_cameras + 7
+    # per camera: angular positions, thumbnails, Monte Carlo vs analytic, posterior corner plot;
+    # once: errors, quivers, AHRS, RTK, distortion, parallax, budget
+    return 4 * n_cameras + 7
 
 
 class Page(HTMLParser):
@@ -38,7 +40,7 @@ class Page(HTMLParser):
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
-        if tag in ("h1", "h2"):
+        if tag in ("h1", "h2", "h3"):
             self._heading = ""
         elif tag == "img":
             self.images.append(a.get("src", ""))
@@ -52,7 +54,7 @@ class Page(HTMLParser):
             self._row[self._cell] = ""
 
     def handle_endtag(self, tag):
-        if tag in ("h1", "h2") and self._heading is not None:
+        if tag in ("h1", "h2", "h3") and self._heading is not None:
             self.headings.append(self._heading.replace("¶", "").strip())
             self._heading = None
         elif tag == "td":
@@ -86,7 +88,7 @@ def session(tmp_path_factory):
 @pytest.fixture(scope="module")
 def report(session, tmp_path_factory):
     out = tmp_path_factory.mktemp("out") / "sim"
-    result = run_report(session, out, mc_trials=300)
+    result = run_report(session, out, mc_trials=300, posterior_steps=400)
     page = Page()
     page.feed((out / "report.html").read_text())
     return {"out": out, "result": result, "page": page, "html": (out / "report.html").read_text()}
