@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from .attitude import (circular_mean, circular_std, euler321_from_matrix, quaternion_wxyz_from_matrix, wrap_deg,
+from .attitude import (circular_mean, euler321_from_matrix, quaternion_wxyz_from_matrix, wrap_deg,
                        wrap_pi)
 from .camera import cam_to_pixel, pixel_to_cam
 from .declination import decimal_year, wmm_declination_deg
@@ -348,17 +348,26 @@ def solve_camera(session: Session, acq: pd.DataFrame, cam, *, declination_sigma_
     return _align(session, sol, acq, cam_ecef, cam_cov, lat, lon, intr, declination_sigma_deg)
 
 
+def point_vectors(points: pd.DataFrame, intr) -> tuple[np.ndarray, np.ndarray]:
+    """(b_cam, r_body), each (N, 3), of a camera's points table: the unit vector of each target pixel in
+    the cam frame (NaN where the point has no pixel) and the GPS/AHRS line of sight in the body frame."""
+    uv = points[["u_px", "v_px"]].to_numpy(float)
+    b = np.full((len(points), 3), np.nan)
+    ok = np.all(np.isfinite(uv), axis=1)
+    if ok.any():
+        b[ok] = pixel_to_cam(uv[ok], intr)
+    r = np.stack(points["r_body"].to_numpy()) if len(points) else np.zeros((0, 3))
+    return b, r
+
+
 def _align(session, sol, acq, cam_ecef, cam_cov, lat, lon, intr, declination_sigma_deg):
     from .uncertainty import normalised_residuals
 
     points = sol.points
     by_id = acq.set_index("id")
     uv = points[["u_px", "v_px"]].to_numpy(float)
-    b_all = np.full((len(points), 3), np.nan)
-    ok_px = np.all(np.isfinite(uv), axis=1)
-    if ok_px.any():
-        b_all[ok_px] = pixel_to_cam(uv[ok_px], intr)
-    r_all = np.stack(points["r_body"].to_numpy()) if len(points) else np.zeros((0, 3))
+    b_all, r_all = point_vectors(points, intr)
+    ok_px = np.all(np.isfinite(b_all), axis=1)
     q = session.quality
 
     def observations(mask):

@@ -26,7 +26,6 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from .camera import pixel_to_cam
 from .solve import azimuth_elevation
 
 ANGLES = ("yaw", "pitch", "roll")
@@ -53,14 +52,10 @@ def camera_angles(cam) -> dict:
 
     Measured = the undistorted target pixel; predicted = ``M_cam_body @ r_body`` (GPS/AHRS line of
     sight rotated by the estimated mounting). NaN where a point has no pixel or no GPS position."""
+    from .pipeline import point_vectors
+
     p = cam.points
-    intr = cam.observations.intrinsics
-    uv = p[["u_px", "v_px"]].to_numpy(float)
-    b = np.full((len(p), 3), np.nan)
-    ok = np.all(np.isfinite(uv), axis=1)
-    if ok.any():
-        b[ok] = pixel_to_cam(uv[ok], intr)
-    r = np.stack(p["r_body"].to_numpy()) if len(p) else np.zeros((0, 3))
+    b, r = point_vectors(p, cam.observations.intrinsics)
     pred = r @ np.asarray(cam.M_cam_body).T
     az_m, el_m = np.degrees(azimuth_elevation(b))
     az_p, el_p = np.degrees(azimuth_elevation(pred))

@@ -3,7 +3,6 @@
 import csv
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from boresight.declination import decimal_year, wmm_declination_deg

@@ -3,7 +3,6 @@ that names the right file, line and key/column."""
 
 import hashlib
 import re
-import textwrap
 from pathlib import Path
 
 import cv2
