@@ -168,9 +168,9 @@ def acquisition_table(session: Session, declination_deg: float) -> pd.DataFrame:
             # RTK errors are time-correlated: the sd columns are the error of the window's mean, so the
             # epochs' covariances are averaged, not divided by their number.
             c = cov[fixed].mean(axis=0)
+            sd_max = float(np.sqrt(np.max(np.diag(c))))  # the gate judges the file's own sd columns
             if session.errors.target_sigma_m is not None:
                 c = np.eye(3) * session.errors.target_sigma_m ** 2
-            sd_max = float(np.sqrt(np.max(np.diag(cov[fixed].mean(axis=0)))))
             # scatter of the fixed positions themselves: a static target does not move; a target that was
             # still being carried (mistimed window, wrong time scale) does
             spread = (float(np.sqrt(np.linalg.eigvalsh(np.cov(xyz[fixed].T))[-1])) if len(fixed) > 1 else 0.0)
@@ -250,11 +250,6 @@ def _site_and_date(session):
 
 # ----------------------------------------------------------------------------------------------
 # step 2-4: per camera
-
-
-def _point_rows(session, acq, cam_id):
-    seen = acq[acq[cam_id].astype(str) != ""] if cam_id in acq else acq.iloc[:0]
-    return seen
 
 
 def solve_camera(session: Session, acq: pd.DataFrame, cam, *, declination_sigma_deg: float = 0.0,
