@@ -18,11 +18,15 @@ def M321(yaw, pitch, roll) -> np.ndarray:
     cps, sps = np.cos(psi), np.sin(psi)
     cth, sth = np.cos(theta), np.sin(theta)
     cph, sph = np.cos(phi), np.sin(phi)
-    return np.stack([
-        np.stack([cth * cps, cth * sps, -sth], axis=-1),
-        np.stack([sph * sth * cps - cph * sps, sph * sth * sps + cph * cps, sph * cth], axis=-1),
-        np.stack([cph * sth * cps + sph * sps, cph * sth * sps - sph * cps, cph * cth], axis=-1),
-    ], axis=-2)
+    M = np.empty(psi.shape + (3, 3))
+    M[..., 0, 0], M[..., 0, 1], M[..., 0, 2] = cth * cps, cth * sps, -sth
+    M[..., 1, 0] = sph * sth * cps - cph * sps
+    M[..., 1, 1] = sph * sth * sps + cph * cps
+    M[..., 1, 2] = sph * cth
+    M[..., 2, 0] = cph * sth * cps + sph * sps
+    M[..., 2, 1] = cph * sth * sps - sph * cps
+    M[..., 2, 2] = cph * cth
+    return M
 
 
 def euler321_from_matrix(M) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -118,12 +118,18 @@ def analytic_covariance(obs: CameraObservations, M_ref: np.ndarray, errors) -> t
 
 
 def draw_errors(obs: CameraObservations, errors, n_trials: int, rng: np.random.Generator) -> dict:
-    """A batch of input errors drawn from the error model."""
-    C = source_covariances(obs, errors)
+    """A batch of input errors drawn from the error model (the covariances of :func:`source_covariances`;
+    the per-point sources are drawn point by point, their covariance being block diagonal)."""
+    n = obs.n
     d = _zero(obs, n_trials)
-    for k in SOURCES:
-        L = np.linalg.cholesky(C[k] + 1e-30 * np.eye(len(C[k])))
-        d[k] = (rng.standard_normal((n_trials, len(C[k]))) @ L.T).reshape(d[k].shape)
+    L_t = np.linalg.cholesky(obs.target_cov_ecef_m2 + 1e-30 * np.eye(3))             # (n, 3, 3)
+    d["target_gps"] = np.einsum("nij,tnj->tni", L_t, rng.standard_normal((n_trials, n, 3)))
+    d["camera_gps"] = rng.standard_normal((n_trials, 3)) @ np.linalg.cholesky(
+        np.asarray(obs.camera_cov_ecef_m2, float) + 1e-30 * np.eye(3)).T
+    d["ahrs_bias"] = rng.standard_normal((n_trials, 3)) * np.radians(np.asarray(errors.ahrs_bias_sigma_deg, float))
+    d["ahrs_noise"] = rng.standard_normal((n_trials, n, 3)) * obs.ypr_noise_sigma_rad
+    d["declination"] = rng.standard_normal(n_trials) * np.radians(obs.declination_sigma_deg)
+    d["pixel"] = rng.standard_normal((n_trials, n, 2)) * float(errors.pixel_sigma_px)
     return d
 
 
