@@ -17,6 +17,10 @@ source             model                                                  correl
 ``declination``    declination error (``declination_sigma_deg``, or       common to the session
                    WMM2025's own uncertainty for ``"wmm"``); adds to heading
 ``pixel``          target-centre error ``N(0, pixel_sigma_px^2 I)``         independent per point
+``intrinsics``     calibration error of fx, fy, cx, cy, k1, k2, p1, p2,   common to the camera
+                   k3 (``intrinsics_sigma`` written by
+                   ``boresight calibrate-intrinsics``; 0 when unknown),
+                   entering linearised through d b_cam / d intrinsics
 =================  =====================================================  ==========================
 
 The chain ``inputs -> r_body, b_cam -> q-method -> (yaw, pitch, roll)`` is differentiated numerically
@@ -36,17 +40,51 @@ from .observations import CameraObservations, line_of_sight_body
 from .solve import q_method, q_method_eigenvalues
 
 ANGLES = ("yaw", "pitch", "roll")
-SOURCES = ("target_gps", "camera_gps", "ahrs_bias", "ahrs_noise", "declination", "pixel")
-COMMON_SOURCES = ("camera_gps", "ahrs_bias", "declination")
+SOURCES = ("target_gps", "camera_gps", "ahrs_bias", "ahrs_noise", "declination", "pixel", "intrinsics")
+COMMON_SOURCES = ("camera_gps", "ahrs_bias", "declination", "intrinsics")
+INTRINSICS = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")  # calibrate.SIGMA_NAMES order
 _STEP = {"target_gps": 1e-3, "camera_gps": 1e-3, "ahrs_bias": 1e-5, "ahrs_noise": 1e-5,
-         "declination": 1e-5, "pixel": 1e-2}
+         "declination": 1e-5, "pixel": 1e-2, "intrinsics": 1e-3}
 
 
 def _zero(obs: CameraObservations, batch: int) -> dict:
     n = obs.n
     return {"target_gps": np.zeros((batch, n, 3)), "camera_gps": np.zeros((batch, 3)),
             "ahrs_bias": np.zeros((batch, 3)), "ahrs_noise": np.zeros((batch, n, 3)),
-            "declination": np.zeros(batch), "pixel": np.zeros((batch, n, 2))}
+            "declination": np.zeros(batch), "pixel": np.zeros((batch, n, 2)),
+            "intrinsics": np.zeros((batch, len(INTRINSICS)))}
+
+
+def intrinsics_sigma(intr) -> np.ndarray:
+    """1-sigma of (fx, fy, cx, cy, k1, k2, p1, p2, k3) from the intrinsics file's ``intrinsics_sigma``
+    (written by ``boresight calibrate-intrinsics``), zeros when the file does not give it."""
+    sigma = intr.extra.get("intrinsics_sigma")
+    names = str(intr.extra.get("intrinsics_sigma_names", " ".join(INTRINSICS))).split()
+    if sigma is None or names != list(INTRINSICS):
+        return np.zeros(len(INTRINSICS))
+    sigma = np.asarray(sigma, float).ravel()
+    return sigma if sigma.shape == (len(INTRINSICS),) and np.all(np.isfinite(sigma)) else np.zeros(len(INTRINSICS))
+
+
+def _intrinsics_jacobian(obs: CameraObservations) -> np.ndarray:
+    """(N, 3, 9): d b_cam / d (fx, fy, cx, cy, k1, k2, p1, p2, k3) at the measured pixels (central
+    differences of the OpenCV undistortion)."""
+    from dataclasses import replace
+
+    intr = obs.intrinsics
+    cols = []
+    for k in range(len(INTRINSICS)):
+        h = 1e-3 * (intr.K[0, 0] if k < 4 else 1.0)
+        b = []
+        for sign in (1.0, -1.0):
+            K, dist = intr.K.copy(), np.asarray(intr.dist, float).copy()
+            if k < 4:
+                K[(0, 1, 0, 1)[k], (0, 1, 2, 2)[k]] += sign * h
+            else:
+                dist[k - 4] += sign * h
+            b.append(pixel_to_cam(obs.uv_px, replace(intr, K=K, dist=dist)))
+        cols.append((b[0] - b[1]) / (2 * h))
+    return np.stack(cols, -1)
 
 
 def solve_perturbed(obs: CameraObservations, d: dict) -> np.ndarray:
@@ -61,6 +99,9 @@ def solve_perturbed(obs: CameraObservations, d: dict) -> np.ndarray:
         b = pixel_to_cam(obs.uv_px + d["pixel"], obs.intrinsics)
     else:
         b = np.broadcast_to(obs.b_cam, r.shape)
+    if np.any(d["intrinsics"]):
+        b = b + np.einsum("nik,bk->bni", _intrinsics_jacobian(obs), d["intrinsics"])
+        b = b / np.linalg.norm(b, axis=-1, keepdims=True)
     return q_method(b, r)
 
 
@@ -83,6 +124,7 @@ def source_covariances(obs: CameraObservations, errors) -> dict:
     cov["ahrs_noise"] = np.diag(obs.ypr_noise_sigma_rad.ravel() ** 2)
     cov["declination"] = np.array([[np.radians(obs.declination_sigma_deg) ** 2]])
     cov["pixel"] = np.eye(2 * n) * float(errors.pixel_sigma_px) ** 2
+    cov["intrinsics"] = np.diag(intrinsics_sigma(obs.intrinsics) ** 2)
     return cov
 
 
@@ -130,6 +172,7 @@ def draw_errors(obs: CameraObservations, errors, n_trials: int, rng: np.random.G
     d["ahrs_noise"] = rng.standard_normal((n_trials, n, 3)) * obs.ypr_noise_sigma_rad
     d["declination"] = rng.standard_normal(n_trials) * np.radians(obs.declination_sigma_deg)
     d["pixel"] = rng.standard_normal((n_trials, n, 2)) * float(errors.pixel_sigma_px)
+    d["intrinsics"] = rng.standard_normal((n_trials, len(INTRINSICS))) * intrinsics_sigma(obs.intrinsics)
     return d
 
 

@@ -97,3 +97,35 @@ def test_residuals_normalise_to_unit_variance_under_the_model():
         chi.append(chi_square(noisy, M, errors())["variance_factor"])
         assert normalised_residuals(noisy, M, errors()).shape == (obs.n,)
     assert np.mean(chi) == pytest.approx(1.0, abs=0.1)
+
+
+def test_principal_point_uncertainty_moves_yaw_and_pitch_by_sigma_over_f():
+    # a principal-point error dcx moves every line of sight by dcx / fx rad in azimuth (closed form near the
+    # optical axis), i.e. the camera yaw; dcy likewise the pitch. Common to all points: no 1/sqrt(N).
+    from dataclasses import replace
+    obs, M = make_obs(half_fov_deg=(4, 3))
+    sig = np.zeros(9)
+    sig[2], sig[3] = 2.0, 1.0  # cx, cy (px)
+    intr = replace(INTR, extra={"intrinsics_sigma": sig[None, :],
+                                "intrinsics_sigma_names": "fx fy cx cy k1 k2 p1 p2 k3"})
+    obs = CameraObservations(**{**obs.__dict__, "intrinsics": intr})
+    cov, parts = analytic_covariance(obs, M, errors())
+    assert np.degrees(np.sqrt(parts["intrinsics"][0, 0])) == pytest.approx(np.degrees(2.0 / 1417.0), rel=0.02)
+    assert np.degrees(np.sqrt(parts["intrinsics"][1, 1])) == pytest.approx(np.degrees(1.0 / 1410.0), rel=0.02)
+    draws = monte_carlo(obs, M, errors(), 20_000, seed=3)
+    np.testing.assert_allclose(draws.std(axis=0)[:2], np.sqrt(np.diag(cov))[:2], rtol=0.05)
+
+
+def test_calibration_file_sigmas_reach_the_error_model(tmp_path):
+    from pathlib import Path
+
+    from boresight.calibrate import calibrate_intrinsics, write_calibration
+    from boresight.camera import read_intrinsics
+    from boresight.uncertainty import INTRINSICS, intrinsics_sigma
+
+    images = sorted((Path(__file__).parent / "data" / "chessboard-7x5-320x240").glob("*.jpg"))
+    res = calibrate_intrinsics(images, "chessboard", 7, 5, 25.0)
+    write_calibration(tmp_path / "cam.yaml", res)
+    np.testing.assert_allclose(intrinsics_sigma(read_intrinsics(tmp_path / "cam.yaml")),
+                               [res.sigma[k] for k in INTRINSICS], rtol=1e-12)
+    assert intrinsics_sigma(INTR).tolist() == [0.0] * 9  # a file without sigmas: no contribution
