@@ -122,3 +122,17 @@ def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
         for p in cam.points[cam.points["used"]].itertuples():
             img = next(a for a in truth["acquisitions"] if a["id"] == p.acquisition)["images"][cam_id]
             assert np.hypot(p.u_px - img["u_px"], p.v_px - img["v_px"]) < 0.5
+
+
+def test_analytic_and_monte_carlo_sigmas_agree_within_10_percent_on_the_session(paper_solution):
+    from boresight.uncertainty import monte_carlo
+
+    for cam in paper_solution.cameras.values():
+        draws = monte_carlo(cam.observations, cam.M_cam_body, paper_solution.session.errors, 20_000, seed=4)
+        mc = np.degrees(draws.std(axis=0, ddof=1))
+        analytic = [cam.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")]
+        np.testing.assert_allclose(mc, analytic, rtol=0.10, err_msg=cam.id)
+        # the common-mode sources dominate yaw: the rms residual alone would understate it
+        budget = cam.uncertainty["error_budget_deg"]
+        common = np.sqrt(sum(budget[s]["yaw"] ** 2 for s in ("camera_gps", "ahrs_bias", "declination")))
+        assert common > budget["target_gps"]["yaw"]
