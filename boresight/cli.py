@@ -96,9 +96,8 @@ def _add_plan(sub):
                       declination_sigma_deg=args.declination_sigma_deg, spread=args.spread)
         print(format_plan(result))
         if args.json:
-            with open(args.json, "w") as f:
-                json.dump(result, f, indent=2)
-                f.write("\n")
+            from .pipeline import atomic_write_text
+            atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
         if args.report:
             from .planning import run_planning_report
             from .report import ReportError
