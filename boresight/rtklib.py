@@ -57,6 +57,17 @@ def _signed_square(s):
     return np.sign(s) * np.square(s)
 
 
+def _covariance(s1, s2, s3, s12, s23, s31) -> np.ndarray:
+    """(N, 3, 3) covariance from RTKLIB sd columns: standard deviations of axes 1-3 and the signed
+    square roots of the covariances of axes (1, 2), (2, 3), (3, 1)."""
+    cov = np.empty((len(s1), 3, 3))
+    cov[:, 0, 0], cov[:, 1, 1], cov[:, 2, 2] = s1 ** 2, s2 ** 2, s3 ** 2
+    cov[:, 0, 1] = cov[:, 1, 0] = _signed_square(s12)
+    cov[:, 1, 2] = cov[:, 2, 1] = _signed_square(s23)
+    cov[:, 2, 0] = cov[:, 0, 2] = _signed_square(s31)
+    return cov
+
+
 def _signed_sqrt(c):
     return np.sign(c) * np.sqrt(np.abs(c))
 
@@ -190,12 +201,7 @@ def read_pos(path: str | Path) -> PosSolution:
         check(np.abs(h) < 1e7, "height(m)", "is not a plausible height")
         xyz = geodetic_to_ecef(np.radians(lat), np.radians(lon), h)
         n_, e_, u_, ne, eu, un = (sd[:, k] for k in range(6))
-        cov_enu = np.empty((len(v), 3, 3))
-        cov_enu[:, 0, 0], cov_enu[:, 1, 1], cov_enu[:, 2, 2] = e_**2, n_**2, u_**2
-        cov_enu[:, 0, 1] = cov_enu[:, 1, 0] = _signed_square(ne)
-        cov_enu[:, 0, 2] = cov_enu[:, 2, 0] = _signed_square(eu)
-        cov_enu[:, 1, 2] = cov_enu[:, 2, 1] = _signed_square(un)
-        cov = enu_cov_to_ecef(cov_enu, np.radians(lat), np.radians(lon))
+        cov = enu_cov_to_ecef(_covariance(e_, n_, u_, ne, un, eu), np.radians(lat), np.radians(lon))
         sd_names = ("sdn_m", "sde_m", "sdu_m", "sdne_m", "sdeu_m", "sdun_m")
     else:
         xyz = v[:, 0:3]
@@ -203,12 +209,7 @@ def read_pos(path: str | Path) -> PosSolution:
         check((r > 1e6) & (r < 1e8), "x-ecef(m)", "is not a plausible ECEF position (|r| not in 1e6..1e8 m)")
         lat_r, lon_r, h = ecef_to_geodetic(xyz)
         lat, lon = np.degrees(lat_r), np.degrees(lon_r)
-        x_, y_, z_, xy, yz, zx = (sd[:, k] for k in range(6))
-        cov = np.empty((len(v), 3, 3))
-        cov[:, 0, 0], cov[:, 1, 1], cov[:, 2, 2] = x_**2, y_**2, z_**2
-        cov[:, 0, 1] = cov[:, 1, 0] = _signed_square(xy)
-        cov[:, 1, 2] = cov[:, 2, 1] = _signed_square(yz)
-        cov[:, 2, 0] = cov[:, 0, 2] = _signed_square(zx)
+        cov = _covariance(*(sd[:, k] for k in range(6)))  # sdx sdy sdz sdxy sdyz sdzx
         sd_names = ("sdx_m", "sdy_m", "sdz_m", "sdxy_m", "sdyz_m", "sdzx_m")
     t = timescales.to_gpst(t_ns.astype("datetime64[ns]"), scale)
     epochs = pd.DataFrame({"time": t, "x_m": xyz[:, 0], "y_m": xyz[:, 1], "z_m": xyz[:, 2],

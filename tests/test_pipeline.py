@@ -125,7 +125,7 @@ def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
 
 
 def test_analytic_and_monte_carlo_sigmas_agree_within_10_percent_on_the_session(paper_solution):
-    from boresight.uncertainty import monte_carlo
+    from boresight.uncertainty import COMMON_SOURCES, monte_carlo
 
     for cam in paper_solution.cameras.values():
         draws = monte_carlo(cam.observations, cam.M_cam_body, paper_solution.session.errors, 20_000, seed=4)
@@ -134,5 +134,5 @@ def test_analytic_and_monte_carlo_sigmas_agree_within_10_percent_on_the_session(
         np.testing.assert_allclose(mc, analytic, rtol=0.10, err_msg=cam.id)
         # the common-mode sources dominate yaw: the rms residual alone would understate it
         budget = cam.uncertainty["error_budget_deg"]
-        common = np.sqrt(sum(budget[s]["yaw"] ** 2 for s in ("camera_gps", "ahrs_bias", "declination")))
+        common = np.sqrt(sum(budget[s]["yaw"] ** 2 for s in COMMON_SOURCES))
         assert common > budget["target_gps"]["yaw"]
