@@ -37,7 +37,7 @@ from .errors import InputError, SolveError
 from .geodesy import ecef_to_geodetic
 from .observations import CameraObservations, line_of_sight_body
 from .session import Session, load_session
-from .solve import q_method, q_method_eigenvalues, residuals
+from .solve import q_method, residuals
 
 SCHEMA = "boresight.result/1"
 
@@ -55,7 +55,6 @@ class CameraSolution:
     rms_deg: float | None
     points: pd.DataFrame
     observations: CameraObservations | None
-    eigenvalues: np.ndarray | None = None
     detections: dict = field(default_factory=dict)
     uncertainty: dict = field(default_factory=dict)
     mc_draws_rad: np.ndarray | None = None  # (trials, 3) Monte Carlo yaw/pitch/roll errors, when run
@@ -413,7 +412,6 @@ def _align(session, sol, acq, cam_ecef, cam_cov, lat, lon, intr, declination_sig
     sol.ypr_deg = tuple(float(np.degrees(a)) for a in (yaw, pitch, roll))
     sol.rms_deg = float(np.sqrt(np.mean(points["residual_deg"][used] ** 2)))
     sol.observations = obs
-    sol.eigenvalues = q_method_eigenvalues(b_all[used], r_all[used])
     _check_plausible(session, sol)
     return sol
 
