@@ -502,36 +502,22 @@ def planning_notebook_path():
 def run_planning_report(out, parameters: dict, *, timeout_s: float | None = 600):
     """Execute notebooks/planning.ipynb with papermill (``parameters`` = the notebook's parameters, see
     :func:`planning_inputs`) and write ``out/planning.html`` (code hidden, figures embedded) and the
-    executed ``out/planning.ipynb``. The page loads nothing from the network: nbconvert's CDN script tags
-    (require.js, MathJax) are dropped, the report has no widgets and no math. Everything is made in a
+    executed ``out/planning.ipynb``. The page loads nothing from the network (``report.to_html``). Everything is made in a
     staging folder next to ``out`` and moved in by atomic renames only when it all succeeded. Returns the
     path of planning.html. A failing cell raises ``InputError`` (bad parameter) or ``report.ReportError``."""
     import os
-    import re
     import shutil
     import tempfile
     from pathlib import Path
 
-    import nbformat
-    import papermill
-    from papermill.exceptions import PapermillExecutionError
-
-    from .report import _execution_error, to_html
+    from .report import execute_to_html
 
     planning_inputs(**parameters)                                       # fail fast, before a kernel starts
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
     try:
-        try:
-            papermill.execute_notebook(str(planning_notebook_path()), str(staging / PLANNING_NOTEBOOK),
-                                       parameters=dict(parameters), kernel_name="python3", progress_bar=False,
-                                       log_output=False, cwd=str(staging), execution_timeout=timeout_s,
-                                       extra_arguments=["--Application.log_level=ERROR"])
-        except PapermillExecutionError as err:
-            raise _execution_error(err) from None
-        nb = nbformat.read(staging / PLANNING_NOTEBOOK, as_version=4)
-        page = re.sub(r'<script[^>]*\ssrc="https?://[^"]*"[^>]*>\s*</script>', "", to_html(nb))  # no CDN
+        page = execute_to_html(planning_notebook_path(), parameters, staging, PLANNING_NOTEBOOK, timeout_s)
         (staging / "planning.html").write_text(page, encoding="utf-8")
         out.mkdir(parents=True, exist_ok=True)
         for name in PLANNING_OUTPUTS:

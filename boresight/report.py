@@ -223,22 +223,41 @@ def _execution_error(err) -> Exception:
 
 
 def to_html(nb) -> str:
-    """The executed notebook as one self-contained HTML page, code and prompts hidden."""
+    """The executed notebook as one self-contained HTML page, code and prompts hidden. nbconvert's CDN
+    script tags (require.js, MathJax) are dropped: the reports have no widgets and no math, and a page
+    to e-mail must load nothing from the network."""
+    import re
+
     from nbconvert import HTMLExporter
 
     exporter = HTMLExporter(exclude_input=True, exclude_input_prompt=True, exclude_output_prompt=True)
     body, _ = exporter.from_notebook_node(nb)
-    return body
+    return re.sub(r'<script[^>]*\ssrc="https?://[^"]*"[^>]*>\s*</script>', "", body)
+
+
+def execute_to_html(notebook: Path, parameters: dict, staging: Path, name: str,
+                    timeout_s: float | None) -> str:
+    """Execute ``notebook`` with papermill (``parameters`` injected, working folder ``staging``), keep the
+    executed copy as ``staging/name`` and return it rendered by :func:`to_html`. A failing cell raises
+    its error as ``InputError``/``SolveError`` or a one-line ``ReportError``."""
+    import nbformat
+    import papermill
+    from papermill.exceptions import PapermillExecutionError
+
+    try:
+        papermill.execute_notebook(str(notebook), str(staging / name), parameters=dict(parameters),
+                                   kernel_name="python3", progress_bar=False, log_output=False,
+                                   cwd=str(staging), execution_timeout=timeout_s,
+                                   extra_arguments=["--Application.log_level=ERROR"])
+    except PapermillExecutionError as err:
+        raise _execution_error(err) from None
+    return to_html(nbformat.read(staging / name, as_version=4))
 
 
 def run_report(session, out=None, *, mc_trials: int = 2000, posterior_steps: int = 1500,
                lever_arm_m: float = 1.0, timeout_s: float | None = 600) -> dict:
     """Report one session into the folder ``out`` (default ``reports/<session name>/``); returns the
     result dict (``result.json``). Raises ``InputError``/``SolveError``/``ReportError``."""
-    import nbformat
-    import papermill
-    from papermill.exceptions import PapermillExecutionError
-
     session = Path(session).resolve()
     if not session.is_dir():
         raise InputError("session folder not found", file=session)
@@ -249,15 +268,8 @@ def run_report(session, out=None, *, mc_trials: int = 2000, posterior_steps: int
     try:
         params = {"session": str(session), "out": str(staging), "mc_trials": int(mc_trials),
                   "posterior_steps": int(posterior_steps), "lever_arm_m": float(lever_arm_m)}
-        try:
-            papermill.execute_notebook(str(notebook_path()), str(staging / NOTEBOOK_NAME), parameters=params,
-                                       kernel_name="python3", progress_bar=False, log_output=False,
-                                       cwd=str(staging), execution_timeout=timeout_s,
-                                       extra_arguments=["--Application.log_level=ERROR"])
-        except PapermillExecutionError as err:
-            raise _execution_error(err) from None
-        nb = nbformat.read(staging / NOTEBOOK_NAME, as_version=4)
-        (staging / "report.html").write_text(to_html(nb), encoding="utf-8")
+        page = execute_to_html(notebook_path(), params, staging, NOTEBOOK_NAME, timeout_s)
+        (staging / "report.html").write_text(page, encoding="utf-8")
         result = json.loads((staging / "result.json").read_text())
         out.mkdir(parents=True, exist_ok=True)
         for name in OUTPUTS:  # report.html last: it is what a reader opens

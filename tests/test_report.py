@@ -108,6 +108,7 @@ def test_sections_and_figures(report):
     pngs = [src for src in page.images if src.startswith("data:image/png;base64,")]
     assert len(pngs) == len(page.images) == expected_figures(len(report["result"]["cameras"]))
     assert all(len(src) > 5000 for src in pngs)
+    assert 'src="http' not in report["html"], "the report must load nothing from the network"
 
 
 def test_no_error_output(report):
