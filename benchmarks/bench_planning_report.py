@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from boresight.planning import run_planning_report
+from boresight.reports.planning_report import run_planning_report
 
 OUT = Path(__file__).resolve().parent / "out" / "planning_report.json"
 GOAL_S = 60.0

@@ -24,7 +24,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from boresight.solve import _q_method_eigh, q_method  # noqa: E402
+from boresight.estimate.qmethod import _q_method_eigh, q_method  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out" / "q_method.json"
 

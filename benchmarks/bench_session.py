@@ -17,9 +17,9 @@ OUT = Path(__file__).resolve().parent / "out"
 
 
 def main() -> None:
-    from boresight.pipeline import solve_session
+    from boresight.estimate.pipeline import solve_session
+    from boresight.estimate.uncertainty import monte_carlo
     from boresight.simulate import simulate_session
-    from boresight.uncertainty import monte_carlo
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tmp) / "demo"

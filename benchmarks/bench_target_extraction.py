@@ -18,8 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from boresight.render import render_target_image  # noqa: E402
-from boresight.target import detect_target, thumbnail  # noqa: E402
+from boresight.image.render import render_target_image  # noqa: E402
+from boresight.image.target import detect_target, thumbnail  # noqa: E402
 
 OUT = Path(__file__).parent / "out"
 

@@ -6,7 +6,7 @@ RTK GPS positions and static AHRS attitude; Davenport's q-method gives each came
 Conventions (frames, units, matrix names) are in docs/architecture.md.
 """
 
-from .solve import q_method
+from .estimate.qmethod import q_method
 
 __version__ = "0.1.0"
 __all__ = ["q_method", "__version__"]

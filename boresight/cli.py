@@ -21,7 +21,7 @@ def _add_simulate(sub):
     p.add_argument("--force", action="store_true", help="overwrite an existing folder")
 
     def run(args):
-        from .simulate import simulate_session
+        from .simulate.session import simulate_session
         simulate_session(args.out, preset=args.preset, seed=args.seed, overwrite=args.force)
         print(f"wrote simulated session {args.out}")
     p.set_defaults(func=run)
@@ -37,7 +37,7 @@ def _add_solve(sub):
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
     def run(args):
-        from .pipeline import format_table, solve_session, write_result
+        from .estimate.pipeline import format_table, solve_session, write_result
         if args.mc < 0:
             raise InputError("must be >= 0", field="--mc")
         result = solve_session(args.session, mc_trials=args.mc, seed=args.seed,
@@ -96,11 +96,11 @@ def _add_plan(sub):
                       declination_sigma_deg=args.declination_sigma_deg, spread=args.spread)
         print(format_plan(result))
         if args.json:
-            from .pipeline import atomic_write_text
+            from .formats.output import atomic_write_text
             atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
         if args.report:
-            from .planning import run_planning_report
-            from .report import ReportError
+            from .reports.planning_report import run_planning_report
+            from .reports.runner import ReportError
             params = dict(hfov_deg=args.fov_deg[0], vfov_deg=args.fov_deg[1], ifov_deg=args.ifov_deg,
                           gps_sigma_mm=args.gps_sigma_mm, gps_ppm=args.gps_ppm, baseline_m=args.baseline_m,
                           ahrs_sigma_deg=list(args.ahrs_sigma_deg), pixel_sigma_px=args.pixel_sigma_px,
@@ -130,7 +130,8 @@ def _add_report(sub):
                    help="camera-AHRS separation for the parallax figure (m, default 1; not in the session)")
 
     def run(args):
-        from .report import ReportError, run_report
+        from .reports.runner import ReportError
+        from .reports.session_report import run_report
         try:
             run_report(args.session, args.out, mc_trials=args.mc, posterior_steps=args.posterior_steps,
                        lever_arm_m=args.lever_arm_m)
@@ -148,7 +149,7 @@ def _add_batch(sub):
     p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
 
     def run(args):
-        from .report import run_batch
+        from .reports.batch import run_batch
         rows = run_batch(args.sessions, args.out, jobs=args.jobs, mc_trials=args.mc)
         failed = [r for r in rows if not r["ok"]]
         for r in failed:
@@ -176,7 +177,7 @@ def _add_calibrate_intrinsics(sub):
     p.add_argument("--out", required=True, help="output intrinsics YAML, e.g. intrinsics/CAM.yaml")
 
     def run(args):
-        from .calibrate import calibrate_intrinsics, write_calibration
+        from .image.calibrate import calibrate_intrinsics, write_calibration
         res = calibrate_intrinsics(args.images, args.pattern, args.cols, args.rows, args.spacing_mm,
                                    fix_aspect_ratio=args.fix_aspect_ratio,
                                    fix_principal_point=args.fix_principal_point, zero_tangent=args.zero_tangent,

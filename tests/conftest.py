@@ -17,5 +17,5 @@ def paper_session(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def paper_solution(paper_session):
-    from boresight.pipeline import solve_session
+    from boresight.estimate.pipeline import solve_session
     return solve_session(paper_session[0])

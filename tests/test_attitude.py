@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from boresight.attitude import (M321, circular_mean, circular_std, euler321_from_matrix,
-                                matrix_from_quaternion_wxyz, quaternion_wxyz_from_matrix, wrap_deg)
+from boresight.geometry.attitude import (
+    M321,
+    circular_mean,
+    circular_std,
+    euler321_from_matrix,
+    matrix_from_quaternion_wxyz,
+    quaternion_wxyz_from_matrix,
+    wrap_deg,
+)
 
 
 def test_M321_is_the_transpose_of_scipy_intrinsic_ZYX():

@@ -494,7 +494,7 @@ def test_failing_solve_leaves_an_existing_result_untouched(sess, tmp_path, capsy
 
 
 def test_write_result_is_atomic_when_interrupted(tmp_path, monkeypatch):
-    from boresight import pipeline
+    from boresight.estimate import pipeline
     target = tmp_path / "result.json"
     target.write_text('{"old": true}\n')
 
@@ -508,7 +508,7 @@ def test_write_result_is_atomic_when_interrupted(tmp_path, monkeypatch):
 
 
 def test_point_spread_along_and_across_the_best_fit_line():
-    from boresight.pipeline import point_spread_deg
+    from boresight.estimate.pipeline import point_spread_deg
 
     def unit(az_el_deg):
         az, el = np.radians(np.asarray(az_el_deg, float)).T

@@ -7,9 +7,13 @@ import matplotlib
 import numpy as np
 import pytest
 
-from boresight.calibrate import SIGMA_NAMES, calibrate_intrinsics, write_calibration
-from boresight.camera import read_intrinsics
 from boresight.cli import main
+from boresight.formats.intrinsics import read_intrinsics
+from boresight.image.calibrate import (
+    SIGMA_NAMES,
+    calibrate_intrinsics,
+    write_calibration,
+)
 
 matplotlib.use("Agg")
 
@@ -19,7 +23,7 @@ ACIRC = sorted((DATA / "acircles-4x11-640x512").glob("*.jpg"))
 
 
 def _reference(result, flags):
-    """OpenCV on the same points and flags, written independently of boresight.calibrate."""
+    """OpenCV on the same points and flags, written independently of boresight.image.calibrate"""
     size = (result.intrinsics.width, result.intrinsics.height)
     obj = [np.asarray(o, np.float32) for o in result.object_points]
     img = [np.asarray(p, np.float32).reshape(-1, 1, 2) for p in result.image_points]
@@ -119,7 +123,7 @@ def test_charuco_synthetic_pinhole(tmp_path):
 
 
 def test_plots(tmp_path):
-    from boresight.camera_plots import plot_coverage, plot_distortion
+    from boresight.reports.camera_figures import plot_coverage, plot_distortion
     res = calibrate_intrinsics(CHESS[:6], "chessboard", 7, 5, 25.0)
     ax = plot_distortion(res.intrinsics, step_px=40)
     ax2 = plot_coverage(res)

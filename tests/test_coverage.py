@@ -2,7 +2,7 @@
 
 Sessions are drawn at the level of the window means (what the pipeline averages the files into), with
 the noise model of the simulator's paper preset written out here independently of
-``boresight.uncertainty``: target window-mean error N(0, C_enu) per acquisition, camera survey error,
+``boresight.estimate.uncertainty``: target window-mean error N(0, C_enu) per acquisition, camera survey error,
 one AHRS bias and one declination error per session, in-window AHRS noise of the means, pixel noise.
 The analytic sigma of each angle must give normalised errors with mean square ~1 and 68% coverage.
 """
@@ -12,13 +12,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from boresight.attitude import euler321_from_matrix, wrap_pi
-from boresight.camera import pixel_to_cam
-from boresight.geodesy import ecef_to_geodetic, enu_cov_to_ecef
-from boresight.observations import CameraObservations, line_of_sight_body
+from boresight.estimate.observations import CameraObservations, line_of_sight_body
+from boresight.estimate.qmethod import q_method
+from boresight.estimate.uncertainty import analytic_covariance
+from boresight.geometry.attitude import euler321_from_matrix, wrap_pi
+from boresight.geometry.camera import pixel_to_cam
+from boresight.geometry.geodesy import ecef_to_geodetic, enu_cov_to_ecef
 from boresight.simulate import design_geometry, make_config
-from boresight.solve import q_method
-from boresight.uncertainty import analytic_covariance
 
 N_SESSIONS = 2000
 TARGET_ENU_M = np.array([0.01, 0.01, 0.02])
@@ -97,7 +97,7 @@ def _normalised_error_of_one_session(seed: int) -> list[float]:
     import tempfile
     from pathlib import Path
 
-    from boresight.pipeline import solve_session
+    from boresight.estimate.pipeline import solve_session
     from boresight.simulate import simulate_session
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from boresight.declination import decimal_year, wmm_declination_deg
 from boresight.errors import InputError
+from boresight.geometry.declination import decimal_year, wmm_declination_deg
 
 ROWS = list(csv.DictReader(open(Path(__file__).parent / "data" / "wmm2025-test-values.csv")))
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from boresight.errors import InputError, SolveError
-from boresight.pipeline import result_dict, solve_session
+from boresight.estimate.pipeline import result_dict, solve_session
 from boresight.simulate import FAULTS, make_config, simulate_session
 
 FAULTS_INJECTED = {"ahrs_disturbed": ["T03", "T07"], "rtk_float": ["T05"], "wrong_target": ["T09"],

@@ -15,12 +15,19 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from boresight import timescales
-from boresight.camera import Intrinsics, read_intrinsics, write_intrinsics
 from boresight.errors import InputError
-from boresight.geodesy import M_ned_ecef, ecef_to_geodetic, ecef_to_ned, enu_cov_to_ecef, geodetic_to_ecef
-from boresight.rtklib import read_pos, write_pos
-from boresight.session import load_session
+from boresight.formats.intrinsics import read_intrinsics, write_intrinsics
+from boresight.formats.rtklib import read_pos, write_pos
+from boresight.formats.session import load_session
+from boresight.geometry import timescales
+from boresight.geometry.camera import Intrinsics
+from boresight.geometry.geodesy import (
+    M_ned_ecef,
+    ecef_to_geodetic,
+    ecef_to_ned,
+    enu_cov_to_ecef,
+    geodetic_to_ecef,
+)
 
 FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 

@@ -4,7 +4,13 @@ import numpy as np
 import pymap3d
 import pytest
 
-from boresight.geodesy import M_ned_ecef, ecef_to_geodetic, ecef_to_ned, enu_cov_to_ecef, geodetic_to_ecef
+from boresight.geometry.geodesy import (
+    M_ned_ecef,
+    ecef_to_geodetic,
+    ecef_to_ned,
+    enu_cov_to_ecef,
+    geodetic_to_ecef,
+)
 
 SITES = [(41.116, 14.178, 70.0), (-33.9, 151.2, 5.0), (89.9, -120.0, 1000.0), (0.0, 0.0, 0.0), (40.097, -105.147, 1578.8)]
 

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from boresight.attitude import M321
-from boresight.pipeline import result_dict
+from boresight.estimate.pipeline import result_dict
+from boresight.geometry.attitude import M321
 
 
 def test_recovers_true_angles_within_3_sigma(paper_session, paper_solution):
@@ -107,7 +107,7 @@ def _umask():
 
 def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
     # clutter, gradients, distractor blobs, more blur, low contrast, some saturated targets
-    from boresight.pipeline import solve_session
+    from boresight.estimate.pipeline import solve_session
     from boresight.simulate import simulate_session
 
     truth = simulate_session(tmp_path / "hard", preset="hard", seed=2, camera_ids=("pan", "ir"))
@@ -125,7 +125,7 @@ def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
 
 
 def test_analytic_and_monte_carlo_sigmas_agree_within_10_percent_on_the_session(paper_solution):
-    from boresight.uncertainty import COMMON_SOURCES, monte_carlo
+    from boresight.estimate.uncertainty import COMMON_SOURCES, monte_carlo
 
     for cam in paper_solution.cameras.values():
         draws = monte_carlo(cam.observations, cam.M_cam_body, paper_solution.session.errors, 20_000, seed=4)

@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 from boresight.cli import main
-from boresight.planning import (fov_table, gps_sigma_m, grid_directions, grid_shape, plan, predict_sigma,
-                                recommended_distance_m, source_covariances)
+from boresight.planning import (
+    fov_table,
+    gps_sigma_m,
+    grid_directions,
+    grid_shape,
+    plan,
+    predict_sigma,
+    recommended_distance_m,
+    source_covariances,
+)
 
 DISTANCES = [2, 4, 5, 10, 20]
 # Table 2 of the paper, exactly as printed

@@ -13,8 +13,13 @@ import pytest
 
 from boresight.cli import main
 from boresight.errors import InputError
-from boresight.planning import (TABLE2_FORMATS, fov_table, gps_sigma_m, planning_notebook_path,
-                                recommended_distance_m, run_planning_report)
+from boresight.planning import fov_table, gps_sigma_m, recommended_distance_m
+from boresight.reports.planning_report import (
+    PLANNING_NOTEBOOK,
+    TABLE2_FORMATS,
+    run_planning_report,
+)
+from boresight.reports.runner import notebook_path
 
 IR = dict(hfov=24.0, vfov=18.0, ifov=0.075)
 DISTANCES = [2.0, 4.0, 5.0, 10.0, 20.0]
@@ -125,7 +130,7 @@ def test_recommended_distance_and_layout(report):
 
 
 def test_notebook_is_kept_without_outputs_and_has_a_parameters_cell():
-    nb = json.loads(Path(planning_notebook_path()).read_text())
+    nb = json.loads(Path(notebook_path(PLANNING_NOTEBOOK)).read_text())
     code = [c for c in nb["cells"] if c["cell_type"] == "code"]
     assert all(not c["outputs"] and c["execution_count"] is None for c in code)
     assert "parameters" in code[0]["metadata"]["tags"]

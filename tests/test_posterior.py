@@ -10,8 +10,12 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from test_uncertainty import errors, make_obs  # noqa: E402
 
-from boresight.posterior import plot_posterior, posterior_samples, posterior_summary  # noqa: E402
-from boresight.uncertainty import ANGLES, analytic_covariance  # noqa: E402
+from boresight.estimate.posterior import (  # noqa: E402
+    plot_posterior,
+    posterior_samples,
+    posterior_summary,
+)
+from boresight.estimate.uncertainty import ANGLES, analytic_covariance  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from boresight.errors import InputError
-from boresight.render import render_target_image
-from boresight.target import Detection, detect_target, read_image, thumbnail
+from boresight.image.render import render_target_image
+from boresight.image.target import Detection, detect_target, read_image, thumbnail
 
 
 def _centroid(img):

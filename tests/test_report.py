@@ -16,7 +16,9 @@ import pandas as pd
 import pytest
 
 from boresight.errors import InputError
-from boresight.report import DECIMALS, NOTEBOOK_NAME, index_html, notebook_path, run_report
+from boresight.reports.batch import index_html
+from boresight.reports.runner import notebook_path
+from boresight.reports.session_report import DECIMALS, NOTEBOOK_NAME, run_report
 
 SECTIONS = ["Summary", "Target angular positions", "Angular error per point", "Residual vectors",
             "AHRS and RTK stability", "Target detections", "Intrinsics: distortion", "Parallax", "Uncertainty",
@@ -160,7 +162,7 @@ def test_rejections_table_lists_every_rejected_point(report):
 
 
 def test_parameters_cell_defaults_to_demo():
-    nb = nbformat.read(notebook_path(), as_version=4)
+    nb = nbformat.read(notebook_path(NOTEBOOK_NAME), as_version=4)
     tagged = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
     assert len(tagged) == 1
     assert 'session = "sessions/demo"' in tagged[0].source
@@ -182,11 +184,11 @@ def test_cell_errors_become_one_line_library_errors():
     from papermill.exceptions import PapermillExecutionError
 
     from boresight.errors import SolveError
-    from boresight.report import ReportError, _execution_error
+    from boresight.reports.runner import ReportError, execution_error
 
-    err = _execution_error(PapermillExecutionError(3, 5, "src", "SolveError", "camera ir: only 2 usable points", []))
+    err = execution_error(PapermillExecutionError(3, 5, "src", "SolveError", "camera ir: only 2 usable points", []))
     assert isinstance(err, SolveError) and str(err) == "camera ir: only 2 usable points"
-    err = _execution_error(PapermillExecutionError(3, 5, "src", "KeyError", "'x'\n more", []))
+    err = execution_error(PapermillExecutionError(3, 5, "src", "KeyError", "'x'\n more", []))
     assert isinstance(err, ReportError) and str(err) == "report notebook failed in cell 5: KeyError: 'x' more"
 
 

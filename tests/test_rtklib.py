@@ -7,7 +7,7 @@ import pymap3d
 import pytest
 
 from boresight.errors import InputError
-from boresight.rtklib import read_pos, write_pos
+from boresight.formats.rtklib import read_pos, write_pos
 
 DATA = Path(__file__).parent / "data" / "rtklib"
 DEMO5 = DATA / "demo5_b34f_f.head400.pos"

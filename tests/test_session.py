@@ -10,10 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from boresight.camera import Intrinsics, write_intrinsics
 from boresight.errors import InputError
-from boresight.rtklib import write_pos
-from boresight.session import QualitySpec, load_session
+from boresight.formats.intrinsics import write_intrinsics
+from boresight.formats.rtklib import write_pos
+from boresight.formats.session import QualitySpec, load_session
+from boresight.geometry.camera import Intrinsics
 
 T0 = np.datetime64("2024-05-02T10:00:00", "ns")  # GPST
 SIZES = {"vis": (64, 48), "ir": (32, 24)}

@@ -9,9 +9,9 @@ import pymap3d
 import pytest
 from scipy.spatial.transform import Rotation
 
-from boresight.attitude import circular_mean, euler321_from_matrix
 from boresight.errors import InputError
-from boresight.rtklib import read_pos
+from boresight.formats.rtklib import read_pos
+from boresight.geometry.attitude import circular_mean, euler321_from_matrix
 from boresight.simulate import make_config, simulate_session
 
 TABLE3 = {"pan": (-3.94, 0.06, -1.06), "colour": (3.89, -1.48, -1.48), "ir": (0.85, 0.29, -1.27)}
@@ -32,7 +32,7 @@ def _images(truth):
 
 
 def test_paper_session_loads_and_matches_truth(paper):
-    from boresight.session import load_session
+    from boresight.formats.session import load_session
     out, truth = paper
     s = load_session(out)
     assert [c.id for c in s.cameras] == ["pan", "colour", "ir"]
@@ -187,7 +187,7 @@ def test_parked_heading_that_wraps(tmp_path):
 
 
 def test_utc_time_scale(tmp_path):
-    from boresight.session import load_session
+    from boresight.formats.session import load_session
     simulate_session(tmp_path / "g", seed=2, camera_ids=("ir",), **SMALL)
     simulate_session(tmp_path / "u", seed=2, camera_ids=("ir",), time_scale="UTC", **SMALL)
     g, u = load_session(tmp_path / "g"), load_session(tmp_path / "u")

@@ -6,9 +6,16 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from boresight.attitude import M321, euler321_from_matrix
-from boresight.solve import (_q_method_eigh, attitude_profile, azimuth_elevation, davenport_K,
-                             q_method, q_method_eigenvalues, residuals)
+from boresight.estimate.qmethod import (
+    _q_method_eigh,
+    attitude_profile,
+    azimuth_elevation,
+    davenport_K,
+    q_method,
+    q_method_eigenvalues,
+    residuals,
+)
+from boresight.geometry.attitude import M321, euler321_from_matrix
 
 
 def unit(v):

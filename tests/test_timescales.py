@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from boresight import timescales as ts
+from boresight.geometry import timescales as ts
 
 
 def dt(s):

@@ -5,12 +5,17 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from boresight.attitude import M321
-from boresight.camera import Intrinsics, cam_to_pixel
-from boresight.geodesy import M_ned_ecef, geodetic_to_ecef
-from boresight.observations import CameraObservations
-from boresight.solve import q_method
-from boresight.uncertainty import analytic_covariance, chi_square, monte_carlo, normalised_residuals
+from boresight.estimate.observations import CameraObservations
+from boresight.estimate.qmethod import q_method
+from boresight.estimate.uncertainty import (
+    analytic_covariance,
+    chi_square,
+    monte_carlo,
+    normalised_residuals,
+)
+from boresight.geometry.attitude import M321
+from boresight.geometry.camera import Intrinsics, cam_to_pixel
+from boresight.geometry.geodesy import M_ned_ecef, geodetic_to_ecef
 
 LAT, LON = np.radians(41.116), np.radians(14.178)
 INTR = Intrinsics(1280, 960, np.array([[1417.0, 0, 640], [0, 1410.0, 480], [0, 0, 1]]), np.zeros(5))
@@ -91,7 +96,7 @@ def test_residuals_normalise_to_unit_variance_under_the_model():
     for _ in range(40):
         noisy = CameraObservations(**{**obs.__dict__,
                                       "target_ecef_m": obs.target_ecef_m + rng.normal(scale=s, size=obs.target_ecef_m.shape)})
-        from boresight.observations import line_of_sight_body
+        from boresight.estimate.observations import line_of_sight_body
         r = line_of_sight_body(noisy.target_ecef_m, noisy.camera_ecef_m, noisy.ypr_rad, LAT, LON)
         M = q_method(noisy.b_cam, r)
         chi.append(chi_square(noisy, M, errors())["variance_factor"])
@@ -119,9 +124,9 @@ def test_principal_point_uncertainty_moves_yaw_and_pitch_by_sigma_over_f():
 def test_calibration_file_sigmas_reach_the_error_model(tmp_path):
     from pathlib import Path
 
-    from boresight.calibrate import calibrate_intrinsics, write_calibration
-    from boresight.camera import read_intrinsics
-    from boresight.uncertainty import INTRINSICS, intrinsics_sigma
+    from boresight.estimate.uncertainty import INTRINSICS, intrinsics_sigma
+    from boresight.formats.intrinsics import read_intrinsics
+    from boresight.image.calibrate import calibrate_intrinsics, write_calibration
 
     images = sorted((Path(__file__).parent / "data" / "chessboard-7x5-320x240").glob("*.jpg"))
     res = calibrate_intrinsics(images, "chessboard", 7, 5, 25.0)

@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .attitude import euler321_from_matrix, wrap_pi
+from ..geometry.attitude import euler321_from_matrix, wrap_pi
 from .observations import CameraObservations, line_of_sight_body
 from .uncertainty import ANGLES, _tangent_basis, point_covariances
 
@@ -161,7 +161,6 @@ def posterior_summary(samples, n_walkers: int | None = 32) -> dict:
 def plot_posterior(samples, truths=None):
     """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad."""
     import corner
-
     import matplotlib.pyplot as plt
 
     fig = corner.corner(np.degrees(np.asarray(samples, float)),

@@ -11,6 +11,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+#: the names of the three 3-2-1 Euler angles, in the order every array and table of boresight uses
+ANGLES = ("yaw", "pitch", "roll")
+
 
 def M321(yaw, pitch, roll) -> np.ndarray:
     """Paper Eq. (2): rotation (..., 3, 3) for 3-2-1 Euler angles (rad)."""

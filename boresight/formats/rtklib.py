@@ -20,9 +20,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import timescales
-from .errors import InputError
-from .geodesy import M_ned_ecef, ecef_to_geodetic, enu_cov_to_ecef, geodetic_to_ecef
+from ..errors import InputError
+from ..geometry import timescales
+from ..geometry.geodesy import (
+    M_ned_ecef,
+    ecef_to_geodetic,
+    enu_cov_to_ecef,
+    geodetic_to_ecef,
+)
 
 _LLH_COLUMNS = ("latitude(deg)", "longitude(deg)", "height(m)", "Q", "ns",
                 "sdn(m)", "sde(m)", "sdu(m)", "sdne(m)", "sdeu(m)", "sdun(m)", "age(s)", "ratio")

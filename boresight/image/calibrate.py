@@ -24,8 +24,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .camera import Intrinsics, write_intrinsics
-from .errors import InputError
+from ..errors import InputError
+from ..formats.intrinsics import write_intrinsics
+from ..geometry.camera import Intrinsics
 
 PATTERNS = ("chessboard", "charuco", "circles", "acircles")
 SIGMA_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")  # order of stdDeviationsIntrinsics

@@ -21,9 +21,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import timescales
-from .camera import Intrinsics, read_intrinsics
-from .errors import InputError
+from ..errors import InputError
+from ..geometry import timescales
+from ..geometry.camera import Intrinsics
+from .intrinsics import read_intrinsics
 from .rtklib import PosSolution, read_pos
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")

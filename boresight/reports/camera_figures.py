@@ -9,7 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .camera import Intrinsics
+from ..geometry.camera import Intrinsics
 
 
 def _axes(ax, figsize):

@@ -1,50 +1,18 @@
-"""Camera intrinsics (OpenCV "plumb bob" pinhole model) and pixel <-> line of sight in the ``cam`` frame.
-
-The ``cam`` frame is the paper's: x along the optical axis, y right in the image, z down in the image.
-OpenCV's ``cv`` frame (x right, y down, z forward) is used only inside this module:
-``v_cv = M_cv_cam @ v_cam``. Pixel coordinates ``(u, v)`` are OpenCV's: origin at the centre of the
-top-left pixel, u to the right, v down.
-
-Intrinsics files are OpenCV FileStorage YAML with ``image_width``, ``image_height``, ``camera_matrix``
-(3x3) and ``distortion_coefficients`` (k1 k2 p1 p2 k3); further keys (calibration diagnostics) are kept
-in ``Intrinsics.extra``.
-"""
+"""Intrinsics files: OpenCV FileStorage YAML with ``image_width``, ``image_height``, ``camera_matrix`` (3x3)
+and ``distortion_coefficients`` (k1 k2 p1 p2 k3); further keys (calibration diagnostics) are kept in
+``Intrinsics.extra``."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
+from ..geometry.camera import Intrinsics
 
-M_cv_cam = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole + plumb-bob distortion. ``K`` (3, 3) in px; ``dist`` = (k1, k2, p1, p2, k3)."""
-
-    width: int
-    height: int
-    K: np.ndarray
-    dist: np.ndarray
-    source: str | None = None
-    extra: dict = field(default_factory=dict, compare=False)
-
-    @property
-    def fov_deg(self) -> tuple[float, float]:
-        """Horizontal and vertical field of view (deg) of the undistorted pinhole."""
-        fx, fy = self.K[0, 0], self.K[1, 1]
-        return (float(np.degrees(2 * np.arctan(self.width / (2 * fx)))),
-                float(np.degrees(2 * np.arctan(self.height / (2 * fy)))))
-
-    @property
-    def ifov_deg(self) -> float:
-        """Instantaneous field of view of one pixel at the centre (deg)."""
-        return float(np.degrees(1.0 / self.K[0, 0]))
+__all__ = ["read_intrinsics", "write_intrinsics"]
 
 
 def _matrix(fs, key, shape, path):
@@ -143,27 +111,3 @@ def write_intrinsics(path: str | Path, intr: Intrinsics, extra: dict | None = No
     tmp.replace(path)
 
 
-def pixel_to_cam(uv_px, intr: Intrinsics) -> np.ndarray:
-    """Distorted pixel coordinates (..., 2) -> unit line-of-sight vectors (..., 3) in the cam frame."""
-    uv = np.asarray(uv_px, dtype=float)
-    flat = uv.reshape(-1, 1, 2)
-    # OpenCV's default is 5 fixed iterations, visibly short of convergence at strong distortion.
-    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
-    xy = cv2.undistortPoints(flat, intr.K, intr.dist, R=np.eye(3), P=np.eye(3), criteria=criteria).reshape(-1, 2)
-    v_cv = np.concatenate([xy, np.ones((xy.shape[0], 1))], axis=1)
-    v_cam = v_cv @ M_cv_cam  # rows: v_cam = M_cv_cam.T @ v_cv
-    v_cam /= np.linalg.norm(v_cam, axis=1, keepdims=True)
-    return v_cam.reshape(uv.shape[:-1] + (3,))
-
-
-def cam_to_pixel(v_cam, intr: Intrinsics) -> np.ndarray:
-    """Line-of-sight vectors (..., 3) in the cam frame (x forward) -> distorted pixels (..., 2).
-    Vectors behind the camera (x <= 0) give NaN."""
-    v = np.asarray(v_cam, dtype=float)
-    v_cv = v.reshape(-1, 3) @ M_cv_cam.T
-    behind = v_cv[:, 2] <= 0
-    pts = np.where(behind[:, None], np.array([0.0, 0.0, 1.0]), v_cv)
-    uv, _ = cv2.projectPoints(pts.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), intr.K, intr.dist)
-    uv = uv.reshape(-1, 2)
-    uv[behind] = np.nan
-    return uv.reshape(v.shape[:-1] + (2,))

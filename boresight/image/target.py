@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.special import erfc
 
-from .errors import InputError
+from ..errors import InputError
 
 _LOG_PEAK = 2.0 / np.e  # |sigma^2 LoG| at the centre of a unit-contrast disc, sigma = r / sqrt(2)
 _MIN_SNR = 6.0          # minimum fitted contrast / noise of a plausible candidate

@@ -34,12 +34,11 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from .attitude import euler321_from_matrix, wrap_pi
-from .camera import pixel_to_cam
+from ..geometry.attitude import ANGLES, euler321_from_matrix, wrap_pi
+from ..geometry.camera import pixel_to_cam
 from .observations import CameraObservations, line_of_sight_body
-from .solve import q_method, q_method_eigenvalues
+from .qmethod import q_method, q_method_eigenvalues
 
-ANGLES = ("yaw", "pitch", "roll")
 SOURCES = ("target_gps", "camera_gps", "ahrs_bias", "ahrs_noise", "declination", "pixel", "intrinsics")
 COMMON_SOURCES = ("camera_gps", "ahrs_bias", "declination", "intrinsics")
 INTRINSICS = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")  # calibrate.SIGMA_NAMES order

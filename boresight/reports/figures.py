@@ -26,9 +26,9 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from .solve import azimuth_elevation
+from ..estimate.qmethod import azimuth_elevation
+from ..geometry.attitude import ANGLES
 
-ANGLES = ("yaw", "pitch", "roll")
 MEASURED = dict(marker="o", mfc="none", mec="tab:blue", ls="none", ms=7, label="measured (image)")
 PREDICTED = dict(marker="x", color="tab:red", ls="none", ms=7, label="predicted (GPS/AHRS + rotation)")
 
@@ -52,7 +52,7 @@ def camera_angles(cam) -> dict:
 
     Measured = the undistorted target pixel; predicted = ``M_cam_body @ r_body`` (GPS/AHRS line of
     sight rotated by the estimated mounting). NaN where a point has no pixel or no GPS position."""
-    from .pipeline import point_vectors
+    from ..estimate.pipeline import point_vectors
 
     p = cam.points
     b, r = point_vectors(p, cam.observations.intrinsics)
@@ -236,7 +236,7 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 10) -> Figure:
     """Crops around every extracted target of one camera with the found centre marked (green cross: ok,
     red: not ok), labelled with the acquisition and the confidence (red label: point not used), drawn as
     one mosaic. ``size_px`` (default: about two target diameters, at least 48 px) is each crop's side."""
-    from .target import thumbnail
+    from ..image.target import thumbnail
 
     dets = cam.detections
     if size_px is None:
@@ -269,7 +269,7 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 10) -> Figure:
 
 def plot_distortions(sol) -> Figure:
     """Each camera's distortion map (paper Figure 4), drawn by ``camera_plots.plot_distortion``."""
-    from .camera_plots import plot_distortion
+    from .camera_figures import plot_distortion
 
     ids = list(sol.cameras)
     fig, axes = _grid(len(ids), 3, 4.6, 3.9)

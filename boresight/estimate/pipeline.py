@@ -21,23 +21,28 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from . import __version__
-from .attitude import (circular_mean, euler321_from_matrix, quaternion_wxyz_from_matrix, wrap_deg,
-                       wrap_pi)
-from .camera import cam_to_pixel, pixel_to_cam
-from .declination import decimal_year, wmm_declination_deg
-from .errors import InputError, SolveError
-from .geodesy import ecef_to_geodetic
+from .. import __version__
+from ..errors import InputError, SolveError
+from ..formats.output import atomic_write_text
+from ..formats.session import Session, load_session
+from ..geometry.attitude import (
+    circular_mean,
+    euler321_from_matrix,
+    quaternion_wxyz_from_matrix,
+    wrap_deg,
+    wrap_pi,
+)
+from ..geometry.camera import cam_to_pixel, pixel_to_cam
+from ..geometry.declination import decimal_year, wmm_declination_deg
+from ..geometry.geodesy import ecef_to_geodetic
 from .observations import CameraObservations, line_of_sight_body
-from .session import Session, load_session
-from .solve import q_method, residuals
+from .qmethod import q_method, residuals
 
 SCHEMA = "boresight.result/1"
 
@@ -254,7 +259,7 @@ def _site_and_date(session):
 def solve_camera(session: Session, acq: pd.DataFrame, cam, *, declination_sigma_deg: float = 0.0,
                  progress=None) -> CameraSolution:
     """Align one camera from the acquisition table (see :func:`acquisition_table`)."""
-    from .target import detect_target, read_image
+    from ..image.target import detect_target, read_image
 
     intr = session.intrinsics[cam.id]
     cam_ecef, cam_cov = camera_position(session, cam.id)
@@ -481,7 +486,7 @@ def _too_few_message(session, sol, points, n_used, need):
 
 
 def _check_plausible(session, sol):
-    from .attitude import rotation_angle
+    from ..geometry.attitude import rotation_angle
 
     cam = next(c for c in session.cameras if c.id == sol.id)
     deviation = float(np.degrees(rotation_angle(sol.M_cam_body @ _M(cam.nominal_ypr_deg).T)))
@@ -498,7 +503,7 @@ def _check_plausible(session, sol):
 
 
 def _M(ypr_deg):
-    from .attitude import M321
+    from ..geometry.attitude import M321
     return M321(*np.radians(ypr_deg))
 
 
@@ -612,22 +617,6 @@ def write_result(sol: Solution | dict, path) -> None:
     atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
 
 
-def atomic_write_text(path, text: str) -> None:
-    """Write a text file atomically: a temporary file in the same folder, then a rename. The file gets
-    the usual permissions (0666 less the umask), not mkstemp's private 0600."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def format_table(sol: Solution) -> str:

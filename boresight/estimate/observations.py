@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .attitude import M321
-from .camera import Intrinsics
-from .geodesy import M_ned_ecef
+from ..geometry.attitude import M321
+from ..geometry.camera import Intrinsics
+from ..geometry.geodesy import M_ned_ecef
 
 
 @dataclass(frozen=True)

@@ -51,11 +51,17 @@ import cv2
 import numpy as np
 import tomli_w
 
-from .attitude import M321, quaternion_wxyz_from_matrix
-from .camera import Intrinsics, cam_to_pixel, pixel_to_cam, write_intrinsics
-from .errors import InputError
-from .geodesy import M_ned_ecef, ecef_to_geodetic, enu_cov_to_ecef, geodetic_to_ecef
-from .observations import line_of_sight_body
+from ..errors import InputError
+from ..estimate.observations import line_of_sight_body
+from ..formats.intrinsics import write_intrinsics
+from ..geometry.attitude import M321, quaternion_wxyz_from_matrix
+from ..geometry.camera import Intrinsics, cam_to_pixel, pixel_to_cam
+from ..geometry.geodesy import (
+    M_ned_ecef,
+    ecef_to_geodetic,
+    enu_cov_to_ecef,
+    geodetic_to_ecef,
+)
 
 _SEC = np.timedelta64(1_000_000_000, "ns")
 
@@ -326,7 +332,7 @@ def _timeline(cfg: SimConfig, n_cameras: int, n_acq: int) -> dict:
 
 
 def _iso(t_gpst, scale: str) -> list[str]:
-    from .timescales import from_gpst
+    from ..geometry.timescales import from_gpst
     return [str(s) for s in np.datetime_as_string(from_gpst(np.asarray(t_gpst), scale), unit="ms")]
 
 
@@ -365,9 +371,9 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
     ``camera_ids`` (see :func:`make_config`). Raises ``InputError`` if ``out`` exists and is not empty
     and ``overwrite`` is false.
     """
-    from . import rtklib
-    from .declination import decimal_year, wmm_declination_deg
-    from .render import render_target_image
+    from ..formats import rtklib
+    from ..geometry.declination import decimal_year, wmm_declination_deg
+    from ..image.render import render_target_image
 
     cfg = make_config(preset, **overrides)
     out = Path(out)
