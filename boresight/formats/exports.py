@@ -1,0 +1,305 @@
+"""Exports of a solved session (the result.json dict) for other tools: URDF, ROS 2 static transforms,
+a Kalibr camera chain and OpenCV FileStorage extrinsics.
+
+Frames (docs/formats.md writes them out):
+
+* ``body`` = the AHRS frame of the session, FRD (x nose, y right wing, z down); ``M_cam_body`` from the
+  result maps body vectors into the paper's ``cam`` frame (x optical axis, y right, z down in the image).
+* ``cv`` = the optical frame of ROS (REP-103 ``*_optical``), OpenCV and Kalibr: x right, y down, z forward.
+  ``M_CV_CAM = [[0, 1, 0], [0, 0, 1], [1, 0, 0]]`` and ``R_cv_body = M_CV_CAM @ M_cam_body``.
+* ROS ``base_link`` (the ``parent``) = the same body, FLU (x forward, y left, z up): ``M_FLU_FRD = diag(1, -1, -1)``.
+
+Per format:
+
+* ``urdf`` -> ``boresight.urdf``: a fixed joint ``<parent>_to_<id>_optical`` per camera whose ``<origin>``
+  maps child (optical) vectors into the parent: ``R = M_FLU_FRD @ R_cv_body.T = Rz(yaw) Ry(pitch) Rx(roll)``
+  (URDF rpy, radians, fixed axes); ``xyz = M_FLU_FRD @ position_body`` (m), zeros with an XML comment when
+  the camera's position in the body frame is unknown.
+* ``ros-tf`` -> ``static_transforms.yaml`` (``parent, child, translation {x, y, z}, rotation {x, y, z, w}``:
+  the same transform as the URDF) and ``static_transforms.sh`` (``ros2 run tf2_ros
+  static_transform_publisher ...`` per camera).
+* ``kalibr`` -> ``camchain.yaml``: ``cam0, cam1, ...`` (result order; nothing else at the top level, as
+  Kalibr counts cameras by its keys) with pinhole ``intrinsics [fu, fv, pu, pv]``, radtan
+  ``distortion_coeffs [k1, k2, p1, p2]`` (a non-zero k3 cannot be represented: warned), ``resolution``,
+  ``T_cam_imu`` (4x4: imu = the body FRD frame, cam = the optical frame; ``p_cam = T_cam_imu @ p_imu``,
+  as Kalibr's ``T_cam_imu``), ``T_cn_cnm1`` for cam1 on, ``T_cam_imu_covariance_deg2`` (the yaw/pitch/roll
+  covariance of ``M_cam_body``, deg^2) and ``camera_id``.
+* ``opencv`` -> ``<id>.yaml`` (cv2.FileStorage): ``R_cv_body``, its Rodrigues ``rvec``, ``tvec = -R_cv_body @
+  position_body`` (m; zeros when unknown), ``covariance_ypr_deg2``, ``camera_matrix``,
+  ``distortion_coefficients``, image size, so that ``cv2.projectPoints(points_body, rvec, tvec, K, dist)``
+  gives the pixels of body-frame points.
+
+Intrinsics come from the camera entries' ``intrinsics`` (``image_width, image_height, camera_matrix,
+distortion_coefficients``) or the ``intrinsics={id: Intrinsics}`` override; positions from
+``position_body_m`` or ``positions={id: (x, y, z)}``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import yaml
+from scipy.spatial.transform import Rotation
+
+from ..errors import InputError
+from ..geometry.camera import Intrinsics
+from .output import atomic_write_text
+
+__all__ = ["FORMATS", "M_CV_CAM", "M_FLU_FRD", "ExportWarning", "add_parser", "export", "load_result"]
+
+FORMATS = ("urdf", "ros-tf", "kalibr", "opencv")
+M_CV_CAM = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+M_FLU_FRD = np.diag([1.0, -1.0, -1.0])
+_FRAME = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
+
+
+class ExportWarning(UserWarning):
+    """Something the target format cannot represent (k3 for Kalibr's radtan, a skewed camera matrix)."""
+
+
+@dataclass(frozen=True)
+class _Camera:
+    id: str
+    R_cv_body: np.ndarray              # (3, 3)
+    position_body_m: np.ndarray | None  # (3,) FRD, or None = unknown
+    intrinsics: Intrinsics | None
+    covariance_deg2: np.ndarray | None  # (3, 3) yaw/pitch/roll
+
+    @property
+    def R_flu_cv(self) -> np.ndarray:
+        """The optical frame in the ROS parent: maps optical (child) vectors into FLU."""
+        return M_FLU_FRD @ self.R_cv_body.T
+
+    @property
+    def t_flu_m(self) -> np.ndarray:
+        return M_FLU_FRD @ (np.zeros(3) if self.position_body_m is None else self.position_body_m)
+
+    @property
+    def T_cam_imu(self) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = self.R_cv_body
+        if self.position_body_m is not None:
+            T[:3, 3] = -self.R_cv_body @ self.position_body_m
+        return T
+
+
+def _matrix(value, shape, where, field):
+    try:
+        m = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        m = None
+    if m is None or m.shape != shape or not np.isfinite(m).all():
+        raise InputError(f"must be a finite {'x'.join(map(str, shape))} array", file=where, field=field)
+    return m
+
+
+def _intrinsics_of(entry, where, k):
+    d = entry.get("intrinsics")
+    if d is None:
+        return None
+    f = f"cameras[{k}].intrinsics"
+    try:
+        w, h = int(d["image_width"]), int(d["image_height"])
+        K = _matrix(d["camera_matrix"], (3, 3), where, f + ".camera_matrix")
+        dist = np.asarray(d["distortion_coefficients"], dtype=float).ravel()
+    except (KeyError, TypeError, ValueError) as e:
+        raise InputError(f"needs image_width, image_height, camera_matrix, distortion_coefficients ({e})",
+                         file=where, field=f) from None
+    return Intrinsics(w, h, K, np.concatenate([dist, np.zeros(max(0, 5 - dist.size))]))
+
+
+def _cameras(result, intrinsics, positions, where) -> list[_Camera]:
+    cams = result.get("cameras") if isinstance(result, dict) else None
+    if not isinstance(cams, list) or not cams:
+        raise InputError("not a result: no 'cameras' list", file=where, field="cameras")
+    out = []
+    for k, e in enumerate(cams):
+        cid = e.get("id") if isinstance(e, dict) else None
+        if not isinstance(cid, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", cid):
+            raise InputError(f"camera id {cid!r} is not letters, digits, '_', '.', '-'", file=where,
+                             field=f"cameras[{k}].id")
+        M = _matrix(e.get("M_cam_body"), (3, 3), where, f"cameras[{k}].M_cam_body")
+        if not np.allclose(M @ M.T, np.eye(3), atol=1e-6) or np.linalg.det(M) < 0:
+            raise InputError("is not a rotation matrix", file=where, field=f"cameras[{k}].M_cam_body")
+        pos = (positions or {}).get(cid, e.get("position_body_m"))
+        pos = None if pos is None else _matrix(pos, (3,), where, f"cameras[{k}].position_body_m")
+        cov = e.get("covariance_deg2")
+        cov = None if cov is None else _matrix(cov, (3, 3), where, f"cameras[{k}].covariance_deg2")
+        intr = (intrinsics or {}).get(cid) or _intrinsics_of(e, where, k)
+        out.append(_Camera(cid, M_CV_CAM @ M, pos, intr, cov))
+    return out
+
+
+def _num(x) -> str:
+    return repr(float(x))
+
+
+def _urdf(cams, out_dir, parent):
+    lines = ['<?xml version="1.0"?>',
+             "<!-- boresight export: camera mountings. Parent = the AHRS body frame in ROS axes (FLU: x forward,",
+             "     y left, z up); child <id>_optical = the camera's optical frame (x right, y down, z forward). -->",
+             '<robot name="boresight">', f'  <link name="{parent}"/>']
+    for c in cams:
+        rpy = Rotation.from_matrix(c.R_flu_cv).as_euler("xyz")  # fixed axes: R = Rz(yaw) Ry(pitch) Rx(roll)
+        child = f"{c.id}_optical"
+        lines.append(f'  <link name="{child}"/>')
+        if c.position_body_m is None:
+            lines.append(f"  <!-- {c.id}: projection centre not known in the body frame: xyz = 0 0 0 -->")
+        lines += [f'  <joint name="{parent}_to_{child}" type="fixed">', f'    <parent link="{parent}"/>',
+                  f'    <child link="{child}"/>',
+                  f'    <origin xyz="{" ".join(map(_num, c.t_flu_m))}" rpy="{" ".join(map(_num, rpy))}"/>',
+                  "  </joint>"]
+    lines.append("</robot>")
+    path = Path(out_dir) / "boresight.urdf"
+    atomic_write_text(path, "\n".join(lines) + "\n")
+    return [path]
+
+
+def _ros_tf(cams, out_dir, parent):
+    entries, cmds = [], []
+    for c in cams:
+        q = Rotation.from_matrix(c.R_flu_cv).as_quat()  # x, y, z, w
+        q = q if q[3] >= 0 else -q
+        t = c.t_flu_m
+        child = f"{c.id}_optical"
+        entries.append({"parent": parent, "child": child, "translation": dict(zip("xyz", map(float, t))),
+                        "rotation": dict(zip("xyzw", map(float, q)))})
+        cmds.append("ros2 run tf2_ros static_transform_publisher " + " ".join(
+            f"--{k} {_num(v)}" for k, v in zip(("x", "y", "z", "qx", "qy", "qz", "qw"), (*t, *q)))
+            + f" --frame-id {parent} --child-frame-id {child} &")
+    head = ("# boresight export: static transforms parent (AHRS body, FLU) -> child (optical frame, x right, y down,\n"
+            "# z forward); rotation maps child vectors into the parent, translation = the child origin in the parent.\n")
+    head += "".join(f"# {c.id}: projection centre not known in the body frame: translation = 0.\n"
+                    for c in cams if c.position_body_m is None)
+    y = Path(out_dir) / "static_transforms.yaml"
+    atomic_write_text(y, head + yaml.safe_dump(entries, sort_keys=False))
+    sh = Path(out_dir) / "static_transforms.sh"
+    atomic_write_text(sh, "#!/usr/bin/env bash\n" + head + "\n".join(cmds) + "\nwait\n")
+    sh.chmod(sh.stat().st_mode | 0o111)
+    return [y, sh]
+
+
+def _need_intrinsics(c, fmt):
+    if c.intrinsics is None:
+        raise InputError(f"camera {c.id}: the result has no intrinsics, which {fmt} needs (export from the session "
+                         "folder, or pass intrinsics=)", field=f"cameras.{c.id}.intrinsics")
+    return c.intrinsics
+
+
+def _kalibr(cams, out_dir, parent):
+    chain = {}
+    for n, c in enumerate(cams):
+        intr = _need_intrinsics(c, "kalibr")
+        K, d = intr.K, intr.dist
+        if d[4] != 0:
+            warnings.warn(f"camera {c.id}: k3 = {d[4]:g} dropped: Kalibr's radtan model has k1 k2 p1 p2 only",
+                          ExportWarning, stacklevel=3)
+        if K[0, 1] != 0:
+            warnings.warn(f"camera {c.id}: camera matrix skew {K[0, 1]:g} dropped: Kalibr's pinhole has none",
+                          ExportWarning, stacklevel=3)
+        cam = {"camera_id": c.id, "rostopic": f"/{c.id}/image_raw", "camera_model": "pinhole",
+               "intrinsics": [float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])],
+               "distortion_model": "radtan", "distortion_coeffs": [float(v) for v in d[:4]],
+               "resolution": [int(intr.width), int(intr.height)], "T_cam_imu": c.T_cam_imu.tolist(),
+               "T_cam_imu_covariance_deg2": None if c.covariance_deg2 is None else c.covariance_deg2.tolist()}
+        if n:
+            cam["T_cn_cnm1"] = (c.T_cam_imu @ np.linalg.inv(cams[n - 1].T_cam_imu)).tolist()
+        chain[f"cam{n}"] = cam
+    head = ("# boresight export: Kalibr camera chain. imu = the AHRS body frame of the session (FRD: x nose, y right\n"
+            "# wing, z down); cam = the optical frame (x right, y down, z forward); p_cam = T_cam_imu @ p_imu.\n"
+            "# T_cam_imu_covariance_deg2: yaw/pitch/roll covariance (deg^2) of the rotation M_cam_body = M321(y, p, r).\n")
+    for c in cams:
+        if c.position_body_m is None:
+            head += f"# {c.id}: projection centre not known in the body frame: T_cam_imu translation = 0.\n"
+    path = Path(out_dir) / "camchain.yaml"
+    atomic_write_text(path, head + yaml.safe_dump(chain, sort_keys=False, default_flow_style=None))
+    return [path]
+
+
+def _opencv(cams, out_dir, parent):
+    paths = []
+    for c in cams:
+        intr = _need_intrinsics(c, "opencv")
+        path = Path(out_dir) / f"{c.id}.yaml"
+        tmp = path.with_name(path.name + ".tmp.yaml")
+        fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
+        fs.writeComment("boresight export: body = AHRS frame (FRD); cv = optical frame (x right, y down, z forward).")
+        fs.writeComment("p_cv = R_cv_body @ p_body + tvec; cv2.projectPoints(points_body, rvec, tvec, K, dist).")
+        fs.write("camera_id", c.id)
+        fs.write("image_width", int(intr.width))
+        fs.write("image_height", int(intr.height))
+        fs.write("camera_matrix", np.asarray(intr.K, float))
+        fs.write("distortion_coefficients", np.asarray(intr.dist, float).reshape(1, -1))
+        fs.write("R_cv_body", c.R_cv_body)
+        fs.write("rvec", cv2.Rodrigues(c.R_cv_body)[0])
+        fs.write("tvec", c.T_cam_imu[:3, 3].reshape(3, 1))
+        fs.write("position_known", int(c.position_body_m is not None))
+        if c.covariance_deg2 is not None:
+            fs.write("covariance_ypr_deg2", c.covariance_deg2)
+        fs.release()
+        tmp.replace(path)
+        paths.append(path)
+    return paths
+
+
+_WRITERS = {"urdf": _urdf, "ros-tf": _ros_tf, "kalibr": _kalibr, "opencv": _opencv}
+
+
+def export(result: dict, fmt: str, out_dir, *, parent: str = "base_link", intrinsics: dict | None = None,
+           positions: dict | None = None) -> list[Path]:
+    """Write ``result`` (the result.json dict) in format ``fmt`` (urdf, ros-tf, kalibr, opencv) into
+    ``out_dir``; returns the files written. ``intrinsics={id: Intrinsics}`` and ``positions={id: (x, y, z)}``
+    (body frame, m) override or complete the result's camera entries. Raises ``InputError``; issues
+    ``ExportWarning`` for what the format cannot represent."""
+    if fmt not in _WRITERS:
+        raise InputError(f"{fmt!r} is not one of {', '.join(FORMATS)}", field="--format")
+    if not _FRAME.fullmatch(parent or ""):
+        raise InputError(f"{parent!r} is not a ROS frame name", field="--parent")
+    cams = _cameras(result, intrinsics, positions, None)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    return _WRITERS[fmt](cams, out_dir, parent)
+
+
+def load_result(path) -> tuple[dict, dict]:
+    """A result.json file, or a session folder (solved with ``solve_session`` + ``result_dict``) ->
+    ``(result dict, {camera id: Intrinsics})``; the intrinsics are the session's (empty for a file)."""
+    path = Path(path)
+    if path.is_dir():
+        from ..estimate.pipeline import result_dict, solve_session
+        sol = solve_session(path)
+        return result_dict(sol), dict(sol.session.intrinsics)
+    try:
+        return json.loads(path.read_text()), {}
+    except FileNotFoundError:
+        raise InputError("result file or session folder not found", file=path) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f"not a readable result.json ({e})", file=path) from None
+
+
+def add_parser(subparsers):
+    """Register ``boresight export`` on an argparse sub-parsers object (sets ``func``)."""
+    p = subparsers.add_parser("export", help="export the camera mountings: URDF, ROS static tf, Kalibr, OpenCV")
+    p.add_argument("result", metavar="RESULT", help="result.json, or a session folder (solved first)")
+    p.add_argument("--format", required=True, choices=FORMATS)
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--parent", default="base_link", help="ROS parent frame (the AHRS body, FLU; default base_link)")
+
+    def run(args):
+        result, intr = load_result(args.result)
+        missing = {c.get("id"): intr[c.get("id")] for c in result.get("cameras", [])
+                   if isinstance(c, dict) and "intrinsics" not in c and c.get("id") in intr}
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ExportWarning)
+            paths = export(result, args.format, args.out, parent=args.parent, intrinsics=missing)
+        for w in caught:
+            print(f"warning: {w.message}")
+        for path in paths:
+            print(f"wrote {path}")
+    p.set_defaults(func=run)
+    return p
