@@ -478,7 +478,9 @@ def import_rosbag(bag, out, *, imu_topic, target_fix_topic, cameras, imu_frame="
 
 def format_windows(summary: dict) -> str:
     """The chosen windows (and the rejected still periods, and the warnings) as a printable table."""
-    lines = [f"{'window':<8} {'start (UTC)':<23} {'end (UTC)':<23} {'length':>8} {'epochs':>6} {'spread':>8}"]
+    source = summary["windows"][0]["source"] if summary["windows"] else "-"
+    lines = [f"{len(summary['windows'])} acquisition windows ({source}); target epochs and rms spread in each:",
+             f"{'window':<8} {'start (UTC)':<23} {'end (UTC)':<23} {'length':>8} {'epochs':>6} {'spread':>8}"]
     for w in summary["windows"]:
         length = (np.datetime64(w["end"]) - np.datetime64(w["start"])) / np.timedelta64(1, "s")
         spread = "-" if w["spread_m"] is None else f"{100 * w['spread_m']:.2f} cm"
