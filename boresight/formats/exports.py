@@ -41,15 +41,17 @@ import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 import yaml
-from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
-from ..geometry.camera import Intrinsics
 from .output import atomic_write_text
+
+if TYPE_CHECKING:
+    from ..geometry.camera import Intrinsics
+# OpenCV and scipy are imported where used: registering the CLI sub-command must stay cheap.
 
 __all__ = ["FORMATS", "M_CV_CAM", "M_FLU_FRD", "ExportWarning", "add_parser", "export", "load_result"]
 
@@ -100,6 +102,7 @@ def _matrix(value, shape, where, field):
 
 
 def _intrinsics_of(entry, where, k):
+    from ..geometry.camera import Intrinsics
     d = entry.get("intrinsics")
     if d is None:
         return None
@@ -141,6 +144,7 @@ def _num(x) -> str:
 
 
 def _urdf(cams, out_dir, parent):
+    from scipy.spatial.transform import Rotation
     lines = ['<?xml version="1.0"?>',
              "<!-- boresight export: camera mountings. Parent = the AHRS body frame in ROS axes (FLU: x forward,",
              "     y left, z up); child <id>_optical = the camera's optical frame (x right, y down, z forward). -->",
@@ -162,6 +166,7 @@ def _urdf(cams, out_dir, parent):
 
 
 def _ros_tf(cams, out_dir, parent):
+    from scipy.spatial.transform import Rotation
     entries, cmds = [], []
     for c in cams:
         q = Rotation.from_matrix(c.R_flu_cv).as_quat()  # x, y, z, w
@@ -223,6 +228,7 @@ def _kalibr(cams, out_dir, parent):
 
 
 def _opencv(cams, out_dir, parent):
+    import cv2
     paths = []
     for c in cams:
         intr = _need_intrinsics(c, "opencv")

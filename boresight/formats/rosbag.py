@@ -38,17 +38,12 @@ import re
 import shutil
 from pathlib import Path
 
-import cv2
 import numpy as np
-import tomli_w
-from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
-from ..geometry import timescales
-from ..geometry.attitude import euler321_from_matrix
-from ..geometry.geodesy import enu_cov_to_ecef, geodetic_to_ecef
-from .intrinsics import read_intrinsics
-from .rtklib import write_pos
+
+# OpenCV, scipy, pyproj, pandas and rosbags are imported where used: registering the CLI sub-command
+# (add_parser) must not slow down every other command.
 
 __all__ = ["IMAGE_TYPES", "IMU_FRAMES", "M_FRD_FLU", "M_NED_ENU", "STILL_HALF_WIDTH_S", "STILL_MAX_GAP_S",
            "STILL_MAX_SPREAD_M", "STILL_MIN_DURATION_S", "add_parser", "find_still_windows", "format_windows",
@@ -77,6 +72,9 @@ _MS = 10**6
 def imu_to_ypr_deg(q_xyzw, frame: str = "enu-flu") -> np.ndarray:
     """IMU orientation quaternions (..., 4) as ROS writes them (x, y, z, w) -> (..., 3) heading in
     [0, 360), pitch, roll (deg): the 3-2-1 angles of the body FRD frame w.r.t. NED (module docstring)."""
+    from scipy.spatial.transform import Rotation
+
+    from ..geometry.attitude import euler321_from_matrix
     if frame not in IMU_FRAMES:
         raise ValueError(f"frame must be one of {IMU_FRAMES}, not {frame!r}")
     q = np.asarray(q_xyzw, dtype=float)
@@ -276,12 +274,14 @@ def _read_fix(reader, conns, bag, topic):
 
 
 def _fix_ecef(fix):
+    from ..geometry.geodesy import enu_cov_to_ecef, geodetic_to_ecef
     lat, lon = np.radians(fix["lat"]), np.radians(fix["lon"])
     return geodetic_to_ecef(lat, lon, fix["alt"]), enu_cov_to_ecef(fix["cov_enu"], lat, lon)
 
 
 def _decode(msgtype, m, field, bag):
     """An Image / CompressedImage message -> (pixels in OpenCV order, warning or None)."""
+    import cv2
     if msgtype.endswith("CompressedImage"):
         data = np.asarray(m.data, dtype=np.uint8)
         kind = "png" if data[:8].tobytes() == b"\x89PNG\r\n\x1a\n" else "jpeg" if data[:2].tobytes() == b"\xff\xd8" else None
@@ -333,6 +333,7 @@ def _select_frames(reader, conns, windows, bag, topic, field):
 # ----------------------------------------------------------------------------------------- import
 
 def _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force):
+    from .intrinsics import read_intrinsics
     if imu_frame not in IMU_FRAMES:
         raise InputError(f"{imu_frame!r} is not one of {', '.join(IMU_FRAMES)}", field="--imu-frame")
     if heading_reference not in ("magnetic", "true"):
@@ -388,6 +389,11 @@ def _windows(windows, target, bag, topic):
 
 
 def _write_session(out, name, heading_reference, declination_deg, cameras, ahrs, fixes, wins, frames):
+    import cv2
+    import tomli_w
+
+    from ..geometry import timescales
+    from .rtklib import write_pos
     out.mkdir(parents=True, exist_ok=True)
     for entry in _OURS:  # only what an import writes; anything else in the folder is left alone
         p = out / entry
