@@ -9,6 +9,23 @@ columns) names the time scale: GPST, UTC or JST (= UTC + 9 h). Everything is con
 
 Columns are located by their header names, so extra RTKLIB columns (velocities) are tolerated.
 The reader returns a ``PosSolution`` or raises ``InputError`` naming the file, line and column.
+
+What the reader refuses (``InputError``, one line naming the file, line and column):
+
+* the file: not a regular file (directory, FIFO, device: checked before opening, never blocks), larger
+  than ``MAX_POS_BYTES`` (200 MB), UTF-16/UTF-32 text (named as such; a UTF-8 BOM is accepted; other
+  invalid UTF-8 bytes, e.g. a code-page file name in a ``%`` comment, are tolerated as U+FFFD);
+* times: an invalid date, hour > 23, minute > 59, second >= 61; second 60 except the leap second itself
+  (UTC: ``23:59:60.x`` on a day the leap-second table ends with a step; JST: ``08:59:60.x`` the next day),
+  which is mapped to its true GPST instant; any second 60 in a GPST file; GPS week > 10000, time of week
+  outside [0, 604801); epochs not strictly increasing in GPST;
+* values (nan/inf refused everywhere): latitude outside [-90, 90] deg, longitude outside [-180, 360) deg,
+  ellipsoidal height outside [-1000, 100000] m (xyz: the height of the ECEF point, and |r| in 1e6..1e8 m),
+  Q not an integer 1..6, ns not an integer 0..255, sdn/sde/sdu (sdx/sdy/sdz) outside [0, 1000) m,
+  |off-diagonal sd| >= 1000 m, age or ratio negative;
+* covariances: an off-diagonal ``s_ij`` with ``s_ij**2 > s_i * s_j`` (a correlation above 1), or a 3x3
+  matrix with a negative eigenvalue although each correlation is within [-1, 1]; both up to the rounding
+  of RTKLIB's printed 0.1 mm (a matrix is refused only when no rounding of its digits is a covariance).
 """
 
 from __future__ import annotations
@@ -28,15 +45,25 @@ from ..geometry.geodesy import (
     enu_cov_to_ecef,
     geodetic_to_ecef,
 )
+from .textfile import decode_text, read_regular_file
+
+__all__ = ["PosSolution", "read_pos", "write_pos", "MAX_POS_BYTES", "HEIGHT_RANGE_M", "MAX_SD_M", "MAX_NS"]
 
 _LLH_COLUMNS = ("latitude(deg)", "longitude(deg)", "height(m)", "Q", "ns",
                 "sdn(m)", "sde(m)", "sdu(m)", "sdne(m)", "sdeu(m)", "sdun(m)", "age(s)", "ratio")
 _XYZ_COLUMNS = ("x-ecef(m)", "y-ecef(m)", "z-ecef(m)", "Q", "ns",
                 "sdx(m)", "sdy(m)", "sdz(m)", "sdxy(m)", "sdyz(m)", "sdzx(m)", "age(s)", "ratio")
 _SCALES = ("GPST", "UTC", "JST")
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+_SD_HALF_STEP = 5e-5  # half the last digit of RTKLIB's %8.4f sd columns (m)
+
+MAX_POS_BYTES = 200_000_000           # a .pos file larger than this is refused (~1.5 M epochs)
+HEIGHT_RANGE_M = (-1000.0, 100_000.0)  # ellipsoidal height, both layouts
+MAX_SD_M = 1000.0                      # sd columns: 0 <= sd < 1000 m, |signed sd| < 1000 m
+MAX_NS = 255                           # satellites
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _DATE = re.compile(r"(\d{4})/(\d{1,2})/(\d{1,2})")
-_CLOCK = re.compile(r"(\d{1,2}):(\d{1,2}):(\d{1,2}(\.\d*)?)")
+_CLOCK = re.compile(r"(\d{1,2}):(\d{1,2}):(\d{1,2})(\.\d*)?")
 
 
 @dataclass(frozen=True)
@@ -111,51 +138,19 @@ def _number(text, path, line, field):
     return float(text)
 
 
-def _parse_time(t1, t2, path, line):
-    """Two time tokens -> (int64 ns since 1970 in the file's scale)."""
-    if "/" in t1:
-        d, c = _DATE.fullmatch(t1), _CLOCK.fullmatch(t2)
-        if not d or not c:
-            raise InputError(f"'{t1} {t2}' is not a time yyyy/mm/dd hh:mm:ss.sss", file=path, line=line,
-                             field="time")
-        y, mo, dd = (int(g) for g in d.groups())
-        hh, mm, ss = int(c.group(1)), int(c.group(2)), float(c.group(3))
-        if not (1900 <= y <= 2200 and 1 <= mo <= 12 and 1 <= dd <= 31 and hh < 24 and mm < 60 and ss < 61):
-            raise InputError(f"'{t1} {t2}' is not a valid date and time", file=path, line=line, field="time")
-        try:
-            day = np.datetime64(f"{y:04d}-{mo:02d}-{dd:02d}", "ns")
-        except ValueError:
-            raise InputError(f"'{t1} {t2}' is not a valid date", file=path, line=line, field="time") from None
-        if str(day.astype("datetime64[D]")) != f"{y:04d}-{mo:02d}-{dd:02d}":
-            raise InputError(f"'{t1} {t2}' is not a valid date", file=path, line=line, field="time")
-        return int(day.astype(np.int64)) + (hh * 3600 + mm * 60) * 10**9 + int(round(ss * 1e9))
-    if not t1.isdigit() or len(t1) > 5:
-        raise InputError(f"'{t1} {t2}' is not a time (week tow or yyyy/mm/dd hh:mm:ss)", file=path, line=line,
-                         field="time")
-    if int(t1) > 10000:
-        raise InputError(f"GPS week {t1} is implausible (> 10000)", file=path, line=line, field="time")
-    tow = _number(t2, path, line, "time")
-    if not 0 <= tow < timescales.SECONDS_PER_WEEK + 1:
-        raise InputError(f"time of week {tow} s is outside [0, 604800)", file=path, line=line, field="time")
-    t = timescales.gps_week_tow_to_datetime64(int(t1), tow)
-    return int(t.astype(np.int64))
+def _read_lines(path: Path) -> list[str]:
+    """The file's lines: a regular file of at most MAX_POS_BYTES, UTF-8 (BOM accepted; UTF-16 refused
+    with its name; other invalid bytes, e.g. a code-page file name in a comment, become U+FFFD)."""
+    raw = read_regular_file(path, max_bytes=MAX_POS_BYTES, what="RTKLIB .pos file")
+    return _LINE_BREAK.split(decode_text(raw, path, errors="replace"))
 
 
-def read_pos(path: str | Path) -> PosSolution:
-    """Read an RTKLIB ``.pos`` file (llh or xyz-ecef; date or week/tow; GPST, UTC or JST) -> GPST epochs."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("RTKLIB .pos file not found", file=path)
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise InputError(f"cannot read ({e.strerror})", file=path) from None
-    lines = raw.decode("utf-8", errors="replace").splitlines()
-    layout, scale, names, head_index = _parse_header(path, lines)
-    header = tuple(text for text in lines if text.startswith("%"))
+def _parse_rows(path, lines, names, head_index, wanted):
+    """Solution rows -> (time fields per row, (N, 13) values of ``wanted``, line numbers).
+
+    A date row gives (0, y, mo, d, hh, mm, s, ns) and a week row (1, week, tow, 0, ...)."""
     ncol = 2 + len(names)
-    col = {name: 2 + k for k, name in enumerate(names)}
-    wanted = _LLH_COLUMNS if layout == "llh" else _XYZ_COLUMNS
+    col = [2 + names.index(c) for c in wanted]
     times, values, line_numbers = [], [], []
     for i, text in enumerate(lines):
         if text.startswith("%") or not text.strip():
@@ -166,62 +161,166 @@ def read_pos(path: str | Path) -> PosSolution:
         tokens = text.split()
         if len(tokens) != ncol:
             raise InputError(f"{len(tokens)} fields, the column header announces {ncol}", file=path, line=n)
-        times.append(_parse_time(tokens[0], tokens[1], path, n))
-        values.append([_number(tokens[col[c]], path, n, c) for c in wanted])
+        times.append(_time_fields(tokens[0], tokens[1], path, n))
+        values.append([_number(tokens[k], path, n, c) for k, c in zip(col, wanted)])
         line_numbers.append(n)
     if not times:
         raise InputError("no solution epochs", file=path)
-    v = np.array(values, dtype=float)
-    t_ns = np.array(times, dtype=np.int64)
-    lines_arr = np.array(line_numbers)
-    bad = np.flatnonzero(np.diff(t_ns) <= 0)
-    if bad.size:
-        k = bad[0] + 1
-        raise InputError("time not after the previous epoch (duplicate or out of order)", file=path,
-                         line=int(lines_arr[k]), field="time")
+    return np.array(times, dtype=float), np.array(values, dtype=float), np.array(line_numbers)
 
-    def check(ok, field, what):
+
+def _time_fields(t1, t2, path, line):
+    """Two time tokens -> (0, y, mo, d, hh, mm, whole s, ns) or (1, week, tow, 0, 0, 0, 0, 0)."""
+    if "/" in t1:
+        d, c = _DATE.fullmatch(t1), _CLOCK.fullmatch(t2)
+        if not d or not c:
+            raise InputError(f"'{t1} {t2}' is not a time yyyy/mm/dd hh:mm:ss.sss", file=path, line=line,
+                             field="time")
+        frac = (c.group(4) or ".")[1:10]
+        return (0, *(int(g) for g in d.groups()), int(c.group(1)), int(c.group(2)), int(c.group(3)),
+                int(frac.ljust(9, "0")))
+    if not t1.isdigit() or len(t1) > 5:
+        raise InputError(f"'{t1} {t2}' is not a time (week tow or yyyy/mm/dd hh:mm:ss)", file=path, line=line,
+                         field="time")
+    if int(t1) > 10000:
+        raise InputError(f"GPS week {t1} is implausible (> 10000)", file=path, line=line, field="time")
+    tow = _number(t2, path, line, "time")
+    if not 0 <= tow < timescales.SECONDS_PER_WEEK + 1:
+        raise InputError(f"time of week {tow} s is outside [0, 604800)", file=path, line=line, field="time")
+    return (1, int(t1), tow, 0, 0, 0, 0, 0)
+
+
+def _epoch_times(path, lines, fields, line_numbers, scale) -> np.ndarray:
+    """(N, 8) time fields in ``scale`` -> int64 ns GPST, strictly increasing (else InputError)."""
+    t = np.empty(len(fields), dtype=np.int64)
+    date = fields[:, 0] == 0
+    if date.any():
+        f = fields[date].astype(np.int64)
+        try:
+            g = timescales.fields_to_gpst(*f[:, 1:7].T, scale, ns=f[:, 7])
+        except timescales.TimeFieldError as e:
+            n = int(line_numbers[np.flatnonzero(date)[e.index]])
+            stamp = " ".join(lines[n - 1].split()[:2])
+            raise InputError(f"'{stamp}' is not a valid {scale} time: {e.reason}", file=path, line=n,
+                             field="time") from None
+        t[date] = g.astype(np.int64)
+    if (~date).any():
+        w = timescales.gps_week_tow_to_datetime64(fields[~date, 1].astype(np.int64), fields[~date, 2])
+        t[~date] = timescales.to_gpst(w, scale).astype(np.int64)
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        hint = ""
+        if scale != "GPST":
+            utc = timescales.from_gpst(np.array([t[k]], "datetime64[ns]"), "UTC")[0]
+            since = (utc - timescales.LEAP_STEPS_UTC) / np.timedelta64(1, "s")
+            if ((since >= 0) & (since < 2)).any():
+                hint = (" just after a leap second: RTKLIB writes the leap second's epochs in UTC as a repeated "
+                        "second; write the .pos in GPST")
+        raise InputError(f"time not after the previous epoch (duplicate or out of order){hint}", file=path,
+                         line=int(line_numbers[k]), field="time")
+    return t
+
+
+def _check_values(path, v, line_numbers, layout, wanted):
+    """Bounds of every column (module docstring); nan/inf refused. Returns (xyz, lat, lon, h)."""
+    def check(ok, k, what):
         ok = np.asarray(ok)
         if not ok.all():
-            k = int(np.flatnonzero(~ok)[0])
-            raise InputError(f"{v[k, wanted.index(field)]:g} {what}", file=path, line=int(lines_arr[k]),
-                             field=field)
+            i = int(np.flatnonzero(~ok)[0])
+            raise InputError(f"{v[i, k]:g} {what}", file=path, line=int(line_numbers[i]), field=wanted[k])
 
     finite = np.isfinite(v)
     if not finite.all():
-        k, j = (int(a[0]) for a in np.nonzero(~finite))
-        raise InputError("is not a finite number", file=path, line=int(lines_arr[k]), field=wanted[j])
+        i, k = (int(a[0]) for a in np.nonzero(~finite))
+        raise InputError("is not a finite number", file=path, line=int(line_numbers[i]), field=wanted[k])
     Q, ns = v[:, 3], v[:, 4]
-    check((Q == np.round(Q)) & (Q >= 1) & (Q <= 6), "Q", "is not a solution quality 1..6")
-    check((ns == np.round(ns)) & (ns >= 0) & (ns < 1000), "ns", "is not a satellite count")
+    check((Q == np.round(Q)) & (Q >= 1) & (Q <= 6), 3, "is not a solution quality 1..6")
+    check((ns == np.round(ns)) & (ns >= 0) & (ns <= MAX_NS), 4, f"is not a satellite count 0..{MAX_NS}")
     for k in (5, 6, 7):
-        check(v[:, k] >= 0, wanted[k], "is a negative standard deviation")
-    check(v[:, 11] >= 0, "age(s)", "is a negative age")
-    check(v[:, 12] >= 0, "ratio", "is a negative ratio")
-    sd = v[:, 5:11]
+        check(v[:, k] >= 0, k, "is a negative standard deviation")
+        check(v[:, k] < MAX_SD_M, k, f"m is not a plausible standard deviation (>= {MAX_SD_M:g} m)")
+    for k in (8, 9, 10):
+        check(np.abs(v[:, k]) < MAX_SD_M, k, f"m is not a plausible signed sd (|s| >= {MAX_SD_M:g} m)")
+    check(v[:, 11] >= 0, 11, "is a negative age")
+    check(v[:, 12] >= 0, 12, "is a negative ratio")
+    lo_h, hi_h = HEIGHT_RANGE_M
     if layout == "llh":
         lat, lon, h = v[:, 0], v[:, 1], v[:, 2]
-        check(np.abs(lat) <= 90, "latitude(deg)", "is outside [-90, 90]")
-        check(np.abs(lon) <= 180, "longitude(deg)", "is outside [-180, 180]")
-        check(np.abs(h) < 1e7, "height(m)", "is not a plausible height")
-        xyz = geodetic_to_ecef(np.radians(lat), np.radians(lon), h)
+        check(np.abs(lat) <= 90, 0, "is outside [-90, 90]")
+        check((lon >= -180) & (lon < 360), 1, "is outside [-180, 360)")
+        check((h >= lo_h) & (h <= hi_h), 2, f"m is outside [{lo_h:g}, {hi_h:g}] m")
+        lon = np.where(lon >= 180, lon - 360, lon)
+        return geodetic_to_ecef(np.radians(lat), np.radians(lon), h), lat, lon, h
+    xyz = v[:, 0:3]
+    r = np.linalg.norm(xyz, axis=1)
+    check((r > 1e6) & (r < 1e8), 0, "is not a plausible ECEF position (|r| not in 1e6..1e8 m)")
+    lat_r, lon_r, h = ecef_to_geodetic(xyz)
+    h = np.asarray(h, float)
+    ok = np.isfinite(h) & (h >= lo_h) & (h <= hi_h)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise InputError(f"the ECEF position is {h[i]:.0f} m above the ellipsoid, outside [{lo_h:g}, {hi_h:g}] m",
+                         file=path, line=int(line_numbers[i]), field=wanted[0])
+    return xyz, np.degrees(lat_r), np.degrees(lon_r), h
+
+
+def _check_covariance(path, sd, line_numbers, wanted):
+    """The sd columns must describe a covariance: every correlation within [-1, 1] and the 3x3 matrix
+    positive semi-definite, up to the rounding of the printed values (RTKLIB's %8.4f: +-0.05 mm).
+
+    ``sd``: (N, 6) in file order (s1, s2, s3, s12, s23, s31); a value is refused only when no rounding
+    of the printed digits could make it a covariance (Weyl's bound for the eigenvalues)."""
+    h = _SD_HALF_STEP
+    pairs = ((3, 0, 1), (4, 1, 2), (5, 2, 0))
+    for k, i, j in pairs:
+        s_ij, s_i, s_j = sd[:, k], sd[:, i], sd[:, j]
+        bad = np.maximum(np.abs(s_ij) - h, 0.0) ** 2 > (s_i + h) * (s_j + h)
+        if bad.any():
+            n = int(np.flatnonzero(bad)[0])
+            bound = float(np.sqrt(s_i[n] * s_j[n]))
+            rho = "infinite" if bound == 0 else f"{s_ij[n] ** 2 / bound ** 2:.3g}"
+            raise InputError(f"|{s_ij[n]:g}| m exceeds sqrt({wanted[5 + i]} * {wanted[5 + j]}) = {bound:.4f} m: "
+                             f"correlation {rho} > 1, not a covariance", file=path,
+                             line=int(line_numbers[n]), field=wanted[5 + k])
+    cov = _covariance(*(sd[:, k] for k in range(6)))
+    eig_min = np.linalg.eigvalsh(cov)[:, 0]
+    step = 2 * np.abs(sd) * h + h * h  # bound of each entry's rounding error
+    tol = np.sqrt(np.sum(step[:, :3] ** 2, axis=1) + 2 * np.sum(step[:, 3:] ** 2, axis=1))
+    bad = eig_min < -tol * (1 + 1e-9) - 1e-15
+    if bad.any():
+        n = int(np.flatnonzero(bad)[0])
+        raise InputError(f"the sd columns are not a covariance: the matrix has a negative eigenvalue "
+                         f"({eig_min[n]:.3g} m^2; each correlation is within [-1, 1] but together they are "
+                         f"impossible)", file=path, line=int(line_numbers[n]),
+                         field="/".join(wanted[8:11]))
+
+
+def read_pos(path: str | Path) -> PosSolution:
+    """Read an RTKLIB ``.pos`` file (llh or xyz-ecef; date or week/tow; GPST, UTC or JST) -> GPST epochs."""
+    path = Path(path)
+    lines = _read_lines(path)
+    layout, scale, names, head_index = _parse_header(path, lines)
+    header = tuple(text for text in lines if text.startswith("%"))
+    wanted = _LLH_COLUMNS if layout == "llh" else _XYZ_COLUMNS
+    fields, v, line_numbers = _parse_rows(path, lines, names, head_index, wanted)
+    t_ns = _epoch_times(path, lines, fields, line_numbers, scale)
+    xyz, lat, lon, h = _check_values(path, v, line_numbers, layout, wanted)
+    sd = v[:, 5:11]
+    _check_covariance(path, sd, line_numbers, wanted)
+    if layout == "llh":
         n_, e_, u_, ne, eu, un = (sd[:, k] for k in range(6))
         cov = enu_cov_to_ecef(_covariance(e_, n_, u_, ne, un, eu), np.radians(lat), np.radians(lon))
         sd_names = ("sdn_m", "sde_m", "sdu_m", "sdne_m", "sdeu_m", "sdun_m")
     else:
-        xyz = v[:, 0:3]
-        r = np.linalg.norm(xyz, axis=1)
-        check((r > 1e6) & (r < 1e8), "x-ecef(m)", "is not a plausible ECEF position (|r| not in 1e6..1e8 m)")
-        lat_r, lon_r, h = ecef_to_geodetic(xyz)
-        lat, lon = np.degrees(lat_r), np.degrees(lon_r)
         cov = _covariance(*(sd[:, k] for k in range(6)))  # sdx sdy sdz sdxy sdyz sdzx
         sd_names = ("sdx_m", "sdy_m", "sdz_m", "sdxy_m", "sdyz_m", "sdzx_m")
-    t = timescales.to_gpst(t_ns.astype("datetime64[ns]"), scale)
-    epochs = pd.DataFrame({"time": t, "x_m": xyz[:, 0], "y_m": xyz[:, 1], "z_m": xyz[:, 2],
-                           "lat_deg": lat, "lon_deg": lon, "h_m": np.asarray(h, float),
+    Q, ns = v[:, 3], v[:, 4]
+    epochs = pd.DataFrame({"time": t_ns.astype("datetime64[ns]"), "x_m": xyz[:, 0], "y_m": xyz[:, 1],
+                           "z_m": xyz[:, 2], "lat_deg": lat, "lon_deg": lon, "h_m": np.asarray(h, float),
                            "Q": Q.astype(int), "ns": ns.astype(int),
                            **{name: sd[:, k] for k, name in enumerate(sd_names)},
-                           "age_s": v[:, 11], "ratio": v[:, 12], "line": lines_arr.astype(int)})
+                           "age_s": v[:, 11], "ratio": v[:, 12], "line": line_numbers.astype(int)})
     return PosSolution(str(path), layout, scale, header, epochs, cov)
 
 
@@ -231,12 +330,24 @@ def _ecef_cov_to_enu(cov_ecef, lat_rad, lon_rad):
     return np.einsum("...ik,...kl,...jl->...ij", M_enu_ecef, cov_ecef, M_enu_ecef)
 
 
-def _time_strings(t_scale, time_format):
+def _time_strings(t_gpst, time_scale, time_format):
+    """GPST instants as written in ``time_scale``: 'week tow' or 'yyyy/mm/dd hh:mm:ss.sss'. In UTC and
+    JST an instant inside a leap second is written as second 60 (RTKLIB repeats a second instead, which
+    no reader can tell from a duplicate epoch); ``read_pos`` maps it back."""
+    t_gpst = np.asarray(t_gpst, dtype="datetime64[ns]")
     if time_format == "week":
-        week, tow = timescales.datetime64_to_gps_week_tow(t_scale)
+        week, tow = timescales.datetime64_to_gps_week_tow(timescales.from_gpst(t_gpst, time_scale))
         return [f"{w:4d} {s:10.3f}" for w, s in zip(week, tow)]
-    ms = np.round(t_scale.astype(np.int64) / 1e6).astype(np.int64).astype("datetime64[ms]")
-    return [str(x).replace("-", "/").replace("T", " ") for x in ms]
+    ms = np.round(t_gpst.astype(np.int64) / 1e6).astype(np.int64).astype("datetime64[ms]").astype("datetime64[ns]")
+    leap = np.zeros(len(ms), dtype=bool)
+    if time_scale != "GPST":
+        k = np.searchsorted(timescales.LEAP_STEPS_GPST, ms, side="right")
+        nxt = timescales.LEAP_STEPS_GPST[np.minimum(k, len(timescales.LEAP_STEPS_GPST) - 1)]
+        leap = (k < len(timescales.LEAP_STEPS_GPST)) & (nxt - ms <= np.timedelta64(1, "s"))
+    one = np.timedelta64(1, "s")
+    shown = timescales.from_gpst(np.where(leap, ms - one, ms), time_scale).astype("datetime64[ms]")
+    out = [str(x).replace("-", "/").replace("T", " ") for x in shown]
+    return [text[:17] + "60" + text[19:] if is_leap else text for text, is_leap in zip(out, leap)]
 
 
 def write_pos(path, time_gpst, ecef_m, Q, ns, cov_ecef_m2, *, layout="llh", time_format="date",
@@ -268,12 +379,11 @@ def write_pos(path, time_gpst, ecef_m, Q, ns, cov_ecef_m2, *, layout="llh", time
         raise ValueError("times, positions and covariances must be finite")
     if ((Q < 1) | (Q > 6)).any() or (ns < 0).any():
         raise ValueError("Q must be in 1..6 and ns >= 0")
-    t_scale = timescales.from_gpst(t, time_scale)
-    stamps = _time_strings(t_scale, time_format)
+    stamps = _time_strings(t, time_scale, time_format)
     lines = [f"% program   : {program}"]
     if n:
         w0, s0 = timescales.datetime64_to_gps_week_tow(t[[0, -1]])
-        st = _time_strings(t_scale[[0, -1]], "date")
+        st = _time_strings(t[[0, -1]], time_scale, "date")
         lines += [f"% obs start : {st[0][:-2]} {time_scale} (week{w0[0]:04d} {s0[0]:8.1f}s)",
                   f"% obs end   : {st[1][:-2]} {time_scale} (week{w0[1]:04d} {s0[1]:8.1f}s)"]
     lines += ["% pos mode  : Kinematic", "% solution  : Forward", "%"]

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["GPS_EPOCH", "SECONDS_PER_WEEK", "LEAP_SECONDS", "LEAP_STEPS_UTC", "JST_MINUS_UTC", "TimeFieldError",
+__all__ = ["GPS_EPOCH", "SECONDS_PER_WEEK", "LEAP_SECONDS", "LEAP_STEPS_UTC", "LEAP_STEPS_GPST", "JST_MINUS_UTC", "TimeFieldError",
            "gps_minus_utc_s", "utc_to_gpst", "gpst_to_utc", "jst_to_gpst", "gpst_to_jst", "to_gpst",
            "from_gpst", "fields_to_gpst", "utc_fields_to_gpst", "gps_week_tow_to_datetime64",
            "datetime64_to_gps_week_tow"]
@@ -43,6 +43,7 @@ _LEAPS_S = np.array([0] + [n for _, n in LEAP_SECONDS], dtype=np.int64)
 LEAP_STEPS_UTC = _UTC_STEPS  # public: the UTC instants (midnights) at which GPS-UTC steps up
 # the same steps expressed in GPST: the first GPST instant that has the new offset
 _GPST_STEPS = _UTC_STEPS + _LEAPS_S[1:] * np.timedelta64(_NS, "ns")
+LEAP_STEPS_GPST = _GPST_STEPS  # public: the same steps in GPST (a leap second is the GPST second before)
 
 JST_MINUS_UTC = np.timedelta64(9 * 3600 * _NS, "ns")
 
