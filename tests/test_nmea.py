@@ -83,7 +83,7 @@ def test_checksum_helper_matches_a_published_sentence():
     assert checksum("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,") == "47"
 
 
-@pytest.mark.parametrize("decimals", [5, 8])
+@pytest.mark.parametrize("decimals", [5, 6, 7, 8])
 def test_read_nmea_agrees_with_read_pos(session, tmp_path, decimals):
     path = tmp_path / "target.nmea"
     ref = pos_to_nmea(session / "gnss" / "target.pos", path, decimals=decimals, talkers=("GP", "GN", "GL"),
