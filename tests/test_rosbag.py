@@ -323,9 +323,9 @@ def test_mcap_bag_with_windows_from_still_periods(session, ros2_messages, origin
 T0 = 1_781_512_200 * 10**9  # 2026-06-15 08:30 UTC
 
 
-def tiny_bag(path, *, cov_type=3, image_at=(15.0,), imu_type="sensor_msgs/msg/Imu", status=2):
+def tiny_bag(path, *, cov_type=3, image_at=(15.0,), imu_type="sensor_msgs/msg/Imu", status=2,
+             cov=np.diag([1e-4, 1e-4, 4e-4])):
     ts = TS2
-    cov = np.diag([1e-4, 1e-4, 4e-4])
     msgs = []
     for k in range(300):
         s = T0 + k * 10**8
@@ -368,6 +368,8 @@ def _import(bag, out, intr, **kw):
     ({"cov_type": 0}, {}, "position_covariance_type 0 (unknown) at 2026-06-15T08:30:00.000 UTC: no RTK sigma",
      "/target/fix"),
     ({"cov_type": 1}, {}, "position_covariance_type 1 (approximated)", "/target/fix"),
+    ({"cov": [[1e-4, 2e-4, 0], [2e-4, 1e-4, 0], [0, 0, 4e-4]]}, {}, "not a covariance (not positive semi-definite)",
+     "/target/fix"),
     ({}, {"declination_deg": None}, "a magnetic heading needs the declination", "--declination-deg"),
 ])
 def test_bad_bags_are_one_line_input_errors(tmp_path, tiny_intrinsics, bag_kw, import_kw, text, field):

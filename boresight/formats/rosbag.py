@@ -262,8 +262,11 @@ def _read_fix(reader, conns, bag, topic):
                              file=bag, field=topic)
         c = np.asarray(m.position_covariance, dtype=float).reshape(3, 3)
         c = np.diag(np.diag(c)) if ctype == 2 else (c + c.T) / 2
-        if not np.isfinite(c).all() or (np.diag(c) < 0).any() or abs(lat) > 90 or abs(lon) > 180:
+        if not np.isfinite(c).all() or abs(lat) > 90 or abs(lon) > 180:
             raise InputError(f"invalid position or covariance at {_iso([stamp], 'ms')[0]} UTC", file=bag, field=topic)
+        if np.linalg.eigvalsh(c).min() < -1e-10 * max(1.0, float(np.trace(c))):
+            raise InputError(f"position_covariance at {_iso([stamp], 'ms')[0]} UTC is not a covariance (not positive "
+                             "semi-definite)", file=bag, field=topic)
         rows.append((stamp, lat, lon, alt, c, 1 if int(m.status.status) >= 2 else 2))
     if not rows:
         raise InputError(f"no NavSatFix message with a fix ({no_fix} without)", file=bag, field=topic)
