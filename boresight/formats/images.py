@@ -1,0 +1,529 @@
+"""Image files read defensively: the size comes from the header before any pixel is decoded.
+
+``image_header(data, path)`` parses the container of PNG, BMP, JPEG, TIFF and binary PGM/PPM (P5/P6)
+without decoding pixels and returns ``ImageHeader(format, width, height, channels, bit_depth)``
+(``channels`` as stored, a palette counting as 3; ``bit_depth`` per sample: 8 or 16). Any other format
+is refused with the list of the accepted ones. It refuses, with one ``InputError``: an empty file, a
+width or height of 0 or above ``MAX_IMAGE_SIDE_PX`` (100000), more than ``MAX_IMAGE_PIXELS`` (64 Mi px
+= 8192 x 8192) pixels, a sample depth other than 8 or 16, a size other than ``expected_size``, and
+containers that are truncated or inconsistent:
+
+* PNG: signature, IHDR first (13 bytes, valid colour type / depth / methods), every chunk's length and
+  CRC, known critical chunks only, PLTE and tRNS consistent with the colour type, consecutive IDATs,
+  IEND last with nothing after it;
+* BMP: ``BM``, a known DIB header, 1 plane, 1/4/8/16/24/32 bits per pixel, uncompressed / bit fields
+  pixel data that fit in the file, or an RLE4/RLE8 stream that stays in the image and reaches its
+  end-of-bitmap code;
+* JPEG: SOI, well-formed marker segments, an 8-bit baseline/progressive SOF with a non-zero height, a
+  scan, and the EOI marker at the end of the entropy-coded data (a truncated file has none);
+* TIFF (both byte orders; BigTIFF refused): the first IFD inside the file, width, length, 8/16-bit
+  samples, and every strip or tile inside the file;
+* PGM/PPM: binary P5/P6 header, maxval 1..65535 and the whole raster present.
+
+``decode_image(data, path, expected_size=None)`` checks the header first -- a 20000 x 20000 BMP of
+1 kB is refused before anything is allocated -- then decodes with ``cv2.imdecode(IMREAD_UNCHANGED)``
+(BGRA -> BGR; the result must have the header's size). Nothing is written to stderr: OpenCV's log is
+silenced around the call; for PNG the zlib stream is inflated here first (bounded, streaming) and must
+give exactly the rows the header announces with valid filter bytes, and only IHDR/PLTE/tRNS/IDAT/IEND
+are handed to libpng, so libpng never sees data it would complain about; libjpeg and libtiff, whose
+warnings about corrupt entropy-coded data cannot be ruled out by such checks, run with fd 2 redirected
+to a temporary file, and anything they write turns into the ``InputError``.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import sys
+import tempfile
+import threading
+import zlib
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["ImageHeader", "image_header", "decode_image", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE_PX",
+           "MAX_IMAGE_FILE_BYTES", "ACCEPTED_FORMATS"]
+
+MAX_IMAGE_PIXELS = 8192 * 8192          # 64 Mi px: 512 MiB decoded at worst (16-bit RGBA)
+MAX_IMAGE_SIDE_PX = 100_000             # either side
+MAX_IMAGE_FILE_BYTES = 600_000_000      # for callers reading the file (read_regular_file)
+ACCEPTED_FORMATS = "PNG, BMP, JPEG, TIFF, PGM/PPM (binary P5/P6)"
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}   # stored samples (palette expanded to 3)
+_PNG_SAMPLES = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}    # samples per pixel in the raw rows
+_PNG_KEEP = (b"IHDR", b"PLTE", b"tRNS", b"IDAT", b"IEND")
+_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2))
+_JPEG_SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
+_INFLATE_STEP = 1 << 20
+_FD2_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class ImageHeader:
+    """What an image file's header announces."""
+
+    format: str      # "png", "bmp", "jpeg", "tiff", "pnm"
+    width: int
+    height: int
+    channels: int
+    bit_depth: int   # bits per sample
+
+
+class _PngLayout(NamedTuple):
+    chunks: list          # [(type, start of its data, length)]
+    interlace: int
+    bits_per_pixel: int
+
+
+class _Bad(Exception):
+    """Internal: a header problem, turned into InputError by ``image_header``."""
+
+
+def _u(fmt, data, offset):
+    size = struct.calcsize(fmt)
+    if offset < 0 or offset + size > len(data):
+        raise _Bad("truncated header")
+    return struct.unpack_from(fmt, data, offset)
+
+
+# ------------------------------------------------------------------------------------------------ PNG
+
+def _png_chunks(data: bytes):
+    """[(type, start of data, length)] after validating lengths, CRCs and the chunk order."""
+    chunks, pos = [], 8
+    while pos < len(data):
+        if pos + 12 > len(data):
+            raise _Bad("truncated PNG (a chunk is cut off)")
+        length, ctype = struct.unpack_from(">I4s", data, pos)
+        if length > 0x7FFFFFFF or pos + 12 + length > len(data):
+            raise _Bad(f"truncated or corrupt PNG (chunk {ctype!r} of {length} bytes does not fit)")
+        if not ctype.isalpha() or not ctype.isascii():
+            raise _Bad(f"corrupt PNG (chunk type {ctype!r})")
+        (crc,) = struct.unpack_from(">I", data, pos + 8 + length)
+        if zlib.crc32(data[pos + 4:pos + 8 + length]) != crc:
+            raise _Bad(f"corrupt PNG (CRC error in chunk {ctype.decode()})")
+        chunks.append((ctype, pos + 8, length))
+        pos += 12 + length
+        if ctype == b"IEND":
+            break
+    if not chunks or chunks[-1][0] != b"IEND":
+        raise _Bad("corrupt or truncated PNG (no IEND chunk)")
+    if pos != len(data):
+        raise _Bad(f"corrupt PNG ({len(data) - pos} bytes after IEND)")
+    return chunks
+
+
+def _png_header(data: bytes) -> tuple[ImageHeader, list]:
+    chunks = _png_chunks(data)
+    if chunks[0][0] != b"IHDR" or chunks[0][2] != 13:
+        raise _Bad("corrupt PNG (IHDR is not the first chunk)")
+    width, height, depth, ctype, comp, filt, interlace = struct.unpack_from(">IIBBBBB", data, chunks[0][1])
+    if ctype not in _PNG_CHANNELS or comp != 0 or filt != 0 or interlace not in (0, 1):
+        raise _Bad(f"corrupt PNG (IHDR colour type {ctype}, methods {comp}/{filt}/{interlace})")
+    if depth not in (8, 16) or (ctype == 3 and depth != 8):
+        raise _Bad(f"PNG bit depth {depth}: expected 8-bit visible or 16-bit infrared")
+    kinds = [c[0] for c in chunks]
+    idat = [i for i, k in enumerate(kinds) if k == b"IDAT"]
+    if not idat or idat != list(range(idat[0], idat[-1] + 1)):
+        raise _Bad("corrupt PNG (IDAT chunks missing or not consecutive)")
+    for i, (kind, _, length) in enumerate(chunks):
+        if kind[:1].isupper() and kind not in _PNG_KEEP:
+            raise _Bad(f"unsupported PNG (unknown critical chunk {kind.decode()})")
+        if kind in (b"IHDR", b"IEND") and kinds.count(kind) != 1:
+            raise _Bad(f"corrupt PNG (several {kind.decode()} chunks)")
+        if kind == b"PLTE" and (i > idat[0] or kinds.count(kind) != 1 or ctype in (0, 4) or length % 3
+                                or not 3 <= length <= 768):
+            raise _Bad("corrupt PNG (invalid PLTE chunk)")
+        if kind == b"tRNS":
+            n_palette = next((c[2] // 3 for c in chunks if c[0] == b"PLTE"), 0)
+            ok = {0: length == 2, 2: length == 6, 3: 0 < length <= n_palette}.get(ctype, False)
+            if not ok or i > idat[0] or kinds.count(kind) != 1 or (ctype == 3 and kinds.index(b"PLTE") > i):
+                raise _Bad("corrupt PNG (invalid tRNS chunk)")
+    if ctype == 3 and b"PLTE" not in kinds:
+        raise _Bad("corrupt PNG (palette image without PLTE)")
+    header = ImageHeader("png", width, height, _PNG_CHANNELS[ctype], depth)
+    return header, _PngLayout(chunks, interlace, _PNG_SAMPLES[ctype] * depth)
+
+
+def _png_rows(width, height, interlace, bits_per_pixel):
+    """[(number of rows, bytes per row incl. the filter byte)] of each (Adam7) pass."""
+    passes = _ADAM7 if interlace else ((0, 0, 1, 1),)
+    out = []
+    for x0, y0, dx, dy in passes:
+        pw, ph = -(-(width - x0) // dx) if width > x0 else 0, -(-(height - y0) // dy) if height > y0 else 0
+        if pw and ph:
+            out.append((ph, 1 + (pw * bits_per_pixel + 7) // 8))
+    return out
+
+
+def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> bytes:
+    """Inflate the IDAT stream (bounded) and check it gives exactly the announced rows with filter
+    types 0..4; return a PNG of the critical chunks (+ tRNS) only, for the decoder."""
+    segments, start = [], 0
+    for rows, stride in _png_rows(header.width, header.height, layout.interlace, layout.bits_per_pixel):
+        segments.append((start, rows, stride))
+        start += rows * stride
+    expected = start
+    inflater, produced = zlib.decompressobj(), 0
+
+    def check(out: bytes):
+        nonlocal produced
+        if produced + len(out) > expected:
+            raise _Bad("corrupt PNG (more image data than the header announces)")
+        arr = np.frombuffer(out, np.uint8)
+        for seg_start, rows, stride in segments:
+            lo = max(0, -(-(produced - seg_start) // stride))
+            hi = min(rows, -(-(produced + len(out) - seg_start) // stride))
+            if hi > lo and np.any(arr[seg_start + stride * np.arange(lo, hi) - produced] > 4):
+                raise _Bad("corrupt PNG (invalid row filter type)")
+        produced += len(out)
+
+    try:
+        for kind, pos, length in layout.chunks:
+            if kind != b"IDAT":
+                continue
+            piece = data[pos:pos + length]
+            while piece:
+                if inflater.eof:
+                    raise _Bad("corrupt PNG (data after the end of the compressed stream)")
+                check(inflater.decompress(piece, _INFLATE_STEP))
+                piece = inflater.unconsumed_tail
+        while not inflater.eof:
+            out = inflater.decompress(b"", _INFLATE_STEP)
+            if not out:
+                break
+            check(out)
+    except zlib.error as e:
+        raise _Bad(f"corrupt PNG (compressed image data: {e})") from None
+    if not inflater.eof or inflater.unused_data:
+        raise _Bad("corrupt or truncated PNG (compressed image data incomplete)")
+    if produced != expected:
+        raise _Bad(f"corrupt PNG ({produced} bytes of image data, the header announces {expected})")
+    kept = [data[pos - 8:pos + length + 4] for kind, pos, length in layout.chunks if kind in _PNG_KEEP]
+    return _PNG_SIGNATURE + b"".join(kept)
+
+
+# ------------------------------------------------------------------------------------------------ BMP
+
+def _bmp_header(data: bytes) -> ImageHeader:
+    offset, dib = _u("<I", data, 10)[0], _u("<I", data, 14)[0]
+    if dib == 12:
+        width, height, planes, bpp = _u("<HHHH", data, 18)
+        compression, top_down = 0, False
+    elif dib in (40, 52, 56, 64, 108, 124):
+        width, height, planes, bpp, compression = _u("<iiHHI", data, 18)
+        top_down, height = height < 0, abs(height)
+    else:
+        raise _Bad(f"unsupported BMP (DIB header of {dib} bytes)")
+    if planes != 1 or bpp not in (1, 4, 8, 16, 24, 32) or compression not in (0, 1, 2, 3, 6):
+        raise _Bad(f"unsupported BMP ({planes} planes, {bpp} bits per pixel, compression {compression})")
+    if width <= 0 or height <= 0:
+        raise _Bad(f"BMP of {width}x{height} px")
+    _check_size(width, height)
+    if offset < 14 + dib or offset > len(data):
+        raise _Bad("corrupt BMP (pixel data offset outside the file)")
+    if compression in (1, 2):
+        if (compression, bpp) not in ((1, 8), (2, 4)) or top_down:
+            raise _Bad("corrupt BMP (RLE compression with this bit depth or orientation)")
+        _check_rle(data, offset, width, height, bpp)
+    else:
+        need = ((width * bpp + 31) // 32) * 4 * height
+        if len(data) - offset < need:
+            raise _Bad(f"truncated BMP (pixel data needs {need} bytes, the file has {len(data) - offset})")
+    channels = 4 if bpp == 32 else 1 if bpp <= 8 and _bmp_gray_palette(data, dib, bpp) else 3
+    return ImageHeader("bmp", width, height, channels, 8)
+
+
+def _bmp_gray_palette(data, dib, bpp) -> bool:
+    """Whether the colour table is all grey (OpenCV then decodes to one channel)."""
+    entry = 3 if dib == 12 else 4
+    used = _u("<I", data, 46)[0] if dib >= 40 else 0
+    n = min(used or 1 << bpp, 1 << bpp)
+    table = data[14 + dib:14 + dib + entry * n]
+    if len(table) < entry * n:
+        raise _Bad("truncated BMP (colour table)")
+    t = np.frombuffer(table, np.uint8).reshape(n, entry)
+    return bool(np.all(t[:, 0] == t[:, 1]) and np.all(t[:, 1] == t[:, 2]))
+
+
+def _check_rle(data, pos, width, height, bpp):
+    """Walk an RLE8/RLE4 stream: it must stay inside the image and end with the end-of-bitmap code."""
+    x = y = 0
+    while pos + 2 <= len(data):
+        count, value = data[pos], data[pos + 1]
+        pos += 2
+        if count:
+            x += count
+        elif value == 0:
+            x, y = 0, y + 1
+        elif value == 1:
+            return
+        elif value == 2:
+            if pos + 2 > len(data):
+                break
+            x, y = x + data[pos], y + data[pos + 1]
+            pos += 2
+        else:
+            nbytes = value if bpp == 8 else (value + 1) // 2
+            pos += nbytes + (nbytes & 1)
+            x += value
+        if x > width or y > height:
+            raise _Bad("corrupt BMP (RLE data outside the image)")
+    raise _Bad("truncated BMP (RLE data without its end-of-bitmap code)")
+
+
+# ----------------------------------------------------------------------------------------------- JPEG
+
+def _jpeg_header(data: bytes) -> ImageHeader:
+    pos, sof, scans = 2, None, 0
+    while True:
+        if pos + 2 > len(data):
+            raise _Bad("truncated JPEG (no end-of-image marker)")
+        if data[pos] != 0xFF:
+            raise _Bad(f"corrupt JPEG (no marker at byte {pos})")
+        marker = data[pos + 1]
+        if marker == 0xFF:  # fill byte
+            pos += 1
+            continue
+        pos += 2
+        if marker == 0xD9:
+            break
+        if marker in (0x01, *range(0xD0, 0xD8)):
+            continue
+        if marker == 0xD8 or marker == 0x00:
+            raise _Bad("corrupt JPEG (unexpected marker)")
+        (length,) = _u(">H", data, pos)
+        if length < 2 or pos + length > len(data):
+            raise _Bad("truncated JPEG (a marker segment is cut off)")
+        if marker in _JPEG_SOF:
+            if sof is not None:
+                raise _Bad("corrupt JPEG (several frame headers)")
+            sof = (marker, *_u(">BHHB", data, pos + 2))
+        pos += length
+        if marker == 0xDA:
+            if sof is None:
+                raise _Bad("corrupt JPEG (scan before the frame header)")
+            scans += 1
+            pos = _skip_entropy_data(data, pos)
+    if sof is None or not scans:
+        raise _Bad("corrupt JPEG (no frame header or no scan)")
+    marker, precision, height, width, components = sof
+    if marker not in (0xC0, 0xC1, 0xC2):
+        raise _Bad(f"unsupported JPEG (SOF{marker - 0xC0}: lossless, hierarchical or arithmetic coding)")
+    if precision != 8:
+        raise _Bad(f"unsupported JPEG ({precision}-bit samples; 8-bit only)")
+    if width == 0 or height == 0 or components not in (1, 3, 4):
+        raise _Bad(f"JPEG of {width}x{height} px with {components} components")
+    return ImageHeader("jpeg", width, height, 1 if components == 1 else 3, 8)
+
+
+def _skip_entropy_data(data: bytes, pos: int) -> int:
+    """Position of the first marker after entropy-coded data (stuffed FF00 and RSTn are data)."""
+    while True:
+        pos = data.find(b"\xff", pos)
+        if pos < 0 or pos + 1 >= len(data):
+            raise _Bad("truncated JPEG (no end-of-image marker)")
+        nxt = data[pos + 1]
+        if nxt == 0x00 or 0xD0 <= nxt <= 0xD7 or nxt == 0xFF:
+            pos += 1 if nxt == 0xFF else 2
+            continue
+        return pos
+
+
+# ----------------------------------------------------------------------------------------------- TIFF
+
+def _tiff_header(data: bytes) -> ImageHeader:
+    order = "<" if data[:2] == b"II" else ">"
+    magic, ifd = _u(order + "HI", data, 2)
+    if magic == 43:
+        raise _Bad("unsupported TIFF (BigTIFF)")
+    (n,) = _u(order + "H", data, ifd)
+    if n == 0 or ifd + 2 + 12 * n + 4 > len(data):
+        raise _Bad("truncated TIFF (first IFD outside the file)")
+    tags = {}
+    for k in range(n):  # only SHORT and LONG tags matter here
+        tag, typ, count, raw = _u(order + "HHI4s", data, ifd + 2 + 12 * k)
+        if typ not in (3, 4) or count == 0:
+            continue
+        width = (2 if typ == 3 else 4) * count
+        if count > 1_000_000:
+            raise _Bad(f"corrupt TIFF (tag {tag} with {count} values)")
+        where = ifd + 2 + 12 * k + 8 if width <= 4 else _u(order + "I", raw, 0)[0]
+        if where + width > len(data):
+            raise _Bad(f"truncated TIFF (tag {tag} values outside the file)")
+        tags[tag] = np.frombuffer(data, np.dtype(order + ("u2" if typ == 3 else "u4")), count, where).astype(np.int64)
+    if 256 not in tags or 257 not in tags:
+        raise _Bad("corrupt TIFF (no image width or length)")
+    width, height = int(tags[256][0]), int(tags[257][0])
+    spp = int(tags.get(277, [1])[0])
+    bits = tags.get(258, np.array([1]))
+    if width == 0 or height == 0:
+        raise _Bad(f"TIFF of {width}x{height} px")
+    _check_size(width, height)
+    if len(set(bits.tolist())) != 1 or int(bits[0]) not in (8, 16) or not 1 <= spp <= 4:
+        raise _Bad(f"unsupported TIFF ({spp} samples of {bits.tolist()} bits; 8 or 16 bits expected)")
+    offsets, counts = (tags.get(273), tags.get(279)) if 273 in tags else (tags.get(324), tags.get(325))
+    if offsets is None or counts is None or len(offsets) != len(counts):
+        raise _Bad("corrupt TIFF (no strip or tile offsets and byte counts)")
+    if np.any(offsets + counts > len(data)):
+        raise _Bad("truncated TIFF (image data outside the file)")
+    return ImageHeader("tiff", width, height, spp, int(bits[0]))
+
+
+# ------------------------------------------------------------------------------------------------ PNM
+
+def _pnm_header(data: bytes) -> ImageHeader:
+    fields, pos = [], 2
+    while len(fields) < 3:
+        while pos < len(data) and (data[pos:pos + 1].isspace() or data[pos] == 0x23):
+            if data[pos] == 0x23:  # comment to the end of the line
+                end = data.find(b"\n", pos)
+                pos = len(data) if end < 0 else end
+            pos += 1
+        start = pos
+        while pos < len(data) and 0x30 <= data[pos] <= 0x39 and pos - start < 10:
+            pos += 1
+        if pos == start or pos >= len(data) or not data[pos:pos + 1].isspace():
+            raise _Bad("corrupt PGM/PPM header")
+        fields.append(int(data[start:pos]))
+    width, height, maxval = fields
+    if width == 0 or height == 0 or not 1 <= maxval <= 65535:
+        raise _Bad(f"PGM/PPM of {width}x{height} px, maxval {maxval}")
+    _check_size(width, height)
+    channels = 1 if data[1:2] == b"5" else 3
+    need = width * height * channels * (1 if maxval < 256 else 2)
+    if len(data) - pos - 1 < need:
+        raise _Bad(f"truncated PGM/PPM (the raster needs {need} bytes, the file has {len(data) - pos - 1})")
+    return ImageHeader("pnm", width, height, channels, 8 if maxval < 256 else 16)
+
+
+# ----------------------------------------------------------------------------------------------- API
+
+def _check_size(width, height):
+    if width > MAX_IMAGE_SIDE_PX or height > MAX_IMAGE_SIDE_PX or width * height > MAX_IMAGE_PIXELS:
+        raise _Bad(f"image of {width}x{height} px is larger than the limit ({MAX_IMAGE_PIXELS} px, "
+                   f"{MAX_IMAGE_SIDE_PX} px a side)")
+
+
+def _sniff(data: bytes) -> str:
+    if data.startswith(_PNG_SIGNATURE):
+        return "png"
+    if data[:2] == b"BM":
+        return "bmp"
+    if data[:3] == b"\xff\xd8\xff":
+        return "jpeg"
+    if data[:4] in (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+"):
+        return "tiff"
+    if data[:2] in (b"P5", b"P6") and data[2:3].isspace():
+        return "pnm"
+    if data[:2] in (b"P1", b"P2", b"P3", b"P4", b"P7"):
+        raise _Bad(f"not a readable image: netpbm {data[:2].decode()} is not accepted ({ACCEPTED_FORMATS})")
+    sample = data[:512]
+    if sample and all(32 <= b < 127 or b in b"\t\r\n" for b in sample):
+        raise _Bad(f"not a readable image: it is a text file (accepted formats: {ACCEPTED_FORMATS})")
+    raise _Bad(f"not a readable image: unknown or unsupported format (accepted: {ACCEPTED_FORMATS})")
+
+
+def image_header(data: bytes, path, *, expected_size: tuple[int, int] | None = None) -> ImageHeader:
+    """Width, height, channels and bit depth from the header of ``data`` (module docstring), without
+    decoding pixels. ``expected_size`` = (width, height) the image must have. InputError otherwise."""
+    return _header(data, path, expected_size)[0]
+
+
+def _header(data, path, expected_size):
+    try:
+        if not data:
+            raise _Bad("empty image file (0 bytes)")
+        fmt = _sniff(data)
+        extra = None
+        if fmt == "png":
+            header, extra = _png_header(data)
+        else:
+            header = {"bmp": _bmp_header, "jpeg": _jpeg_header, "tiff": _tiff_header, "pnm": _pnm_header}[fmt](data)
+        if header.width == 0 or header.height == 0:
+            raise _Bad(f"image of {header.width}x{header.height} px")
+        _check_size(header.width, header.height)
+        if header.bit_depth not in (8, 16):
+            raise _Bad(f"{header.bit_depth}-bit samples: expected 8-bit visible or 16-bit infrared")
+    except _Bad as e:
+        raise InputError(str(e), file=path) from None
+    if expected_size is not None and (header.width, header.height) != tuple(expected_size):
+        raise InputError(f"image is {header.width}x{header.height} px, expected {expected_size[0]}x"
+                         f"{expected_size[1]}", file=path)
+    return header, extra
+
+
+@contextmanager
+def _quiet_opencv(capture_fd2: bool):
+    """OpenCV's log silenced; with ``capture_fd2``, fd 2 goes to a temporary file whose text is
+    appended to the yielded list (libjpeg prints its warnings straight to stderr). The redirection is
+    process-wide: a lock keeps two of them from interleaving (which would leave fd 2 pointing at a
+    closed file); anything another thread writes to stderr meanwhile is captured too."""
+    import cv2.utils.logging as cvlog
+
+    captured: list[str] = []
+    with _FD2_LOCK if capture_fd2 else nullcontext():
+        level = cvlog.getLogLevel()
+        cvlog.setLogLevel(cvlog.LOG_LEVEL_SILENT)
+        saved = tmp = None
+        try:
+            if capture_fd2:
+                try:
+                    if sys.stderr is not None:
+                        sys.stderr.flush()
+                    tmp = tempfile.TemporaryFile()
+                    saved = os.dup(2)
+                    os.dup2(tmp.fileno(), 2)
+                except OSError:  # no fd 2 to redirect: decode without capturing
+                    saved = None
+            yield captured
+        finally:
+            if saved is not None:
+                os.dup2(saved, 2)
+                os.close(saved)
+            if tmp is not None:
+                tmp.seek(0)
+                captured.append(tmp.read(4096).decode("utf-8", "replace"))
+                tmp.close()
+            cvlog.setLogLevel(level)
+
+
+def decode_image(data: bytes, path, expected_size: tuple[int, int] | None = None) -> np.ndarray:
+    """Decode ``data`` (the bytes of the image file ``path``) after checking its header: an 8/16-bit
+    mono or BGR array of the header's size (BGRA -> BGR). InputError for anything else."""
+    import cv2
+
+    header, extra = _header(data, path, expected_size)
+    payload = data
+    if header.format == "png":
+        try:
+            payload = _check_png_stream(data, header, extra)
+        except _Bad as e:
+            raise InputError(str(e), file=path) from None
+    with _quiet_opencv(header.format in ("jpeg", "tiff")) as captured:
+        try:
+            img = cv2.imdecode(np.frombuffer(payload, np.uint8), cv2.IMREAD_UNCHANGED)
+        except cv2.error:
+            img = None
+    said = " ".join("".join(captured).split())
+    name = header.format.upper()
+    if said:
+        raise InputError(f"corrupt {name} data ({said[:160]})", file=path)
+    if img is None or img.size == 0:
+        raise InputError(f"corrupt or truncated {name}: it could not be decoded", file=path)
+    if img.shape[:2] != (header.height, header.width):
+        raise InputError(f"{name} decodes to {img.shape[1]}x{img.shape[0]} px but its header says "
+                         f"{header.width}x{header.height}", file=path)
+    if img.dtype not in (np.uint8, np.uint16):
+        raise InputError(f"{name} decodes to {img.dtype} samples: expected 8 or 16 bits", file=path)
+    if img.ndim == 3 and img.shape[2] == 4:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
+    elif img.ndim == 3 and img.shape[2] == 2:
+        img = img[:, :, 0].copy()
+    return img
