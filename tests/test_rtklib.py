@@ -459,3 +459,17 @@ def test_size_limit(tmp_path, monkeypatch):
     monkeypatch.setattr(rtklib, "MAX_POS_BYTES", WEEK.stat().st_size - 1)
     with pytest.raises(InputError, match="limit"):
         read_pos(WEEK)
+
+
+def test_code_page_bytes_in_a_comment_are_tolerated_but_nul_bytes_are_not(tmp_path):
+    # RTKPOST on Windows writes input paths in the system code page (here latin-1 'é')
+    p = tmp_path / "cp.pos"
+    p.write_bytes(b"% inp file  : C:\\donn\xe9es\\rover.obs\n" + WEEK.read_bytes())
+    pd.testing.assert_frame_equal(read_pos(p).epochs.drop(columns="line"), read_pos(WEEK).epochs.drop(columns="line"))
+    data = bytearray(WEEK.read_bytes())
+    at = data.index(b"\n", data.index(b"\n") + 1) + 5  # on line 3
+    data[at] = 0
+    p.write_bytes(bytes(data))
+    with pytest.raises(InputError) as e:
+        read_pos(p)
+    assert e.value.line == 3 and f"not UTF-8 text: NUL byte at byte {at}" in str(e.value)

@@ -9,8 +9,9 @@ file that grows while being read is refused too).
 ``decode_text(data, path)`` decodes UTF-8 (a UTF-8 byte-order mark is accepted and dropped). UTF-16 and
 UTF-32 text (a byte-order mark ``FF FE`` / ``FE FF`` / ``FF FE 00 00`` / ``00 00 FE FF``, or, without one,
 NUL bytes at every other position -- what PowerShell's ``>`` writes) is named as such, with how to fix it;
-other NUL bytes mean a binary file. Invalid UTF-8 is ``not UTF-8 text (byte N)`` like the CSV reader of
-``formats/session.py``, unless ``errors="replace"`` asks for replacement characters.
+other NUL bytes mean a binary file (``not UTF-8 text: NUL byte at byte N``). Invalid UTF-8 is ``not UTF-8
+text (byte N)`` like the CSV reader of ``formats/session.py``, unless ``errors="replace"`` asks for
+replacement characters.
 """
 
 from __future__ import annotations
@@ -111,7 +112,8 @@ def decode_text(data: bytes, path: str | Path, *, errors: str = "strict") -> str
     skip = 3 if data.startswith(b"\xef\xbb\xbf") else 0  # byte offsets below count from the file's start
     nul = data.find(b"\x00", skip)
     if nul >= 0:
-        raise InputError(f"not a text file: NUL byte at byte {nul}", file=path, line=data.count(b"\n", 0, nul) + 1)
+        raise InputError(f"not UTF-8 text: NUL byte at byte {nul} (a binary file?)", file=path,
+                         line=data.count(b"\n", 0, nul) + 1)
     try:
         return data[skip:].decode("utf-8", errors=errors)
     except UnicodeDecodeError as e:
