@@ -12,6 +12,8 @@ from pathlib import Path
 
 from .errors import InputError, SolveError
 
+__all__ = ["main", "build_parser", "format_table"]
+
 
 def _add_simulate(sub):
     p = sub.add_parser("simulate", help="write a simulated session folder with a known truth")
@@ -21,7 +23,7 @@ def _add_simulate(sub):
     p.add_argument("--force", action="store_true", help="overwrite an existing folder")
 
     def run(args):
-        from .simulate.session import simulate_session
+        from .simulate import simulate_session
         simulate_session(args.out, preset=args.preset, seed=args.seed, overwrite=args.force)
         print(f"wrote simulated session {args.out}")
     p.set_defaults(func=run)
@@ -37,7 +39,7 @@ def _add_solve(sub):
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
     def run(args):
-        from .estimate.pipeline import format_table, solve_session, write_result
+        from .estimate.pipeline import solve_session, write_result
         if args.mc < 0:
             raise InputError("must be >= 0", field="--mc")
         result = solve_session(args.session, mc_trials=args.mc, seed=args.seed,
@@ -49,10 +51,12 @@ def _add_solve(sub):
 
 
 def _add_plan(sub):
-    p = sub.add_parser("plan", help="pre-test planning: FOV/IFOV table, target distance, predicted sigma")
+    p = sub.add_parser("plan", help="pre-test planning: FOV/IFOV table, target distance, predicted sigma",
+                       description="Bounds of every option: boresight.planning.LIMITS (docs/session-format.md).")
     p.add_argument("--fov-deg", nargs=2, type=float, required=True, metavar=("H", "V"), help="field of view")
     p.add_argument("--ifov-deg", type=float, required=True, help="instantaneous field of view (one pixel)")
-    p.add_argument("--gps-sigma-mm", type=float, required=True, help="RTK rms, constant part (mm)")
+    p.add_argument("--gps-sigma-mm", nargs="+", type=float, required=True, metavar=("H", "V"),
+                   help="RTK rms, constant part (mm): horizontal [vertical] (RTK vertical is typically 1.5-2x)")
     p.add_argument("--gps-ppm", type=float, required=True, help="RTK rms, part proportional to the baseline")
     p.add_argument("--baseline-m", type=float, default=10.0, help="RTK base to target (default 10 m)")
     p.add_argument("--distances", default="2,4,5,10,20", help="target distances in m, comma-separated")
@@ -60,7 +64,8 @@ def _add_plan(sub):
     p.add_argument("--ahrs-sigma-deg", nargs="+", type=float, default=[0.1], metavar="DEG",
                    help="AHRS absolute attitude error: one value or yaw pitch roll (default 0.1)")
     p.add_argument("--pixel-sigma-px", type=float, default=0.5, help="target pixel extraction error")
-    p.add_argument("--camera-sigma-mm", type=float, help="camera position survey error (default: GPS rms)")
+    p.add_argument("--camera-sigma-mm", nargs="+", type=float, metavar=("H", "V"),
+                   help="camera position survey error, horizontal [vertical] (mm; default: the GPS rms)")
     p.add_argument("--declination-sigma-deg", type=float, default=0.0)
     p.add_argument("--spread", type=float, default=0.8, help="fraction of the FOV covered by the grid")
     p.add_argument("--json", metavar="FILE", help="write the plan JSON here")
@@ -74,26 +79,21 @@ def _add_plan(sub):
 
         def numbers(text, field, kind=float):
             try:
-                values = [kind(v) for v in text.split(",") if v.strip()]
+                return [kind(v) for v in text.split(",") if v.strip()]
             except ValueError:
                 raise InputError(f"expected comma-separated numbers, got {text!r}", field=field) from None
-            if not values or min(values) <= 0:
-                raise InputError(f"expected positive values, got {text!r}", field=field)
-            return values
 
-        if len(args.ahrs_sigma_deg) not in (1, 3):
-            raise InputError("give one value or three (yaw pitch roll)", field="--ahrs-sigma-deg")
-        if not (0 < args.fov_deg[0] < 180 and 0 < args.fov_deg[1] < 180 and args.ifov_deg > 0):
-            raise InputError("FOV must be in (0, 180) deg and IFOV > 0", field="--fov-deg")
-        if not 0 < args.spread <= 1:
-            raise InputError(f"expected 0 < spread <= 1, got {args.spread}", field="--spread")
-        result = plan(hfov_deg=args.fov_deg[0], vfov_deg=args.fov_deg[1], ifov_deg=args.ifov_deg,
-                      gps_sigma_mm=args.gps_sigma_mm, gps_ppm=args.gps_ppm, baseline_m=args.baseline_m,
+        for name, values in (("--gps-sigma-mm", args.gps_sigma_mm), ("--camera-sigma-mm", args.camera_sigma_mm)):
+            if values is not None and len(values) > 2:
+                raise InputError(f"give one value (both axes) or two (horizontal vertical), got {len(values)}",
+                                 field=name)
+        params = dict(hfov_deg=args.fov_deg[0], vfov_deg=args.fov_deg[1], ifov_deg=args.ifov_deg,
+                      gps_sigma_mm=list(args.gps_sigma_mm), gps_ppm=args.gps_ppm, baseline_m=args.baseline_m,
+                      ahrs_sigma_deg=list(args.ahrs_sigma_deg), pixel_sigma_px=args.pixel_sigma_px,
+                      declination_sigma_deg=args.declination_sigma_deg, camera_sigma_mm=args.camera_sigma_mm,
                       distances_m=numbers(args.distances, "--distances"),
-                      points=numbers(args.points, "--points", int),
-                      ahrs_sigma_deg=args.ahrs_sigma_deg, pixel_sigma_px=args.pixel_sigma_px,
-                      camera_sigma_m=None if args.camera_sigma_mm is None else args.camera_sigma_mm * 1e-3,
-                      declination_sigma_deg=args.declination_sigma_deg, spread=args.spread)
+                      points=numbers(args.points, "--points", int), spread=args.spread)
+        result = plan(**params, option_names=True)       # the inputs are checked here, once
         print(format_plan(result))
         if args.json:
             from .formats.output import atomic_write_text
@@ -101,12 +101,6 @@ def _add_plan(sub):
         if args.report:
             from .reports.planning_report import run_planning_report
             from .reports.runner import ReportError
-            params = dict(hfov_deg=args.fov_deg[0], vfov_deg=args.fov_deg[1], ifov_deg=args.ifov_deg,
-                          gps_sigma_mm=args.gps_sigma_mm, gps_ppm=args.gps_ppm, baseline_m=args.baseline_m,
-                          ahrs_sigma_deg=list(args.ahrs_sigma_deg), pixel_sigma_px=args.pixel_sigma_px,
-                          declination_sigma_deg=args.declination_sigma_deg, camera_sigma_mm=args.camera_sigma_mm,
-                          distances_m=numbers(args.distances, "--distances"),
-                          points=numbers(args.points, "--points", int), spread=args.spread)
             try:
                 print(f"wrote {run_planning_report(args.report, params)}")
             except ReportError as err:
@@ -192,6 +186,34 @@ def _add_calibrate_intrinsics(sub):
         print("k1 k2 p1 p2 k3 " + " ".join(f"{d:.5f}" for d in res.intrinsics.dist))
         print(f"wrote {args.out}")
     p.set_defaults(func=run)
+
+
+def format_table(sol) -> str:
+    """The per-camera table printed by ``boresight solve``: angles, rms, 1-sigma, warnings, rejections."""
+    head = f"{'camera':<10} {'n used':>6} {'yaw':>9} {'pitch':>9} {'roll':>9} {'rms':>7}"
+    sig = any(c.uncertainty is not None for c in sol.cameras.values())
+    if sig:
+        head += f"   {'1-sigma yaw/pitch/roll':>24}"
+    lines = [f"session {sol.session.name}: camera rotation w.r.t. the AHRS body frame (deg, 3-2-1)", head]
+    acq_used = dict(zip(sol.acquisitions["id"], sol.acquisitions["used"]))
+    for c in sol.cameras.values():
+        line = (f"{c.id:<10} {c.n_used:>6} {c.ypr_deg[0]:>9.3f} {c.ypr_deg[1]:>9.3f} {c.ypr_deg[2]:>9.3f} "
+                f"{c.rms_deg:>7.3f}")
+        if c.uncertainty is not None:
+            s = c.uncertainty.sigma_deg
+            line += f"   {s['yaw']:>7.3f} {s['pitch']:>7.3f} {s['roll']:>7.3f}"
+        lines.append(line)
+        for w in c.warnings:
+            lines.append(f"  warning: {w}")
+        for p in c.points[~c.points["used"].astype(bool)].itertuples():
+            if acq_used.get(p.acquisition, True):  # rejected acquisitions are listed below
+                lines.append(f"  point {p.acquisition} not used: {p.reason}")
+    n_rej = int((~sol.acquisitions["used"]).sum())
+    if n_rej:
+        lines.append(f"{n_rej} acquisition(s) rejected:")
+        for a in sol.acquisitions[~sol.acquisitions["used"]].itertuples():
+            lines.append(f"  {a.id}: {a.reason}")
+    return "\n".join(lines)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+__all__ = ["InputError", "SolveError"]
+
 
 class InputError(Exception):
     """Bad input: the CLI prints ``str(err)`` on one line and exits with code 2.

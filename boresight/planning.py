@@ -1,4 +1,4 @@
-"""Pre-test planning: the paper's Table 2, the recommended target distance and a predicted 1-sigma.
+"""Pre-test planning: the paper's Table 2, the recommended target distance and the predicted 1-sigma.
 
 **Table 2.** At a target distance ``d`` (m, along the optical axis) a camera of field of view H x V (deg)
 and instantaneous field of view IFOV (deg) covers ``width_m = 2 d tan(H/2)``, ``height_m = 2 d tan(V/2)``
@@ -6,35 +6,51 @@ and one pixel spans ``ifov_m = d * IFOV_rad``.
 
 **Recommended distance** (paper, Section 2): where the RTK rms equals the IFOV linear dimension,
 ``d* = sigma_gps_m / IFOV_rad``, with ``sigma_gps_m = A_mm / 1000 + B_ppm * 1e-6 * baseline_m`` (the ppm
-term is of the baseline from the RTK base to the target). 3 mm + 1 ppm and 0.041 deg give 4.2 m.
+term is of the baseline from the RTK base to the target). 3 mm + 1 ppm and 0.041 deg give 4.2 m. With a
+vertical RTK sigma different from the horizontal one, ``sigma_gps_m`` is their rms across a horizontal
+line of sight, ``sqrt((H^2 + V^2) / 2)``.
 
-**Predicted sigma** (first order, camera nominally aligned with the body so that the small attitude
-error vector ``dtheta = (d_roll, d_pitch, d_yaw)`` in the cam frame). The N target directions ``b_i`` lie
-on a regular nx x ny grid over a fraction ``spread`` of the image plane, at ranges ``rho_i = d / b_ix``.
-A perpendicular error ``eps_i`` of the line of sight ``b_i`` gives the linearised, equal-weight
-q-method (Wahba) error ``dtheta = -F^-1 sum_i b_i x eps_i`` with ``F = sum_i (I - b_i b_i^T)``. Hence
-
-* per point (independent between points, isotropic across the line of sight, per axis):
-  target GPS ``sigma_gps_m / rho_i`` and pixel ``pixel_sigma_px * IFOV_rad``:
-  ``P = F^-1 [sum_i sigma_i^2 (I - b_i b_i^T)] F^-1`` -- shrinks like 1/sqrt(N), the GPS part like 1/d;
-* camera survey (one 3-D error ``e`` of the camera position, ``sigma_cam_m`` per axis, shifts every line
-  of sight alike, ``eps_i = -(I - b_i b_i^T) e / rho_i``): ``dtheta = F^-1 [c x] e``,
-  ``c = sum_i b_i / rho_i``, ``P = sigma_cam^2 F^-1 [c x] [c x]^T F^-1`` -- ~ sigma_cam / d, not shrinking
-  with N;
-* AHRS absolute attitude error (rotates every body-frame vector alike): adds directly to (yaw, pitch,
-  roll); magnetic declination error: adds to yaw (aircraft about level).
-
-The sources are independent; the total variance is their sum. Angles in the output are degrees.
+**Predicted sigma.** The planned layout is turned into the observations of a session
+(:func:`layout_observations`: N target directions on a regular nx x ny grid over a fraction ``spread``
+of the image, on the plane at ``d`` along the optical axis of a camera at its nominal mounting, the
+aircraft level at a mid-latitude site) and propagated through the same error model as a solved session
+(:mod:`boresight.estimate.error_model`: one vocabulary of sources, the same chain, the same q-method),
+so the prediction holds for any mounting (nadir included) and anisotropic RTK errors. The per-point
+sources shrink like 1/sqrt(N) (target GPS also like 1/d); the common-mode ones (camera survey ~ 1/d, AHRS
+bias, declination) do not. Angles in the output are degrees; the Jacobians of each layout are computed
+once and reused for every error size.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+from functools import lru_cache
+
 import numpy as np
 
 from .errors import InputError
-from .geometry.attitude import ANGLES
+from .estimate.error_model import common_sources, jacobians, source_covariances, source_names
+from .estimate.observations import CameraObservations
+from .formats.session_spec import QualitySpec
+from .geometry.attitude import ANGLES, M321
+from .geometry.camera import Intrinsics, cam_to_pixel, pixel_to_cam
+from .geometry.geodesy import M_ned_ecef, enu_cov_to_ecef, geodetic_to_ecef
 
-SOURCES = ("target_gps", "pixel", "camera_survey", "ahrs", "declination")
+__all__ = ["common_mode_names", "SWEEP_POINTS", "LIMITS", "fov_table", "gps_sigma_m",
+           "recommended_distance_m", "grid_shape", "grid_directions", "layout_observations", "predict_sigma",
+           "plan", "format_plan", "planning_inputs", "sweep", "variance_shares", "dominance_map",
+           "common_mode_split", "target_layout"]
+
+#: point counts of the sweeps and the dominance map (counts with a near-rectangular grid)
+SWEEP_POINTS = (4, 6, 8, 9, 12, 15, 20, 24, 30, 40, 60, 100)
+#: the site and parked attitude of a planned layout (they barely matter: level aircraft, mid-latitude)
+_SITE = (np.radians(45.0), 0.0, 100.0)
+_ATTITUDE_RAD = np.zeros(3)
+
+
+def common_mode_names() -> tuple[str, ...]:
+    """The error model's sources common to every point (camera or session scope)."""
+    return tuple(s.name for s in common_sources())
 
 
 def fov_table(hfov_deg, vfov_deg, ifov_deg, distances_m) -> list[dict]:
@@ -75,81 +91,100 @@ def grid_directions(n_points, hfov_deg, vfov_deg, spread=0.8) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _cross_matrix(c):
-    c = np.asarray(c, dtype=float)
-    z = np.zeros(c.shape[:-1])
-    return np.stack([np.stack([z, -c[..., 2], c[..., 1]], -1),
-                     np.stack([c[..., 2], z, -c[..., 0]], -1),
-                     np.stack([-c[..., 1], c[..., 0], z], -1)], -2)
+def _pair(x) -> tuple[float, float]:
+    """(horizontal, vertical) of a scalar or a pair."""
+    a = np.atleast_1d(np.asarray(x, float))
+    return (float(a[0]), float(a[-1]))
 
 
-def source_covariances(b_cam, distances_m, *, gps_sigma_m, pixel_sigma_rad, camera_sigma_m,
-                       ahrs_sigma_rad=(0.0, 0.0, 0.0), declination_sigma_rad=0.0) -> dict:
-    """Covariance (D, 3, 3) of ``dtheta = (roll, pitch, yaw)`` (rad^2) per source, for the grid ``b_cam``
-    (N, 3) at each of the D distances (see the module docstring for the formulas).
-    ``ahrs_sigma_rad`` is (yaw, pitch, roll)."""
-    b = np.asarray(b_cam, dtype=float)
-    d = np.atleast_1d(np.asarray(distances_m, dtype=float))
-    rho = d[:, None] / b[None, :, 0]                                      # (D, N) ranges
-    proj = np.eye(3) - b[:, :, None] * b[:, None, :]                      # (N, 3, 3) I - b b^T
-    Finv = np.linalg.inv(proj.sum(0))
-
-    def per_point(sigma_dn):                                             # sigma (D, N) rad per axis
-        inner = np.einsum("dn,nij->dij", sigma_dn ** 2, proj)
-        return Finv @ inner @ Finv
-
-    G = Finv @ _cross_matrix(np.einsum("dn,ni->di", 1.0 / rho, b))       # (D, 3, 3)
-    yaw, pitch, roll = (float(s) for s in ahrs_sigma_rad)
-    one = np.ones((len(d), 1, 1))
-    return {
-        "target_gps": per_point(gps_sigma_m / rho),
-        "pixel": per_point(np.full(rho.shape, float(pixel_sigma_rad))),
-        "camera_survey": camera_sigma_m ** 2 * G @ np.swapaxes(G, -1, -2),
-        "ahrs": np.diag([roll ** 2, pitch ** 2, yaw ** 2]) * one,
-        "declination": np.diag([0.0, 0.0, declination_sigma_rad ** 2]) * one,
-    }
+def _cov_enu_to_ecef(sigma_hv, lat, lon) -> np.ndarray:
+    h, v = _pair(sigma_hv)
+    return enu_cov_to_ecef(np.diag([h * h, h * h, v * v]), lat, lon)
 
 
-def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gps_sigma_m,
-                  pixel_sigma_px=0.5, camera_sigma_m=None, ahrs_sigma_deg=(0.1, 0.1, 0.1),
-                  declination_sigma_deg=0.0, spread=0.8) -> list[dict]:
-    """Predicted 1-sigma (deg) of yaw, pitch, roll for every (distance, point count), with the per-source
-    split and the dominant source. ``camera_sigma_m`` defaults to ``gps_sigma_m`` (the cameras are surveyed
-    with the same RTK); ``ahrs_sigma_deg`` is a scalar or (yaw, pitch, roll)."""
-    ahrs = np.radians(np.broadcast_to(np.asarray(ahrs_sigma_deg, dtype=float), (3,)))
+@lru_cache(maxsize=256)
+def _layout(hfov_deg, vfov_deg, ifov_deg, distance_m, n_points, spread, nominal_ypr_deg, sources):
+    """(observations with no errors, M_cam_body, Jacobians) of a planned layout (cached; ``sources``: the
+    names of the error model's sources, part of the key)."""
+    f = 1.0 / np.radians(ifov_deg)
+    w, h = 2 * f * np.tan(np.radians(hfov_deg) / 2), 2 * f * np.tan(np.radians(vfov_deg) / 2)
+    intr = Intrinsics(int(np.ceil(w)), int(np.ceil(h)), np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1]]),
+                      np.zeros(5))
+    uv = cam_to_pixel(grid_directions(n_points, hfov_deg, vfov_deg, spread), intr)
+    b = pixel_to_cam(uv, intr)                                  # the measured directions, as a session's
+    M = M321(*np.radians(nominal_ypr_deg))
+    lat, lon, hgt = _SITE
+    cam = geodetic_to_ecef(lat, lon, hgt)
+    r_cam = distance_m * b / b[:, :1]                           # on the plane x_cam = distance
+    M_ecef_body = (M321(*_ATTITUDE_RAD) @ M_ned_ecef(lat, lon)).T
+    target = cam + r_cam @ M @ M_ecef_body.T
+    n = len(b)
+    obs = CameraObservations(
+        camera_id="plan", acquisition_ids=tuple(str(i) for i in range(n)), uv_px=uv, b_cam=b, target_ecef_m=target,
+        target_cov_ecef_m2=np.zeros((n, 3, 3)), camera_ecef_m=cam, camera_cov_ecef_m2=np.zeros((3, 3)),
+        ypr_body_ned_rad=np.tile(_ATTITUDE_RAD, (n, 1)), ypr_noise_sigma_rad=np.zeros((n, 3)), lat_rad=lat,
+        lon_rad=lon, intrinsics=intr)
+    return obs, M, jacobians(obs, M)
+
+
+def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, gps_sigma_m, pixel_sigma_px=0.5,
+                        camera_sigma_m=None, ahrs_sigma_deg=(0.1, 0.1, 0.1), ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
+                        declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0)):
+    """(CameraObservations, M_cam_body, Jacobians) of a planned layout with the given error sizes:
+    ``gps_sigma_m`` and ``camera_sigma_m`` are a scalar or (horizontal, vertical) 1-sigma per axis (m);
+    ``camera_sigma_m`` None = ``gps_sigma_m``; ``ahrs_sigma_deg`` a scalar or (yaw, pitch, roll)."""
+    obs, M, J = _layout(float(hfov_deg), float(vfov_deg), float(ifov_deg), float(distance_m), int(points),
+                        float(spread), tuple(float(a) for a in nominal_ypr_deg), source_names())
+    n = obs.n
     cam = gps_sigma_m if camera_sigma_m is None else camera_sigma_m
+    obs = replace(obs, target_cov_ecef_m2=np.broadcast_to(_cov_enu_to_ecef(gps_sigma_m, obs.lat_rad, obs.lon_rad),
+                                                          (n, 3, 3)),
+                  camera_cov_ecef_m2=_cov_enu_to_ecef(cam, obs.lat_rad, obs.lon_rad),
+                  ypr_noise_sigma_rad=np.tile(np.radians(np.broadcast_to(ahrs_noise_sigma_deg, (3,))), (n, 1)),
+                  ahrs_bias_sigma_deg=tuple(np.broadcast_to(np.asarray(ahrs_sigma_deg, float), (3,)).tolist()),
+                  declination_sigma_deg=float(declination_sigma_deg), pixel_sigma_px=float(pixel_sigma_px))
+    return obs, M, J
+
+
+def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gps_sigma_m, pixel_sigma_px=0.5,
+                  camera_sigma_m=None, ahrs_sigma_deg=(0.1, 0.1, 0.1), ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
+                  declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0)) -> list[dict]:
+    """Predicted 1-sigma (deg) of yaw, pitch, roll for every (points, distance), points-major, with the
+    per-source split (``sigma_by_source_deg``: {source: [yaw, pitch, roll]}, the error model's sources) and
+    the dominant source (largest variance summed over the three angles)."""
     rows = []
     for n in np.atleast_1d(points):
-        b = grid_directions(int(n), hfov_deg, vfov_deg, spread)
-        cov = source_covariances(b, distances_m, gps_sigma_m=gps_sigma_m,
-                                 pixel_sigma_rad=pixel_sigma_px * np.radians(ifov_deg), camera_sigma_m=cam,
-                                 ahrs_sigma_rad=ahrs, declination_sigma_rad=np.radians(declination_sigma_deg))
-        var = {k: np.diagonal(v, axis1=-2, axis2=-1) for k, v in cov.items()}     # (D, 3) roll pitch yaw
-        total = np.sqrt(sum(var.values()))
-        for i, dist in enumerate(np.atleast_1d(distances_m)):
-            by_source = {k: np.degrees(np.sqrt(v[i][::-1])).tolist() for k, v in var.items()}  # yaw pitch roll
+        for dist in np.atleast_1d(distances_m):
+            obs, _, J = layout_observations(
+                hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, distance_m=dist, points=int(n),
+                gps_sigma_m=gps_sigma_m, pixel_sigma_px=pixel_sigma_px, camera_sigma_m=camera_sigma_m,
+                ahrs_sigma_deg=ahrs_sigma_deg, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
+                declination_sigma_deg=declination_sigma_deg, spread=spread, nominal_ypr_deg=nominal_ypr_deg)
+            C = source_covariances(obs)
+            var = {k: np.clip(np.diag(J[k] @ C[k] @ J[k].T), 0.0, None) for k in source_names()}
+            total = np.degrees(np.sqrt(sum(var.values())))
             rows.append({
                 "distance_m": float(dist), "points": int(n),
-                "sigma_yaw_deg": float(np.degrees(total[i, 2])),
-                "sigma_pitch_deg": float(np.degrees(total[i, 1])),
-                "sigma_roll_deg": float(np.degrees(total[i, 0])),
-                "dominant_source": max(SOURCES, key=lambda k: var[k][i].sum()),
-                "sigma_by_source_deg": by_source,
+                **{f"sigma_{a}_deg": float(total[j]) for j, a in enumerate(ANGLES)},
+                "dominant_source": max(var, key=lambda k: var[k].sum()),
+                "sigma_by_source_deg": {k: np.degrees(np.sqrt(v)).tolist() for k, v in var.items()},
             })
     return rows
 
 
-def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0,
-         distances_m=(2, 4, 5, 10, 20), points=(15,), **error_model) -> dict:
+def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0, distances_m=(2, 4, 5, 10, 20),
+         points=(15,), option_names: bool = False, **error_model) -> dict:
     """Everything ``boresight plan`` prints: ``{"rows", "recommended_distance_m", "gps_sigma_m",
-    "predicted"}``; ``error_model`` goes to :func:`predict_sigma`."""
-    sigma = gps_sigma_m(gps_sigma_mm, gps_ppm, baseline_m)
+    "gps_sigma_hv_m", "predicted"}``. The inputs are checked by :func:`planning_inputs` (``gps_sigma_mm``
+    and ``camera_sigma_mm`` a scalar or (horizontal, vertical); the other keywords are its own)."""
+    inp = planning_inputs(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm,
+                          gps_ppm=gps_ppm, baseline_m=baseline_m, distances_m=distances_m, points=points,
+                          option_names=option_names, **error_model)
     return {
-        "rows": fov_table(hfov_deg, vfov_deg, ifov_deg, distances_m),
-        "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)),
-        "gps_sigma_m": sigma,
-        "predicted": predict_sigma(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg,
-                                   distances_m=distances_m, points=points, gps_sigma_m=sigma, **error_model),
+        "rows": fov_table(hfov_deg, vfov_deg, ifov_deg, inp["distances_m"]),
+        "recommended_distance_m": inp["recommended_distance_m"],
+        "gps_sigma_m": inp["gps_sigma_m"], "gps_sigma_hv_m": list(inp["gps_sigma_hv_m"]),
+        "predicted": predict_sigma(**inp["model"], distances_m=inp["distances_m"], points=inp["points"]),
     }
 
 
@@ -168,82 +203,98 @@ def format_plan(result) -> str:
     return "\n".join(lines)
 
 
-# ------------------------------------------------------------------------------------------------
-# planning sweeps, dominance, layout (drawn by boresight.reports.planning_report)
+# ------------------------------------------------------------------------------------------ inputs
 
-COMMON_MODE_SOURCES = ("camera_survey", "ahrs", "declination")
-SWEEP_POINTS = (4, 6, 8, 9, 12, 15, 20, 24, 30, 40, 60, 100)
+#: bounds of every planning input: name -> (lo, hi, lo_open, unit, max count of values)
+LIMITS = {
+    "hfov_deg": (0.0, 180.0, True, "deg", 1), "vfov_deg": (0.0, 180.0, True, "deg", 1),
+    "ifov_deg": (0.0, 10.0, True, "deg", 1), "gps_sigma_mm": (0.0, 1000.0, False, "mm", 2),
+    "gps_ppm": (0.0, 1000.0, False, "ppm", 1), "baseline_m": (0.0, 100_000.0, False, "m", 1),
+    "ahrs_sigma_deg": (0.0, 10.0, False, "deg", 3), "pixel_sigma_px": (0.0, 100.0, False, "px", 1),
+    "declination_sigma_deg": (0.0, 30.0, False, "deg", 1), "camera_sigma_mm": (0.0, 1000.0, False, "mm", 2),
+    "distances_m": (0.0, 1000.0, True, "m", 100), "points": (QualitySpec().min_points, 1000, False, "", 50),
+    "spread": (0.0, 1.0, True, "", 1),
+}
 
 
 def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0,
                     ahrs_sigma_deg=0.1, pixel_sigma_px=0.5, declination_sigma_deg=0.0, camera_sigma_mm=None,
-                    distances_m=(2, 4, 5, 10, 20), points=(15,), spread=0.8) -> dict:
-    """The planning report's parameters checked (``InputError`` naming the parameter) and turned into
-    ``{"model": predict_sigma keywords without distances/points, "distances_m", "points",
-    "gps_sigma_m", "recommended_distance_m", "ahrs_sigma_deg" (yaw, pitch, roll)}``."""
-    def positive(name, value, allow_zero=False):
-        v = np.atleast_1d(np.asarray(value, dtype=float))
-        if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v < 0) or (not allow_zero and np.any(v == 0)):
-            raise InputError(f"expected {'non-negative' if allow_zero else 'positive'} numbers, got {value!r}",
-                             field=name)
-        return v
-
-    for name, v in (("hfov_deg", hfov_deg), ("vfov_deg", vfov_deg)):
-        if not 0 < float(positive(name, v)[0]) < 180:
-            raise InputError(f"expected 0 < FOV < 180 deg, got {v!r}", field=name)
-    positive("ifov_deg", ifov_deg)
-    positive("gps_sigma_mm", gps_sigma_mm, allow_zero=True)
-    positive("gps_ppm", gps_ppm, allow_zero=True)
-    positive("baseline_m", baseline_m, allow_zero=True)
-    ahrs = positive("ahrs_sigma_deg", ahrs_sigma_deg, allow_zero=True)
-    if ahrs.size not in (1, 3):
-        raise InputError("give one value or three (yaw pitch roll)", field="ahrs_sigma_deg")
-    positive("pixel_sigma_px", pixel_sigma_px, allow_zero=True)
-    positive("declination_sigma_deg", declination_sigma_deg, allow_zero=True)
-    if camera_sigma_mm is not None:
-        positive("camera_sigma_mm", camera_sigma_mm, allow_zero=True)
-    dist = positive("distances_m", distances_m)
-    pts = positive("points", points)
-    if np.any(pts < 2) or np.any(pts != np.round(pts)):
-        raise InputError(f"expected whole numbers >= 2, got {points!r}", field="points")
-    if not 0 < float(spread) <= 1:
-        raise InputError(f"expected 0 < spread <= 1, got {spread!r}", field="spread")
-    sigma = gps_sigma_m(float(gps_sigma_mm), float(gps_ppm), float(baseline_m))
+                    distances_m=(2, 4, 5, 10, 20), points=(15,), spread=0.8, option_names: bool = False) -> dict:
+    """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter, or the
+    command-line option when ``option_names``) and turned into ``{"model": predict_sigma keywords without
+    distances/points, "distances_m", "points", "gps_sigma_m", "recommended_distance_m", "ahrs_sigma_deg"}``."""
+    given = dict(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm, gps_ppm=gps_ppm,
+                 baseline_m=baseline_m, ahrs_sigma_deg=ahrs_sigma_deg, pixel_sigma_px=pixel_sigma_px,
+                 declination_sigma_deg=declination_sigma_deg, camera_sigma_mm=camera_sigma_mm,
+                 distances_m=distances_m, points=points, spread=spread)
+    checked = {}
+    for name, value in given.items():
+        if value is None:
+            checked[name] = None
+            continue
+        lo, hi, lo_open, unit, count = LIMITS[name]
+        field = "--" + name.replace("_", "-") if option_names else name
+        try:
+            v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        except (TypeError, ValueError):
+            raise InputError(f"expected numbers, got {value!r}", field=field) from None
+        allowed = (1, 3) if name == "ahrs_sigma_deg" else range(1, count + 1)
+        if v.size not in allowed:
+            want = "1 or 3" if name == "ahrs_sigma_deg" else f"1 to {count}"
+            raise InputError(f"expected {want} values, got {v.size}", field=field)
+        bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False)
+        if name == "points":
+            bad |= v != np.round(v)
+        if bad.any():
+            what = "whole numbers" if name == "points" else "numbers"
+            raise InputError(f"{value!r}: expected {what} in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+                             + (f" {unit}" if unit else ""), field=field)
+        checked[name] = v
+    h_mm, v_mm = _pair(checked["gps_sigma_mm"])
+    hv = (gps_sigma_m(h_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])),
+          gps_sigma_m(v_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])))
+    sigma = float(np.sqrt((hv[0] ** 2 + hv[1] ** 2) / 2))
     if sigma <= 0:
-        raise InputError("the GPS rms is zero: give gps_sigma_mm or gps_ppm > 0", field="gps_sigma_mm")
-    ahrs3 = np.broadcast_to(ahrs, (3,)).astype(float)
-    model = dict(hfov_deg=float(hfov_deg), vfov_deg=float(vfov_deg), ifov_deg=float(ifov_deg),
-                 gps_sigma_m=sigma, pixel_sigma_px=float(pixel_sigma_px),
-                 camera_sigma_m=None if camera_sigma_mm is None else float(camera_sigma_mm) * 1e-3,
-                 ahrs_sigma_deg=tuple(ahrs3.tolist()), declination_sigma_deg=float(declination_sigma_deg),
-                 spread=float(spread))
-    return {"model": model, "distances_m": dist.tolist(), "points": [int(p) for p in pts],
-            "gps_sigma_m": sigma, "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)),
-            "ahrs_sigma_deg": tuple(ahrs3.tolist())}
+        raise InputError("the GPS rms is zero: give gps_sigma_mm or gps_ppm > 0",
+                         field="--gps-sigma-mm" if option_names else "gps_sigma_mm")
+    ahrs3 = tuple(np.broadcast_to(checked["ahrs_sigma_deg"], (3,)).astype(float).tolist())
+    cam = None if checked["camera_sigma_mm"] is None else tuple(1e-3 * x for x in _pair(checked["camera_sigma_mm"]))
+    model = dict(hfov_deg=float(hfov_deg), vfov_deg=float(vfov_deg), ifov_deg=float(ifov_deg), gps_sigma_m=hv,
+                 pixel_sigma_px=float(checked["pixel_sigma_px"][0]), camera_sigma_m=cam, ahrs_sigma_deg=ahrs3,
+                 declination_sigma_deg=float(checked["declination_sigma_deg"][0]), spread=float(checked["spread"][0]))
+    return {"model": model, "distances_m": checked["distances_m"].tolist(),
+            "points": [int(p) for p in checked["points"]], "gps_sigma_m": sigma, "gps_sigma_hv_m": hv,
+            "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)), "ahrs_sigma_deg": ahrs3}
 
+
+# ------------------------------------------------------------------------------------------------
+# planning sweeps, dominance, layout (drawn by boresight.reports.planning_report)
 
 def _collect(rows) -> dict:
     """predict_sigma rows -> total (V, 3) and per-source (V, 3) sigma, deg, columns yaw, pitch, roll."""
     return {"total_deg": np.array([[r[f"sigma_{a}_deg"] for a in ANGLES] for r in rows]),
-            "by_source_deg": {k: np.array([r["sigma_by_source_deg"][k] for r in rows]) for k in SOURCES},
+            "by_source_deg": {k: np.array([r["sigma_by_source_deg"][k] for r in rows])
+                              for k in rows[0]["sigma_by_source_deg"]},
             "dominant": [r["dominant_source"] for r in rows]}
 
 
 def sweep(model: dict, name: str, values, *, distance_m: float, points: int) -> dict:
     """Predicted 1-sigma when one input varies and the others stay at ``model`` (keywords of
     :func:`predict_sigma` without distances/points), at ``distance_m`` and ``points`` unless the varied
-    input is one of them. ``name``: ``distance_m``, ``points``, ``gps_sigma_m`` (m; the camera survey
-    follows when ``model["camera_sigma_m"]`` is None), ``ahrs_sigma_deg`` (same on every axis),
-    ``pixel_sigma_px`` or ``spread``. Returns ``{"name", "values", "total_deg" (V, 3),
-    "by_source_deg" {source: (V, 3)}, "dominant"}``; columns yaw, pitch, roll."""
+    input is one of them. ``name``: ``distance_m``, ``points``, ``gps_sigma_m`` (m, horizontal; the vertical
+    keeps its ratio and the camera survey follows when ``model["camera_sigma_m"]`` is None),
+    ``ahrs_sigma_deg`` (same on every axis), ``pixel_sigma_px`` or ``spread``. Returns ``{"name", "values",
+    "total_deg" (V, 3), "by_source_deg" {source: (V, 3)}, "dominant"}``; columns yaw, pitch, roll."""
     values = list(np.atleast_1d(values))
     if name == "distance_m":
         rows = predict_sigma(**model, distances_m=values, points=(int(points),))
     elif name == "points":
         rows = predict_sigma(**model, distances_m=[distance_m], points=[int(v) for v in values])
     elif name in ("gps_sigma_m", "ahrs_sigma_deg", "pixel_sigma_px", "spread"):
-        rows = [predict_sigma(**{**model, name: float(v)}, distances_m=[distance_m], points=(int(points),))[0]
-                for v in values]
+        h, v = _pair(model["gps_sigma_m"])
+        scale = (lambda x: (x, x * v / h)) if name == "gps_sigma_m" else float
+        rows = [predict_sigma(**{**model, name: scale(float(x))}, distances_m=[distance_m], points=(int(points),))[0]
+                for x in values]
     else:
         raise ValueError(f"cannot sweep {name!r}")
     return {"name": name, "values": np.asarray(values, float), **_collect(rows)}
@@ -258,24 +309,26 @@ def variance_shares(model: dict, distances_m, points: int) -> dict:
 
 def dominance_map(model: dict, distances_m, points) -> dict:
     """Dominant source (largest variance summed over yaw, pitch, roll) on a distance x points grid:
-    ``{"distances_m" (D,), "points" (P,), "dominant" (P, D) index into SOURCES, "total_deg" (P, D, 3)}``."""
+    ``{"distances_m" (D,), "points" (P,), "dominant" (P, D) index into ``source_names()``, "total_deg" (P, D, 3)}``."""
     dist = np.asarray(distances_m, float)
     pts = [int(p) for p in points]
-    rows = predict_sigma(**model, distances_m=dist, points=pts)               # points-major
-    c = _collect(rows)
-    dom = np.array([SOURCES.index(s) for s in c["dominant"]]).reshape(len(pts), len(dist))
+    c = _collect(predict_sigma(**model, distances_m=dist, points=pts))              # points-major
+    names = source_names()
+    dom = np.array([names.index(s) for s in c["dominant"]]).reshape(len(pts), len(dist))
     return {"distances_m": dist, "points": np.array(pts), "dominant": dom,
             "total_deg": c["total_deg"].reshape(len(pts), len(dist), 3)}
 
 
 def common_mode_split(model: dict, distance_m: float, points) -> list[dict]:
-    """Per point count: 1-sigma (deg, yaw pitch roll) of the per-point sources (target GPS, pixel: shrink
-    like 1/sqrt(N)) and of the common-mode sources (camera survey, AHRS, declination: do not)."""
+    """Per point count: 1-sigma (deg, yaw pitch roll) of the per-point sources (target GPS, pixel, AHRS
+    in-window noise: shrink like 1/sqrt(N)) and of the common-mode sources (camera survey, AHRS bias,
+    declination, intrinsics: do not)."""
     out = []
     for n in points:
         by = _collect(predict_sigma(**model, distances_m=[distance_m], points=(int(n),)))["by_source_deg"]
-        per = np.sqrt(sum(by[k][0] ** 2 for k in SOURCES if k not in COMMON_MODE_SOURCES))
-        com = np.sqrt(sum(by[k][0] ** 2 for k in COMMON_MODE_SOURCES))
+        common = common_mode_names()
+        per = np.sqrt(sum(v[0] ** 2 for k, v in by.items() if k not in common))
+        com = np.sqrt(sum(v[0] ** 2 for k, v in by.items() if k in common))
         out.append({"points": int(n), "per_point_deg": per.tolist(), "common_mode_deg": com.tolist(),
                     "total_deg": np.hypot(per, com).tolist()})
     return out
@@ -301,5 +354,3 @@ def target_layout(n_points, hfov_deg, vfov_deg, ifov_deg, distance_m, spread=0.8
                      "el_deg": float(np.degrees(np.arctan2(-b[i, 2], np.hypot(b[i, 0], b[i, 1])))) + 0.0,
                      "u_px": float(f_px * tx) + 0.0, "v_px": float(f_px * tz) + 0.0})
     return rows
-
-

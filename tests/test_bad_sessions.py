@@ -494,15 +494,15 @@ def test_failing_solve_leaves_an_existing_result_untouched(sess, tmp_path, capsy
 
 
 def test_write_result_is_atomic_when_interrupted(tmp_path, monkeypatch):
-    from boresight.estimate import pipeline
+    from boresight.formats import output
     target = tmp_path / "result.json"
     target.write_text('{"old": true}\n')
 
     def boom(*a, **k):
         raise KeyboardInterrupt
-    monkeypatch.setattr(pipeline.os, "replace", boom)
+    monkeypatch.setattr(output.os, "replace", boom)
     with pytest.raises(KeyboardInterrupt):
-        pipeline.atomic_write_text(target, '{"new": true}\n')
+        output.atomic_write_text(target, '{"new": true}\n')
     assert target.read_text() == '{"old": true}\n'
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]  # no temporary left behind
 

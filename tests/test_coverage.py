@@ -2,19 +2,17 @@
 
 Sessions are drawn at the level of the window means (what the pipeline averages the files into), with
 the noise model of the simulator's paper preset written out here independently of
-``boresight.estimate.uncertainty``: target window-mean error N(0, C_enu) per acquisition, camera survey error,
+``boresight.estimate.error_model``: target window-mean error N(0, C_enu) per acquisition, camera survey error,
 one AHRS bias and one declination error per session, in-window AHRS noise of the means, pixel noise.
 The analytic sigma of each angle must give normalised errors with mean square ~1 and 68% coverage.
 """
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
+from boresight.estimate.error_model import analytic_covariance
 from boresight.estimate.observations import CameraObservations, line_of_sight_body
 from boresight.estimate.qmethod import q_method
-from boresight.estimate.uncertainty import analytic_covariance
 from boresight.geometry.attitude import euler321_from_matrix, wrap_pi
 from boresight.geometry.camera import pixel_to_cam
 from boresight.geometry.geodesy import ecef_to_geodetic, enu_cov_to_ecef
@@ -71,11 +69,11 @@ def test_normalised_errors_have_unit_mean_square_and_68_percent_coverage(cam_ind
         b_cam=pixel_to_cam(uv_true, intr), target_ecef_m=target,
         target_cov_ecef_m2=np.broadcast_to(enu_cov_to_ecef(np.diag(TARGET_ENU_M ** 2), lat0, lon0), (n, 3, 3)),
         camera_ecef_m=cam_ecef, camera_cov_ecef_m2=np.eye(3) * CAMERA_M ** 2,
-        ypr_rad=np.broadcast_to(ypr_true, (n, 3)),
+        ypr_body_ned_rad=np.broadcast_to(ypr_true, (n, 3)),
         ypr_noise_sigma_rad=np.broadcast_to(np.radians(NOISE_OF_MEAN_DEG), (n, 3)),
-        lat_rad=float(lat), lon_rad=float(lon), intrinsics=intr, declination_sigma_deg=DECL_DEG)
-    errors = SimpleNamespace(ahrs_bias_sigma_deg=BIAS_DEG, pixel_sigma_px=PIXEL_PX)
-    cov, _ = analytic_covariance(obs, cam.M_cam_body(), errors)
+        lat_rad=float(lat), lon_rad=float(lon), intrinsics=intr, declination_sigma_deg=DECL_DEG,
+        ahrs_bias_sigma_deg=tuple(BIAS_DEG), pixel_sigma_px=PIXEL_PX)
+    cov, _ = analytic_covariance(obs, cam.M_cam_body())
     z = err_deg / np.degrees(np.sqrt(np.diag(cov)))
 
     mean_square = (z ** 2).mean(axis=0)        # sd of the estimate: sqrt(2 / S) = 0.03
@@ -115,7 +113,7 @@ def _normalised_error_of_one_session(seed: int) -> list[float]:
         cam = solve_session(folder).cameras["pan"]
     t = truth["cameras"]["pan"]
     err = np.array(cam.ypr_deg) - np.array([t["yaw_deg"], t["pitch_deg"], t["roll_deg"]])
-    return (err / np.array([cam.uncertainty["sigma_deg"][a] for a in ("yaw", "pitch", "roll")])).tolist()
+    return (err / np.array([cam.uncertainty.sigma_deg[a] for a in ("yaw", "pitch", "roll")])).tolist()
 
 
 def test_sigma_is_honest_over_200_simulated_session_folders():

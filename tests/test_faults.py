@@ -89,7 +89,7 @@ def test_exactly_the_injected_faults_are_rejected(sessions):
 
 def test_faulty_session_gives_the_clean_angles_within_1_sigma(sessions):
     clean, faulty = sessions["clean"][2].cameras["pan"], sessions["faulty"][2].cameras["pan"]
-    sigma = np.array([clean.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")])
+    sigma = np.array([clean.uncertainty.sigma_deg[k] for k in ("yaw", "pitch", "roll")])
     diff = np.array(faulty.ypr_deg) - np.array(clean.ypr_deg)
     assert np.all(np.abs(diff) < sigma), (diff, sigma)
     # and both agree with the truth within 3 sigma

@@ -17,7 +17,7 @@ def test_recovers_true_angles_within_3_sigma(paper_session, paper_solution):
         t = truth["cameras"][cam_id]
         est = np.array(sol.ypr_deg)
         true = np.array([t["yaw_deg"], t["pitch_deg"], t["roll_deg"]])
-        sigma = np.array([sol.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")])
+        sigma = np.array([sol.uncertainty.sigma_deg[k] for k in ("yaw", "pitch", "roll")])
         assert np.all(np.abs(est - true) < 3 * sigma), (cam_id, est - true, sigma)
         assert sol.n_used >= 8
 
@@ -115,7 +115,7 @@ def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
     for cam_id, cam in sol.cameras.items():
         t = truth["cameras"][cam_id]
         err = np.array(cam.ypr_deg) - [t["yaw_deg"], t["pitch_deg"], t["roll_deg"]]
-        sigma = np.array([cam.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")])
+        sigma = np.array([cam.uncertainty.sigma_deg[k] for k in ("yaw", "pitch", "roll")])
         assert np.all(np.abs(err) < 3 * sigma), (cam_id, err, sigma)
         assert cam.n_used >= 0.8 * len(cam.points)
         # the points it used were extracted correctly: within 0.5 px of the true centre
@@ -125,14 +125,14 @@ def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
 
 
 def test_analytic_and_monte_carlo_sigmas_agree_within_10_percent_on_the_session(paper_solution):
-    from boresight.estimate.uncertainty import COMMON_SOURCES, monte_carlo
+    from boresight.estimate.error_model import common_sources, monte_carlo
 
     for cam in paper_solution.cameras.values():
-        draws = monte_carlo(cam.observations, cam.M_cam_body, paper_solution.session.errors, 20_000, seed=4)
+        draws = monte_carlo(cam.observations, cam.M_cam_body, 20_000, seed=4)
         mc = np.degrees(draws.std(axis=0, ddof=1))
-        analytic = [cam.uncertainty["sigma_deg"][k] for k in ("yaw", "pitch", "roll")]
+        analytic = [cam.uncertainty.sigma_deg[k] for k in ("yaw", "pitch", "roll")]
         np.testing.assert_allclose(mc, analytic, rtol=0.10, err_msg=cam.id)
         # the common-mode sources dominate yaw: the rms residual alone would understate it
-        budget = cam.uncertainty["error_budget_deg"]
-        common = np.sqrt(sum(budget[s]["yaw"] ** 2 for s in COMMON_SOURCES))
+        budget = cam.uncertainty.error_budget_deg
+        common = np.sqrt(sum(budget[s]["yaw"] ** 2 for s in (c.name for c in common_sources())))
         assert common > budget["target_gps"]["yaw"]

@@ -14,7 +14,6 @@ from boresight.planning import (
     plan,
     predict_sigma,
     recommended_distance_m,
-    source_covariances,
 )
 
 DISTANCES = [2, 4, 5, 10, 20]
@@ -72,7 +71,11 @@ def test_grid_covers_the_fov_fraction_symmetrically():
 
 
 def closed_form_symmetric_grid(b, d, sigma_gps, sigma_cam):
-    """For a grid symmetric in y and z, F is diagonal and c = sum b_i / rho_i lies along x."""
+    """Linearised equal-weight q-method (Shuster) for a grid symmetric in y and z on the plane at d: the
+    per-point GPS error sigma/rho_i across each line of sight gives P = F^-1 [sum sigma_i^2 (I - b b^T)] F^-1
+    with F = sum (I - b b^T) diagonal; a camera-position error e shifts every line of sight by
+    -(I - b b^T) e / rho_i: dtheta = F^-1 [c x] e, c = sum b_i / rho_i along x. Returns the 1-sigma
+    (rad) of the small rotations about the cam axes (x = roll, y = pitch, z = yaw)."""
     rho = d / b[:, 0]
     f = (1 - b ** 2).sum(0)                                          # diag of F, (roll, pitch, yaw)
     per_point = np.sqrt(((sigma_gps / rho[:, None]) ** 2 * (1 - b ** 2)).sum(0)) / f
@@ -81,15 +84,41 @@ def closed_form_symmetric_grid(b, d, sigma_gps, sigma_cam):
     return per_point, common
 
 
+KW = dict(hfov_deg=48.6, vfov_deg=37.6, ifov_deg=0.041)
+
+
 @pytest.mark.parametrize("n", [8, 15, 60])
 def test_error_model_matches_the_closed_form_for_a_symmetric_grid(n):
+    # the planner propagates through the session's error model (finite differences of the whole chain);
+    # for a camera aligned with the level body frame it must equal Shuster's closed form
     b = grid_directions(n, 48.6, 37.6)
-    cov = source_covariances(b, [4.0, 10.0], gps_sigma_m=3e-3, pixel_sigma_rad=0.0, camera_sigma_m=3e-3)
-    for i, d in enumerate([4.0, 10.0]):
+    rows = predict_sigma(distances_m=[4.0, 10.0], points=[n], gps_sigma_m=3e-3, camera_sigma_m=3e-3,
+                         pixel_sigma_px=0.0, ahrs_sigma_deg=0.0, **KW)
+    for row, d in zip(rows, [4.0, 10.0]):
         per_point, common = closed_form_symmetric_grid(b, d, 3e-3, 3e-3)
-        np.testing.assert_allclose(np.sqrt(np.diag(cov["target_gps"][i])), per_point, rtol=1e-12)
-        np.testing.assert_allclose(np.sqrt(np.diag(cov["camera_survey"][i])), common, rtol=1e-12, atol=1e-18)
-        assert np.abs(cov["target_gps"][i] - np.diag(np.diag(cov["target_gps"][i]))).max() < 1e-20
+        np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], np.degrees(per_point[::-1]), rtol=1e-4)
+        np.testing.assert_allclose(row["sigma_by_source_deg"]["camera_gps"], np.degrees(common[::-1]), rtol=1e-4,
+                                   atol=1e-9)
+
+
+def test_anisotropic_rtk_sigma_matches_the_closed_form():
+    # RTK vertical sigma twice the horizontal (typical). Closed form (camera along the level body axes,
+    # heading north, so cam = body = NED up to the axis names): the target error e_i ~ N(0, C), C =
+    # diag(h^2, h^2, v^2) in NED, turns line of sight i by b_i x e_i / rho_i, so the small rotation of the
+    # equal-weight solution has P = F^-1 [sum [b_i x] C [b_i x]^T / rho_i^2] F^-1, F = sum (I - b_i b_i^T).
+    h, v, d = 3e-3, 6e-3, 4.0
+    b = grid_directions(15, 48.6, 37.6)
+    rho = d / b[:, 0]
+    cross = np.array([[[0, -z, y], [z, 0, -x], [-y, x, 0]] for x, y, z in b])
+    F_inv = np.linalg.inv(sum(np.eye(3) - np.outer(u, u) for u in b))
+    inner = sum(c @ np.diag([h * h, h * h, v * v]) @ c.T / r ** 2 for c, r in zip(cross, rho))
+    expected = np.degrees(np.sqrt(np.diag(F_inv @ inner @ F_inv)))[::-1]      # (yaw, pitch, roll)
+    row = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                        ahrs_sigma_deg=0.0, **KW)[0]
+    np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], expected, rtol=1e-4)
+    iso = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=h, camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                        ahrs_sigma_deg=0.0, **KW)[0]["sigma_by_source_deg"]["target_gps"]
+    assert row["sigma_by_source_deg"]["target_gps"][1] > 1.8 * iso[1]          # the vertical part drives pitch
 
 
 def sigmas(rows, source):
@@ -97,27 +126,37 @@ def sigmas(rows, source):
 
 
 def test_per_point_part_scales_like_1_over_d_and_1_over_sqrt_n_common_mode_does_not():
-    kw = dict(hfov_deg=48.6, vfov_deg=37.6, ifov_deg=0.041, gps_sigma_m=3e-3, spread=0.8)
+    kw = dict(gps_sigma_m=3e-3, spread=0.8, **KW)
     rows = predict_sigma(distances_m=[4.0, 8.0], points=[15, 60, 240], **kw)
     by = {(r["distance_m"], r["points"]): i for i, r in enumerate(rows)}
-    gps, cam = sigmas(rows, "target_gps"), sigmas(rows, "camera_survey")
+    gps, cam = sigmas(rows, "target_gps"), sigmas(rows, "camera_gps")
     for n in (15, 60, 240):
-        np.testing.assert_allclose(gps[by[8.0, n]], gps[by[4.0, n]] / 2, rtol=1e-12)    # exactly 1/d
+        np.testing.assert_allclose(gps[by[8.0, n]], gps[by[4.0, n]] / 2, rtol=1e-5)    # 1/d
     # yaw and pitch: x4 points -> /2 (the grid's shape changes a little with N, hence 10 %)
     np.testing.assert_allclose(gps[by[4.0, 60], :2], gps[by[4.0, 15], :2] / 2, rtol=0.1)
     np.testing.assert_allclose(gps[by[4.0, 240], :2], gps[by[4.0, 60], :2] / 2, rtol=0.1)
     # the camera survey error does not average out: same size for 15 and 240 points, ~ sigma_cam / d
     np.testing.assert_allclose(cam[by[4.0, 240], :2], cam[by[4.0, 15], :2], rtol=0.1)
     assert cam[by[4.0, 15], 0] == pytest.approx(np.degrees(3e-3 / 4.0), rel=0.15)
-    # AHRS adds directly, declination to yaw only
+    # AHRS bias adds directly (level aircraft, camera along the body axes), declination to yaw only
     rows = predict_sigma(distances_m=[4.0], points=[15], ahrs_sigma_deg=(0.2, 0.1, 0.05),
                          declination_sigma_deg=0.3, **kw)
-    np.testing.assert_allclose(rows[0]["sigma_by_source_deg"]["ahrs"], [0.2, 0.1, 0.05])
-    np.testing.assert_allclose(rows[0]["sigma_by_source_deg"]["declination"], [0.3, 0, 0])
+    np.testing.assert_allclose(rows[0]["sigma_by_source_deg"]["ahrs_bias"], [0.2, 0.1, 0.05], rtol=1e-6)
+    np.testing.assert_allclose(rows[0]["sigma_by_source_deg"]["declination"], [0.3, 0, 0], rtol=1e-6, atol=1e-9)
     assert rows[0]["dominant_source"] == "declination"
     total = np.sqrt((sigmas(rows, "target_gps") ** 2 + sigmas(rows, "pixel") ** 2
-                     + sigmas(rows, "camera_survey") ** 2 + [[0.2 ** 2 + 0.3 ** 2, 0.01, 0.05 ** 2]]))
-    np.testing.assert_allclose([rows[0][f"sigma_{a}_deg"] for a in ("yaw", "pitch", "roll")], total[0])
+                     + sigmas(rows, "camera_gps") ** 2 + [[0.2 ** 2 + 0.3 ** 2, 0.01, 0.05 ** 2]]))
+    np.testing.assert_allclose([rows[0][f"sigma_{a}_deg"] for a in ("yaw", "pitch", "roll")], total[0], rtol=1e-6)
+
+
+@pytest.mark.parametrize("nominal", [(0.0, -89.0, 0.0), (55.0, -20.0, 3.0)], ids=["nadir", "oblique"])
+def test_heading_error_passes_into_the_camera_yaw_at_any_mounting(nominal):
+    # a heading error d of the aircraft (body rotated about the NED down axis) gives, for ANY mounting,
+    # M_cam_body' = M321(yaw, pitch, roll) R3(d) = M321(yaw + d, pitch, roll): exactly a yaw error.
+    rows = predict_sigma(distances_m=[4.0, 8.0], points=[15], gps_sigma_m=1e-6, camera_sigma_m=0.0,
+                         pixel_sigma_px=0.0, ahrs_sigma_deg=(0.2, 0.0, 0.0), nominal_ypr_deg=nominal, **KW)
+    for r in rows:
+        np.testing.assert_allclose(r["sigma_by_source_deg"]["ahrs_bias"], [0.2, 0.0, 0.0], rtol=1e-6, atol=1e-8)
 
 
 def test_cli_plan_json(tmp_path, capsys):

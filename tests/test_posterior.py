@@ -10,12 +10,10 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from test_uncertainty import errors, make_obs  # noqa: E402
 
-from boresight.estimate.posterior import (  # noqa: E402
-    plot_posterior,
-    posterior_samples,
-    posterior_summary,
-)
-from boresight.estimate.uncertainty import ANGLES, analytic_covariance  # noqa: E402
+from boresight.estimate.error_model import analytic_covariance  # noqa: E402
+from boresight.estimate.posterior import posterior_samples, posterior_summary  # noqa: E402
+from boresight.geometry.attitude import ANGLES  # noqa: E402
+from boresight.reports.figures import plot_posterior  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -23,15 +21,14 @@ def full_model():
     """Noise-free observations (exact b_cam) with every error source of the model switched on."""
     obs, M = make_obs(ypr_cam_deg=(-3.94, 0.06, -1.06), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.01,
                       camera_sigma_m=0.004, noise_deg=(0.01, 0.003, 0.003))
-    obs = dataclasses.replace(obs, declination_sigma_deg=0.05)
-    err = errors(bias=(0.1, 0.05, 0.05), pixel=0.2)
-    samples = posterior_samples(obs, M, err, seed=1)
-    return obs, M, err, samples, posterior_summary(samples)
+    obs = errors(dataclasses.replace(obs, declination_sigma_deg=0.05), bias=(0.1, 0.05, 0.05), pixel=0.2)
+    samples = posterior_samples(obs, M, seed=1)
+    return obs, M, samples, posterior_summary(samples)
 
 
 def test_posterior_sigma_matches_the_analytic_covariance(full_model):
-    obs, M, err, samples, summary = full_model
-    cov, _ = analytic_covariance(obs, M, err)
+    obs, M, samples, summary = full_model
+    cov, _ = analytic_covariance(obs, M)
     analytic = np.degrees(np.sqrt(np.diag(cov)))
     posterior = np.array([summary["sigma_deg"][a] for a in ANGLES])
     np.testing.assert_allclose(posterior, analytic, rtol=0.12)
@@ -62,10 +59,10 @@ def test_heading_bias_alone_gives_the_prior_sigma_in_yaw():
     # the data fix yaw + heading bias to ~1e-4 deg; the bias prior (0.1 deg) is all that is left in yaw:
     # closed form sigma_yaw = sqrt(0.1^2 + per-point part) = 0.1 deg. Pitch, roll: per-point part only.
     obs, M = make_obs(target_sigma_m=1e-4)
-    err = errors(bias=(0.1, 0.0, 0.0))
-    s = posterior_summary(posterior_samples(obs, M, err, seed=2))
+    obs = errors(obs, bias=(0.1, 0.0, 0.0))
+    s = posterior_summary(posterior_samples(obs, M, seed=2))
     assert s["sigma_deg"]["yaw"] == pytest.approx(0.1, rel=0.06)
-    cov, _ = analytic_covariance(obs, M, err)
+    cov, _ = analytic_covariance(obs, M)
     np.testing.assert_allclose([s["sigma_deg"]["pitch"], s["sigma_deg"]["roll"]],
                                np.degrees(np.sqrt(np.diag(cov)[1:])), rtol=0.12)
     assert s["sigma_deg"]["pitch"] < 1e-3
@@ -74,7 +71,7 @@ def test_heading_bias_alone_gives_the_prior_sigma_in_yaw():
 def test_needs_per_point_noise_and_enough_walkers():
     obs, M = make_obs()
     with pytest.raises(ValueError, match="singular"):
-        posterior_samples(obs, M, errors(bias=(0.1, 0.1, 0.1)), n_steps=10, burn=0)
+        posterior_samples(errors(obs, bias=(0.1, 0.1, 0.1)), M, n_steps=10, burn=0)
     obs, M = make_obs(target_sigma_m=0.01, camera_sigma_m=0.004)
     with pytest.raises(ValueError, match="n_walkers"):
-        posterior_samples(obs, M, errors(bias=(0.1, 0.1, 0.1)), n_walkers=8, n_steps=10, burn=0)
+        posterior_samples(errors(obs, bias=(0.1, 0.1, 0.1)), M, n_walkers=8, n_steps=10, burn=0)

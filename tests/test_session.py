@@ -100,7 +100,7 @@ def test_valid_session_loads(good):
     before = {p: p.read_bytes() for p in good.rglob("*") if p.is_file()}
     s = load_session(good)
     assert s.name == "tiny" and s.time_scale == "UTC" and s.heading_reference == "magnetic"
-    assert s.declination == 2.5 and [c.id for c in s.cameras] == ["vis", "ir"]
+    assert s.declination_setting == 2.5 and s.declination.deg == 2.5 and [c.id for c in s.cameras] == ["vis", "ir"]
     assert s.cameras[0].nominal_ypr_deg == (1.0, -2.0, 0.5) and s.cameras[1].nominal_ypr_deg == (0, 0, 0)
     assert s.errors.pixel_sigma_px == 0.3 and s.errors.ahrs_bias_sigma_deg == (0.1, 0.1, 0.1)
     assert s.errors.declination_sigma_deg == 0.0 and s.errors.target_sigma_m is None
@@ -155,7 +155,7 @@ TOML_CASES = [
     ("min_points = 2", "max_rtk_sd_m = -0.01", 27, "quality.max_rtk_sd_m", "outside"),
     ("min_points = 2", "ahrs_max_std_deg = [0.2, true, 0.1]", 27, "quality.ahrs_max_std_deg", "3 numbers"),
     ("pixel_sigma_px = 0.3", "target_sigma_m = -1", 24, "errors.target_sigma_m", "outside"),
-    ("min_points = 2", "max_target_spread_m = 0", 27, "quality.max_target_spread_m", r"outside \(0, inf\]"),
+    ("min_points = 2", "max_target_spread_m = 0", 27, "quality.max_target_spread_m", r"outside \(0, 100\] m"),
     ("min_points = 2", "min_spread_ratio = 1.5", 27, "quality.min_spread_ratio", "outside"),
     ("min_points = 2", "min_point_spread_deg = -1", 27, "quality.min_point_spread_deg", "outside"),
     ("min_points = 2", "max_declination_deviation_deg = 0", 27, "quality.max_declination_deviation_deg", "outside"),
@@ -182,13 +182,16 @@ def test_true_heading_needs_no_declination(sess):
     edit(sess / "session.toml", 'heading_reference = "magnetic"\ndeclination_deg = 2.5',
          'heading_reference = "true"')
     s = load_session(sess)
-    assert s.declination == 0.0 and s.errors.declination_sigma_deg == 0.0
+    assert s.declination_setting == 0.0 and s.errors.declination_sigma_deg == 0.0
 
 
-def test_wmm_declination_sigma_default_none(sess):
+def test_wmm_declination_is_resolved_when_loading(sess):
+    # "wmm" is resolved at load time: this session is dated 2024-05, before WMM2025's validity (2025.0):
+    # a one-line refusal naming the key, not a number from an extrapolated model
     edit(sess / "session.toml", "declination_deg = 2.5", 'declination_deg = "wmm"')
-    s = load_session(sess)
-    assert s.declination == "wmm" and s.errors.declination_sigma_deg is None
+    with pytest.raises(InputError, match="outside WMM2025's validity") as e:
+        load_session(sess)
+    assert e.value.field == "ahrs.declination_deg"
 
 
 AHRS_CASES = [
@@ -343,3 +346,27 @@ def test_garbled_intrinsics_is_input_error(sess):
             load_session(sess)
         except InputError as e:
             assert "\n" not in str(e)
+
+
+def test_docs_tables_of_errors_and_quality_are_the_declared_keys():
+    # one declaration per key (bounds, default, meaning): validation and docs/session-format.md both come from
+    # it, so the documented bounds cannot drift from the enforced ones
+    from pathlib import Path
+
+    from boresight.formats.session_spec import ErrorSpec, QualitySpec, markdown_table
+
+    doc = (Path(__file__).parents[1] / "docs" / "session-format.md").read_text()
+    for spec in (ErrorSpec, QualitySpec):
+        for row in markdown_table(spec).splitlines():
+            assert row in doc, row
+
+
+@pytest.mark.parametrize("key,value", [("ahrs_bias_sigma_deg", "[1e308, 0.1, 0.1]"), ("pixel_sigma_px", "1e9"),
+                                       ("target_sigma_m", "11"), ("declination_sigma_deg", "nan")])
+def test_error_sigmas_have_physical_bounds(sess, key, value):
+    # a sigma of 1e308 degrees is an input error, not a number to propagate (issue: inf sigmas, JSON traceback)
+    edit(sess / "session.toml", "pixel_sigma_px = 0.3", f"pixel_sigma_px = 0.3\n{key} = {value}"
+         if key != "pixel_sigma_px" else f"pixel_sigma_px = {value}")
+    with pytest.raises(InputError, match="outside") as e:
+        load_session(sess)
+    assert e.value.field == f"errors.{key}" and e.value.line is not None

@@ -36,7 +36,8 @@ def test_paper_session_loads_and_matches_truth(paper):
     out, truth = paper
     s = load_session(out)
     assert [c.id for c in s.cameras] == ["pan", "colour", "ir"]
-    assert s.heading_reference == "magnetic" and s.declination == truth["declination_stated_deg"]
+    assert s.heading_reference == "magnetic" and s.declination_setting == truth["declination_stated_deg"]
+    assert s.declination.deg == truth["declination_stated_deg"]
     assert len(s.acquisitions) == 15 + 15 + 8
     for cam in TABLE3:
         listed = s.acquisitions[cam].astype(bool).sum()

@@ -1,18 +1,13 @@
 """The error model against closed forms (Shuster's covariance, common-mode heading) and Monte Carlo."""
 
-from types import SimpleNamespace
+import dataclasses
 
 import numpy as np
 import pytest
 
+from boresight.estimate.error_model import analytic_covariance, chi_square, monte_carlo, normalised_residuals
 from boresight.estimate.observations import CameraObservations
 from boresight.estimate.qmethod import q_method
-from boresight.estimate.uncertainty import (
-    analytic_covariance,
-    chi_square,
-    monte_carlo,
-    normalised_residuals,
-)
 from boresight.geometry.attitude import M321
 from boresight.geometry.camera import Intrinsics, cam_to_pixel
 from boresight.geometry.geodesy import M_ned_ecef, geodetic_to_ecef
@@ -37,13 +32,14 @@ def make_obs(ypr_cam_deg=(0.0, 0.0, 0.0), ypr_body_deg=(0.0, 0.0, 0.0), n_az=5, 
         camera_id="c", acquisition_ids=tuple(str(i) for i in range(n)), uv_px=cam_to_pixel(b, INTR), b_cam=b,
         target_ecef_m=cam + d_ecef, target_cov_ecef_m2=np.tile(np.eye(3) * target_sigma_m ** 2, (n, 1, 1)),
         camera_ecef_m=cam, camera_cov_ecef_m2=np.eye(3) * camera_sigma_m ** 2,
-        ypr_rad=np.tile(np.radians(ypr_body_deg), (n, 1)),
+        ypr_body_ned_rad=np.tile(np.radians(ypr_body_deg), (n, 1)),
         ypr_noise_sigma_rad=np.tile(np.radians(noise_deg), (n, 1)), lat_rad=LAT, lon_rad=LON, intrinsics=INTR)
     return obs, M_cam_body
 
 
-def errors(bias=(0.0, 0.0, 0.0), pixel=0.0):
-    return SimpleNamespace(ahrs_bias_sigma_deg=bias, pixel_sigma_px=pixel)
+def errors(obs, bias=(0.0, 0.0, 0.0), pixel=0.0):
+    """The observations with the AHRS bias (deg) and pixel (px) 1-sigma of the error model set."""
+    return dataclasses.replace(obs, ahrs_bias_sigma_deg=tuple(bias), pixel_sigma_px=pixel)
 
 
 def test_target_noise_matches_shusters_covariance():
@@ -51,7 +47,7 @@ def test_target_noise_matches_shusters_covariance():
     # Shuster: P_phi = s^2 (sum (I - b b^T))^-1, and for a near-identity mounting (roll, pitch, yaw) ~ phi.
     s = 0.01
     obs, M = make_obs(target_sigma_m=s)
-    cov, parts = analytic_covariance(obs, M, errors())
+    cov, parts = analytic_covariance(obs, M)
     F = sum(np.eye(3) - np.outer(b, b) for b in obs.b_cam)
     P = (s / 4.0) ** 2 * np.linalg.inv(F)
     expected = P[::-1, ::-1]  # (x, y, z) -> (yaw, pitch, roll) = (z, y, x)
@@ -62,7 +58,7 @@ def test_target_noise_matches_shusters_covariance():
 def test_heading_bias_passes_straight_into_yaw_and_does_not_shrink_with_points():
     for n_az in (3, 9):
         obs, M = make_obs(n_az=n_az)
-        cov, parts = analytic_covariance(obs, M, errors(bias=(0.1, 0.0, 0.0)))
+        cov, parts = analytic_covariance(errors(obs, bias=(0.1, 0.0, 0.0)), M)
         assert np.degrees(np.sqrt(cov[0, 0])) == pytest.approx(0.1, rel=1e-4)
         assert np.degrees(np.sqrt(cov[1, 1])) < 1e-6
 
@@ -73,7 +69,7 @@ def test_camera_position_error_is_common_mode():
     sig = []
     for n in (3, 7):
         obs, M = make_obs(n_az=n, n_el=n, half_fov_deg=(5, 4), camera_sigma_m=0.01)
-        cov, _ = analytic_covariance(obs, M, errors())
+        cov, _ = analytic_covariance(obs, M)
         sig.append(np.degrees(np.sqrt(np.diag(cov))))
     assert sig[0][0] == pytest.approx(np.degrees(0.01 / 4), rel=0.05)
     assert sig[1][0] == pytest.approx(sig[0][0], rel=0.02)
@@ -82,9 +78,9 @@ def test_camera_position_error_is_common_mode():
 def test_analytic_and_monte_carlo_agree_within_10_percent():
     obs, M = make_obs(ypr_cam_deg=(-3.94, 0.06, -1.06), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.01,
                       camera_sigma_m=0.004, noise_deg=(0.01, 0.003, 0.003))
-    err = errors(bias=(0.1, 0.05, 0.05), pixel=0.2)
-    cov, _ = analytic_covariance(obs, M, err)
-    draws = monte_carlo(obs, M, err, 20_000, seed=1)
+    obs = errors(obs, bias=(0.1, 0.05, 0.05), pixel=0.2)
+    cov, _ = analytic_covariance(obs, M)
+    draws = monte_carlo(obs, M, 20_000, seed=1)
     np.testing.assert_allclose(draws.std(axis=0), np.sqrt(np.diag(cov)), rtol=0.10)
 
 
@@ -97,10 +93,10 @@ def test_residuals_normalise_to_unit_variance_under_the_model():
         noisy = CameraObservations(**{**obs.__dict__,
                                       "target_ecef_m": obs.target_ecef_m + rng.normal(scale=s, size=obs.target_ecef_m.shape)})
         from boresight.estimate.observations import line_of_sight_body
-        r = line_of_sight_body(noisy.target_ecef_m, noisy.camera_ecef_m, noisy.ypr_rad, LAT, LON)
+        r = line_of_sight_body(noisy.target_ecef_m, noisy.camera_ecef_m, noisy.ypr_body_ned_rad, LAT, LON)
         M = q_method(noisy.b_cam, r)
-        chi.append(chi_square(noisy, M, errors())["variance_factor"])
-        assert normalised_residuals(noisy, M, errors()).shape == (obs.n,)
+        chi.append(chi_square(noisy, M)["variance_factor"])
+        assert normalised_residuals(noisy, M).shape == (obs.n,)
     assert np.mean(chi) == pytest.approx(1.0, abs=0.1)
 
 
@@ -113,18 +109,19 @@ def test_principal_point_uncertainty_moves_yaw_and_pitch_by_sigma_over_f():
     sig[2], sig[3] = 2.0, 1.0  # cx, cy (px)
     intr = replace(INTR, extra={"intrinsics_sigma": sig[None, :],
                                 "intrinsics_sigma_names": "fx fy cx cy k1 k2 p1 p2 k3"})
-    obs = CameraObservations(**{**obs.__dict__, "intrinsics": intr})
-    cov, parts = analytic_covariance(obs, M, errors())
+    from boresight.estimate.error_model import intrinsics_sigma
+    obs = dataclasses.replace(obs, intrinsics=intr, intrinsics_sigma=intrinsics_sigma(intr))
+    cov, parts = analytic_covariance(obs, M)
     assert np.degrees(np.sqrt(parts["intrinsics"][0, 0])) == pytest.approx(np.degrees(2.0 / 1417.0), rel=0.02)
     assert np.degrees(np.sqrt(parts["intrinsics"][1, 1])) == pytest.approx(np.degrees(1.0 / 1410.0), rel=0.02)
-    draws = monte_carlo(obs, M, errors(), 20_000, seed=3)
+    draws = monte_carlo(obs, M, 20_000, seed=3)
     np.testing.assert_allclose(draws.std(axis=0)[:2], np.sqrt(np.diag(cov))[:2], rtol=0.05)
 
 
 def test_calibration_file_sigmas_reach_the_error_model(tmp_path):
     from pathlib import Path
 
-    from boresight.estimate.uncertainty import INTRINSICS, intrinsics_sigma
+    from boresight.estimate.error_model import INTRINSICS, intrinsics_sigma
     from boresight.formats.intrinsics import read_intrinsics
     from boresight.image.calibrate import calibrate_intrinsics, write_calibration
 

@@ -1,30 +1,30 @@
 """Bayesian posterior of one camera's mounting angles, sampled with emcee (affine-invariant ensemble).
 
-Model (all angles in rad, positions in m, frames as in docs/architecture.md):
+Model (all angles in rad, positions in m, frames as in docs/architecture.md), built from the one error
+model (:mod:`boresight.estimate.error_model`):
 
 * parameters ``theta = (phi, z)``:
 
   - ``phi`` (3,): a small rotation vector of the mounting in the ``cam`` frame,
     ``M_cam_body(phi) = exp([phi x]) @ M_hat`` -- flat (improper) prior; the data determine it;
-  - ``z`` (K,): the common-mode nuisances in *whitened* units, standard normal prior, mapped to
-    ``nu = S @ z`` = (camera survey offset, ECEF m (3); AHRS bias of heading, pitch, roll, rad (3);
-    declination error, rad (1)), ``S S^T`` = their prior covariance from the error model
-    (``obs.camera_cov_ecef_m2``, ``errors.ahrs_bias_sigma_deg``, ``obs.declination_sigma_deg``).
-    Nuisances with zero prior variance are not sampled (K <= 7).
+  - ``z`` (K,): the common-mode sources (scope camera or session: camera survey, AHRS bias, declination,
+    intrinsics) in *whitened* units, standard normal prior, mapped to each source's parameters by
+    ``S_s z_s`` with ``S_s S_s^T`` = the source's covariance (its non-zero eigen-directions only, so a
+    source with zero variance is not sampled).
 
 * likelihood: for every point i the residual (measured ``b_cam_i`` minus predicted
-  ``M_cam_body(phi) @ r_body_i(target_i, camera + offset, ypr_i + bias + (declination, 0, 0))``) in the
-  point's azimuth/elevation tangent plane is ``N(0, C_i)``, ``C_i`` = :func:`uncertainty.point_covariances`
-  (target GPS + AHRS in-window noise + pixel; evaluated once at ``M_hat``). Points are independent.
+  ``M_cam_body(phi) @ r_body_i``, both through the error model's chain with the nuisances applied) in the
+  point's azimuth/elevation tangent plane is ``N(0, C_i)``, ``C_i`` =
+  :func:`~boresight.estimate.error_model.point_covariances` (the per-point sources; evaluated once at
+  ``M_hat``). Points are independent.
 
 The model is nearly linear around ``M_hat``, so the posterior of ``phi`` is close to Gaussian; its
 covariance is that of the weighted least-squares estimate with the nuisances marginalised -- the same
-as :func:`uncertainty.analytic_covariance` when the per-point errors are about equal and isotropic
-(the q-method weights every point alike). With unequal or anisotropic per-point errors (e.g. RTK sd
-larger in height, targets at different ranges) the posterior is that of the *weighted* estimate: its
-sigma can be smaller than the q-method's analytic sigma and its mean can sit a fraction of a sigma away
-from ``M_hat`` (simulated paper session: roll 0.11 vs 0.135 deg for the visible cameras).
-Walkers start from the Gauss-Newton (Laplace) approximation.
+as :func:`~boresight.estimate.error_model.analytic_covariance` when the per-point errors are about equal
+and isotropic (the q-method weights every point alike). With unequal or anisotropic per-point errors (e.g.
+RTK sd larger in height, targets at different ranges) the posterior is that of the *weighted* estimate: its
+sigma can be smaller than the equal-weight q-method's analytic sigma and its mean can sit a fraction of a
+sigma away from ``M_hat``. Walkers start from the Gauss-Newton (Laplace) approximation.
 The samples returned are the Euler 3-2-1 angle deviations (yaw, pitch, roll) of ``M_cam_body(phi)``
 from ``M_hat``'s angles, flattened step-major (sample k = step k // n_walkers, walker k % n_walkers).
 """
@@ -34,37 +34,42 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..geometry.attitude import euler321_from_matrix, wrap_pi
-from .observations import CameraObservations, line_of_sight_body
-from .uncertainty import ANGLES, _tangent_basis, point_covariances
+from ..geometry.attitude import ANGLES, euler321_from_matrix, wrap_pi
+from .error_model import common_sources, lines_of_sight, perturb, point_covariances, tangent_basis
+from .observations import CameraObservations
+
+__all__ = ["posterior_samples", "posterior_summary"]
 
 
 class _Model:
     """Vectorised log-posterior of ``theta`` (W, 3 + K) for one camera."""
 
-    def __init__(self, obs: CameraObservations, M_hat: np.ndarray, errors):
+    def __init__(self, obs: CameraObservations, M_hat: np.ndarray):
         self.obs, self.M_hat = obs, np.asarray(M_hat, float)
-        C = point_covariances(obs, self.M_hat, errors)                       # (N, 2, 2) rad^2
+        C = point_covariances(obs, self.M_hat)                               # (N, 2, 2) rad^2
         try:
             L = np.linalg.cholesky(C)
         except np.linalg.LinAlgError:
             raise ValueError("per-point covariance is singular: the error model needs some per-point "
                              "noise (target GPS, AHRS in-window noise or pixel)") from None
         self.whiten = np.linalg.inv(L)                                        # w_i = L_i^-1 e_i
-        self.E = _tangent_basis(obs.b_cam)                                    # (N, 2, 3)
-        cols = []                                                             # columns of S (7, K)
-        vals, vecs = np.linalg.eigh(np.asarray(obs.camera_cov_ecef_m2, float))
-        for v, u in zip(vals, vecs.T):
-            if v > 1e-12 * max(vals.max(), 0.0) and v > 0:
-                cols.append(np.r_[np.sqrt(v) * u, np.zeros(4)])
-        for k, s in enumerate(np.radians(np.asarray(errors.ahrs_bias_sigma_deg, float))):
-            if s > 0:
-                cols.append(np.eye(7)[3 + k] * s)
-        s = np.radians(float(obs.declination_sigma_deg))
-        if s > 0:
-            cols.append(np.eye(7)[6] * s)
-        self.S = np.array(cols).T.reshape(7, len(cols))
-        self.ndim = 3 + len(cols)
+        self.E = tangent_basis(obs.b_cam)                                     # (N, 2, 3)
+        self.nuisances = []                                                   # (source, S (P, k)) per source
+        for s in common_sources():
+            vals, vecs = np.linalg.eigh(np.atleast_2d(s.covariance(obs)))
+            keep = (vals > 0) & (vals > 1e-12 * max(vals.max(), 0.0))
+            if keep.any():
+                self.nuisances.append((s, vecs[:, keep] * np.sqrt(vals[keep])))
+        self.ndim = 3 + sum(S.shape[1] for _, S in self.nuisances)
+
+    def deltas(self, z: np.ndarray) -> dict:
+        """{source: (W, *shape)} of the whitened nuisances ``z`` (W, K)."""
+        out, col = {}, 0
+        for s, S in self.nuisances:
+            k = S.shape[1]
+            out[s.name] = (z[:, col:col + k] @ S.T).reshape((len(z),) + s.shape(self.obs))
+            col += k
+        return out
 
     def mounting(self, phi):
         """(..., 3, 3) ``exp([phi x]) @ M_hat`` for rotation vectors ``phi`` (..., 3)."""
@@ -75,14 +80,10 @@ class _Model:
     def residuals(self, theta):
         """(W, 2N + K): whitened residuals and the whitened nuisances; log-posterior = -|.|^2 / 2."""
         theta = np.atleast_2d(theta)
-        o = self.obs
         z = theta[:, 3:]
-        nu = z @ self.S.T                                                     # (W, 7)
-        ypr = o.ypr_rad + nu[:, None, 3:6]
-        ypr = ypr + np.stack([nu[:, 6], 0 * nu[:, 6], 0 * nu[:, 6]], -1)[:, None, :]
-        r = line_of_sight_body(o.target_ecef_m, o.camera_ecef_m + nu[:, :3], ypr, o.lat_rad, o.lon_rad)
+        b, r = lines_of_sight(self.obs, perturb(self.obs, self.deltas(z), len(theta)))
         p = np.einsum("wij,wnj->wni", self.mounting(theta[:, :3]), r)
-        e = np.einsum("nai,wni->wna", self.E, o.b_cam - p)
+        e = np.einsum("nai,wni->wna", self.E, b - p)
         w = np.einsum("nab,wnb->wna", self.whiten, e)
         return np.concatenate([w.reshape(len(theta), -1), z], axis=1)
 
@@ -107,17 +108,16 @@ class _Model:
         return wrap_pi(np.stack(euler321_from_matrix(self.mounting(phi)), -1) - ref)
 
 
-def posterior_samples(obs: CameraObservations, M_hat, errors, *, n_walkers: int = 32, n_steps: int = 2000,
+def posterior_samples(obs: CameraObservations, M_hat, *, n_walkers: int = 32, n_steps: int = 2000,
                       burn: int = 500, seed: int = 0, progress: bool = False) -> np.ndarray:
     """Posterior samples (n_walkers * (n_steps - burn), 3) of the (yaw, pitch, roll) deviations, rad, of
     one camera's mounting from ``M_hat``'s Euler 3-2-1 angles (see the module docstring for the model).
 
-    ``errors`` has ``ahrs_bias_sigma_deg`` (yaw, pitch, roll) and ``pixel_sigma_px`` (a session's
-    ``errors``). Sampled with ``emcee.EnsembleSampler(vectorize=True)``, walkers started from the
+    Sampled with ``emcee.EnsembleSampler(vectorize=True)``, walkers started from the
     Laplace approximation, the first ``burn`` steps discarded."""
     import emcee
 
-    model = _Model(obs, M_hat, errors)
+    model = _Model(obs, M_hat)
     if n_walkers < 2 * model.ndim:
         raise ValueError(f"n_walkers must be >= {2 * model.ndim} (2 x the {model.ndim} parameters)")
     if not 0 <= burn < n_steps:
@@ -156,16 +156,3 @@ def posterior_summary(samples, n_walkers: int | None = 32) -> dict:
             # emcee's rule of thumb: the estimate of tau itself is reliable for chains longer than ~50 tau
             out["autocorr_reliable"] = bool(len(chain) >= 50 * tau.max())
     return out
-
-
-def plot_posterior(samples, truths=None):
-    """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad."""
-    import corner
-    import matplotlib.pyplot as plt
-
-    fig = corner.corner(np.degrees(np.asarray(samples, float)),
-                        labels=[f"{a} deviation (deg)" for a in ANGLES],
-                        truths=None if truths is None else np.degrees(np.asarray(truths, float)),
-                        quantiles=(0.16, 0.5, 0.84), show_titles=True, title_fmt=".4f")
-    plt.close(fig)  # corner draws through pyplot: detach, so a notebook shows it only where displayed
-    return fig

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["q_method", "attitude_profile", "davenport_K", "q_method_eigenvalues", "azimuth_elevation", "residuals"]
+
 
 def attitude_profile(b_cam, r_body, weights=None) -> np.ndarray:
     """``B = sum_i w_i b_i r_i^T`` (..., 3, 3) for vectors of shape (..., N, 3)."""
@@ -37,8 +39,12 @@ def davenport_K(B) -> np.ndarray:
     return K
 
 
-def matrix_from_q(q) -> np.ndarray:
-    """Attitude matrix (..., 3, 3) of a quaternion ``[qx, qy, qz, qw]`` in Shuster's convention."""
+def _shuster_matrix(q) -> np.ndarray:
+    """Attitude matrix (..., 3, 3) of Davenport's eigenvector ``[qx, qy, qz, qw]`` in Shuster's convention
+    (``A(q) = (q4^2 - |qv|^2) I + 2 qv qv^T - 2 q4 [qv x]``, the passive rotation). It is the *transpose*
+    of the scipy/Hamilton matrix of the same numbers; the one public quaternion convention of boresight is
+    :func:`boresight.geometry.attitude.quaternion_wxyz_from_matrix` (scipy's, scalar first): the public
+    quaternion of ``A(q)`` is ``(q4, -qx, -qy, -qz)``. Private to the q-method."""
     q = np.asarray(q, dtype=float)
     qv, q4 = q[..., :3], q[..., 3]
     eye = np.eye(3)
@@ -84,7 +90,7 @@ _DP_RTOL = 1e-4        # eigh fallback when p'(lambda) = prod(lambda - lambda_i)
 def _q_method_eigh(b, r, w) -> np.ndarray:
     """Reference: LAPACK ``eigh`` of Davenport's K, (m, N, 3) -> (m, 3, 3)."""
     _, vecs = np.linalg.eigh(davenport_K(attitude_profile(b, r, w)))
-    return matrix_from_q(vecs[..., :, -1])
+    return _shuster_matrix(vecs[..., :, -1])
 
 
 def _q_method_fast(b, r, w) -> np.ndarray:

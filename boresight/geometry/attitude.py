@@ -11,6 +11,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+__all__ = ["ANGLES", "M321", "euler321_from_matrix", "quaternion_wxyz_from_matrix", "matrix_from_quaternion_wxyz",
+           "rotation_angle", "circular_mean", "circular_std", "wrap_pi", "wrap_deg"]
+
 #: the names of the three 3-2-1 Euler angles, in the order every array and table of boresight uses
 ANGLES = ("yaw", "pitch", "roll")
 
@@ -53,6 +56,8 @@ def quaternion_wxyz_from_matrix(M) -> np.ndarray:
 
 
 def matrix_from_quaternion_wxyz(q) -> np.ndarray:
+    """Rotation matrix (..., 3, 3) of scalar-first unit quaternions (..., 4), scipy's convention: the
+    inverse of :func:`quaternion_wxyz_from_matrix`."""
     q = np.asarray(q, dtype=float)
     return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
@@ -61,13 +66,6 @@ def rotation_angle(M) -> np.ndarray:
     """Angle (rad) of the rotation matrix ``M`` (..., 3, 3)."""
     tr = np.trace(np.asarray(M, dtype=float), axis1=-2, axis2=-1)
     return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
-
-
-def small_rotation_vector(M) -> np.ndarray:
-    """Rotation vector (rad, (..., 3)) of a near-identity rotation ``M``: M ~ I - [phi x]."""
-    M = np.asarray(M, dtype=float)
-    return 0.5 * np.stack([M[..., 1, 2] - M[..., 2, 1], M[..., 2, 0] - M[..., 0, 2],
-                           M[..., 0, 1] - M[..., 1, 0]], axis=-1)
 
 
 def circular_mean(angles_rad, axis=-1):

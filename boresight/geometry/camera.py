@@ -9,12 +9,12 @@ top-left pixel, u to the right, v down. Intrinsics files are read and written by
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
 
-__all__ = ["M_cv_cam", "Intrinsics", "pixel_to_cam", "cam_to_pixel"]
+__all__ = ["M_cv_cam", "Intrinsics", "pixel_to_cam", "cam_to_pixel", "pixel_to_cam_jacobian_intrinsics"]
 
 M_cv_cam = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 
@@ -67,3 +67,22 @@ def cam_to_pixel(v_cam, intr: Intrinsics) -> np.ndarray:
     uv = uv.reshape(-1, 2)
     uv[behind] = np.nan
     return uv.reshape(v.shape[:-1] + (2,))
+
+
+def pixel_to_cam_jacobian_intrinsics(uv_px, intr: Intrinsics) -> np.ndarray:
+    """(N, 3, 9): d(unit vector in the cam frame) / d(fx, fy, cx, cy, k1, k2, p1, p2, k3) at the distorted
+    pixels ``uv_px`` (N, 2), by central differences of the undistortion (steps 1e-3 fx for fx..cy, 1e-3
+    for the distortion coefficients)."""
+    cols = []
+    for k in range(9):
+        h = 1e-3 * (intr.K[0, 0] if k < 4 else 1.0)
+        b = []
+        for sign in (1.0, -1.0):
+            K, dist = intr.K.copy(), np.asarray(intr.dist, float).copy()
+            if k < 4:
+                K[(0, 1, 0, 1)[k], (0, 1, 2, 2)[k]] += sign * h
+            else:
+                dist[k - 4] += sign * h
+            b.append(pixel_to_cam(uv_px, replace(intr, K=K, dist=dist)))
+        cols.append((b[0] - b[1]) / (2 * h))
+    return np.stack(cols, -1)

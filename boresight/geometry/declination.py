@@ -12,6 +12,8 @@ import numpy as np
 
 from ..errors import InputError
 
+__all__ = ["decimal_year", "wmm_declination_deg"]
+
 
 @lru_cache(maxsize=1)
 def _model():

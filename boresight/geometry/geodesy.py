@@ -13,6 +13,8 @@ from functools import lru_cache
 import numpy as np
 import pyproj
 
+__all__ = ["geodetic_to_ecef", "ecef_to_geodetic", "M_ned_ecef", "ecef_to_ned", "enu_cov_to_ecef"]
+
 
 @lru_cache(maxsize=None)
 def _transformers():

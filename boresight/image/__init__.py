@@ -1,0 +1,1 @@
+"""Images: synthetic target rendering, target candidates and sub-pixel centres, intrinsic calibration."""

@@ -7,6 +7,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from .. import __version__
+from ..formats.output import atomic_write_text
 from ..geometry.attitude import ANGLES
 from .html import STYLE, escape, figure_png_base64, fmt, table
 from .session_report import run_report
@@ -87,5 +88,4 @@ def index_html(rows: list[dict]) -> str:
 
 
 def write_index(rows: list[dict], path) -> None:
-    from ..formats.output import atomic_write_text
     atomic_write_text(path, index_html(rows))

@@ -11,6 +11,8 @@ import numpy as np
 
 from ..geometry.camera import Intrinsics
 
+__all__ = ["distortion_field", "plot_distortion", "plot_coverage"]
+
 
 def _axes(ax, figsize):
     if ax is None:

@@ -22,12 +22,19 @@ function                              figure
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from ..estimate.align import point_vectors
 from ..estimate.qmethod import azimuth_elevation
 from ..geometry.attitude import ANGLES
+from ..image.target import thumbnail
+from .camera_figures import plot_distortion
+
+__all__ = ["MEASURED", "PREDICTED", "camera_angles", "plot_angular_positions", "plot_angular_errors", "plot_residual_quivers", "plot_ahrs_stability", "plot_rtk_uncertainty", "plot_thumbnails", "plot_distortions", "target_ranges_m", "plot_parallax", "plot_error_budget", "plot_batch_angles", "plot_monte_carlo", "plot_posterior"]
 
 MEASURED = dict(marker="o", mfc="none", mec="tab:blue", ls="none", ms=7, label="measured (image)")
 PREDICTED = dict(marker="x", color="tab:red", ls="none", ms=7, label="predicted (GPS/AHRS + rotation)")
@@ -52,7 +59,6 @@ def camera_angles(cam) -> dict:
 
     Measured = the undistorted target pixel; predicted = ``M_cam_body @ r_body`` (GPS/AHRS line of
     sight rotated by the estimated mounting). NaN where a point has no pixel or no GPS position."""
-    from ..estimate.pipeline import point_vectors
 
     p = cam.points
     b, r = point_vectors(p, cam.observations.intrinsics)
@@ -236,11 +242,10 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 10) -> Figure:
     """Crops around every extracted target of one camera with the found centre marked (green cross: ok,
     red: not ok), labelled with the acquisition and the confidence (red label: point not used), drawn as
     one mosaic. ``size_px`` (default: about two target diameters, at least 48 px) is each crop's side."""
-    from ..image.target import thumbnail
 
     dets = cam.detections
     if size_px is None:
-        radii = [d.radius_px for d, _ in dets.values() if np.isfinite(d.radius_px)]
+        radii = [d.radius_px for d, _, _ in dets.values() if np.isfinite(d.radius_px)]
         size_px = int(max(48, 2 * np.ceil(2 * np.median(radii)))) if radii else 64
     used = dict(zip(cam.points["acquisition"], cam.points["used"].astype(bool)))
     n = len(dets)
@@ -251,10 +256,11 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 10) -> Figure:
     mosaic = np.full((nrows * cell_h, ncols * cell_w, 3), 255, np.uint8)
     fig = _figure(max(3.0, ncols * cell_w / 100), max(1.2, nrows * cell_h / 100 + 0.4))
     ax = fig.subplots()
-    for k, (acq, (det, image)) in enumerate(dets.items()):
+    for k, (acq, (det, crop, (u0, v0))) in enumerate(dets.items()):
         r, c = divmod(k, ncols)
         y0, x0 = r * cell_h + label, c * cell_w
-        mosaic[y0:y0 + size_px, x0:x0 + size_px] = thumbnail(image, det, size_px)[:, :, ::-1]
+        local = replace(det, u_px=det.u_px - u0, v_px=det.v_px - v0)   # the crop's own pixel coordinates
+        mosaic[y0:y0 + size_px, x0:x0 + size_px] = thumbnail(crop, local, size_px)[:, :, ::-1]
         ax.text(x0 + size_px / 2, y0 - 2, f"{acq} {det.confidence:.2f}", ha="center", va="bottom", fontsize=6.5,
                 color="k" if used.get(acq, False) else "tab:red")
     ax.imshow(mosaic, interpolation="nearest")
@@ -269,7 +275,6 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 10) -> Figure:
 
 def plot_distortions(sol) -> Figure:
     """Each camera's distortion map (paper Figure 4), drawn by ``camera_plots.plot_distortion``."""
-    from .camera_figures import plot_distortion
 
     ids = list(sol.cameras)
     fig, axes = _grid(len(ids), 3, 4.6, 3.9)
@@ -321,16 +326,16 @@ def plot_parallax(sol, lever_arm_m=1.0, bubble_m: float = 160.0) -> Figure:
 
 def plot_error_budget(sol) -> Figure:
     """Per camera, the 1-sigma contribution (deg) of each error source to yaw, pitch and roll (bars),
-    from ``CameraSolution.uncertainty['error_budget_deg']``; the total analytic 1-sigma as a black tick."""
-    cams = [c for c in sol.cameras.values() if c.uncertainty.get("error_budget_deg")]
+    from ``CameraResult.uncertainty.error_budget_deg``; the total analytic 1-sigma as a black tick."""
+    cams = [c for c in sol.cameras.values() if c.uncertainty is not None]
     fig, axes = _grid(max(len(cams), 1), 3, 4.4, 3.6, sharey=True)
     for ax, cam in zip(axes, cams):
-        budget = cam.uncertainty["error_budget_deg"]
+        budget = cam.uncertainty.error_budget_deg
         sources = list(budget)
         x = np.arange(len(sources))
         for j, angle in enumerate(ANGLES):
             ax.bar(x + (j - 1) * 0.27, [budget[s][angle] for s in sources], 0.27, label=angle, color=f"C{j}")
-        total = cam.uncertainty["sigma_deg"]
+        total = cam.uncertainty.sigma_deg
         for j, angle in enumerate(ANGLES):
             ax.axhline(total[angle], color=f"C{j}", ls="--", lw=0.8)
         ax.set_xticks(x, sources, rotation=35, ha="right", fontsize=8)
@@ -383,7 +388,7 @@ def plot_monte_carlo(cam) -> Figure:
     """Histograms of the Monte Carlo errors of yaw, pitch and roll (deg) with the analytic first-order
     Gaussian drawn over them: the two propagations of the same error model, side by side."""
     draws = np.degrees(cam.mc_draws_rad)
-    sigma = cam.uncertainty["sigma_deg"]
+    sigma = cam.uncertainty.sigma_deg
     fig, axes = _grid(3, 3, 3.6, 2.9)
     for ax, j, angle in zip(axes, range(3), ANGLES):
         x = draws[:, j]
@@ -395,4 +400,17 @@ def plot_monte_carlo(cam) -> Figure:
         ax.set(xlabel=f"{angle} error (deg)", title=f"{cam.id} {angle}: MC 1-sigma {x.std(ddof=1):.3f} deg")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
+    return fig
+
+
+def plot_posterior(samples, truths=None):
+    """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad."""
+    import corner
+    import matplotlib.pyplot as plt
+
+    fig = corner.corner(np.degrees(np.asarray(samples, float)),
+                        labels=[f"{a} deviation (deg)" for a in ANGLES],
+                        truths=None if truths is None else np.degrees(np.asarray(truths, float)),
+                        quantiles=(0.16, 0.5, 0.84), show_titles=True, title_fmt=".4f")
+    plt.close(fig)  # corner draws through pyplot: detach, so a notebook shows it only where displayed
     return fig

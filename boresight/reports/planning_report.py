@@ -5,22 +5,30 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..estimate import error_model
 from ..geometry.attitude import ANGLES
-from ..planning import COMMON_MODE_SOURCES, SOURCES, planning_inputs, predict_sigma
+from ..planning import common_mode_names, planning_inputs, predict_sigma
 from .html import STYLE, escape, table
 from .runner import run_notebook
 
-__all__ = ["PLANNING_NOTEBOOK", "PLANNING_OUTPUTS", "SOURCE_LABELS", "SOURCE_COLOURS", "plot_sweep",
+__all__ = ["PLANNING_NOTEBOOK", "PLANNING_OUTPUTS", "SOURCE_COLOURS", "plot_sweep",
            "plot_dominance_map", "plot_variance_shares", "plot_layout", "html_table", "table2_html",
            "predicted_html", "budget_html", "layout_html", "run_planning_report"]
 
 PLANNING_NOTEBOOK = "planning.ipynb"
 PLANNING_OUTPUTS = (PLANNING_NOTEBOOK, "planning.html")    # planning.html last: it is what a reader opens
-SOURCE_LABELS = {"target_gps": "target GPS", "pixel": "pixel extraction", "camera_survey": "camera survey",
-                 "ahrs": "AHRS absolute error", "declination": "declination"}
-SOURCE_COLOURS = {"target_gps": "tab:blue", "pixel": "tab:orange", "camera_survey": "tab:green",
-                  "ahrs": "tab:red", "declination": "tab:purple"}
-#: point counts of the sweeps and the dominance map (counts with a near-rectangular grid)
+#: colour of each error source in the planning figures (a source without one is drawn in olive)
+SOURCE_COLOURS = {"target_gps": "tab:blue", "camera_gps": "tab:green", "ahrs_bias": "tab:red",
+                  "ahrs_noise": "tab:brown", "declination": "tab:purple", "pixel": "tab:orange",
+                  "intrinsics": "tab:gray"}
+
+
+def _label(name: str) -> str:
+    return error_model.source(name).label
+
+
+def _colour(name: str) -> str:
+    return SOURCE_COLOURS.get(name, "tab:olive")
 
 
 # ---------------------------------------------------------------------------------------- figures
@@ -35,10 +43,10 @@ def plot_sweep(sw: dict, *, xlabel: str, logx: bool = True, logy: bool = True, m
     floor = 1e-4 * sw["total_deg"].max()           # below: round-off of an exactly zero contribution
     for j, (ax, a) in enumerate(zip(axes, ANGLES)):
         ax.plot(x, sw["total_deg"][:, j], color="k", lw=2.4, label="total")
-        for k in SOURCES:
+        for k in error_model.source_names():
             y = np.where(sw["by_source_deg"][k][:, j] > floor, sw["by_source_deg"][k][:, j], np.nan)
             if np.any(np.isfinite(y)):
-                ax.plot(x, y, color=SOURCE_COLOURS[k], lw=1.3, label=SOURCE_LABELS[k])
+                ax.plot(x, y, color=_colour(k), lw=1.3, label=_label(k))
         if mark is not None:
             ax.axvline(mark, color="0.4", ls="--", lw=1)
         ax.set_xscale("log" if logx else "linear")
@@ -68,10 +76,11 @@ def plot_dominance_map(dm: dict, *, recommended_distance_m=None):
     de = np.sqrt(d[1:] * d[:-1])
     de = np.r_[d[0] ** 2 / de[0], de, d[-1] ** 2 / de[-1]]                    # log-centred cell edges
     pe = np.arange(len(p) + 1) - 0.5
-    cmap = ListedColormap([SOURCE_COLOURS[k] for k in SOURCES])
+    names = error_model.source_names()
+    cmap = ListedColormap([_colour(k) for k in names])
     fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
-    ax.pcolormesh(de, pe, dm["dominant"], cmap=cmap, norm=BoundaryNorm(np.arange(len(SOURCES) + 1) - 0.5,
-                                                                      len(SOURCES)), alpha=0.75)
+    ax.pcolormesh(de, pe, dm["dominant"], cmap=cmap, norm=BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names)),
+                  alpha=0.75)
     total = np.sqrt((dm["total_deg"] ** 2).sum(-1))
     cs = ax.contour(d, np.arange(len(p)), total, colors="k", linewidths=0.8,
                     levels=np.unique(np.round(np.geomspace(total.min(), total.max(), 6), 3)))
@@ -83,8 +92,7 @@ def plot_dominance_map(dm: dict, *, recommended_distance_m=None):
     ax.set_xlabel("target distance (m)")
     ax.set_ylabel("number of target points")
     present = sorted(set(dm["dominant"].ravel().tolist()))
-    ax.legend(handles=[Patch(color=SOURCE_COLOURS[SOURCES[i]], alpha=0.75, label=SOURCE_LABELS[SOURCES[i]])
-                       for i in present], loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8,
+    ax.legend(handles=[Patch(color=_colour(names[i]), alpha=0.75, label=_label(names[i])) for i in present], loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8,
               title="dominant source", title_fontsize=8)
     ax.set_title("dominant error source; contours: total 1-sigma (deg, rss of yaw, pitch, roll)", fontsize=10)
     return fig
@@ -98,10 +106,10 @@ def plot_variance_shares(shares: dict, distances_m):
     x = np.arange(len(distances_m))
     for j, (ax, a) in enumerate(zip(axes, ANGLES)):
         bottom = np.zeros(len(x))
-        for k in SOURCES:
+        for k in error_model.source_names():
             h = shares[k][:, j]
             if shares[k].max() > 1e-6:
-                ax.bar(x, h, bottom=bottom, color=SOURCE_COLOURS[k], label=SOURCE_LABELS[k], width=0.7)
+                ax.bar(x, h, bottom=bottom, color=_colour(k), label=_label(k), width=0.7)
             bottom += h
         ax.set_xticks(x, [f"{v:g}" for v in distances_m])
         ax.set_xlabel("target distance (m)")
@@ -167,7 +175,7 @@ def table2_html(rows) -> str:
 
 def predicted_html(rows) -> str:
     """Predicted 1-sigma per (distance, points): ``<table id="predicted">``, rows ``data-row="d/N"``."""
-    flat = [{**r, "dominant": SOURCE_LABELS[r["dominant_source"]], "row": f"{r['distance_m']:g}/{r['points']}"}
+    flat = [{**r, "dominant": _label(r["dominant_source"]), "row": f"{r['distance_m']:g}/{r['points']}"}
             for r in rows]
     cols = ([("distance_m", "distance (m)", "{:g}"), ("points", "points", "{:d}")]
             + [(f"sigma_{a}_deg", f"1-sigma {a} (deg)", "{:.4f}") for a in ANGLES]
@@ -179,8 +187,8 @@ def predicted_html(rows) -> str:
 def budget_html(model: dict, distance_m: float, points: int) -> str:
     """Error budget per source (1-sigma deg, yaw pitch roll) at one distance and point count."""
     r = predict_sigma(**model, distances_m=[distance_m], points=(int(points),))[0]
-    rows = [{"source": SOURCE_LABELS[k], "kind": "common-mode" if k in COMMON_MODE_SOURCES else "per point",
-             **{a: r["sigma_by_source_deg"][k][j] for j, a in enumerate(ANGLES)}} for k in SOURCES]
+    rows = [{"source": _label(k), "kind": "common-mode" if k in common_mode_names() else "per point",
+             **{a: r["sigma_by_source_deg"][k][j] for j, a in enumerate(ANGLES)}} for k in error_model.source_names()]
     rows.append({"source": "total", "kind": "", **{a: r[f"sigma_{a}_deg"] for a in ANGLES}})
     cols = [("source", "source", "{}"), ("kind", "kind", "{}")] + [(a, f"1-sigma {a} (deg)", "{:.4f}")
                                                                     for a in ANGLES]

@@ -43,7 +43,7 @@ def summary_html(sol) -> str:
     rows, attrs = [], []
     d, s = DECIMALS["deg"], DECIMALS["sigma"]
     for c in sol.cameras.values():
-        sigma = c.uncertainty.get("sigma_deg", {})
+        sigma = c.uncertainty.sigma_deg if c.uncertainty else {}
         row = [("camera", escape(c.id))]
         row += [(f"{a}_deg", fmt(v, d)) for a, v in zip(ANGLES, c.ypr_deg)]
         row += [(f"sigma_{a}_deg", fmt(sigma.get(a), s)) for a in ANGLES]
@@ -65,8 +65,8 @@ def provenance_html(sol, session_path=None) -> str:
             ("software", f"boresight {__version__} (Python {platform.python_version()}, numpy {np.__version__}, "
                          f"scipy {scipy.__version__}, pandas {pd.__version__}, matplotlib {matplotlib.__version__})"),
             ("heading reference", getattr(s, "heading_reference", "")),
-            ("declination applied", f"{sol.declination_deg:.3f} deg ± {sol.declination_sigma_deg:.3f} deg (1-sigma)"),
-            ("declination source", sol.declination_source), ("time scale", getattr(s, "time_scale", "")),
+            ("declination applied", f"{sol.declination.deg:.3f} deg ± {sol.declination.sigma_deg:.3f} deg (1-sigma)"),
+            ("declination source", sol.declination.source), ("time scale", getattr(s, "time_scale", "")),
             ("report made", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))]
     rows = [[("text key", escape(k)), ("text value", escape(v))] for k, v in info]
     files = [[("text file", escape(f)), ("text sha256", f"<code>{escape(h)}</code>")] for f, h in sorted(s.files.items())]
@@ -133,14 +133,15 @@ def uncertainty_html(sol) -> str:
     sig_rows, chi_rows = [], []
     for c in sol.cameras.values():
         u = c.uncertainty
-        a, mc = u.get("sigma_deg", {}), u.get("mc_sigma_deg", {})
+        if u is None:
+            continue
+        a, mc = u.sigma_deg, u.mc_sigma_deg or {}
         row = [("camera", escape(c.id))]
         for ang in ANGLES:
             row += [(f"sigma_{ang}_deg", fmt(a.get(ang), 4)), (f"mc_sigma_{ang}_deg", fmt(mc.get(ang), 4))]
-        row.append(("mc_trials", str(u.get("mc_trials", "-"))))
+        row.append(("mc_trials", str(u.mc_trials or "-")))
         sig_rows.append(row)
-        chi = u.get("chi_square", {})
-        obs = u.get("observability", {})
+        chi, obs = u.chi_square, u.observability
         chi_rows.append([("camera", escape(c.id)), ("chi2", fmt(chi.get("chi2"), 2)), ("dof", escape(chi.get("dof"))),
                          ("variance_factor", fmt(chi.get("variance_factor"), 3)),
                          ("p_value", fmt(chi.get("p_value"), 3)),

@@ -1,0 +1,74 @@
+"""The results of a solve, made whole when they are made and frozen: per camera its :class:`CameraResult`
+(the alignment, then its uncertainty, then the warnings of both), per session a :class:`SessionResult`.
+:mod:`boresight.estimate.serialise` turns them into result.json."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..formats.session import Declination, Session
+from .align import Alignment
+from .observations import CameraObservations
+from .uncertainty import CameraUncertainty
+
+__all__ = ["CameraResult", "SessionResult"]
+
+
+@dataclass(frozen=True)
+class CameraResult:
+    """One camera: ``alignment`` (rotation, residuals, points), ``uncertainty`` (``None`` when not asked
+    for), ``detections`` ({acquisition: (Detection, crop, (u0, v0))}, see
+    :class:`boresight.estimate.identify.Identification`) and ``warnings`` (identification, uncertainty)."""
+
+    alignment: Alignment
+    uncertainty: CameraUncertainty | None
+    detections: Mapping
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def id(self) -> str:
+        return self.alignment.camera_id
+
+    @property
+    def M_cam_body(self) -> np.ndarray:
+        return self.alignment.M_cam_body
+
+    @property
+    def ypr_deg(self) -> tuple[float, float, float]:
+        return self.alignment.ypr_deg
+
+    @property
+    def rms_deg(self) -> float:
+        return self.alignment.rms_deg
+
+    @property
+    def points(self) -> pd.DataFrame:
+        return self.alignment.points
+
+    @property
+    def observations(self) -> CameraObservations:
+        return self.alignment.observations
+
+    @property
+    def n_used(self) -> int:
+        return self.alignment.n_used
+
+    @property
+    def mc_draws_rad(self) -> np.ndarray | None:
+        return None if self.uncertainty is None else self.uncertainty.mc_draws_rad
+
+
+@dataclass(frozen=True)
+class SessionResult:
+    """A solved session: the loaded ``session``, the ``acquisitions`` table
+    (:func:`boresight.estimate.windows.acquisition_table`), the ``cameras`` in session order and the
+    ``declination`` applied."""
+
+    session: Session
+    acquisitions: pd.DataFrame
+    cameras: Mapping[str, CameraResult]
+    declination: Declination

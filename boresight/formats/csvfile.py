@@ -1,0 +1,100 @@
+"""Strict CSV files (acquisitions.csv, ahrs.csv, pixels.csv): UTF-8 (a BOM accepted), one header line, blank
+lines ignored, fields stripped, as many fields per row as the header; and the field parsers (ISO 8601 naive
+times, plain decimal numbers with bounds) that name the file, line and column of a bad value."""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+from ..geometry import timescales
+
+__all__ = ["read_csv", "parse_times", "parse_numbers", "check_increasing"]
+
+_ISO = re.compile(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(\.\d{1,9})?")
+_NUMBER = r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"
+
+
+def read_csv(path: Path, columns, what: str, data: bytes | None = None):
+    """Strict CSV -> (header, list of (line, fields)). Fields are stripped of surrounding blanks.
+
+    ``columns``: the exact header, or a function that validates the header (raises InputError); ``data``:
+    the file's bytes when already read (else the file is read)."""
+    try:
+        text = (path.read_bytes() if data is None else data).decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise InputError(f"not UTF-8 text (byte {e.start})", file=path) from None
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header, rows = None, []
+    try:
+        for fields_ in reader:
+            if not fields_ or all(not f.strip() for f in fields_):
+                continue
+            fields_ = [f.strip() for f in fields_]
+            if header is None:
+                header = fields_
+                if callable(columns):
+                    columns(header)
+                elif header != list(columns):
+                    raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
+                                     file=path, line=reader.line_num)
+                continue
+            if len(fields_) != len(header):
+                raise InputError(f"{len(fields_)} fields, the header has {len(header)}", file=path,
+                                 line=reader.line_num)
+            rows.append((reader.line_num, fields_))
+    except csv.Error as e:
+        raise InputError(f"not valid CSV ({e})", file=path, line=reader.line_num) from None
+    if header is None:
+        raise InputError(f"empty {what} file (no header)", file=path)
+    if not rows:
+        raise InputError(f"{what} file has no rows", file=path)
+    return header, rows
+
+
+def parse_times(values, lines, path, column, scale):
+    """ISO 8601 naive strings -> datetime64[ns] GPST (from ``scale``)."""
+    out = np.empty(len(values), dtype=np.int64)
+    for k, s in enumerate(values):
+        m = _ISO.fullmatch(s)
+        if m:
+            try:
+                day = np.datetime64(f"{m[1]}-{m[2]}-{m[3]}", "ns")
+            except ValueError:
+                day = None
+            hh, mm, ss = int(m[4]), int(m[5]), int(m[6])
+            if (day is not None and 1900 <= int(m[1]) <= 2200 and str(day.astype("datetime64[D]")) == f"{m[1]}-{m[2]}-{m[3]}"
+                    and hh < 24 and mm < 60 and ss < 60):
+                frac = int((m[7] or ".")[1:].ljust(9, "0"))
+                out[k] = int(day.astype(np.int64)) + (hh * 3600 + mm * 60 + ss) * 10**9 + frac
+                continue
+        raise InputError(f"{s!r} is not a naive ISO 8601 time (yyyy-mm-ddThh:mm:ss[.fff], no time zone)",
+                         file=path, line=lines[k], field=column)
+    return timescales.to_gpst(out.astype("datetime64[ns]"), scale)
+
+
+def parse_numbers(values, lines, path, column, lo, hi, lo_open=False):
+    ok = pd.Series(values, dtype=object).str.fullmatch(_NUMBER).to_numpy(dtype=bool)
+    if not ok.all():
+        k = int(np.flatnonzero(~ok)[0])
+        raise InputError(f"{values[k]!r} is not a number", file=path, line=lines[k], field=column)
+    v = np.array(values, dtype=float)
+    bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        lb = "(" if lo_open else "["
+        raise InputError(f"{values[k]} is outside {lb}{lo:g}, {hi:g}]", file=path, line=lines[k], field=column)
+    return v
+
+
+def check_increasing(t, lines, path, column):
+    bad = np.flatnonzero(np.diff(t.astype(np.int64)) <= 0)
+    if bad.size:
+        raise InputError("time not after the previous row (duplicate or out of order)", file=path,
+                         line=lines[bad[0] + 1], field=column)
