@@ -353,10 +353,10 @@ def test_docs_tables_of_errors_and_quality_are_the_declared_keys():
     # it, so the documented bounds cannot drift from the enforced ones
     from pathlib import Path
 
-    from boresight.formats.session_spec import ErrorSpec, QualitySpec, markdown_table
+    from boresight.formats.session_spec import ErrorSpec, QualitySpec, RequirementsSpec, markdown_table
 
     doc = (Path(__file__).parents[1] / "docs" / "session-format.md").read_text()
-    for spec in (ErrorSpec, QualitySpec):
+    for spec in (ErrorSpec, QualitySpec, RequirementsSpec):
         for row in markdown_table(spec).splitlines():
             assert row in doc, row
 

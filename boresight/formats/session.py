@@ -28,10 +28,10 @@ from ..geometry.geodesy import ecef_to_geodetic
 from .csvfile import check_increasing, parse_numbers, parse_times, read_csv
 from .intrinsics import read_intrinsics
 from .rtklib import PosSolution, read_pos
-from .session_spec import ErrorSpec, QualitySpec, parse_table
+from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
 from .toml import TomlDoc, parse_toml
 
-__all__ = ["CameraSpec", "Declination", "Session", "ErrorSpec", "QualitySpec", "load_session"]
+__all__ = ["CameraSpec", "Declination", "Session", "ErrorSpec", "QualitySpec", "RequirementsSpec", "load_session"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -75,6 +75,7 @@ class Session:
     cameras: tuple[CameraSpec, ...]
     errors: ErrorSpec
     quality: QualitySpec
+    requirements: RequirementsSpec
     acquisitions: pd.DataFrame
     ahrs: pd.DataFrame
     target: PosSolution
@@ -164,7 +165,8 @@ def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
 
 def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
     """Every key of session.toml, validated (files checked to exist), as keyword arguments."""
-    T.check_keys(doc, ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality"),
+    T.check_keys(doc, ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
+                       "requirements"),
                  ("name", "time_scale", "ahrs", "target", "cameras"), None)
     cfg = dict(name=T.string(doc, "name", None), time_scale=T.string(doc, "time_scale", None, choices=("GPST", "UTC")))
     cfg.update(_ahrs_table(T, root, doc))
@@ -180,6 +182,7 @@ def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
         errors = replace(errors, declination_sigma_deg=0.0)
     cfg["errors"] = errors
     cfg["quality"] = parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality")
+    cfg["requirements"] = parse_table(T, T.table(doc, "requirements", False), RequirementsSpec, "requirements")
     return cfg
 
 
@@ -387,6 +390,7 @@ def load_session(path: str | Path) -> Session:
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],
                    heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
                    declination=declination, cameras=cfg["cameras"], errors=cfg["errors"], quality=cfg["quality"],
+                   requirements=cfg["requirements"],
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
                    intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"])
