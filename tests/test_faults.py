@@ -1,6 +1,11 @@
 """Injected faults: a session with two disturbed AHRS windows, one float RTK window 20 cm off, one
-wrong target (a blob 40 px from the hidden target) and one hidden target solves to the clean session's angles (same seed) within 1 sigma and rejects exactly the
-injected faults, each for the right reason. Target extraction runs on every image here."""
+wrong target (a blob 40 px from the hidden target) and one hidden target rejects exactly the injected
+faults, each for the right reason, and then solves to exactly what the clean session of the same seed
+gives without those acquisitions: the faults leave no trace. Target extraction runs on every image here.
+
+The checks hold for any seed: the deterministic ones were run for seeds 1..10, the statistical one (each
+angle within 4.5 sigma of the truth, false failure 7e-6 per angle) has a bound taken from the normal
+distribution, not from a seed. CI runs ``SEEDS``."""
 
 from __future__ import annotations
 
@@ -16,17 +21,38 @@ from boresight.simulate import FAULTS, make_config, simulate_session
 
 FAULTS_INJECTED = {"ahrs_disturbed": ["T03", "T07"], "rtk_float": ["T05"], "wrong_target": ["T09"],
                    "target_hidden": ["T12"]}
-KW = dict(preset="paper", seed=1, grid=(5, 3), camera_ids=("pan",))
+KW = dict(preset="paper", grid=(5, 3), camera_ids=("pan",))
+SEEDS = (1, 4)  # seed 4 broke the former "within 1 sigma of the clean angles" (tuned to seed 1)
+ANGLES = ("yaw", "pitch", "roll")
+_BUILT: dict = {}
+
+
+def build(seed: int, root) -> dict:
+    """{"clean" | "faulty" | "clean-without-faults": (folder, truth, result dict)} for ``seed``."""
+    if seed not in _BUILT:
+        out = {}
+        for name, faults in (("clean", None), ("faulty", FAULTS_INJECTED)):
+            truth = simulate_session(root / f"{name}-{seed}", faults=faults, seed=seed, **KW)
+            out[name] = (root / f"{name}-{seed}", truth, result_dict(solve_session(root / f"{name}-{seed}")))
+        # the clean session without the faulty acquisitions' rows in acquisitions.csv
+        folder = shutil.copytree(out["clean"][0], root / f"clean-without-faults-{seed}")
+        faulty = {a for ids in FAULTS_INJECTED.values() for a in ids}
+        rows = (folder / "acquisitions.csv").read_text().splitlines()
+        (folder / "acquisitions.csv").write_text("\n".join(r for r in rows if r.split(",")[0] not in faulty) + "\n")
+        out["clean-without-faults"] = (folder, out["clean"][1], result_dict(solve_session(folder)))
+        _BUILT[seed] = out
+    return _BUILT[seed]
 
 
 @pytest.fixture(scope="module")
-def sessions(tmp_path_factory):
-    root = tmp_path_factory.mktemp("faults")
-    out = {}
-    for name, faults in (("clean", None), ("faulty", FAULTS_INJECTED)):
-        truth = simulate_session(root / name, faults=faults, **KW)
-        out[name] = (root / name, truth, solve_session(root / name))
-    return out
+def root(tmp_path_factory):
+    yield tmp_path_factory.mktemp("faults")
+    _BUILT.clear()
+
+
+@pytest.fixture(scope="module", params=SEEDS, ids=[f"seed{s}" for s in SEEDS])
+def sessions(request, root):
+    return build(request.param, root)
 
 
 def category(reason: str) -> str:
@@ -65,12 +91,12 @@ def test_truth_records_the_injected_faults(sessions):
 
 
 def test_the_clean_session_rejects_nothing(sessions):
-    d = result_dict(sessions["clean"][2])
+    d = sessions["clean"][2]
     assert rejected(d) == {}
 
 
 def test_exactly_the_injected_faults_are_rejected(sessions):
-    d = result_dict(sessions["faulty"][2])
+    d = sessions["faulty"][2]
     expected = {a: c for c, ids in FAULTS_INJECTED.items() for a in ids}
     assert rejected(d) == expected
     reasons = {a["id"]: a["reason"] for a in d["acquisitions"]}
@@ -87,15 +113,26 @@ def test_exactly_the_injected_faults_are_rejected(sessions):
     assert t12["reason"].startswith("target not extracted")
 
 
-def test_faulty_session_gives_the_clean_angles_within_1_sigma(sessions):
-    clean, faulty = sessions["clean"][2].cameras["pan"], sessions["faulty"][2].cameras["pan"]
-    sigma = np.array([clean.uncertainty.sigma_deg[k] for k in ("yaw", "pitch", "roll")])
-    diff = np.array(faulty.ypr_deg) - np.array(clean.ypr_deg)
-    assert np.all(np.abs(diff) < sigma), (diff, sigma)
-    # and both agree with the truth within 3 sigma
+def test_faulty_session_solves_as_the_clean_one_without_the_faulty_acquisitions(sessions):
+    """Deterministic, so it holds for every seed: the same ten points, the same windows, the same error
+    model -- the rejected faults change nothing else (angles to 1e-9 deg, sigmas and chi-square to 1e-9)."""
+    faulty, subset = sessions["faulty"][2]["cameras"][0], sessions["clean-without-faults"][2]["cameras"][0]
+    assert faulty["n_used"] == subset["n_used"] == 10
+    assert [p["acquisition"] for p in faulty["points"] if p["used"]] == [p["acquisition"] for p in subset["points"]]
+    for a in ANGLES:
+        assert faulty[f"{a}_deg"] == pytest.approx(subset[f"{a}_deg"], abs=1e-9)
+        assert faulty["sigma_deg"][a] == pytest.approx(subset["sigma_deg"][a], rel=1e-9)
+    np.testing.assert_allclose(faulty["covariance_deg2"], subset["covariance_deg2"], rtol=1e-9, atol=1e-15)
+    assert faulty["chi_square"]["chi2"] == pytest.approx(subset["chi_square"]["chi2"], rel=1e-9)
+
+
+def test_clean_and_faulty_angles_agree_with_the_truth(sessions):
+    """Each angle within 4.5 of its own sigma (a normal tail of 7e-6: 4e-5 for the six per seed)."""
     t = sessions["clean"][1]["cameras"]["pan"]
-    true = np.array([t["yaw_deg"], t["pitch_deg"], t["roll_deg"]])
-    assert np.all(np.abs(np.array(faulty.ypr_deg) - true) < 3 * sigma)
+    for name in ("clean", "faulty"):
+        cam = sessions[name][2]["cameras"][0]
+        z = np.array([(cam[f"{a}_deg"] - t[f"{a}_deg"]) / cam["sigma_deg"][a] for a in ANGLES])
+        assert np.all(np.abs(z) < 4.5), (name, z)
 
 
 def test_faults_change_only_their_own_windows_and_images(sessions):
@@ -128,10 +165,10 @@ def test_faults_preset_and_bad_fault_arguments(tmp_path):
                          faults={"rtk_float": ["T99"]})
 
 
-def test_heading_in_radians_is_refused_with_a_hint_when_extracting(sessions, tmp_path):
+def test_heading_in_radians_is_refused_with_a_hint_when_extracting(root, tmp_path):
     # with automatic extraction the radians heading sends the predicted pixel ~117 deg off: either no
     # point is extracted or the solution is implausible; either way the refusal says radians
-    folder = shutil.copytree(sessions["clean"][0], tmp_path / "s")
+    folder = shutil.copytree(build(SEEDS[0], root)["clean"][0], tmp_path / "s")
     lines = (folder / "ahrs.csv").read_text().splitlines()
     out = [lines[0]]
     for ln in lines[1:]:
