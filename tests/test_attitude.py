@@ -1,7 +1,10 @@
-"""Sign conventions of the paper's Eq. (2), against scipy and hand-derived cases."""
+"""Sign conventions of the paper's Eq. (2), against scipy and hand-derived cases; M321 and its inverse as
+properties (hypothesis), gimbal lock included."""
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from boresight.geometry.attitude import (
@@ -13,13 +16,6 @@ from boresight.geometry.attitude import (
     quaternion_wxyz_from_matrix,
     wrap_deg,
 )
-
-
-def test_M321_is_the_transpose_of_scipy_intrinsic_ZYX():
-    rng = np.random.default_rng(3)
-    ypr = rng.uniform([-np.pi, -1.5, -np.pi], [np.pi, 1.5, np.pi], size=(50, 3))
-    expected = Rotation.from_euler("ZYX", ypr).as_matrix().transpose(0, 2, 1)
-    np.testing.assert_allclose(M321(ypr[:, 0], ypr[:, 1], ypr[:, 2]), expected, atol=1e-14)
 
 
 def test_heading_90_maps_east_to_nose():
@@ -39,13 +35,6 @@ def test_positive_roll_puts_the_right_wing_down():
     assert np.degrees(np.arctan2(v[1], v[2])) == pytest.approx(5)
 
 
-def test_euler_round_trip():
-    rng = np.random.default_rng(4)
-    ypr = rng.uniform([-3.1, -1.5, -3.1], [3.1, 1.5, 3.1], size=(100, 3))
-    y, p, r = euler321_from_matrix(M321(*ypr.T))
-    np.testing.assert_allclose(np.stack([y, p, r], -1), ypr, atol=1e-12)
-
-
 def test_quaternion_matches_scipy():
     M = M321(0.3, -0.2, 1.0)
     q = quaternion_wxyz_from_matrix(M)
@@ -58,3 +47,34 @@ def test_circular_mean_across_north():
     a = np.radians([359.9, 0.1, 359.95, 0.05])
     assert wrap_deg(np.degrees(circular_mean(a))) == pytest.approx(0.0, abs=1e-9)
     assert np.degrees(circular_std(a)) == pytest.approx(np.std([-0.1, 0.1, -0.05, 0.05], ddof=1), rel=1e-6)
+
+
+# ---- property tests ------------------------------------------------------------------------------
+
+finite = dict(allow_nan=False, allow_infinity=False)
+angle = st.floats(-np.pi, np.pi, **finite)
+near_vertical = st.floats(-1e-3, 1e-3, **finite).map(lambda d: np.pi / 2 - abs(d))
+
+
+def wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+@settings(max_examples=200, deadline=None)
+@given(yaw=angle, roll=angle, pitch=st.one_of(st.floats(-1.5, 1.5, **finite), near_vertical,
+                                                  near_vertical.map(lambda p: -p)))
+@example(yaw=np.pi, pitch=0.0, roll=-np.pi)            # both at the +-180 deg seam
+@example(yaw=0.3, pitch=np.pi / 2, roll=-0.2)          # the gimbal lock itself
+@example(yaw=-2.0, pitch=-np.pi / 2, roll=1.0)
+@example(yaw=1.0, pitch=np.pi / 2 - 1.001e-3, roll=2.0)  # just inside the angle check
+def test_property_M321_round_trip_and_scipy(yaw, pitch, roll):
+    M = M321(yaw, pitch, roll)
+    np.testing.assert_allclose(M, Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix().T, atol=1e-14)
+    y, p, r = euler321_from_matrix(M)
+    assert -np.pi / 2 <= p <= np.pi / 2 and -np.pi <= y <= np.pi and -np.pi <= r <= np.pi
+    # matrix round trip, to rounding even next to the gimbal lock (pitch from atan2, not arcsin)
+    np.testing.assert_allclose(M321(y, p, r), M, atol=1e-13)
+    if np.cos(pitch) > 1e-3:
+        # the angles themselves; yaw and roll lose digits as 1 / cos(pitch) towards the gimbal lock
+        np.testing.assert_allclose(wrap([y - yaw, r - roll]), 0.0, atol=2e-15 / np.cos(pitch) + 1e-15)
+        assert p == pytest.approx(pitch, abs=1e-15 / np.cos(pitch) + 1e-15)

@@ -1,8 +1,9 @@
-"""q-method against scipy's align_vectors and eigh, batched shapes, residuals, and property tests."""
+"""q-method against scipy's align_vectors and eigh, batched shapes, residuals, and property tests (the
+M321 and Euler-angle properties live in tests/test_attitude.py)."""
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -15,7 +16,7 @@ from boresight.estimate.qmethod import (
     q_method_eigenvalues,
     residuals,
 )
-from boresight.geometry.attitude import M321, euler321_from_matrix
+from boresight.geometry.attitude import M321
 
 
 def unit(v):
@@ -166,6 +167,9 @@ def rotations(draw):
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(M=rotations(), pts=st.lists(vec3, min_size=2, max_size=6),
        noise=st.floats(0, 0.05, **finite), seed=st.integers(0, 2**31), weighted=st.booleans())
+@example(M=Rotation.from_rotvec([np.pi, 0.0, 0.0]).as_matrix(), pts=[(1.0, 0.0, 0.0), (0.0, 1.0, 0.0)],
+         noise=0.0, seed=0, weighted=False)  # exactly 180 deg: the quaternion's scalar part is 0
+@example(M=np.eye(3), pts=[(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)], noise=0.0, seed=0, weighted=True)
 def test_property_q_method_equals_scipy(M, pts, noise, seed, weighted):
     rng = np.random.default_rng(seed)
     r = unit(np.array(pts))
@@ -175,22 +179,3 @@ def test_property_q_method_equals_scipy(M, pts, noise, seed, weighted):
     np.testing.assert_allclose(q_method(b, r, w), scipy_M(b, r, w), atol=1e-11)
     if noise == 0:
         np.testing.assert_allclose(q_method(b, r, w), M, atol=1e-11)
-
-
-angle = st.floats(-np.pi, np.pi, **finite)
-near_vertical = st.floats(-1e-3, 1e-3, **finite).map(lambda d: np.pi / 2 - abs(d))
-
-
-@settings(max_examples=200, deadline=None)
-@given(yaw=angle, roll=angle, pitch=st.one_of(st.floats(-1.5, 1.5, **finite), near_vertical,
-                                                  near_vertical.map(lambda p: -p)))
-def test_property_M321_round_trip_and_scipy(yaw, pitch, roll):
-    M = M321(yaw, pitch, roll)
-    np.testing.assert_allclose(M, Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix().T, atol=1e-14)
-    y, p, r = euler321_from_matrix(M)
-    assert -np.pi / 2 <= p <= np.pi / 2 and -np.pi <= y <= np.pi and -np.pi <= r <= np.pi
-    # matrix round trip, to rounding even next to the gimbal lock (pitch from atan2, not arcsin)
-    np.testing.assert_allclose(M321(y, p, r), M, atol=1e-13)
-    if np.cos(pitch) > 1e-3:
-        np.testing.assert_allclose([np.cos(y - yaw), np.cos(r - roll)], [1, 1], atol=1e-12)
-        assert p == pytest.approx(pitch, abs=1e-9)
