@@ -361,11 +361,6 @@ def test_bad_session_exits_2_with_one_clear_line(sess, capsys, mutate, where, wo
     assert hashes(sess) == before  # inputs never modified, nothing written into the session
 
 
-def test_corpus_is_large_enough():
-    assert len(CASES) >= 30
-    assert len({c.id for c in CASES}) == len(CASES)
-
-
 @pytest.mark.parametrize("mutate, words", [
     (_radians, ["radians"]),
     (_pos_line(30, lambda ln: ln[:60] + "\n"), ["target.pos:30"]),

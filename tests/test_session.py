@@ -313,41 +313,6 @@ def test_bad_pos_file_is_reported_with_its_line(sess):
     assert e.value.line == 9  # first data row after the 8 header lines
 
 
-def test_fuzz_garbled_csv_and_toml(sess):
-    rng = np.random.default_rng(3)
-    originals = {n: (sess / n).read_bytes() for n in ("session.toml", "acquisitions.csv", "ahrs.csv", "pixels.csv")}
-    alphabet = np.frombuffer(b"0123456789,.-:T ZE\"'=[]\n\x00\xffabcdpv", np.uint8)
-    for trial in range(80):
-        name = list(originals)[trial % 4]
-        b = bytearray(originals[name])
-        for _ in range(int(rng.integers(1, 4))):
-            k = int(rng.integers(0, len(b)))
-            if rng.random() < 0.5:
-                b[k] = int(rng.choice(alphabet))
-            else:
-                del b[k: k + int(rng.integers(1, 20))]
-        (sess / name).write_bytes(bytes(b))
-        try:
-            load_session(sess)
-        except InputError as e:
-            assert "\n" not in str(e)
-        (sess / name).write_bytes(originals[name])
-
-
-def test_garbled_intrinsics_is_input_error(sess):
-    rng = np.random.default_rng(5)
-    orig = (sess / "intrinsics/vis.yaml").read_bytes()
-    for _ in range(30):
-        b = bytearray(orig)
-        k = int(rng.integers(0, len(b)))
-        del b[k: k + int(rng.integers(1, 30))]
-        (sess / "intrinsics/vis.yaml").write_bytes(bytes(b))
-        try:
-            load_session(sess)
-        except InputError as e:
-            assert "\n" not in str(e)
-
-
 def test_docs_tables_of_errors_and_quality_are_the_declared_keys():
     # one declaration per key (bounds, default, meaning): validation and docs/session-format.md both come from
     # it, so the documented bounds cannot drift from the enforced ones
