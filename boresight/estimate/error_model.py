@@ -37,6 +37,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import stats
+from scipy.spatial.transform import Rotation
 
 from ..geometry.attitude import euler321_from_matrix, wrap_pi
 from ..geometry.camera import pixel_to_cam
@@ -46,7 +47,8 @@ from .qmethod import q_method
 
 __all__ = ["Source", "SOURCES", "source_names", "COMMON_SCOPES", "INTRINSICS", "ChainInputs", "source",
            "common_sources", "per_point_sources", "intrinsics_sigma", "zero_deltas", "perturb",
-           "lines_of_sight", "solve_perturbed", "source_covariances", "jacobians", "analytic_covariance",
+           "lines_of_sight", "solve_perturbed", "source_covariances", "jacobians", "jacobians_with_axes",
+           "analytic_covariance",
            "draw_errors", "monte_carlo", "tangent_basis", "point_covariances", "residual_vectors",
            "normalised_residuals", "chi_square"]
 
@@ -253,9 +255,16 @@ def source_covariances(obs: CameraObservations) -> dict:
     return {s.name: s.covariance(obs) for s in SOURCES}
 
 
-def jacobians(obs: CameraObservations, M_ref: np.ndarray) -> dict:
-    """{source: d(yaw, pitch, roll)/d(parameters), (3, P)}, by central differences of the whole chain
-    (all 2 P perturbations re-solved in one batch)."""
+def _rotation_vectors(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:
+    """(B, 3) rad: the small rotations phi about the cam frame's own axes with ``M = exp([phi x]) M_ref``
+    (x = the optical axis); defined at any mounting, unlike the 3-2-1 angles near pitch +-90 deg."""
+    return Rotation.from_matrix(M @ np.asarray(M_ref).T).as_rotvec()
+
+
+def jacobians_with_axes(obs: CameraObservations, M_ref: np.ndarray) -> tuple[dict, dict]:
+    """({source: d(yaw, pitch, roll)/d(parameters)}, {source: d(phi_x, phi_y, phi_z)/d(parameters)}), each
+    (3, P), by central differences of the whole chain (all 2 P perturbations re-solved in one batch);
+    ``phi`` are the small rotations about the camera's own axes (:func:`_rotation_vectors`)."""
     sizes = {s.name: int(np.prod(s.shape(obs), dtype=int)) for s in SOURCES}
     total = sum(sizes.values())
     d = zero_deltas(obs, 2 * total)
@@ -266,13 +275,21 @@ def jacobians(obs: CameraObservations, M_ref: np.ndarray) -> dict:
             flat[2 * (col + j), j] = s.step
             flat[2 * (col + j) + 1, j] = -s.step
         col += sizes[s.name]
-    f = _angles(solve_perturbed(obs, d), M_ref)
-    diff = (f[0::2] - f[1::2]).T  # (3, total)
-    out, col = {}, 0
-    for s in SOURCES:
-        out[s.name] = diff[:, col:col + sizes[s.name]] / (2 * s.step)
-        col += sizes[s.name]
-    return out
+    M = solve_perturbed(obs, d)
+    out = []
+    for f in (_angles(M, M_ref), _rotation_vectors(M, M_ref)):
+        diff = (f[0::2] - f[1::2]).T  # (3, total)
+        J, col = {}, 0
+        for s in SOURCES:
+            J[s.name] = diff[:, col:col + sizes[s.name]] / (2 * s.step)
+            col += sizes[s.name]
+        out.append(J)
+    return out[0], out[1]
+
+
+def jacobians(obs: CameraObservations, M_ref: np.ndarray) -> dict:
+    """{source: d(yaw, pitch, roll)/d(parameters), (3, P)} (see :func:`jacobians_with_axes`)."""
+    return jacobians_with_axes(obs, M_ref)[0]
 
 
 def analytic_covariance(obs: CameraObservations, M_ref: np.ndarray) -> tuple[np.ndarray, dict]:

@@ -17,13 +17,18 @@ reasons. :mod:`~boresight.estimate.serialise` writes result.json.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
+
+import numpy as np
 
 from ..errors import SolveError
 from ..formats.session import CameraSpec, Session, load_session
+from ..geometry.attitude import ANGLES
 from ..geometry.geodesy import ecef_to_geodetic
 from ..progress import progress_bar
 from .align import AlignContext, align, point_spread_deg
 from .identify import CameraGeometry, identify_targets, nominal_matrix
+from .pod import PodCamera, monte_carlo_pod, pod_uncertainty
 from .reasons import refusal
 from .result import CameraResult, SessionResult
 from .serialise import result_dict, write_result
@@ -70,12 +75,25 @@ def solve_session(session: Session | str | os.PathLike, *, progress: bool = Fals
     with progress_bar(progress, total=n_images, desc="targets", unit="image") as bar:
         for cam in session.cameras:
             aligned[cam.id] = solve_camera(session, acq, cam, progress=bar)
+    if not uncertainty:
+        cameras = {cid: CameraResult(a, None, d) for cid, (a, d) in aligned.items()}
+        return SessionResult(session, acq, cameras, session.declination)
+    analytic = {cid: camera_uncertainty(a.observations, a.M_cam_body) for cid, (a, _) in aligned.items()}
+    pod_cams = [PodCamera(cid, a.observations, a.M_cam_body, analytic[cid].J_euler, analytic[cid].J_axes)
+                for cid, (a, _) in aligned.items()]
+    pod = pod_uncertainty(pod_cams)
+    draws = {}
+    if mc_trials:
+        mc, mc_rel = monte_carlo_pod(pod_cams, mc_trials, seed=seed)
+        draws = {cid: mc[:, k] for k, cid in enumerate(aligned)}
+        pod = replace(pod, relative=tuple(
+            replace(r, mc_sigma_deg=dict(zip(ANGLES, np.degrees(mc_rel[r.from_id, r.to_id].std(0, ddof=1)).tolist())))
+            for r in pod.relative))
     cameras = {}
     for cid, (alignment, detections) in aligned.items():
-        u = None
-        if uncertainty:
-            u = camera_uncertainty(alignment.observations, alignment.M_cam_body, mc_trials=mc_trials, seed=seed,
-                                   progress=progress)
-        cameras[cid] = CameraResult(alignment, u, detections, tuple(u.warnings) if u else ())
-    return SessionResult(session, acq, cameras, session.declination)
+        u = analytic[cid]
+        if cid in draws:
+            u = camera_uncertainty(alignment.observations, alignment.M_cam_body, mc_draws_rad=draws[cid])
+        cameras[cid] = CameraResult(alignment, u, detections, tuple(u.warnings))
+    return SessionResult(session, acq, cameras, session.declination, pod)
 

@@ -13,6 +13,7 @@ import pandas as pd
 from ..formats.session import Declination, Session
 from .align import Alignment
 from .observations import CameraObservations
+from .pod import PodUncertainty
 from .uncertainty import CameraUncertainty
 
 __all__ = ["CameraResult", "SessionResult"]
@@ -66,9 +67,11 @@ class CameraResult:
 class SessionResult:
     """A solved session: the loaded ``session``, the ``acquisitions`` table
     (:func:`boresight.estimate.windows.acquisition_table`), the ``cameras`` in session order and the
-    ``declination`` applied."""
+    ``declination`` applied; ``pod``: the cameras' joint uncertainty and relative rotations (``None``
+    without uncertainty)."""
 
     session: Session
     acquisitions: pd.DataFrame
     cameras: Mapping[str, CameraResult]
     declination: Declination
+    pod: PodUncertainty | None = None

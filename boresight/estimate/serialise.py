@@ -10,8 +10,9 @@ import numpy as np
 
 from .. import __version__
 from ..formats.output import atomic_write_text
-from ..geometry.attitude import quaternion_wxyz_from_matrix
+from ..geometry.attitude import ANGLES, quaternion_wxyz_from_matrix
 from .result import CameraResult, SessionResult
+from .verdict import with_verdicts
 
 __all__ = ["SCHEMA", "result_dict", "write_result"]
 
@@ -36,6 +37,19 @@ def _uncertainty(u) -> dict:
            "error_budget_deg": u.error_budget_deg, "chi_square": u.chi_square, "observability": u.observability}
     if u.mc_trials:
         out.update(mc_sigma_deg=u.mc_sigma_deg, mc_trials=u.mc_trials)
+    out.update(sigma_axes_deg=u.sigma_axes_deg, covariance_axes_deg2=np.asarray(u.covariance_axes_deg2).tolist())
+    return out
+
+
+def _relative(r) -> dict:
+    sd = np.sqrt(np.diag(r.covariance_deg2))
+    out = {"from": r.from_id, "to": r.to_id, "M_to_from": np.asarray(r.M_to_from).tolist(),
+           "yaw_deg": r.ypr_deg[0], "pitch_deg": r.ypr_deg[1], "roll_deg": r.ypr_deg[2],
+           "sigma_deg": dict(zip(ANGLES, sd.tolist())), "covariance_deg2": np.asarray(r.covariance_deg2).tolist(),
+           "sigma_axes_deg": dict(zip("xyz", np.sqrt(np.diag(r.covariance_axes_deg2)).tolist())),
+           "covariance_axes_deg2": np.asarray(r.covariance_axes_deg2).tolist()}
+    if r.mc_sigma_deg is not None:
+        out["mc_sigma_deg"] = r.mc_sigma_deg
     return out
 
 
@@ -69,7 +83,7 @@ def _acquisition(a) -> dict:
 def result_dict(result: SessionResult) -> dict:
     """The JSON result (schema ``boresight.result/1``)."""
     s = result.session
-    return {
+    return with_verdicts({
         "schema": SCHEMA, "session": s.name, "software": {"name": "boresight", "version": __version__},
         "declination": {"deg": result.declination.deg, "sigma_deg": result.declination.sigma_deg,
                         "source": result.declination.source},
@@ -77,7 +91,14 @@ def result_dict(result: SessionResult) -> dict:
         "quality": {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(s.quality).items()},
         "cameras": [_camera(c) for c in result.cameras.values()],
         "acquisitions": [_acquisition(a) for a in result.acquisitions.itertuples(index=False)],
-    }
+    } | _pod(result.pod), s)   # result.json verdict: estimate.verdict
+
+
+def _pod(pod) -> dict:
+    if pod is None:
+        return {}
+    return {"session_covariance_deg2": np.asarray(pod.covariance_deg2).tolist(),
+            "relative": [_relative(r) for r in pod.relative]}
 
 
 def write_result(result: SessionResult | dict, path) -> None:

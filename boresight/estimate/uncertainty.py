@@ -4,33 +4,39 @@ axis, and the warnings a reviewer needs. Made whole, once, into a frozen :class:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..geometry.attitude import ANGLES
-from .error_model import analytic_covariance, chi_square, monte_carlo
+from .error_model import chi_square, jacobians_with_axes, monte_carlo, source_covariances
 from .observations import CameraObservations
 from .qmethod import q_method_eigenvalues
 
-__all__ = ["CameraUncertainty", "camera_uncertainty", "observability"]
+__all__ = ["GIMBAL_WARNING_DEG", "CameraUncertainty", "camera_uncertainty", "observability"]
 
 
 @dataclass(frozen=True)
 class CameraUncertainty:
-    """1-sigma and covariance (deg, deg^2; yaw, pitch, roll) of one camera's mounting angles, the
-    contribution of each error source, the chi-square test, the observability and, when run, the Monte
-    Carlo sigma (``mc_sigma_deg``, ``mc_trials``, the draws ``mc_draws_rad`` (trials, 3))."""
+    """1-sigma and covariance (deg, deg^2; yaw, pitch, roll) of one camera's mounting angles, the same for
+    small rotations about the camera's own axes (``sigma_axes_deg`` {x, y, z}, x the optical axis:
+    defined at any mounting), the contribution of each error source, the chi-square test, the
+    observability and, when run, the Monte Carlo sigma (``mc_sigma_deg``, ``mc_trials``, the draws
+    ``mc_draws_rad`` (trials, 3)). ``J_euler``, ``J_axes``: the Jacobians ({source: (3, P)}) behind them."""
 
     sigma_deg: dict
     covariance_deg2: np.ndarray
     error_budget_deg: dict
     chi_square: dict
     observability: dict
+    sigma_axes_deg: dict
+    covariance_axes_deg2: np.ndarray
     mc_sigma_deg: dict | None = None
     mc_trials: int = 0
     mc_draws_rad: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
+    J_euler: dict = field(default_factory=dict, repr=False, compare=False)
+    J_axes: dict = field(default_factory=dict, repr=False, compare=False)
 
 
 def observability(obs: CameraObservations) -> dict:
@@ -45,8 +51,15 @@ def observability(obs: CameraObservations) -> dict:
             "weakest_axis_to_optical_axis_deg": float(np.degrees(np.arccos(min(1.0, abs(weak[0])))))}
 
 
-def _warnings(sigma: dict, chi: dict) -> tuple[str, ...]:
+#: |pitch| (deg) beyond which the 3-2-1 angles are called ill-conditioned
+GIMBAL_WARNING_DEG = 85.0
+
+
+def _warnings(sigma: dict, chi: dict, pitch_deg: float) -> tuple[str, ...]:
     out = []
+    if abs(pitch_deg) > GIMBAL_WARNING_DEG:
+        out.append(f"the 3-2-1 angles are ill-conditioned at pitch {pitch_deg:.1f} deg (yaw and roll trade off near "
+                   "+-90 deg): judge the mounting by sigma_axes_deg, the small rotations about the camera's own axes")
     if sigma["roll"] > 3 * max(sigma["yaw"], sigma["pitch"]):
         out.append(
             f"roll about the optical axis is weakly determined (1-sigma {sigma['roll']:.2f} deg vs yaw "
@@ -60,18 +73,27 @@ def _warnings(sigma: dict, chi: dict) -> tuple[str, ...]:
 
 
 def camera_uncertainty(obs: CameraObservations, M: np.ndarray, *, mc_trials: int = 0, seed: int = 0,
-                       progress: bool = False) -> CameraUncertainty:
-    """The whole uncertainty of the alignment ``M`` (= ``M_cam_body``) solved from ``obs``."""
-    cov, parts = analytic_covariance(obs, M)
+                       progress: bool = False, mc_draws_rad: np.ndarray | None = None) -> CameraUncertainty:
+    """The whole uncertainty of the alignment ``M`` (= ``M_cam_body``) solved from ``obs``. The Monte Carlo
+    is run here with ``mc_trials`` trials, or its draws are given (``mc_draws_rad``, e.g. from the pod's)."""
+    J, J_axes = jacobians_with_axes(obs, M)
+    C = source_covariances(obs)
+    parts = {k: J[k] @ C[k] @ J[k].T for k in J}
+    cov = sum(parts.values())
+    cov_axes_deg2 = np.degrees(np.degrees(sum(J_axes[k] @ C[k] @ J_axes[k].T for k in J_axes)))
     cov_deg2 = np.degrees(np.degrees(cov))
     sigma = dict(zip(ANGLES, np.sqrt(np.diag(cov_deg2)).tolist()))
     chi = chi_square(obs, M)
     mc = {}
-    if mc_trials:
-        draws = monte_carlo(obs, M, mc_trials, seed=seed, progress=progress)
-        mc = {"mc_draws_rad": draws, "mc_trials": int(mc_trials),
-              "mc_sigma_deg": dict(zip(ANGLES, np.degrees(draws.std(axis=0, ddof=1)).tolist()))}
+    if mc_trials and mc_draws_rad is None:
+        mc_draws_rad = monte_carlo(obs, M, mc_trials, seed=seed, progress=progress)
+    if mc_draws_rad is not None:
+        mc = {"mc_draws_rad": mc_draws_rad, "mc_trials": len(mc_draws_rad),
+              "mc_sigma_deg": dict(zip(ANGLES, np.degrees(mc_draws_rad.std(axis=0, ddof=1)).tolist()))}
+    pitch = float(np.degrees(np.arcsin(np.clip(-M[0, 2], -1.0, 1.0))))
     return CameraUncertainty(
         sigma_deg=sigma, covariance_deg2=cov_deg2,
         error_budget_deg={k: dict(zip(ANGLES, np.degrees(np.sqrt(np.diag(parts[k]))).tolist())) for k in parts},
-        chi_square=chi, observability=observability(obs), warnings=_warnings(sigma, chi), **mc)
+        chi_square=chi, observability=observability(obs),
+        sigma_axes_deg=dict(zip("xyz", np.sqrt(np.diag(cov_axes_deg2)).tolist())), covariance_axes_deg2=cov_axes_deg2,
+        warnings=_warnings(sigma, chi, pitch), J_euler=J, J_axes=J_axes, **mc)

@@ -1,0 +1,95 @@
+"""The pod as one estimation problem: the cameras' joint covariance and their relative rotations, against
+closed forms (a rotation of the body frame cancels in M_B M_A^T; a heading error of a nadir camera is a
+rotation about its optical axis) and a Monte Carlo that draws each common term once for all cameras."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from test_uncertainty import errors, make_obs
+
+from boresight.estimate.error_model import jacobians_with_axes
+from boresight.estimate.pod import PodCamera, monte_carlo_pod, pod_uncertainty
+from boresight.estimate.uncertainty import camera_uncertainty
+from boresight.geometry.attitude import ANGLES, M321
+
+
+def pod_camera(cid, obs, M):
+    J, Ja = jacobians_with_axes(obs, M)
+    return PodCamera(cid, dataclasses.replace(obs, camera_id=cid), M, J, Ja)
+
+
+def test_a_common_body_rotation_cancels_in_the_relative_rotation():
+    # both cameras see the same AHRS bias: M_k' = M_k R (R the body error) => M_B' M_A'^T = M_B M_A^T exactly
+    a, Ma = make_obs(ypr_cam_deg=(-4, 0, -1), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=1e-5)
+    b, Mb = make_obs(ypr_cam_deg=(4, -1.5, -1.3), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=1e-5)
+    a, b = errors(a, bias=(0.1, 0.05, 0.05)), errors(b, bias=(0.1, 0.05, 0.05))
+    pod = pod_uncertainty([pod_camera("a", a, Ma), pod_camera("b", b, Mb)])
+    for k in range(2):  # each camera alone: the bias passes into its angles (0.1 deg in yaw)
+        assert np.sqrt(pod.covariance_deg2[3 * k, 3 * k]) == pytest.approx(0.1, rel=0.01)
+    assert pod.covariance_deg2[0, 3] == pytest.approx(0.01, rel=0.02)          # fully correlated yaw
+    rel = pod.relative[0]
+    assert (rel.from_id, rel.to_id) == ("a", "b")
+    np.testing.assert_allclose(rel.M_to_from, Mb @ Ma.T, atol=1e-15)
+    np.testing.assert_allclose(M321(*np.radians(rel.ypr_deg)), Mb @ Ma.T, atol=1e-12)
+    assert np.sqrt(np.diag(rel.covariance_deg2)).max() < 2e-3               # only the 1e-5 m target noise left
+
+
+def test_heading_error_of_a_nadir_camera_is_a_rotation_about_its_optical_axis():
+    # a heading error turns the body about the local down axis; seen from a camera looking (almost) down, it
+    # turns the image about the optical axis: sigma_axes = 0.1 deg x |M_cam_body e_z| per axis (closed form),
+    # while the 3-2-1 yaw and roll, singular at pitch -90 deg, trade off
+    ypr_cam = (10.0, -88.0, 5.0)
+    obs, M = make_obs(ypr_cam_deg=ypr_cam, target_sigma_m=1e-5)
+    u = camera_uncertainty(errors(obs, bias=(0.1, 0.0, 0.0)), M)
+    np.testing.assert_allclose([u.sigma_axes_deg[a] for a in "xyz"], 0.1 * np.abs(M[:, 2]), rtol=1e-3, atol=1e-5)
+    assert any("ill-conditioned" in w for w in u.warnings)
+
+
+@pytest.fixture(scope="module")
+def pod_of_the_paper_session(paper_solution):
+    cams = [PodCamera(c.id, c.observations, c.M_cam_body, c.uncertainty.J_euler, c.uncertainty.J_axes)
+            for c in paper_solution.cameras.values()]
+    return cams, paper_solution.pod
+
+
+def test_session_covariance_holds_each_cameras_own_and_the_relative_sigma_is_smaller(paper_solution,
+                                                                                    pod_of_the_paper_session):
+    _, pod = pod_of_the_paper_session
+    for k, c in enumerate(paper_solution.cameras.values()):
+        np.testing.assert_allclose(pod.covariance_deg2[3 * k:3 * k + 3, 3 * k:3 * k + 3], c.uncertainty.covariance_deg2,
+                                   rtol=1e-9)
+    pan, colour = paper_solution.cameras["pan"], paper_solution.cameras["colour"]
+    rel = next(r for r in pod.relative if (r.from_id, r.to_id) == ("pan", "colour"))
+    # yaw is dominated by the AHRS heading bias and the declination, common to both cameras: they cancel
+    assert np.sqrt(rel.covariance_deg2[0, 0]) < 0.75 * min(pan.uncertainty.sigma_deg["yaw"],
+                                                          colour.uncertainty.sigma_deg["yaw"])
+
+
+def test_monte_carlo_of_the_pod_agrees_with_the_joint_covariance(pod_of_the_paper_session):
+    cams, pod = pod_of_the_paper_session
+    draws, rel = monte_carlo_pod(cams, 20_000, seed=7)
+    mc = np.degrees(np.degrees(np.cov(draws.reshape(len(draws), -1).T)))
+    sd = np.sqrt(np.diag(pod.covariance_deg2))
+    # sigmas within 3 % (the MC's own sd is 0.5 %), correlations within 0.03 (sd 0.007)
+    np.testing.assert_allclose(np.sqrt(np.diag(mc)), sd, rtol=0.03)
+    np.testing.assert_allclose(mc / np.outer(sd, sd), pod.covariance_deg2 / np.outer(sd, sd), atol=0.03)
+    for r in pod.relative:
+        np.testing.assert_allclose(np.degrees(rel[r.from_id, r.to_id].std(0)), np.sqrt(np.diag(r.covariance_deg2)),
+                                   rtol=0.03, err_msg=f"{r.from_id}->{r.to_id}")
+
+
+def test_result_json_carries_the_pod(paper_solution):
+    from boresight.estimate.serialise import result_dict
+
+    d = result_dict(paper_solution)
+    K = len(d["cameras"])
+    assert np.array(d["session_covariance_deg2"]).shape == (3 * K, 3 * K)
+    assert [(r["from"], r["to"]) for r in d["relative"]] == [("pan", "colour"), ("pan", "ir"), ("colour", "ir")]
+    for r in d["relative"]:
+        a = next(c for c in d["cameras"] if c["id"] == r["from"])
+        b = next(c for c in d["cameras"] if c["id"] == r["to"])
+        np.testing.assert_allclose(r["M_to_from"], np.array(b["M_cam_body"]) @ np.array(a["M_cam_body"]).T, atol=1e-14)
+        assert set(r["sigma_deg"]) == set(ANGLES) and set(r["sigma_axes_deg"]) == set("xyz")
+    for c in d["cameras"]:
+        assert set(c["sigma_axes_deg"]) == set("xyz")
