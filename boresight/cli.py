@@ -221,11 +221,26 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_add_simulate, _add_solve, _add_plan, _add_report, _add_batch, _add_calibrate_intrinsics):
         add(sub)
+    from .formats import exports, rosbag
+    rosbag.add_parser(sub)
+    exports.add_parser(sub)
     return parser
 
 
 def main(argv=None) -> int:
+    import warnings
+
     args = build_parser().parse_args(argv)
+    with warnings.catch_warnings():
+        # the library's own warnings (NMEA precision, JPEG frames, export limits) as one line each; numerical
+        # RuntimeWarnings of numpy are not for the user's terminal (a real failure raises)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.showwarning = lambda msg, cat, *a, **k: print(f"boresight {args.command}: warning: {msg}",
+                                                               file=sys.stderr)
+        return _run(args)
+
+
+def _run(args) -> int:
     try:
         args.func(args)
     except (InputError, SolveError) as err:

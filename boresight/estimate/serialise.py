@@ -65,6 +65,11 @@ def _camera(c: CameraResult) -> dict:
              "quaternion_wxyz": quaternion_wxyz_from_matrix(c.M_cam_body).tolist(),
              "rms_deg": c.rms_deg, "n_used": c.n_used, "n_rejected": int(len(c.points) - c.n_used)}
     entry.update(_uncertainty(c.uncertainty))
+    intr = c.observations.intrinsics
+    entry["intrinsics"] = {"image_width": int(intr.width), "image_height": int(intr.height),
+                           "camera_matrix": np.asarray(intr.K).tolist(),
+                           "distortion_coefficients": np.asarray(intr.dist, float).ravel().tolist()}
+    entry["position_body_m"] = None   # the projection centre in the body frame: not known from a session v1
     entry["warnings"] = list(c.warnings)
     entry["points"] = points
     return entry

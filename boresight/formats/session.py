@@ -26,8 +26,9 @@ from ..geometry.camera import Intrinsics
 from ..geometry.declination import decimal_year, wmm_declination_deg
 from ..geometry.geodesy import ecef_to_geodetic
 from .csvfile import check_increasing, parse_numbers, parse_times, read_csv
+from .gnss import read_gnss
 from .intrinsics import read_intrinsics
-from .rtklib import PosSolution, read_pos
+from .rtklib import PosSolution
 from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
 from .toml import TomlDoc, parse_toml
 
@@ -374,11 +375,11 @@ def load_session(path: str | Path) -> Session:
     cfg = _config(T, root, doc)
     ahrs = _read_ahrs(cfg["ahrs_file"], R.read(cfg["ahrs_file"]), cfg["time_scale"])
     R.read(cfg["target_file"])
-    target = read_pos(cfg["target_file"])
+    target = read_gnss(cfg["target_file"])
     camera_positions, intrinsics = {}, {}
     for c in cfg["cameras"]:
         R.read(c.position_file)
-        camera_positions[c.id] = read_pos(c.position_file)
+        camera_positions[c.id] = read_gnss(c.position_file)
         R.read(c.intrinsics_file)
         intrinsics[c.id] = read_intrinsics(c.intrinsics_file)
     acquisitions = _read_acquisitions(R, cfg["acquisitions_file"], cfg["time_scale"], cfg["cameras"], intrinsics)
