@@ -13,8 +13,6 @@ import os
 import pytest
 from hypothesis import settings
 
-from boresight.simulate import simulate_session
-
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
 settings.register_profile("dev", derandomize=False, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
@@ -23,6 +21,7 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 @pytest.fixture(scope="session")
 def paper_session(tmp_path_factory):
     """The paper preset, seed 1: (folder, truth dict)."""
+    from boresight.simulate import simulate_session  # imported here: test runs of the pure math stay light
     out = tmp_path_factory.mktemp("paper") / "session"
     simulate_session(out, preset="paper", seed=1)
     return out, json.loads((out / "truth.json").read_text())
