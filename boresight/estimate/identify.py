@@ -14,12 +14,18 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import hashlib
+import os
+
 import numpy as np
 import pandas as pd
 
 from ..geometry.attitude import M321
 from ..geometry.camera import cam_to_pixel
-from ..image.target import Detection, detect_target, read_image
+from ..errors import InputError
+from ..formats.images import MAX_IMAGE_FILE_BYTES, decode_image
+from ..formats.textfile import read_regular_file
+from ..image.target import Detection, detect_target
 from .observations import line_of_sight_body
 from .reasons import reason, text
 
@@ -98,6 +104,17 @@ class _Identifier:
             row["pixel_source"], row["confidence"] = "picked", 1.0
         return row
 
+    def read(self, rel: str) -> np.ndarray:
+        """The pixels of one image: its bytes read once, checked against the SHA-256 the session recorded when
+        it was loaded (so the provenance is of the pixels used), decoded after a header check."""
+        path = self.session.root / os.path.normpath(rel)     # as the loader resolved it (a/../b = b)
+        data = read_regular_file(path, max_bytes=MAX_IMAGE_FILE_BYTES, what="image")
+        key = path.relative_to(self.session.root).as_posix()
+        if hashlib.sha256(data).hexdigest() != self.session.files.get(key):
+            raise InputError("the image changed since the session was loaded", file=path)
+        intr = self.geo.intrinsics
+        return decode_image(data, path, expected_size=(intr.width, intr.height))
+
     def detect(self, row: dict, image: np.ndarray, M: np.ndarray, sigma_px: float) -> None:
         """Extract the target near the pixel predicted by mounting ``M``; fill the row's pixel fields."""
         intr = self.geo.intrinsics
@@ -125,7 +142,7 @@ class _Identifier:
         sigma_px = float(g.intrinsics.K[0, 0] * np.radians(NOMINAL_SIGMA_DEG))
         for row in self.rows:
             if row["pixel_source"] != "picked":
-                image = read_image(self.session.root / row["image"])
+                image = self.read(row["image"])
                 self.detect(row, image, g.M_nominal, sigma_px)
                 if self.needs_second_look(row):
                     self.images[row["acquisition"]] = image   # kept only while a second look may need it

@@ -14,6 +14,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..geometry import timescales
+from .textfile import decode_text
 
 __all__ = ["read_csv", "parse_times", "parse_numbers", "check_increasing"]
 
@@ -26,10 +27,7 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
 
     ``columns``: the exact header, or a function that validates the header (raises InputError); ``data``:
     the file's bytes when already read (else the file is read)."""
-    try:
-        text = (path.read_bytes() if data is None else data).decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise InputError(f"not UTF-8 text (byte {e.start})", file=path) from None
+    text = decode_text(path.read_bytes() if data is None else data, path)   # UTF-8 (BOM ok); UTF-16 named
     reader = csv.reader(io.StringIO(text, newline=""))
     header, rows = None, []
     try:
@@ -59,24 +57,20 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
 
 
 def parse_times(values, lines, path, column, scale):
-    """ISO 8601 naive strings -> datetime64[ns] GPST (from ``scale``)."""
-    out = np.empty(len(values), dtype=np.int64)
+    """ISO 8601 naive strings -> datetime64[ns] GPST; UTC 23:59:60[.f] only for the leap second itself."""
+    what = "is not a naive ISO 8601 time (yyyy-mm-ddThh:mm:ss[.fff], no time zone)"
+    fields = np.zeros((len(values), 7), dtype=np.int64)
     for k, s in enumerate(values):
         m = _ISO.fullmatch(s)
-        if m:
-            try:
-                day = np.datetime64(f"{m[1]}-{m[2]}-{m[3]}", "ns")
-            except ValueError:
-                day = None
-            hh, mm, ss = int(m[4]), int(m[5]), int(m[6])
-            if (day is not None and 1900 <= int(m[1]) <= 2200 and str(day.astype("datetime64[D]")) == f"{m[1]}-{m[2]}-{m[3]}"
-                    and hh < 24 and mm < 60 and ss < 60):
-                frac = int((m[7] or ".")[1:].ljust(9, "0"))
-                out[k] = int(day.astype(np.int64)) + (hh * 3600 + mm * 60 + ss) * 10**9 + frac
-                continue
-        raise InputError(f"{s!r} is not a naive ISO 8601 time (yyyy-mm-ddThh:mm:ss[.fff], no time zone)",
-                         file=path, line=lines[k], field=column)
-    return timescales.to_gpst(out.astype("datetime64[ns]"), scale)
+        if not m:
+            raise InputError(f"{s!r} {what}", file=path, line=lines[k], field=column)
+        fields[k, :6] = [int(g) for g in m.groups()[:6]]
+        fields[k, 6] = int((m[7] or ".")[1:].ljust(9, "0"))
+    try:
+        return timescales.fields_to_gpst(*fields[:, :6].T, scale, ns=fields[:, 6])
+    except timescales.TimeFieldError as e:
+        raise InputError(f"{values[e.index]!r} {what}: {e.reason}", file=path, line=lines[e.index],
+                         field=column) from None
 
 
 def parse_numbers(values, lines, path, column, lo, hi, lo_open=False):

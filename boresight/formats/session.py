@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import math
 import re
-import struct
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -27,16 +26,19 @@ from ..geometry.declination import decimal_year, wmm_declination_deg
 from ..geometry.geodesy import ecef_to_geodetic
 from .csvfile import check_increasing, parse_numbers, parse_times, read_csv
 from .gnss import read_gnss
+from .images import MAX_IMAGE_FILE_BYTES, image_header
 from .intrinsics import read_intrinsics
+from .paths import resolve_inside
 from .rtklib import PosSolution
 from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
+from .textfile import read_regular_file
 from .toml import TomlDoc, parse_toml
 
 __all__ = ["CameraSpec", "Declination", "Session", "ErrorSpec", "QualitySpec", "RequirementsSpec", "load_session"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-_PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+#: the largest text input read (session.toml, the CSV files, .pos, intrinsics YAML), bytes
+MAX_TEXT_BYTES = 200_000_000
 
 
 @dataclass(frozen=True)
@@ -100,11 +102,8 @@ class _Reader:
         except ValueError:
             return str(p)
 
-    def read(self, p: Path) -> bytes:
-        try:
-            data = p.read_bytes()
-        except OSError as e:
-            raise InputError(f"cannot read ({e.strerror})", file=p) from None
+    def read(self, p: Path, max_bytes: int = MAX_TEXT_BYTES, what: str = "file") -> bytes:
+        data = read_regular_file(p, max_bytes=max_bytes, what=what)   # regular files only (no FIFO), bounded
         self.files[self.rel(p)] = hashlib.sha256(data).hexdigest()
         return data
 
@@ -113,10 +112,8 @@ class _Reader:
 
 def _file_key(T: TomlDoc, root: Path, d, key, table, index=None, default=None) -> Path:
     value = T.string(d, key, table, index=index, default=default)
-    p = Path(value)
-    if p.is_absolute():
-        raise T.error(f"{value!r} must be relative to the session folder", table, key, index)
-    full = root / p
+    name = (f"{table}[{index}]." if index is not None else f"{table}." if table else "") + key
+    full = resolve_inside(root, value, file=T.path, line=T.line_of(table, key, index), field=name)
     if not full.is_file():
         raise T.error(f"file {value!r} not found in the session folder", table, key, index)
     return full
@@ -203,28 +200,6 @@ def _read_ahrs(path: Path, data: bytes, time_scale: str) -> pd.DataFrame:
         "line": np.array(lines, dtype=int)})
 
 
-def _image_size(data: bytes, path: Path) -> tuple[int, int]:
-    """(width, height) of a PNG from its IHDR (checks signature, bit depth 8/16 and the IEND trailer);
-    other formats are decoded with OpenCV."""
-    if data[:8] == _PNG_SIGNATURE:
-        if len(data) < 33 or data[12:16] != b"IHDR":
-            raise InputError("corrupt PNG (no IHDR chunk)", file=path)
-        width, height, depth = *struct.unpack(">II", data[16:24]), data[24]
-        if depth not in (8, 16):
-            raise InputError(f"PNG bit depth {depth}: expected 8-bit visible or 16-bit infrared", file=path)
-        if not data.endswith(_PNG_IEND) or width == 0 or height == 0:
-            raise InputError("corrupt or truncated PNG (no IEND chunk)", file=path)
-        return width, height
-    import cv2
-    try:
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
-    except cv2.error:
-        img = None
-    if img is None:
-        raise InputError("not a readable image", file=path)
-    return img.shape[1], img.shape[0]
-
-
 def _read_acquisitions(R: _Reader, path: Path, time_scale: str, cameras, intrinsics) -> pd.DataFrame:
     """acquisitions.csv: ids, windows (GPST) and one image column per camera; every image's header is
     checked against its camera's intrinsics."""
@@ -267,12 +242,12 @@ def _read_acquisitions(R: _Reader, path: Path, time_scale: str, cameras, intrins
         for n, image in zip(lines, images):
             if not image:
                 continue
-            p = R.root / image
-            if Path(image).is_absolute() or not p.is_file():
+            p = resolve_inside(R.root, image, file=path, line=n, field=c.id)   # before any access to it
+            if not p.is_file():
                 raise InputError(f"image {image!r} not found in the session folder", file=path, line=n, field=c.id)
-            width, height = _image_size(R.read(p), p)
-            if (width, height) != (intr.width, intr.height):
-                raise InputError(f"image is {width}x{height} px but the intrinsics ({R.rel(c.intrinsics_file)}) "
+            ih = image_header(R.read(p, MAX_IMAGE_FILE_BYTES, "image"), p)    # the header only: no pixel decoded
+            if (ih.width, ih.height) != (intr.width, intr.height):
+                raise InputError(f"image is {ih.width}x{ih.height} px but the intrinsics ({R.rel(c.intrinsics_file)}) "
                                  f"are for {intr.width}x{intr.height}", file=p, field=c.id)
         acquisitions[c.id] = images
     return acquisitions

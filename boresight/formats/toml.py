@@ -9,6 +9,7 @@ import tomllib
 from pathlib import Path
 
 from ..errors import InputError
+from .textfile import decode_text
 
 __all__ = ["TomlDoc", "parse_toml"]
 
@@ -16,10 +17,7 @@ __all__ = ["TomlDoc", "parse_toml"]
 def parse_toml(path: Path, data: bytes) -> tuple[dict, "TomlDoc"]:
     """(document, TomlDoc) of the bytes of a TOML file; a UTF-8 byte-order mark is accepted. Syntax
     errors are ``InputError`` with the line (and column)."""
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise InputError(f"not UTF-8 text (byte {e.start})", file=path) from None
+    text = decode_text(data, path)  # UTF-8, a BOM accepted; UTF-16/32 named as such
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
