@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..geometry import timescales
 from ..geometry.camera import Intrinsics
 from ..geometry.declination import decimal_year, wmm_declination_deg
 from ..geometry.geodesy import ecef_to_geodetic
@@ -121,8 +122,10 @@ def _file_key(T: TomlDoc, root: Path, d, key, table, index=None, default=None) -
 
 def _ahrs_table(T: TomlDoc, root: Path, doc) -> dict:
     ahrs_t = T.table(doc, "ahrs", True)
-    T.check_keys(ahrs_t, ("file", "heading_reference", "declination_deg"), ("file", "heading_reference"), "ahrs")
+    T.check_keys(ahrs_t, ("file", "heading_reference", "declination_deg", "columns", "angle_unit", "time_format"),
+                 ("file", "heading_reference"), "ahrs")
     heading_reference = T.string(ahrs_t, "heading_reference", "ahrs", choices=("magnetic", "true"))
+    layout = _ahrs_layout(T, ahrs_t)
     ahrs_file = _file_key(T, root, ahrs_t, "file", "ahrs")
     if heading_reference == "magnetic":
         if "declination_deg" not in ahrs_t:
@@ -137,7 +140,31 @@ def _ahrs_table(T: TomlDoc, root: Path, doc) -> dict:
             raise T.error("heading_reference = 'true' takes no declination (omit it or set 0)", "ahrs",
                           "declination_deg")
         declination = 0.0
-    return dict(heading_reference=heading_reference, ahrs_file=ahrs_file, declination_setting=declination)
+    return dict(heading_reference=heading_reference, ahrs_file=ahrs_file, declination_setting=declination,
+                ahrs_layout=layout)
+
+
+#: the ahrs.csv columns of format v1, and the roles a [ahrs] columns table can map
+AHRS_COLUMNS = {"time": "time", "heading": "heading_deg", "pitch": "pitch_deg", "roll": "roll_deg"}
+_AHRS_TIME_FORMATS = {"iso": ("time",), "unix_s": ("time",), "gps_week_tow": ("week", "tow")}
+
+
+def _ahrs_layout(T: TomlDoc, ahrs_t: dict) -> dict | None:
+    """The AHRS log's own layout ([ahrs] columns, angle_unit, time_format), or None for format v1's."""
+    if not any(k in ahrs_t for k in ("columns", "angle_unit", "time_format")):
+        return None
+    unit = T.string(ahrs_t, "angle_unit", "ahrs", choices=("deg", "rad"), default="deg")
+    time_format = T.string(ahrs_t, "time_format", "ahrs", choices=tuple(_AHRS_TIME_FORMATS), default="iso")
+    roles = _AHRS_TIME_FORMATS[time_format] + ("heading", "pitch", "roll")
+    cols = ahrs_t.get("columns", {})
+    if not isinstance(cols, dict):
+        raise T.error("must be a table {time = \"...\", heading = \"...\", pitch = \"...\", roll = \"...\"}",
+                      "ahrs", "columns")
+    T.check_keys(cols, roles, [r for r in roles if r not in AHRS_COLUMNS], "ahrs.columns")
+    names = {r: T.string(cols, r, "ahrs.columns", default=AHRS_COLUMNS.get(r)) for r in roles}
+    if len(set(names.values())) != len(names):
+        raise T.error("two roles name the same column", "ahrs", "columns")
+    return {"columns": names, "angle_unit": unit, "time_format": time_format}
 
 
 def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
@@ -186,18 +213,57 @@ def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
 
 # ---------------------------------------------------------------------------------------- CSV files
 
-def _read_ahrs(path: Path, data: bytes, time_scale: str) -> pd.DataFrame:
-    _, rows = read_csv(path, ("time", "heading_deg", "pitch_deg", "roll_deg"), "AHRS", data)
+def _decimal_ns(values) -> np.ndarray:
+    """Non-negative decimal strings of seconds -> int64 nanoseconds, exactly (no float rounding of 1e18 ns)."""
+    out = np.empty(len(values), dtype=np.int64)
+    for k, v in enumerate(values):
+        if "e" in v.lower():
+            out[k] = int(round(float(v) * 1e9))
+            continue
+        whole, _, frac = v.lstrip("+").partition(".")
+        out[k] = int(whole or 0) * 10**9 + int((frac + "000000000")[:9])
+    return out
+
+
+def _read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = None) -> pd.DataFrame:
+    """ahrs.csv (format v1: exactly ``time,heading_deg,pitch_deg,roll_deg``, ISO times in the session's
+    time scale, degrees) or a logger's own CSV described by ``layout`` (:func:`_ahrs_layout`): any columns
+    (the mapped ones are read), angles in deg or rad, times ISO (session time scale), Unix seconds (UTC) or
+    GPS week + time of week (GPST). -> columns ``time`` (GPST), ``heading_deg, pitch_deg, roll_deg, line``."""
+    if layout is None:
+        names, unit, time_format = dict(AHRS_COLUMNS), "deg", "iso"
+        header_rule = tuple(AHRS_COLUMNS.values())
+    else:
+        names, unit, time_format = layout["columns"], layout["angle_unit"], layout["time_format"]
+
+        def header_rule(header):
+            missing = [n for n in names.values() if n not in header]
+            if missing:
+                raise InputError(f"no column {missing[0]!r} ([ahrs] columns) in the header ({','.join(header)})",
+                                 file=path, line=1, field=missing[0])
+            if len(set(header)) != len(header):
+                raise InputError("a column appears twice in the header", file=path, line=1)
+    header, rows = read_csv(path, header_rule, "AHRS", data)
     lines = [n for n, _ in rows]
-    col = list(zip(*(r for _, r in rows)))
-    t = parse_times(col[0], lines, path, "time", time_scale)
-    check_increasing(t, lines, path, "time")
-    return pd.DataFrame({
-        "time": t,
-        "heading_deg": parse_numbers(col[1], lines, path, "heading_deg", -180.0, 360.0, lo_open=True),
-        "pitch_deg": parse_numbers(col[2], lines, path, "pitch_deg", -90.0, 90.0),
-        "roll_deg": parse_numbers(col[3], lines, path, "roll_deg", -180.0, 180.0),
-        "line": np.array(lines, dtype=int)})
+    col = dict(zip(header, zip(*(r for _, r in rows))))
+    if time_format == "iso":
+        t = parse_times(col[names["time"]], lines, path, names["time"], time_scale)
+    elif time_format == "unix_s":
+        parse_numbers(col[names["time"]], lines, path, names["time"], 0.0, 1e10)
+        t = timescales.utc_to_gpst(_decimal_ns(col[names["time"]]).astype("datetime64[ns]"))
+    else:
+        week = parse_numbers(col[names["week"]], lines, path, names["week"], 0, 10000)
+        parse_numbers(col[names["tow"]], lines, path, names["tow"], 0.0, 604800.0)
+        t = (timescales.GPS_EPOCH + (week.astype(np.int64) * timescales.SECONDS_PER_WEEK * 10**9
+                                     + _decimal_ns(col[names["tow"]])).astype("timedelta64[ns]"))
+    check_increasing(t, lines, path, names.get("time", names.get("tow")))
+    k = 1.0 if unit == "deg" else 180.0 / np.pi
+    bounds = {"heading": (-180.0, 360.0, True), "pitch": (-90.0, 90.0, False), "roll": (-180.0, 180.0, False)}
+    out = {"time": t}
+    for role, (lo, hi, lo_open) in bounds.items():
+        v = parse_numbers(col[names[role]], lines, path, names[role], lo / k, hi / k, lo_open=lo_open)
+        out[f"{role}_deg"] = v * k if unit == "rad" else v
+    return pd.DataFrame({**out, "line": np.array(lines, dtype=int)})
 
 
 def _read_acquisitions(R: _Reader, path: Path, time_scale: str, cameras, intrinsics) -> pd.DataFrame:
@@ -348,7 +414,7 @@ def load_session(path: str | Path) -> Session:
         raise InputError("session.toml not found in the session folder", file=root)
     doc, T = parse_toml(toml_path, R.read(toml_path))
     cfg = _config(T, root, doc)
-    ahrs = _read_ahrs(cfg["ahrs_file"], R.read(cfg["ahrs_file"]), cfg["time_scale"])
+    ahrs = _read_ahrs(cfg["ahrs_file"], R.read(cfg["ahrs_file"]), cfg["time_scale"], cfg["ahrs_layout"])
     R.read(cfg["target_file"])
     target = read_gnss(cfg["target_file"])
     camera_positions, intrinsics = {}, {}
