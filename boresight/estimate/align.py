@@ -8,7 +8,7 @@ effort"). The result is a frozen :class:`Alignment`, made whole when it is made.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -16,13 +16,13 @@ import pandas as pd
 
 from ..geometry.attitude import euler321_from_matrix, rotation_angle
 from ..geometry.camera import pixel_to_cam
-from .error_model import intrinsics_sigma, normalised_residuals
+from .error_model import intrinsics_sigma, normalised_residuals, point_covariances, tangent_basis
 from .identify import CameraGeometry
 from .observations import CameraObservations
-from .qmethod import q_method, residuals
+from .qmethod import q_method, refine_gls, residuals
 from .reasons import reason, refusal, text, too_few_points
 
-__all__ = ["AlignContext", "Alignment", "align", "point_vectors", "point_spread_deg", "heading_radians_hint"]
+__all__ = ["WEIGHTS", "error_model_weighting", "AlignContext", "Alignment", "align", "point_vectors", "point_spread_deg", "heading_radians_hint"]
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,28 @@ class AlignContext:
     geometry: CameraGeometry
     acquisitions: pd.DataFrame
     nominal_ypr_deg: tuple[float, float, float]
+    weights: str = "equal"
+
+
+#: the q-method weightings: "equal" (the paper's) or "error-model" (1 / each line of sight's modelled variance)
+WEIGHTS = ("equal", "error-model")
+
+
+def error_model_weighting(obs: CameraObservations, M: np.ndarray) -> CameraObservations:
+    """``obs`` with the weighting the error model implies at ``M``: the per-point residual covariances
+    ``C_i`` (per-point sources) give the information ``C_i^-1`` of the generalised least-squares estimate and
+    the q-method weights ``1 / (tr C_i / 2)`` (mean 1) of its starting point. Fixed once computed: the error
+    model's re-solves use the same weighting, so the uncertainty is that of this estimator."""
+    C = point_covariances(obs, M)
+    w = 2.0 / np.trace(C, axis1=-2, axis2=-1)
+    return replace(obs, weights=w / w.mean(), information=np.linalg.inv(C))
+
+
+def _estimate(obs: CameraObservations, b: np.ndarray, r: np.ndarray) -> np.ndarray:
+    M = q_method(b, r, obs.weights)
+    if obs.information is not None:
+        M = refine_gls(M, b, r, tangent_basis(obs.b_cam), obs.information)
+    return M
 
 
 @dataclass(frozen=True)
@@ -102,6 +124,9 @@ def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:
                                  time_scale=ctx.session.time_scale, radians_hint=heading_radians_hint(ctx.session))
         M = q_method(b_all[used], r_all[used])
         obs = _observations(ctx, points, used, b_all)
+        if ctx.weights == "error-model":
+            obs = error_model_weighting(obs, M)
+            M = _estimate(obs, b_all[used], r_all[used])
         z = normalised_residuals(obs, M)
         worst = int(np.argmax(z))
         if z[worst] <= q.outlier_sigma:

@@ -43,7 +43,7 @@ from ..geometry.attitude import euler321_from_matrix, wrap_pi
 from ..geometry.camera import pixel_to_cam
 from ..progress import progress_bar
 from .observations import CameraObservations, line_of_sight_body
-from .qmethod import q_method
+from .qmethod import q_method, refine_gls
 
 __all__ = ["Source", "SOURCES", "source_names", "COMMON_SCOPES", "INTRINSICS", "ChainInputs", "source",
            "common_sources", "per_point_sources", "intrinsics_sigma", "zero_deltas", "perturb",
@@ -239,7 +239,10 @@ def solve_perturbed(obs: CameraObservations, deltas: dict) -> np.ndarray:
     batch of input errors ``deltas`` ({source: (B, *shape)})."""
     batch = len(next(iter(deltas.values())))
     b, r = lines_of_sight(obs, perturb(obs, deltas, batch))
-    return q_method(b, r, obs.weights)
+    M = q_method(b, r, obs.weights)
+    if obs.information is not None:
+        M = refine_gls(M, b, r, tangent_basis(obs.b_cam), obs.information)
+    return M
 
 
 def _angles(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:

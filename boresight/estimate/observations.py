@@ -38,7 +38,10 @@ class CameraObservations:
     ``ahrs_bias_sigma_deg`` (3,): 1-sigma of the AHRS's constant error of heading, pitch, roll.
     ``pixel_sigma_px``: 1-sigma of the target centre in the image, per axis.
     ``intrinsics_sigma`` (9,): 1-sigma of fx, fy, cx, cy, k1, k2, p1, p2, k3 (zeros: exact intrinsics).
-    ``weights`` (N,) or ``None``: the q-method weights (``None``: equal weights, the paper's choice).
+    ``weights`` (N,) or ``None``: the q-method weights (``None``: equal weights, the paper's choice);
+    ``information`` (N, 2, 2) or ``None``: with it, the estimate is the generalised least-squares one (the
+    q-method's refined to minimise ``sum e_i^T information_i e_i``, ``e_i`` the residual in point i's
+    azimuth/elevation tangent plane): the estimator the error model implies.
     """
 
     camera_id: str
@@ -59,6 +62,7 @@ class CameraObservations:
     pixel_sigma_px: float = 0.0
     intrinsics_sigma: np.ndarray = field(default_factory=lambda: np.zeros(9))
     weights: np.ndarray | None = None
+    information: np.ndarray | None = None
 
     @property
     def n(self) -> int:

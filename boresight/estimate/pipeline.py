@@ -21,12 +21,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import SolveError
+from ..errors import InputError, SolveError
 from ..formats.session import CameraSpec, Session, load_session
 from ..geometry.attitude import ANGLES
 from ..geometry.geodesy import ecef_to_geodetic
 from ..progress import progress_bar
-from .align import AlignContext, align, point_spread_deg
+from .align import WEIGHTS, AlignContext, align, point_spread_deg
 from .identify import CameraGeometry, identify_targets, nominal_matrix
 from .pod import PodCamera, monte_carlo_pod, pod_uncertainty
 from .reasons import refusal
@@ -45,10 +45,10 @@ def _geometry(session: Session, cam: CameraSpec) -> CameraGeometry:
                           nominal_matrix(cam.nominal_ypr_deg))
 
 
-def solve_camera(session: Session, acq, cam: CameraSpec, *, progress) -> tuple:
+def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: str = "error-model") -> tuple:
     """(Alignment, detections) of one camera from the acquisition table (see :func:`acquisition_table`)."""
     geo = _geometry(session, cam)
-    ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg)
+    ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights)
 
     def first_solve(points):
         try:
@@ -64,17 +64,21 @@ def solve_camera(session: Session, acq, cam: CameraSpec, *, progress) -> tuple:
 
 
 def solve_session(session: Session | str | os.PathLike, *, progress: bool = False, uncertainty: bool = True,
-                  mc_trials: int = 0, seed: int = 0) -> SessionResult:
-    """Solve every camera of a session. Raises ``InputError`` on bad input and ``SolveError`` when a
-    camera cannot be aligned trustworthily."""
+                  mc_trials: int = 0, seed: int = 0, weights: str | None = None) -> SessionResult:
+    """Solve every camera of a session. ``weights``: the q-method's, "equal" or "error-model" (default: the
+    session's ``[solve] weights``). Raises ``InputError`` on bad input and ``SolveError`` when a camera
+    cannot be aligned trustworthily."""
     if not isinstance(session, Session):
         session = load_session(session)
+    weights = weights or session.solve.weights
+    if weights not in WEIGHTS:
+        raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="weights")
     acq = acquisition_table(session)
     n_images = sum(int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras)
     aligned = {}
     with progress_bar(progress, total=n_images, desc="targets", unit="image") as bar:
         for cam in session.cameras:
-            aligned[cam.id] = solve_camera(session, acq, cam, progress=bar)
+            aligned[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights)
     if not uncertainty:
         cameras = {cid: CameraResult(a, None, d) for cid, (a, d) in aligned.items()}
         return SessionResult(session, acq, cameras, session.declination)

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["q_method", "attitude_profile", "davenport_K", "q_method_eigenvalues", "azimuth_elevation", "residuals"]
+__all__ = ["q_method", "refine_gls", "attitude_profile", "davenport_K", "q_method_eigenvalues", "azimuth_elevation",
+           "residuals"]
 
 
 def attitude_profile(b_cam, r_body, weights=None) -> np.ndarray:
@@ -231,3 +232,33 @@ def residuals(b_cam, r_body, M_cam_body):
     az_p, el_p = azimuth_elevation(p)
     d_az = np.arctan2(np.sin(az_b - az_p), np.cos(az_b - az_p))
     return angle, d_az, el_b - el_p
+
+
+def refine_gls(M, b_cam, r_body, E, W, iterations: int = 3) -> np.ndarray:
+    """Generalised least squares refinement of ``M_cam_body`` (..., 3, 3): minimise
+    ``sum_i e_i^T W_i e_i`` with ``e_i = E_i (b_i - M r_i)`` the residual of point i in its tangent plane
+    (``E`` (N, 2, 3), fixed) and ``W`` (N, 2, 2) its information (inverse covariance), by Gauss-Newton on
+    a small rotation ``phi`` (``M <- exp([phi x]) M``; ``d(M r)/d phi = -[M r x]``), starting from ``M``
+    (the q-method's). Vectorised over the leading axes of ``M``, ``b_cam``, ``r_body`` ((..., N, 3))."""
+    M = np.array(M, dtype=float)
+    b = np.asarray(b_cam, float)
+    r = np.asarray(r_body, float)
+    for _ in range(iterations):
+        p = np.einsum("...ij,...nj->...ni", M, r)
+        e = np.einsum("nai,...ni->...na", E, b - p)
+        px = np.zeros(p.shape + (3,))                   # [p x]
+        px[..., 0, 1], px[..., 0, 2], px[..., 1, 2] = -p[..., 2], p[..., 1], -p[..., 0]
+        px = px - np.swapaxes(px, -1, -2)
+        J = np.einsum("nai,...nij->...naj", E, px)       # de/dphi = E [p x]
+        H = np.einsum("...nak,nab,...nbl->...kl", J, W, J)
+        g = np.einsum("...nak,nab,...nb->...k", J, W, e)
+        phi = -np.linalg.solve(H, g[..., None])[..., 0]
+        theta = np.linalg.norm(phi, axis=-1, keepdims=True)
+        k = np.where(theta > 0, phi / np.where(theta > 0, theta, 1.0), 0.0)
+        K = np.zeros(phi.shape[:-1] + (3, 3))
+        K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+        K = K - np.swapaxes(K, -1, -2)
+        s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
+        R = np.eye(3) + s * K + (1 - c) * (K @ K)        # Rodrigues: exp([phi x])
+        M = R @ M
+    return M

@@ -35,7 +35,7 @@ from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
 from .textfile import read_regular_file
 from .toml import TomlDoc, parse_toml
 
-__all__ = ["CameraSpec", "Declination", "Session", "ErrorSpec", "QualitySpec", "RequirementsSpec", "load_session"]
+__all__ = ["CameraSpec", "Declination", "SolveOptions", "Session", "ErrorSpec", "QualitySpec", "RequirementsSpec", "load_session"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the largest text input read (session.toml, the CSV files, .pos, intrinsics YAML), bytes
@@ -63,6 +63,16 @@ class Declination:
 
 
 @dataclass(frozen=True)
+class SolveOptions:
+    """``[solve]``: how the cameras are solved. ``weights``: ``"error-model"`` (default: the estimate the error
+    model implies -- the q-method weighted by 1 / each line of sight's modelled variance, refined to the
+    generalised least-squares minimum with each point's 2x2 residual covariance; its 1-sigma is the smallest
+    and the emcee posterior agrees with it) or ``"equal"`` (every point alike, the paper's q-method)."""
+
+    weights: str = "error-model"
+
+
+@dataclass(frozen=True)
 class Session:
     """A loaded, validated session. All times are datetime64[ns] GPST. See docs/session-format.md.
 
@@ -80,6 +90,7 @@ class Session:
     errors: ErrorSpec
     quality: QualitySpec
     requirements: RequirementsSpec
+    solve: SolveOptions
     acquisitions: pd.DataFrame
     ahrs: pd.DataFrame
     target: PosSolution
@@ -191,7 +202,7 @@ def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
 def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
     """Every key of session.toml, validated (files checked to exist), as keyword arguments."""
     T.check_keys(doc, ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
-                       "requirements"),
+                       "requirements", "solve"),
                  ("name", "time_scale", "ahrs", "target", "cameras"), None)
     cfg = dict(name=T.string(doc, "name", None), time_scale=T.string(doc, "time_scale", None, choices=("GPST", "UTC")))
     cfg.update(_ahrs_table(T, root, doc))
@@ -208,6 +219,10 @@ def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg["errors"] = errors
     cfg["quality"] = parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality")
     cfg["requirements"] = parse_table(T, T.table(doc, "requirements", False), RequirementsSpec, "requirements")
+    solve_t = T.table(doc, "solve", False)
+    T.check_keys(solve_t, ("weights",), (), "solve")
+    cfg["solve"] = SolveOptions(T.string(solve_t, "weights", "solve", choices=("equal", "error-model"),
+                                         default=SolveOptions.weights))
     return cfg
 
 
@@ -432,7 +447,7 @@ def load_session(path: str | Path) -> Session:
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],
                    heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
                    declination=declination, cameras=cfg["cameras"], errors=cfg["errors"], quality=cfg["quality"],
-                   requirements=cfg["requirements"],
+                   requirements=cfg["requirements"], solve=cfg["solve"],
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
                    intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"])
