@@ -34,7 +34,8 @@ class AlignContext:
     geometry: CameraGeometry
     acquisitions: pd.DataFrame
     nominal_ypr_deg: tuple[float, float, float]
-    weights: str = "equal"
+    weights: str = "error-model"
+    antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 #: the q-method weightings: "equal" (the paper's) or "error-model" (1 / each line of sight's modelled variance)
@@ -104,7 +105,8 @@ def _observations(ctx: AlignContext, points: pd.DataFrame, mask: np.ndarray, b_a
         ypr_noise_sigma_rad=noise / np.sqrt(n_ahrs)[:, None], lat_rad=g.lat_rad, lon_rad=g.lon_rad,
         intrinsics=g.intrinsics, declination_sigma_deg=ctx.session.declination.sigma_deg,
         ahrs_bias_sigma_deg=tuple(errors.ahrs_bias_sigma_deg), pixel_sigma_px=float(errors.pixel_sigma_px),
-        intrinsics_sigma=intrinsics_sigma(g.intrinsics))
+        intrinsics_sigma=intrinsics_sigma(g.intrinsics), antenna_offset_sigma_m=ctx.antenna_offset_sigma_m,
+        phase_centre_sigma_m=float(ctx.session.phase_centre.sigma_m), M_ecef_body=g.M_ecef_body)
 
 
 def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:

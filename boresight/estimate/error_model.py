@@ -21,6 +21,10 @@ source          model                                                       scop
 ``pixel``       target-centre error ``N(0, pixel_sigma_px^2 I)``             image
 ``intrinsics``  calibration error of fx, fy, cx, cy, k1, k2, p1, p2, k3,     camera
                 linearised through d b_cam / d intrinsics
+``antenna_      error of the body-frame offset from the surveyed antenna to    camera
+offset``        the projection centre ([[cameras]] antenna_offset_sigma_m)
+``phase_        error of the target antenna's phase-centre height above its    session
+centre``        visual centre ([target] phase_centre_offset_sigma_m)
 ==============  ==========================================================  ============================
 
 The chain ``inputs -> (b_cam, r_body) -> q-method -> M_cam_body -> (yaw, pitch, roll)`` is differentiated
@@ -41,6 +45,7 @@ from scipy.spatial.transform import Rotation
 
 from ..geometry.attitude import euler321_from_matrix, wrap_pi
 from ..geometry.camera import pixel_to_cam
+from ..geometry.geodesy import M_ned_ecef
 from ..progress import progress_bar
 from .observations import CameraObservations, line_of_sight_body
 from .qmethod import q_method, refine_gls
@@ -177,6 +182,17 @@ SOURCES: tuple[Source, ...] = (
            covariance=lambda o: np.diag(np.asarray(o.intrinsics_sigma, float) ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, len(INTRINSICS))) * np.asarray(o.intrinsics_sigma, float),
            perturb=_perturb_intrinsics),
+    Source("antenna_offset", "camera antenna offset", "camera", 1e-3,
+           shape=lambda o: (3,),
+           covariance=lambda o: np.diag(np.asarray(o.antenna_offset_sigma_m, float) ** 2),
+           draw=lambda o, t, rng: rng.standard_normal((t, 3)) * np.asarray(o.antenna_offset_sigma_m, float),
+           perturb=lambda o, x, d: replace(x, camera_ecef_m=x.camera_ecef_m + d @ np.asarray(o.M_ecef_body).T)),
+    Source("phase_centre", "target phase centre", "session", 1e-3,
+           shape=lambda o: (1,),
+           covariance=lambda o: np.array([[float(o.phase_centre_sigma_m) ** 2]]),
+           draw=lambda o, t, rng: rng.standard_normal((t, 1)) * float(o.phase_centre_sigma_m),
+           perturb=lambda o, x, d: replace(x, target_ecef_m=x.target_ecef_m
+                                           + d[:, None, :1] * M_ned_ecef(o.lat_rad, o.lon_rad)[2])),
 )
 
 

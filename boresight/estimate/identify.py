@@ -41,7 +41,8 @@ POINT_COLUMNS = ("acquisition", "image", "pixel_source", "u_px", "v_px", "confid
 @dataclass(frozen=True)
 class CameraGeometry:
     """Where one camera is: its id, intrinsics, surveyed ECEF position and covariance, and the geodetic
-    latitude/longitude of that position (the origin of its NED frame), with its nominal mounting."""
+    latitude/longitude of that position (the origin of its NED frame), with its nominal mounting and the
+    mean parked attitude (``M_ecef_body``)."""
 
     camera_id: str
     intrinsics: object
@@ -50,6 +51,7 @@ class CameraGeometry:
     lat_rad: float
     lon_rad: float
     M_nominal: np.ndarray
+    M_ecef_body: np.ndarray
 
 
 @dataclass(frozen=True)

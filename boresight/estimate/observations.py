@@ -39,6 +39,9 @@ class CameraObservations:
     ``pixel_sigma_px``: 1-sigma of the target centre in the image, per axis.
     ``intrinsics_sigma`` (9,): 1-sigma of fx, fy, cx, cy, k1, k2, p1, p2, k3 (zeros: exact intrinsics).
     ``weights`` (N,) or ``None``: the q-method weights (``None``: equal weights, the paper's choice);
+    ``antenna_offset_sigma_m`` (3,): 1-sigma of the body-frame offset from the surveyed antenna to the
+    projection centre, per body axis; ``M_ecef_body`` (3, 3) the mean attitude that maps it into ECEF.
+    ``phase_centre_sigma_m``: 1-sigma of the target antenna's phase-centre height above its visual centre.
     ``information`` (N, 2, 2) or ``None``: with it, the estimate is the generalised least-squares one (the
     q-method's refined to minimise ``sum e_i^T information_i e_i``, ``e_i`` the residual in point i's
     azimuth/elevation tangent plane): the estimator the error model implies.
@@ -63,6 +66,9 @@ class CameraObservations:
     intrinsics_sigma: np.ndarray = field(default_factory=lambda: np.zeros(9))
     weights: np.ndarray | None = None
     information: np.ndarray | None = None
+    antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    phase_centre_sigma_m: float = 0.0
+    M_ecef_body: np.ndarray = field(default_factory=lambda: np.eye(3))
 
     @property
     def n(self) -> int:

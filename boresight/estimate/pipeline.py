@@ -23,8 +23,8 @@ import numpy as np
 
 from ..errors import InputError, SolveError
 from ..formats.session import CameraSpec, Session, load_session
-from ..geometry.attitude import ANGLES
-from ..geometry.geodesy import ecef_to_geodetic
+from ..geometry.attitude import ANGLES, M321
+from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from ..progress import progress_bar
 from .align import WEIGHTS, AlignContext, align, point_spread_deg
 from .identify import CameraGeometry, identify_targets, nominal_matrix
@@ -33,22 +33,25 @@ from .reasons import refusal
 from .result import CameraResult, SessionResult
 from .serialise import result_dict, write_result
 from .uncertainty import camera_uncertainty
-from .windows import acquisition_table, camera_position
+from .windows import acquisition_table, camera_position, mean_attitude_rad
 
 __all__ = ["solve_session", "solve_camera", "result_dict", "write_result", "point_spread_deg"]
 
 
-def _geometry(session: Session, cam: CameraSpec) -> CameraGeometry:
-    cam_ecef, cam_cov = camera_position(session, cam.id)
+def _geometry(session: Session, cam: CameraSpec, acq) -> CameraGeometry:
+    survey = session.camera_positions[cam.id].epochs[["x_m", "y_m", "z_m"]].to_numpy().mean(axis=0)
+    lat, lon, _ = ecef_to_geodetic(survey)
+    M_ecef_body = (M321(*mean_attitude_rad(acq)) @ M_ned_ecef(float(lat), float(lon))).T
+    cam_ecef, cam_cov = camera_position(session, cam.id, M_ecef_body)
     lat, lon, _ = ecef_to_geodetic(cam_ecef)
     return CameraGeometry(cam.id, session.intrinsics[cam.id], cam_ecef, cam_cov, float(lat), float(lon),
-                          nominal_matrix(cam.nominal_ypr_deg))
+                          nominal_matrix(cam.nominal_ypr_deg), M_ecef_body)
 
 
 def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: str = "error-model") -> tuple:
     """(Alignment, detections) of one camera from the acquisition table (see :func:`acquisition_table`)."""
-    geo = _geometry(session, cam)
-    ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights)
+    geo = _geometry(session, cam, acq)
+    ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights, cam.antenna_offset_sigma_m)
 
     def first_solve(points):
         try:

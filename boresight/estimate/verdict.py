@@ -22,15 +22,15 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
-
 from ..errors import InputError
 from ..formats.session_spec import RequirementsSpec, bounds_text
-from ..geometry.attitude import ANGLES, M321, rotation_angle
+
+# numpy and geometry.attitude (scipy) are imported where used: the CLI registers the --require-* options from
+# this module (cli_arguments) and must start fast
 
 __all__ = ["NO_REQUIREMENT", "requirements_dict", "requirements_stated", "nominal_distance_deg",
            "camera_verdict", "session_verdict", "with_verdicts", "check_text", "failed_checks_text",
-           "override_requirements", "with_requirements", "cli_option"]
+           "override_requirements", "with_requirements", "cli_option", "cli_arguments", "cli_overrides"]
 
 NO_REQUIREMENT = "no requirement stated"
 
@@ -38,6 +38,7 @@ NO_REQUIREMENT = "no requirement stated"
 def requirements_dict(req: RequirementsSpec) -> dict:
     """The requirements as JSON: ``sigma_deg`` ({yaw, pitch, roll} or null), ``max_rms_deg``,
     ``min_points``, ``nominal_tolerance_deg`` (null: not required)."""
+    from ..geometry.attitude import ANGLES
     return {"sigma_deg": None if req.sigma_deg is None else dict(zip(ANGLES, map(float, req.sigma_deg))),
             "max_rms_deg": req.max_rms_deg, "min_points": req.min_points,
             "nominal_tolerance_deg": req.nominal_tolerance_deg}
@@ -50,11 +51,16 @@ def requirements_stated(req: RequirementsSpec) -> bool:
 
 def nominal_distance_deg(M_cam_body, nominal_ypr_deg) -> float:
     """Rotation angle (deg) between the estimated ``M_cam_body`` and ``M321(nominal_ypr_deg)`` (deg)."""
+    import numpy as np
+
+    from ..geometry.attitude import M321, rotation_angle
     M_nom = M321(*np.radians(np.asarray(nominal_ypr_deg, float)))
     return float(np.degrees(rotation_angle(np.asarray(M_cam_body, float) @ M_nom.T)))
 
 
 def _finite(x):
+    import numpy as np
+
     if x is None or not math.isfinite(float(x)):
         return None
     return int(x) if isinstance(x, (int, np.integer)) and not isinstance(x, bool) else float(x)
@@ -70,6 +76,8 @@ def camera_verdict(camera: dict, req: RequirementsSpec, nominal_ypr_deg) -> dict
     """The verdict of one camera (a result.json camera dict: ``sigma_deg``, ``rms_deg``, ``n_used``,
     ``M_cam_body``) against ``req``: ``{"pass": bool, "checks": [...]}``, or ``{"pass": None, "reason":
     NO_REQUIREMENT, "checks": []}`` when nothing is required."""
+    from ..geometry.attitude import ANGLES
+
     if not requirements_stated(req):
         return {"pass": None, "reason": NO_REQUIREMENT, "checks": []}
     checks = []
@@ -107,7 +115,7 @@ def with_verdicts(data: dict, session) -> dict:
 
 _WORDS = {"rms_deg": "rms residual", "n_used": "points used",
           "nominal_distance_deg": "distance from the nominal mounting",
-          **{f"sigma_{a}_deg": f"1-sigma of {a}" for a in ANGLES}}
+          **{f"sigma_{a}_deg": f"1-sigma of {a}" for a in ("yaw", "pitch", "roll")}}   # geometry.attitude.ANGLES
 
 
 def check_text(check: dict) -> str:
@@ -162,3 +170,26 @@ def with_requirements(result, **overrides):
         return result
     req = override_requirements(result.session.requirements, **overrides)
     return dataclasses.replace(result, session=dataclasses.replace(result.session, requirements=req))
+
+
+def cli_arguments() -> list[tuple[str, dict]]:
+    """The ``--require-*`` options of ``boresight solve`` and ``boresight report``, one per requirement key
+    of :class:`RequirementsSpec`: ``(flag, argparse keyword arguments)``, stored as ``require_<key>``."""
+    out = []
+    for f in dataclasses.fields(RequirementsSpec):
+        m = f.metadata
+        kw = {"dest": f"require_{f.name}", "default": None,
+              "help": f"{m['doc']}" + (f" ({m['unit']})" if m["unit"] else "") + "; "
+                      "overrides session.toml [requirements]"}
+        if m["kind"] == "triple":
+            kw.update(nargs=3, type=float, metavar=("Y", "P", "R"))
+        else:
+            kw.update(type=int if m["kind"] == "integer" else float, metavar="N" if m["kind"] == "integer" else "X")
+        out.append((cli_option(f.name), kw))
+    return out
+
+
+def cli_overrides(args) -> dict:
+    """``{key: value}`` of the ``--require-*`` options given on the command line (see :func:`cli_arguments`)."""
+    return {f.name: getattr(args, f"require_{f.name}") for f in dataclasses.fields(RequirementsSpec)
+            if getattr(args, f"require_{f.name}", None) is not None}

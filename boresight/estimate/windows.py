@@ -17,9 +17,10 @@ import pandas as pd
 from ..errors import InputError
 from ..formats.session import Session
 from ..geometry.attitude import circular_mean, wrap_pi
+from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from .reasons import reason, refusal, text
 
-__all__ = ["acquisition_table", "camera_position", "ACQUISITION_COLUMNS"]
+__all__ = ["acquisition_table", "camera_position", "mean_attitude_rad", "ACQUISITION_COLUMNS"]
 
 #: the columns of :func:`acquisition_table`
 ACQUISITION_COLUMNS = (
@@ -99,6 +100,9 @@ def _rtk_window(session: Session, acq, row: dict, reasons: list) -> None:
         return
     xyz = epochs[["x_m", "y_m", "z_m"]].to_numpy()[fixed]
     mean = xyz.mean(axis=0)
+    if session.phase_centre.offset_m:           # RTK measures the phase centre; the images see the visual centre
+        lat, lon, _ = ecef_to_geodetic(mean)
+        mean = mean + session.phase_centre.offset_m * M_ned_ecef(float(lat), float(lon))[2]
     c = session.target.cov_ecef_m2[fixed].mean(axis=0)
     sd_max = float(np.sqrt(np.max(np.diag(c))))  # the gate judges the file's own sd columns
     if session.errors.target_sigma_m is not None:
@@ -139,8 +143,18 @@ def acquisition_table(session: Session) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=list(ACQUISITION_COLUMNS))
 
 
-def camera_position(session: Session, camera_id: str) -> tuple[np.ndarray, np.ndarray]:
-    """Mean ECEF position (m) of a camera's fixed RTK survey epochs and the error covariance (m^2)."""
+def mean_attitude_rad(acq: pd.DataFrame) -> np.ndarray:
+    """(heading, pitch, roll) rad of the aircraft averaged over the used windows (heading circularly)."""
+    used = acq[acq["used"].astype(bool)] if acq["used"].any() else acq
+    h = np.radians(used["heading_true_deg"].to_numpy(float))
+    return np.array([circular_mean(h), np.radians(used["pitch_deg"].mean()), np.radians(used["roll_deg"].mean())])
+
+
+def camera_position(session: Session, camera_id: str, M_ecef_body: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """ECEF position (m) of a camera's projection centre and the error covariance (m^2) of its survey: the
+    mean of the fixed RTK epochs of its antenna plus the antenna offset (``[[cameras]]
+    antenna_offset_body_m``, body frame) mapped by ``M_ecef_body`` (the mean parked attitude)."""
     survey = session.camera_positions[camera_id]
     fixed = survey.epochs["Q"].to_numpy() == 1
     if not fixed.any():
@@ -149,4 +163,7 @@ def camera_position(session: Session, camera_id: str) -> tuple[np.ndarray, np.nd
     cov = survey.cov_ecef_m2[fixed].mean(axis=0)
     if session.errors.camera_sigma_m is not None:
         cov = np.eye(3) * session.errors.camera_sigma_m ** 2
+    offset = np.asarray(next(c for c in session.cameras if c.id == camera_id).antenna_offset_body_m, float)
+    if np.any(offset) and M_ecef_body is not None:
+        xyz = xyz + M_ecef_body @ offset
     return xyz, cov

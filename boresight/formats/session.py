@@ -35,7 +35,7 @@ from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
 from .textfile import read_regular_file
 from .toml import TomlDoc, parse_toml
 
-__all__ = ["CameraSpec", "Declination", "SolveOptions", "Session", "ErrorSpec", "QualitySpec", "RequirementsSpec", "load_session"]
+__all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec", "RequirementsSpec", "load_session"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the largest text input read (session.toml, the CSV files, .pos, intrinsics YAML), bytes
@@ -50,6 +50,8 @@ class CameraSpec:
     intrinsics_file: Path
     position_file: Path
     nominal_ypr_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    antenna_offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,15 @@ class Declination:
     deg: float
     sigma_deg: float
     source: str
+
+
+@dataclass(frozen=True)
+class PhaseCentre:
+    """``[target] phase_centre_offset_m``: how far (m, along the local up) the antenna's phase centre -- what
+    RTK measures -- is above the target's visual centre -- what the images see; and its 1-sigma."""
+
+    offset_m: float = 0.0
+    sigma_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -91,6 +102,7 @@ class Session:
     quality: QualitySpec
     requirements: RequirementsSpec
     solve: SolveOptions
+    phase_centre: PhaseCentre
     acquisitions: pd.DataFrame
     ahrs: pd.DataFrame
     target: PosSolution
@@ -178,14 +190,22 @@ def _ahrs_layout(T: TomlDoc, ahrs_t: dict) -> dict | None:
     return {"columns": names, "angle_unit": unit, "time_format": time_format}
 
 
+def _sigma3(T: TomlDoc, d, key, table, index=None) -> tuple[float, float, float]:
+    """A 1-sigma per axis (m) in [0, 1]: one number for the three axes, or three."""
+    if isinstance(d.get(key), (int, float)) and not isinstance(d.get(key), bool):
+        v = T.number(d, key, table, 0.0, 1.0, index=index)
+        return (v, v, v)
+    return T.triple(d, key, table, ((0, 1, False),) * 3, (0.0, 0.0, 0.0), index)
+
+
 def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
     cams_t = doc["cameras"]
     if not isinstance(cams_t, list) or not cams_t or not all(isinstance(c, dict) for c in cams_t):
         raise T.error("must be one or more [[cameras]] tables", None, "cameras")
     cameras = []
     for i, c in enumerate(cams_t):
-        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg"), ("id", "intrinsics", "position"),
-                     "cameras", i)
+        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "antenna_offset_body_m",
+                         "antenna_offset_sigma_m"), ("id", "intrinsics", "position"), "cameras", i)
         cid = T.string(c, "id", "cameras", index=i)
         if not _ID.fullmatch(cid) or cid in ("id", "start", "end"):
             raise T.error(f"{cid!r}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)",
@@ -194,8 +214,10 @@ def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
             raise T.error(f"camera id {cid!r} used twice", "cameras", "id", i)
         ypr = T.triple(c, "nominal_ypr_deg", "cameras", ((-180, 360, True), (-90, 90, False), (-180, 180, False)),
                        (0.0, 0.0, 0.0), i)
+        offset = T.triple(c, "antenna_offset_body_m", "cameras", ((-10, 10, False),) * 3, (0.0, 0.0, 0.0), i)
+        sigma = _sigma3(T, c, "antenna_offset_sigma_m", "cameras", i)
         cameras.append(CameraSpec(cid, _file_key(T, root, c, "intrinsics", "cameras", i),
-                                  _file_key(T, root, c, "position", "cameras", i), ypr))
+                                  _file_key(T, root, c, "position", "cameras", i), ypr, offset, sigma))
     return tuple(cameras)
 
 
@@ -207,8 +229,10 @@ def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg = dict(name=T.string(doc, "name", None), time_scale=T.string(doc, "time_scale", None, choices=("GPST", "UTC")))
     cfg.update(_ahrs_table(T, root, doc))
     target_t = T.table(doc, "target", True)
-    T.check_keys(target_t, ("file",), ("file",), "target")
+    T.check_keys(target_t, ("file", "phase_centre_offset_m", "phase_centre_offset_sigma_m"), ("file",), "target")
     cfg["target_file"] = _file_key(T, root, target_t, "file", "target")
+    cfg["phase_centre"] = PhaseCentre(T.number(target_t, "phase_centre_offset_m", "target", -1.0, 1.0, 0.0),
+                                      T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0))
     cfg["cameras"] = _cameras(T, root, doc)
     acq_t = T.table(doc, "acquisitions", False)
     T.check_keys(acq_t, ("file",), (), "acquisitions")
@@ -447,7 +471,7 @@ def load_session(path: str | Path) -> Session:
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],
                    heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
                    declination=declination, cameras=cfg["cameras"], errors=cfg["errors"], quality=cfg["quality"],
-                   requirements=cfg["requirements"], solve=cfg["solve"],
+                   requirements=cfg["requirements"], solve=cfg["solve"], phase_centre=cfg["phase_centre"],
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
                    intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"])

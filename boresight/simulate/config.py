@@ -29,6 +29,7 @@ class SimCamera:
     ypr_deg: tuple[float, float, float]             # true mounting: M_cam_body = M321(yaw, pitch, roll)
     position_body_m: tuple[float, float, float]     # projection centre in the body frame (AHRS origin)
     grid: tuple[int, int]          # target positions designed for this camera: nx x ny (0 = none)
+    antenna_offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # surveyed antenna -> projection centre
 
     def intrinsics(self) -> Intrinsics:
         fx = (self.width / 2) / np.tan(np.radians(self.fov_deg[0] / 2))
@@ -112,6 +113,10 @@ class SimConfig:
     fault_rtk_offset_m: float = 0.20      # "rtk_float": horizontal offset of the float epochs
     fault_rtk_sigma_m: float = 0.15       # "rtk_float": sd columns of the float epochs
     fault_target_offset_px: float = 40.0  # "wrong_target": the blob is this far from the true pixel
+    # offsets real set-ups have (truth; session.toml states truth + N(0, sigma^2) and the sigma)
+    antenna_offset_sigma_m: float = 0.0   # 1-sigma per body axis of the stated antenna -> camera offsets
+    phase_centre_offset_m: float = 0.0    # the target antenna's phase centre is this far above its visual centre
+    phase_centre_offset_sigma_m: float = 0.0
 
 
 #: Fault categories ``simulate_session(faults={category: [acquisition ids]})`` can inject, and what each

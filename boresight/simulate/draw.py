@@ -1,8 +1,8 @@
 """Drawing a simulated session: the exact geometry, the time line and every random error, as arrays
 (:class:`SimulatedSession`); nothing is written here (:mod:`boresight.simulate.write` does that).
 
-Every draw comes from one of seven independent streams spawned from the seed (geometry, AHRS,
-declination, target RTK, camera surveys, images, faults), in a fixed order, so the same seed gives the
+Every draw comes from one of eight independent streams spawned from the seed (geometry, AHRS,
+declination, target RTK, camera surveys, images, faults, stated offsets), in a fixed order, so the same seed gives the
 same session and a faulty session equals the clean one of the same seed outside its faulty windows.
 """
 
@@ -215,6 +215,8 @@ def _draw_target(cfg, geo, tl, fault_of, acq_ids, rng_rtk, rng_fault, in_window)
     # piecewise linear: hold position during each window, move linearly during the gaps
     knots_t = np.ravel(np.column_stack([ws, we]))
     truth_pos = np.stack([np.interp(tnum, knots_t, np.repeat(geo["target_ecef_m"][:, i], 2)) for i in range(3)], -1)
+    if cfg.phase_centre_offset_m:            # RTK measures the phase centre, that far above the visual centre
+        truth_pos = truth_pos - cfg.phase_centre_offset_m * M_ned_ecef(lat0, lon0)[2]
     err = np.stack([np.interp(tnum, knots_t, np.repeat(win_err[:, i], 2)) for i in range(3)], -1)
     n_rtk = len(t_rtk)
     white = cfg.target_white_sigma_m * rng_rtk.standard_normal((n_rtk, 3))
@@ -239,15 +241,23 @@ def _draw_target(cfg, geo, tl, fault_of, acq_ids, rng_rtk, rng_fault, in_window)
                 ratio=np.where(Q == 1, 30.0, 1.5), window_error=win_err, fault_offset=fault_offset)
 
 
+def _M_ecef_body_true(cfg) -> np.ndarray:
+    lat0, lon0 = np.radians(cfg.lat_deg), np.radians(cfg.lon_deg)
+    return (M321(*np.radians([cfg.heading_deg, cfg.pitch_deg, cfg.roll_deg])) @ M_ned_ecef(lat0, lon0)).T
+
+
 def _draw_surveys(cfg, geo, tl, rng_survey) -> tuple[dict, np.ndarray]:
-    """Camera surveys (1 Hz): one offset per camera + white noise; sd columns report the offset's sigma."""
+    """Camera surveys (1 Hz) of each camera's antenna (``antenna_offset_body_m`` from the projection centre):
+    one offset per camera + white noise; sd columns report the offset's sigma."""
     cam_err = cfg.camera_survey_sigma_m * rng_survey.standard_normal((len(cfg.cameras), 3))
+    antenna = [np.asarray(geo["camera_ecef_m"][k]) - _M_ecef_body_true(cfg) @ np.asarray(c.antenna_offset_body_m, float)
+               if any(c.antenna_offset_body_m) else geo["camera_ecef_m"][k] for k, c in enumerate(cfg.cameras)]
     n_sv = int(round(cfg.survey_s * cfg.survey_rate_hz))
     cov_sv = np.broadcast_to(np.eye(3) * cfg.camera_survey_sigma_m ** 2, (n_sv, 3, 3))
     surveys = {}
     for k, cam in enumerate(cfg.cameras):
         t = tl["survey_start"][k] + np.round(np.arange(n_sv) / cfg.survey_rate_hz * 1e9).astype("timedelta64[ns]")
-        xyz = geo["camera_ecef_m"][k] + cam_err[k] + cfg.camera_white_sigma_m * rng_survey.standard_normal((n_sv, 3))
+        xyz = antenna[k] + cam_err[k] + cfg.camera_white_sigma_m * rng_survey.standard_normal((n_sv, 3))
         surveys[cam.id] = dict(time=t, xyz_m=xyz, Q=np.ones(n_sv, int), ns=np.full(n_sv, 14), cov_ecef_m2=cov_sv,
                                ratio=30.0)
     return surveys, cam_err
@@ -285,8 +295,24 @@ def _draw_images(cfg, geo, fault_of, acq_ids, rng_img) -> tuple[list, list]:
     return jobs, image_truth
 
 
-def _session_toml(cfg, preset, seed, decl_stated, nominal) -> dict:
-    return {
+def _stated_offsets(cfg, rng_offsets) -> dict:
+    """session.toml's antenna offsets and phase-centre offset: truth + N(0, sigma^2) (exactly the truth when the
+    sigma is 0, and then no draw is made)."""
+    out = {}
+    for c in cfg.cameras:
+        off = np.asarray(c.antenna_offset_body_m, float)
+        if cfg.antenna_offset_sigma_m:
+            off = off + cfg.antenna_offset_sigma_m * rng_offsets.standard_normal(3)
+        out[c.id] = [round(float(x), 4) for x in off]
+    pc = cfg.phase_centre_offset_m
+    if cfg.phase_centre_offset_sigma_m:
+        pc = pc + cfg.phase_centre_offset_sigma_m * rng_offsets.standard_normal()
+    out["phase_centre"] = round(float(pc), 4)
+    return out
+
+
+def _session_toml(cfg, preset, seed, decl_stated, nominal, offsets) -> dict:
+    toml = {
         "name": f"sim-{preset}-seed{seed}",
         "time_scale": cfg.time_scale,
         "ahrs": {"file": "ahrs.csv", "heading_reference": "magnetic", "declination_deg": decl_stated},
@@ -297,6 +323,14 @@ def _session_toml(cfg, preset, seed, decl_stated, nominal) -> dict:
                    "declination_sigma_deg": float(cfg.declination_sigma_deg),
                    "pixel_sigma_px": float(cfg.pixel_sigma_px)},
     }
+    for entry, c in zip(toml["cameras"], cfg.cameras):
+        if any(c.antenna_offset_body_m) or cfg.antenna_offset_sigma_m:
+            entry["antenna_offset_body_m"] = offsets[c.id]
+            entry["antenna_offset_sigma_m"] = float(cfg.antenna_offset_sigma_m)
+    if cfg.phase_centre_offset_m or cfg.phase_centre_offset_sigma_m:
+        toml["target"]["phase_centre_offset_m"] = offsets["phase_centre"]
+        toml["target"]["phase_centre_offset_sigma_m"] = float(cfg.phase_centre_offset_sigma_m)
+    return toml
 
 
 def _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err, intrs, image_truth, nominal):
@@ -311,6 +345,7 @@ def _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err,
         "declination_stated_deg": ahrs["decl_stated"],
         "ahrs_bias_deg": {"heading": ahrs["bias_deg"][0], "pitch": ahrs["bias_deg"][1], "roll": ahrs["bias_deg"][2]},
         "ahrs_origin_ecef_m": geo["ahrs_ecef_m"].tolist(),
+        "phase_centre_offset_m": cfg.phase_centre_offset_m,
         "cameras": {},
         "acquisitions": [],
         "noise_model": noise_model(cfg),
@@ -324,6 +359,7 @@ def _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err,
             "M_cam_body": M.tolist(), "quaternion_wxyz": quaternion_wxyz_from_matrix(M).tolist(),
             "nominal_ypr_deg": nominal[cam.id],
             "position_body_m": list(cam.position_body_m),
+            "antenna_offset_body_m": list(cam.antenna_offset_body_m),
             "position_ecef_m": geo["camera_ecef_m"][k].tolist(),
             "survey_error_ecef_m": cam_err[k].tolist(),
             "survey_start": iso_times(tl["survey_start"][k:k + 1], scale)[0],
@@ -348,8 +384,8 @@ def _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err,
 def draw_session(cfg: SimConfig, *, seed: int = 0, preset: str = "paper") -> SimulatedSession:
     """Draw a whole simulated session from ``cfg`` and ``seed`` (see the module docstring)."""
     # the first six streams are those of a clean session; faults draw from their own seventh stream
-    rng_geom, rng_ahrs, rng_decl, rng_rtk, rng_survey, rng_img, rng_fault = (
-        np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(7))
+    rng_geom, rng_ahrs, rng_decl, rng_rtk, rng_survey, rng_img, rng_fault, rng_offsets = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(8))
     geo = design_geometry(cfg, rng_geom)
     n_acq = len(geo["target_ecef_m"])
     tl = _timeline(cfg, len(cfg.cameras), n_acq)
@@ -371,4 +407,6 @@ def draw_session(cfg: SimConfig, *, seed: int = 0, preset: str = "paper") -> Sim
                for c in cfg.cameras}
     truth = _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err, intrs, image_truth, nominal)
     return SimulatedSession(cfg, cfg.time_scale, ahrs, target, surveys, {c.id: i for c, i in zip(cfg.cameras, intrs)},
-                            tuple(jobs), rows, _session_toml(cfg, preset, seed, ahrs["decl_stated"], nominal), truth)
+                            tuple(jobs), rows,
+                            _session_toml(cfg, preset, seed, ahrs["decl_stated"], nominal, _stated_offsets(cfg, rng_offsets)),
+                            truth)
