@@ -11,7 +11,7 @@ from test_uncertainty import LAT, LON, errors, make_obs
 
 from boresight.estimate.align import error_model_weighting
 from boresight.estimate.error_model import analytic_covariance, monte_carlo, tangent_basis
-from boresight.estimate.qmethod import refine_gls
+from boresight.estimate.qmethod import q_method, refine_gls
 from boresight.geometry.attitude import M321
 from boresight.geometry.geodesy import enu_cov_to_ecef
 
@@ -53,3 +53,25 @@ def test_posterior_agrees_with_the_gls_sigma(case):
     s = posterior_summary(posterior_samples(w, M, n_steps=2500, burn=500, seed=4))
     np.testing.assert_allclose([s["sigma_deg"][a] for a in ("yaw", "pitch", "roll")],
                                np.degrees(np.sqrt(np.diag(cov_gls))), rtol=0.05)   # ESS ~1800: sd 1.7 %
+
+
+def test_influence_is_the_change_when_the_point_is_removed(case):
+    # leave-one-out by zero weight and information must equal solving without the point
+    from boresight.estimate.align import error_model_weighting, influence_deg
+    from boresight.geometry.attitude import euler321_from_matrix
+
+    obs, M, _ = case
+    rng = np.random.default_rng(1)
+    noisy = dataclasses.replace(obs, b_cam=obs.b_cam + 2e-4 * rng.standard_normal(obs.b_cam.shape))
+    noisy = dataclasses.replace(noisy, b_cam=noisy.b_cam / np.linalg.norm(noisy.b_cam, axis=1, keepdims=True))
+    w = error_model_weighting(noisy, M)
+    M_hat = refine_gls(q_method(w.b_cam, w.r_body(), w.weights), w.b_cam, w.r_body(), tangent_basis(w.b_cam),
+                       w.information)
+    infl = influence_deg(w, M_hat)
+    for i in (0, 7, w.n - 1):
+        keep = np.arange(w.n) != i
+        b, r, info = w.b_cam[keep], w.r_body()[keep], w.information[keep]
+        M_i = refine_gls(q_method(b, r, w.weights[keep]), b, r, tangent_basis(b), info)
+        expected = np.degrees(np.array(euler321_from_matrix(M_i)) - np.array(euler321_from_matrix(M_hat)))
+        np.testing.assert_allclose(infl[i], expected, atol=1e-9)
+    assert np.abs(infl).max() > 1e-4                                      # the noise moves the solution

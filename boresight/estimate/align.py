@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..geometry.attitude import euler321_from_matrix, rotation_angle
+from ..geometry.attitude import euler321_from_matrix, rotation_angle, wrap_pi
 from ..geometry.camera import pixel_to_cam
 from .error_model import intrinsics_sigma, normalised_residuals, point_covariances, tangent_basis
 from .identify import CameraGeometry
@@ -22,7 +22,7 @@ from .observations import CameraObservations
 from .qmethod import q_method, refine_gls, residuals
 from .reasons import reason, refusal, text, too_few_points
 
-__all__ = ["WEIGHTS", "error_model_weighting", "AlignContext", "Alignment", "align", "point_vectors", "point_spread_deg", "heading_radians_hint"]
+__all__ = ["WEIGHTS", "error_model_weighting", "influence_deg", "AlignContext", "Alignment", "align", "point_vectors", "point_spread_deg", "heading_radians_hint"]
 
 
 @dataclass(frozen=True)
@@ -147,11 +147,30 @@ def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:
     points["d_elevation_deg"] = np.where(ok, np.degrees(d_el), np.nan)
     points["normalised_residual"] = np.nan
     points.loc[points.index[used], "normalised_residual"] = z
+    infl = np.full((len(points), 3), np.nan)
+    if obs.n > 3:
+        infl[used] = influence_deg(obs, M)
+    points["influence_deg"] = list(infl)
     ypr_deg = tuple(float(np.degrees(a)) for a in euler321_from_matrix(M))
     rms = float(np.sqrt(np.mean(points["residual_deg"][used] ** 2)))
     result = Alignment(ctx.geometry.camera_id, M, ypr_deg, rms, points, obs)
     _check_plausible(ctx, result)
     return result
+
+
+def influence_deg(obs: CameraObservations, M: np.ndarray) -> np.ndarray:
+    """(N, 3) deg: how much yaw, pitch, roll move when each used point is left out (the same estimator, the
+    point's weight and information set to zero), i.e. the leave-one-out change of the solution."""
+    n = obs.n
+    keep = 1.0 - np.eye(n)
+    b = np.broadcast_to(obs.b_cam, (n, n, 3))
+    r = np.broadcast_to(obs.r_body(), (n, n, 3))
+    w = keep * (1.0 if obs.weights is None else obs.weights)
+    M_i = q_method(b, r, w)
+    if obs.information is not None:
+        M_i = refine_gls(M_i, b, r, tangent_basis(obs.b_cam), keep[:, :, None, None] * obs.information)
+    ref = np.array(euler321_from_matrix(M))
+    return np.degrees(wrap_pi(np.stack(euler321_from_matrix(M_i), -1) - ref))
 
 
 def point_spread_deg(b_cam: np.ndarray) -> tuple[float, float]:

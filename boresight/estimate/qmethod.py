@@ -250,8 +250,8 @@ def refine_gls(M, b_cam, r_body, E, W, iterations: int = 3) -> np.ndarray:
         px[..., 0, 1], px[..., 0, 2], px[..., 1, 2] = -p[..., 2], p[..., 1], -p[..., 0]
         px = px - np.swapaxes(px, -1, -2)
         J = np.einsum("nai,...nij->...naj", E, px)       # de/dphi = E [p x]
-        H = np.einsum("...nak,nab,...nbl->...kl", J, W, J)
-        g = np.einsum("...nak,nab,...nb->...k", J, W, e)
+        H = np.einsum("...nak,...nab,...nbl->...kl", J, W, J)
+        g = np.einsum("...nak,...nab,...nb->...k", J, W, e)
         phi = -np.linalg.solve(H, g[..., None])[..., 0]
         theta = np.linalg.norm(phi, axis=-1, keepdims=True)
         k = np.where(theta > 0, phi / np.where(theta > 0, theta, 1.0), 0.0)

@@ -58,7 +58,9 @@ def _camera(c: CameraResult) -> dict:
                "pixel_source": p.pixel_source, "u_px": _num(p.u_px), "v_px": _num(p.v_px),
                "confidence": _num(p.confidence), "residual_deg": _num(p.residual_deg),
                "d_azimuth_deg": _num(p.d_azimuth_deg), "d_elevation_deg": _num(p.d_elevation_deg),
-               "normalised_residual": _num(p.normalised_residual)}
+               "normalised_residual": _num(p.normalised_residual),
+               "influence_deg": (dict(zip(ANGLES, map(float, p.influence_deg)))
+                                 if np.all(np.isfinite(p.influence_deg)) else None)}
               for p in c.points.itertuples(index=False)]
     entry = {"id": c.id, "yaw_deg": c.ypr_deg[0], "pitch_deg": c.ypr_deg[1], "roll_deg": c.ypr_deg[2],
              "M_cam_body": np.asarray(c.M_cam_body).tolist(),
