@@ -75,3 +75,39 @@ def test_needs_per_point_noise_and_enough_walkers():
     obs, M = make_obs(target_sigma_m=0.01, camera_sigma_m=0.004)
     with pytest.raises(ValueError, match="n_walkers"):
         posterior_samples(errors(obs, bias=(0.1, 0.1, 0.1)), M, n_walkers=8, n_steps=10, burn=0)
+
+
+def test_posterior_intervals_hold_the_truth_at_their_rate():
+    # 40 sessions drawn from the error model itself (every source, common terms included), each sampled:
+    # the 95 % intervals must miss the truth in ~5 % of the 120 (session, angle) cases (binomial: 6 +- 2.4;
+    # the bounds below have a false-failure probability < 1e-3), and the 68 % half-widths must be the analytic
+    # sigma of the same estimator to within the model's linearity and the chains' length
+    from boresight.estimate.align import error_model_weighting
+    from boresight.estimate.error_model import draw_errors, perturb, tangent_basis
+    from boresight.estimate.posterior import posterior_result
+    from boresight.estimate.qmethod import q_method, refine_gls
+    from boresight.geometry.attitude import euler321_from_matrix
+    from boresight.geometry.camera import pixel_to_cam
+
+    obs0, M_true = make_obs(ypr_cam_deg=(-3.94, 0.06, -1.06), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.01,
+                            camera_sigma_m=0.004, noise_deg=(0.01, 0.003, 0.003))
+    obs0 = errors(dataclasses.replace(obs0, declination_sigma_deg=0.05), bias=(0.1, 0.05, 0.05), pixel=0.2)
+    truth = np.degrees(np.array(euler321_from_matrix(M_true)))
+    rng = np.random.default_rng(11)
+    misses, ratios = 0, []
+    for k in range(40):
+        x = perturb(obs0, draw_errors(obs0, 1, rng), 1)
+        uv = x.uv_px[0]
+        noisy = dataclasses.replace(obs0, target_ecef_m=x.target_ecef_m[0], camera_ecef_m=x.camera_ecef_m[0],
+                                    ypr_body_ned_rad=x.ypr_body_ned_rad[0], uv_px=uv, b_cam=pixel_to_cam(uv, obs0.intrinsics))
+        w = error_model_weighting(noisy, q_method(noisy.b_cam, noisy.r_body()))
+        M = refine_gls(q_method(w.b_cam, w.r_body(), w.weights), w.b_cam, w.r_body(), tangent_basis(w.b_cam),
+                       w.information)
+        post, _ = posterior_result(w, M, n_steps=800, seed=k)
+        cov, _ = analytic_covariance(w, M)
+        for j, a in enumerate(ANGLES):
+            lo, hi = post[a]["ci95"]
+            misses += not lo <= truth[j] <= hi
+            ratios.append((post[a]["ci68"][1] - post[a]["ci68"][0]) / 2 / np.degrees(np.sqrt(cov[j, j])))
+    assert 0 <= misses <= 15, misses
+    assert np.mean(ratios) == pytest.approx(1.0, abs=0.02), np.mean(ratios)   # measured 0.996, sd of the mean 0.004

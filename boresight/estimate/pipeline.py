@@ -67,9 +67,11 @@ def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: s
 
 
 def solve_session(session: Session | str | os.PathLike, *, progress: bool = False, uncertainty: bool = True,
-                  mc_trials: int = 0, seed: int = 0, weights: str | None = None) -> SessionResult:
+                  mc_trials: int = 0, seed: int = 0, weights: str | None = None,
+                  posterior_steps: int = 0) -> SessionResult:
     """Solve every camera of a session. ``weights``: the q-method's, "equal" or "error-model" (default: the
-    session's ``[solve] weights``). Raises ``InputError`` on bad input and ``SolveError`` when a camera
+    session's ``[solve] weights``); ``posterior_steps`` > 0 also samples each camera's posterior with emcee
+    (:func:`boresight.estimate.posterior.posterior_result`). Raises ``InputError`` on bad input and ``SolveError`` when a camera
     cannot be aligned trustworthily."""
     if not isinstance(session, Session):
         session = load_session(session)
@@ -101,6 +103,11 @@ def solve_session(session: Session | str | os.PathLike, *, progress: bool = Fals
         u = analytic[cid]
         if cid in draws:
             u = camera_uncertainty(alignment.observations, alignment.M_cam_body, mc_draws_rad=draws[cid])
-        cameras[cid] = CameraResult(alignment, u, detections, tuple(u.warnings))
+        post, warn = None, None
+        if posterior_steps:
+            from .posterior import posterior_result    # emcee: only when asked for
+            post, warn = posterior_result(alignment.observations, alignment.M_cam_body, n_steps=posterior_steps,
+                                          seed=seed)
+        cameras[cid] = CameraResult(alignment, u, detections, tuple(u.warnings) + ((warn,) if warn else ()), post)
     return SessionResult(session, acq, cameras, session.declination, pod)
 

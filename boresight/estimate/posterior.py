@@ -38,7 +38,7 @@ from ..geometry.attitude import ANGLES, euler321_from_matrix, wrap_pi
 from .error_model import common_sources, lines_of_sight, perturb, point_covariances, tangent_basis
 from .observations import CameraObservations
 
-__all__ = ["posterior_samples", "posterior_summary"]
+__all__ = ["posterior_samples", "posterior_summary", "posterior_result"]
 
 
 class _Model:
@@ -156,3 +156,34 @@ def posterior_summary(samples, n_walkers: int | None = 32) -> dict:
             # emcee's rule of thumb: the estimate of tau itself is reliable for chains longer than ~50 tau
             out["autocorr_reliable"] = bool(len(chain) >= 50 * tau.max())
     return out
+
+
+def posterior_result(obs: CameraObservations, M_hat, *, n_steps: int = 2000, n_walkers: int = 32,
+                     seed: int = 0) -> tuple[dict, str | None]:
+    """result.json's ``posterior`` of one camera and a warning (or None): per angle the posterior ``mean``
+    and the central ``ci68`` / ``ci95`` intervals (deg, the angle itself, not the deviation),
+    ``autocorr_time`` per angle (steps), ``n_steps``, ``n_walkers``, ``acceptance_fraction``. The first
+    quarter of the chain is discarded. Warns when the chain is shorter than 50 autocorrelation times.
+
+    One sampler per camera: the terms shared by the cameras are rotations (AHRS bias, declination) that
+    each camera's free mounting absorbs, so the other cameras' data do not inform them and the per-camera
+    sampler gives the exact marginal of each mounting. The cameras' joint (relative) uncertainty comes from
+    the analytic propagation and the Monte Carlo of :mod:`boresight.estimate.pod`."""
+    samples = posterior_samples(obs, M_hat, n_walkers=n_walkers, n_steps=n_steps, burn=n_steps // 4, seed=seed)
+    s = posterior_summary(samples, n_walkers)
+    ref = np.degrees(np.array(euler321_from_matrix(np.asarray(M_hat, float))))
+    x = np.degrees(samples) + ref
+    out = {}
+    for k, a in enumerate(ANGLES):
+        q = np.percentile(x[:, k], [2.5, 15.865, 84.135, 97.5])
+        out[a] = {"mean": float(x[:, k].mean()), "ci68": [float(q[1]), float(q[2])], "ci95": [float(q[0]), float(q[3])]}
+    tau = s["autocorr_steps"]
+    out.update(autocorr_time=tau, n_steps=int(n_steps), n_walkers=int(n_walkers),
+               acceptance_fraction=s["acceptance_fraction"])
+    warning = None
+    kept = n_steps - n_steps // 4
+    if tau is None or kept < 50 * max(tau.values()):
+        longest = "unknown" if tau is None else f"{max(tau.values()):.0f}"
+        warning = (f"posterior chain of {kept} steps is shorter than 50 autocorrelation times (tau {longest} steps): "
+                   "its intervals are rough; give more --posterior-steps")
+    return out, warning

@@ -23,12 +23,14 @@ __all__ = ["CameraResult", "SessionResult"]
 class CameraResult:
     """One camera: ``alignment`` (rotation, residuals, points), ``uncertainty`` (``None`` when not asked
     for), ``detections`` ({acquisition: (Detection, crop, (u0, v0))}, see
-    :class:`boresight.estimate.identify.Identification`) and ``warnings`` (identification, uncertainty)."""
+    :class:`boresight.estimate.identify.Identification`), ``warnings`` (identification, uncertainty) and, when
+    sampled, ``posterior`` (:func:`boresight.estimate.posterior.posterior_result`)."""
 
     alignment: Alignment
     uncertainty: CameraUncertainty | None
     detections: Mapping
     warnings: tuple[str, ...] = ()
+    posterior: dict | None = None
 
     @property
     def id(self) -> str:

@@ -72,6 +72,8 @@ def _camera(c: CameraResult) -> dict:
                            "camera_matrix": np.asarray(intr.K).tolist(),
                            "distortion_coefficients": np.asarray(intr.dist, float).ravel().tolist()}
     entry["position_body_m"] = None   # the projection centre in the body frame: not known from a session v1
+    if c.posterior is not None:
+        entry["posterior"] = c.posterior
     entry["warnings"] = list(c.warnings)
     entry["points"] = points
     return entry
