@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
 from ..geometry.attitude import euler321_from_matrix, rotation_angle, wrap_pi
 from ..geometry.camera import pixel_to_cam
 from .error_model import intrinsics_sigma, normalised_residuals, point_covariances, tangent_basis
 from .identify import CameraGeometry
-from .observations import CameraObservations
+from .observations import CameraObservations, line_of_sight_body
+from .six_dof import MIN_RANGE_RATIO, range_ratio, refine_pose
 from .qmethod import q_method, refine_gls, residuals
 from .reasons import reason, refusal, text, too_few_points
 
@@ -36,6 +38,7 @@ class AlignContext:
     nominal_ypr_deg: tuple[float, float, float]
     weights: str = "error-model"
     antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    estimate_position: bool | str = False      # True, False or "auto" (targets at two or more distances)
 
 
 #: the q-method weightings: "equal" (the paper's) or "error-model" (1 / each line of sight's modelled variance)
@@ -126,9 +129,11 @@ def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:
                                  time_scale=ctx.session.time_scale, radians_hint=heading_radians_hint(ctx.session))
         M = q_method(b_all[used], r_all[used])
         obs = _observations(ctx, points, used, b_all)
-        if ctx.weights == "error-model":
+        if ctx.weights == "error-model" or _wants_position(ctx, obs):
             obs = error_model_weighting(obs, M)
             M = _estimate(obs, b_all[used], r_all[used])
+        if _wants_position(ctx, obs):
+            obs, M = _estimate_pose(obs, M)
         z = normalised_residuals(obs, M)
         worst = int(np.argmax(z))
         if z[worst] <= q.outlier_sigma:
@@ -140,6 +145,8 @@ def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:
     points["reasons"] = reasons
     points["reason"] = [text(r) for r in reasons]
     _check_geometry(ctx, b_all[used])
+    if obs.camera_estimate_ecef_m is not None:      # 6-DoF: every point's line of sight from the estimated centre
+        r_all = _lines_of_sight(ctx, points, obs.camera_estimate_ecef_m)
     angle, d_az, d_el = residuals(b_all, np.nan_to_num(r_all), M)
     ok = ok_px & np.all(np.isfinite(r_all), axis=1)
     points["residual_deg"] = np.where(ok, np.degrees(angle), np.nan)
@@ -171,6 +178,36 @@ def influence_deg(obs: CameraObservations, M: np.ndarray) -> np.ndarray:
         M_i = refine_gls(M_i, b, r, tangent_basis(obs.b_cam), keep[:, :, None, None] * obs.information)
     ref = np.array(euler321_from_matrix(M))
     return np.degrees(wrap_pi(np.stack(euler321_from_matrix(M_i), -1) - ref))
+
+
+def _wants_position(ctx: AlignContext, obs: CameraObservations) -> bool:
+    if ctx.estimate_position == "auto":
+        return range_ratio(obs.target_ecef_m, obs.camera_ecef_m) >= MIN_RANGE_RATIO
+    return bool(ctx.estimate_position)
+
+
+def _estimate_pose(obs: CameraObservations, M: np.ndarray):
+    """(observations marked 6-DoF with the estimated camera position, M) -- the survey is the prior."""
+    if np.linalg.matrix_rank(obs.camera_cov_ecef_m2) < 3:
+        raise InputError("estimating the camera position needs the survey's covariance (its RTK sd columns or "
+                         "[errors] camera_sigma_m > 0): it is the prior of the position", field="estimate_position")
+    obs = replace(obs, estimate_position=True)
+    M, c = refine_pose(M, obs.camera_ecef_m, obs.b_cam, obs.target_ecef_m, obs.ypr_body_ned_rad, obs.lat_rad,
+                       obs.lon_rad, tangent_basis(obs.b_cam), obs.information, np.linalg.inv(obs.camera_cov_ecef_m2))
+    return replace(obs, camera_estimate_ecef_m=c), M
+
+
+def _lines_of_sight(ctx: AlignContext, points: pd.DataFrame, camera_ecef_m: np.ndarray) -> np.ndarray:
+    """(N, 3) each point's GPS/AHRS line of sight in the body frame from ``camera_ecef_m`` (NaN without one)."""
+    g = ctx.geometry
+    acq = ctx.acquisitions.loc[points["acquisition"]]
+    target = acq[["target_x_m", "target_y_m", "target_z_m"]].to_numpy(float)
+    ypr = np.radians(acq[["heading_true_deg", "pitch_deg", "roll_deg"]].to_numpy(float))
+    ok = np.all(np.isfinite(target), axis=1)
+    r = np.full((len(points), 3), np.nan)
+    if ok.any():
+        r[ok] = line_of_sight_body(target[ok], camera_ecef_m, ypr[ok], g.lat_rad, g.lon_rad)
+    return r
 
 
 def point_spread_deg(b_cam: np.ndarray) -> tuple[float, float]:

@@ -250,15 +250,27 @@ def lines_of_sight(obs: CameraObservations, x: ChainInputs) -> tuple[np.ndarray,
     return b, r
 
 
-def solve_perturbed(obs: CameraObservations, deltas: dict) -> np.ndarray:
-    """Rotation matrices (B, 3, 3) re-solved (same estimator, same weights) from the observations plus a
-    batch of input errors ``deltas`` ({source: (B, *shape)})."""
+def solve_pose_perturbed(obs: CameraObservations, deltas: dict) -> tuple[np.ndarray, np.ndarray | None]:
+    """(rotation matrices (B, 3, 3), camera positions (B, 3) or None) re-solved with the same estimator (same
+    weights; generalised least squares when ``obs.information``; the 6-DoF pose when
+    ``obs.estimate_position``) from the observations plus a batch of input errors ``deltas``
+    ({source: (B, *shape)})."""
     batch = len(next(iter(deltas.values())))
-    b, r = lines_of_sight(obs, perturb(obs, deltas, batch))
+    x = perturb(obs, deltas, batch)
+    b, r = lines_of_sight(obs, x)
     M = q_method(b, r, obs.weights)
     if obs.information is not None:
         M = refine_gls(M, b, r, tangent_basis(obs.b_cam), obs.information)
-    return M
+    if not obs.estimate_position:
+        return M, None
+    from .six_dof import refine_pose
+    return refine_pose(M, x.camera_ecef_m, b, x.target_ecef_m, x.ypr_body_ned_rad, obs.lat_rad, obs.lon_rad,
+                       tangent_basis(obs.b_cam), obs.information, np.linalg.inv(obs.camera_cov_ecef_m2))
+
+
+def solve_perturbed(obs: CameraObservations, deltas: dict) -> np.ndarray:
+    """Rotation matrices (B, 3, 3) re-solved (:func:`solve_pose_perturbed`)."""
+    return solve_pose_perturbed(obs, deltas)[0]
 
 
 def _angles(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:
@@ -280,10 +292,8 @@ def _rotation_vectors(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(M @ np.asarray(M_ref).T).as_rotvec()
 
 
-def jacobians_with_axes(obs: CameraObservations, M_ref: np.ndarray) -> tuple[dict, dict]:
-    """({source: d(yaw, pitch, roll)/d(parameters)}, {source: d(phi_x, phi_y, phi_z)/d(parameters)}), each
-    (3, P), by central differences of the whole chain (all 2 P perturbations re-solved in one batch);
-    ``phi`` are the small rotations about the camera's own axes (:func:`_rotation_vectors`)."""
+def _fd_batch(obs: CameraObservations):
+    """The central-difference batch: ({source: deltas (2 P, *shape)}, {source: P}), +-step per parameter."""
     sizes = {s.name: int(np.prod(s.shape(obs), dtype=int)) for s in SOURCES}
     total = sum(sizes.values())
     d = zero_deltas(obs, 2 * total)
@@ -294,16 +304,30 @@ def jacobians_with_axes(obs: CameraObservations, M_ref: np.ndarray) -> tuple[dic
             flat[2 * (col + j), j] = s.step
             flat[2 * (col + j) + 1, j] = -s.step
         col += sizes[s.name]
-    M = solve_perturbed(obs, d)
-    out = []
-    for f in (_angles(M, M_ref), _rotation_vectors(M, M_ref)):
-        diff = (f[0::2] - f[1::2]).T  # (3, total)
-        J, col = {}, 0
-        for s in SOURCES:
-            J[s.name] = diff[:, col:col + sizes[s.name]] / (2 * s.step)
-            col += sizes[s.name]
-        out.append(J)
-    return out[0], out[1]
+    return d, sizes
+
+
+def _fd_split(f: np.ndarray, sizes: dict) -> dict:
+    """{source: (k, P)} central differences of the batch values ``f`` (2 P, k)."""
+    diff = (f[0::2] - f[1::2]).T
+    J, col = {}, 0
+    for s in SOURCES:
+        J[s.name] = diff[:, col:col + sizes[s.name]] / (2 * s.step)
+        col += sizes[s.name]
+    return J
+
+
+def jacobians_with_axes(obs: CameraObservations, M_ref: np.ndarray, *, position: bool = False):
+    """({source: d(yaw, pitch, roll)/d(parameters)}, {source: d(phi_x, phi_y, phi_z)/d(parameters)}), each
+    (3, P), by central differences of the whole chain (all 2 P perturbations re-solved in one batch);
+    ``phi`` are the small rotations about the camera's own axes (:func:`_rotation_vectors`). With
+    ``position`` (6-DoF observations) also {source: d(camera ECEF)/d(parameters)}."""
+    d, sizes = _fd_batch(obs)
+    M, c = solve_pose_perturbed(obs, d)
+    out = (_fd_split(_angles(M, M_ref), sizes), _fd_split(_rotation_vectors(M, M_ref), sizes))
+    if position:
+        return out + (_fd_split(c, sizes) if c is not None else None,)
+    return out
 
 
 def jacobians(obs: CameraObservations, M_ref: np.ndarray) -> dict:

@@ -42,6 +42,9 @@ class CameraObservations:
     ``antenna_offset_sigma_m`` (3,): 1-sigma of the body-frame offset from the surveyed antenna to the
     projection centre, per body axis; ``M_ecef_body`` (3, 3) the mean attitude that maps it into ECEF.
     ``phase_centre_sigma_m``: 1-sigma of the target antenna's phase-centre height above its visual centre.
+    ``estimate_position``: the camera position is estimated with the rotation (6-DoF,
+    :mod:`boresight.estimate.six_dof`; ``camera_ecef_m`` is then the survey, the prior, and
+    ``camera_estimate_ecef_m`` the estimate the residuals are computed from).
     ``information`` (N, 2, 2) or ``None``: with it, the estimate is the generalised least-squares one (the
     q-method's refined to minimise ``sum e_i^T information_i e_i``, ``e_i`` the residual in point i's
     azimuth/elevation tangent plane): the estimator the error model implies.
@@ -69,6 +72,8 @@ class CameraObservations:
     antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     phase_centre_sigma_m: float = 0.0
     M_ecef_body: np.ndarray = field(default_factory=lambda: np.eye(3))
+    estimate_position: bool = False
+    camera_estimate_ecef_m: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -80,9 +85,9 @@ class CameraObservations:
         return pixel_to_cam_jacobian_intrinsics(self.uv_px, self.intrinsics)
 
     def r_body(self) -> np.ndarray:
-        """(N, 3) the GPS/AHRS lines of sight in the body frame."""
-        return line_of_sight_body(self.target_ecef_m, self.camera_ecef_m, self.ypr_body_ned_rad, self.lat_rad,
-                                  self.lon_rad)
+        """(N, 3) the GPS/AHRS lines of sight in the body frame (from the estimated camera position in 6-DoF)."""
+        camera = self.camera_ecef_m if self.camera_estimate_ecef_m is None else self.camera_estimate_ecef_m
+        return line_of_sight_body(self.target_ecef_m, camera, self.ypr_body_ned_rad, self.lat_rad, self.lon_rad)
 
 
 def line_of_sight_body(target_ecef_m, camera_ecef_m, ypr_body_ned_rad, lat_rad, lon_rad) -> np.ndarray:

@@ -48,10 +48,12 @@ def _geometry(session: Session, cam: CameraSpec, acq) -> CameraGeometry:
                           nominal_matrix(cam.nominal_ypr_deg), M_ecef_body)
 
 
-def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: str = "error-model") -> tuple:
+def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: str = "error-model",
+                 estimate_position: bool | str = False) -> tuple:
     """(Alignment, detections) of one camera from the acquisition table (see :func:`acquisition_table`)."""
     geo = _geometry(session, cam, acq)
-    ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights, cam.antenna_offset_sigma_m)
+    ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights, cam.antenna_offset_sigma_m,
+                       estimate_position)
 
     def first_solve(points):
         try:
@@ -68,10 +70,11 @@ def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: s
 
 def solve_session(session: Session | str | os.PathLike, *, progress: bool = False, uncertainty: bool = True,
                   mc_trials: int = 0, seed: int = 0, weights: str | None = None,
-                  posterior_steps: int = 0) -> SessionResult:
+                  posterior_steps: int = 0, estimate_position: bool | str | None = None) -> SessionResult:
     """Solve every camera of a session. ``weights``: the q-method's, "equal" or "error-model" (default: the
     session's ``[solve] weights``); ``posterior_steps`` > 0 also samples each camera's posterior with emcee
-    (:func:`boresight.estimate.posterior.posterior_result`). Raises ``InputError`` on bad input and ``SolveError`` when a camera
+    (:func:`boresight.estimate.posterior.posterior_result`); ``estimate_position`` True / False / "auto"
+    estimates each camera's position with its rotation (default: the session's ``[solve] estimate_position``). Raises ``InputError`` on bad input and ``SolveError`` when a camera
     cannot be aligned trustworthily."""
     if not isinstance(session, Session):
         session = load_session(session)
@@ -83,7 +86,9 @@ def solve_session(session: Session | str | os.PathLike, *, progress: bool = Fals
     aligned = {}
     with progress_bar(progress, total=n_images, desc="targets", unit="image") as bar:
         for cam in session.cameras:
-            aligned[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights)
+            aligned[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
+                                           estimate_position=session.solve.estimate_position
+                                           if estimate_position is None else estimate_position)
     if not uncertainty:
         cameras = {cid: CameraResult(a, None, d) for cid, (a, d) in aligned.items()}
         return SessionResult(session, acq, cameras, session.declination)

@@ -38,6 +38,8 @@ def _uncertainty(u) -> dict:
     if u.mc_trials:
         out.update(mc_sigma_deg=u.mc_sigma_deg, mc_trials=u.mc_trials)
     out.update(sigma_axes_deg=u.sigma_axes_deg, covariance_axes_deg2=np.asarray(u.covariance_axes_deg2).tolist())
+    if u.position is not None:
+        out["position"] = u.position
     return out
 
 

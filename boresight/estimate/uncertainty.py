@@ -4,7 +4,7 @@ axis, and the warnings a reviewer needs. Made whole, once, into a frozen :class:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -22,7 +22,9 @@ class CameraUncertainty:
     small rotations about the camera's own axes (``sigma_axes_deg`` {x, y, z}, x the optical axis:
     defined at any mounting), the contribution of each error source, the chi-square test, the
     observability and, when run, the Monte Carlo sigma (``mc_sigma_deg``, ``mc_trials``, the draws
-    ``mc_draws_rad`` (trials, 3)). ``J_euler``, ``J_axes``: the Jacobians ({source: (3, P)}) behind them."""
+    ``mc_draws_rad`` (trials, 3)). ``position``: with the camera position estimated (6-DoF), its offset from
+    the survey and 1-sigma in the body frame (m) and each angle's 1-sigma without estimating it (surveyed
+    position, the same points). ``J_euler``, ``J_axes``: the Jacobians ({source: (3, P)}) behind them."""
 
     sigma_deg: dict
     covariance_deg2: np.ndarray
@@ -35,6 +37,7 @@ class CameraUncertainty:
     mc_trials: int = 0
     mc_draws_rad: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
+    position: dict | None = None
     J_euler: dict = field(default_factory=dict, repr=False, compare=False)
     J_axes: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -72,11 +75,27 @@ def _warnings(sigma: dict, chi: dict, pitch_deg: float) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _position(obs, M, J_pos, C) -> dict:
+    """The 6-DoF position block: offset from the survey and its covariance in the body frame, and the angles'
+    sigma of the rotation-only estimate from the surveyed position (for comparison)."""
+    cov = sum(J_pos[k] @ C[k] @ J_pos[k].T for k in J_pos)
+    M_body_ecef = np.asarray(obs.M_ecef_body).T
+    cov_body = M_body_ecef @ cov @ M_body_ecef.T
+    offset = M_body_ecef @ (np.asarray(obs.camera_estimate_ecef_m) - np.asarray(obs.camera_ecef_m))
+    fixed = replace(obs, estimate_position=False, camera_estimate_ecef_m=None)
+    J0 = jacobians_with_axes(fixed, M)[0]
+    C0 = source_covariances(fixed)
+    cov0 = np.degrees(np.degrees(sum(J0[k] @ C0[k] @ J0[k].T for k in J0)))
+    return {"estimated": True, "offset_body_m": offset.tolist(), "sigma_body_m": np.sqrt(np.diag(cov_body)).tolist(),
+            "covariance_body_m2": cov_body.tolist(),
+            "sigma_deg_without_position": dict(zip(ANGLES, np.sqrt(np.diag(cov0)).tolist()))}
+
+
 def camera_uncertainty(obs: CameraObservations, M: np.ndarray, *, mc_trials: int = 0, seed: int = 0,
                        progress: bool = False, mc_draws_rad: np.ndarray | None = None) -> CameraUncertainty:
     """The whole uncertainty of the alignment ``M`` (= ``M_cam_body``) solved from ``obs``. The Monte Carlo
     is run here with ``mc_trials`` trials, or its draws are given (``mc_draws_rad``, e.g. from the pod's)."""
-    J, J_axes = jacobians_with_axes(obs, M)
+    J, J_axes, J_pos = jacobians_with_axes(obs, M, position=True)
     C = source_covariances(obs)
     parts = {k: J[k] @ C[k] @ J[k].T for k in J}
     cov = sum(parts.values())
@@ -92,6 +111,7 @@ def camera_uncertainty(obs: CameraObservations, M: np.ndarray, *, mc_trials: int
               "mc_sigma_deg": dict(zip(ANGLES, np.degrees(mc_draws_rad.std(axis=0, ddof=1)).tolist()))}
     pitch = float(np.degrees(np.arcsin(np.clip(-M[0, 2], -1.0, 1.0))))
     return CameraUncertainty(
+        position=None if J_pos is None else _position(obs, M, J_pos, C),
         sigma_deg=sigma, covariance_deg2=cov_deg2,
         error_budget_deg={k: dict(zip(ANGLES, np.degrees(np.sqrt(np.diag(parts[k]))).tolist())) for k in parts},
         chi_square=chi, observability=observability(obs),

@@ -78,9 +78,12 @@ class SolveOptions:
     """``[solve]``: how the cameras are solved. ``weights``: ``"error-model"`` (default: the estimate the error
     model implies -- the q-method weighted by 1 / each line of sight's modelled variance, refined to the
     generalised least-squares minimum with each point's 2x2 residual covariance; its 1-sigma is the smallest
-    and the emcee posterior agrees with it) or ``"equal"`` (every point alike, the paper's q-method)."""
+    and the emcee posterior agrees with it) or ``"equal"`` (every point alike, the paper's q-method).
+    ``estimate_position``: ``false`` (default), ``true`` or ``"auto"`` (when the targets span two distances:
+    farthest / nearest >= 1.5): the camera position estimated with the rotation, the survey as its prior."""
 
     weights: str = "error-model"
+    estimate_position: bool | str = False
 
 
 @dataclass(frozen=True)
@@ -244,9 +247,12 @@ def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg["quality"] = parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality")
     cfg["requirements"] = parse_table(T, T.table(doc, "requirements", False), RequirementsSpec, "requirements")
     solve_t = T.table(doc, "solve", False)
-    T.check_keys(solve_t, ("weights",), (), "solve")
+    T.check_keys(solve_t, ("weights", "estimate_position"), (), "solve")
+    position = solve_t.get("estimate_position", SolveOptions.estimate_position)
+    if position not in (True, False, "auto"):
+        raise T.error("must be true, false or \"auto\"", "solve", "estimate_position")
     cfg["solve"] = SolveOptions(T.string(solve_t, "weights", "solve", choices=("equal", "error-model"),
-                                         default=SolveOptions.weights))
+                                         default=SolveOptions.weights), position)
     return cfg
 
 

@@ -84,6 +84,7 @@ class SimConfig:
     rtk_rate_hz: float = 5.0
     # target placement
     distance_m: float = 4.0               # target plane distance along the designing camera's axis
+    distances_m: tuple[float, ...] | None = None  # or several: grid point k at distances_m[k % len] (6-DoF)
     grid_fill: float = 0.8                # fraction of width/height the grid spans
     grid_jitter: float = 0.01             # uniform jitter of each grid point, fraction of width/height
     antenna_diameter_m: float = 0.15
@@ -135,6 +136,8 @@ FAULTS = {
 
 PRESETS: dict[str, dict] = {
     "paper": {},
+    # targets at about 3 m and 8 m, alternating along the carrying order: the camera position is observable
+    "two-distance": dict(distances_m=(3.0, 8.0), grid=(5, 4)),
     "hard": dict(contrast=0.2, blur_sigma_px=2.0, noise_sigma=0.03, backgrounds=("gradient", "clutter"),
                  n_distractors=3, saturate_fraction=0.25, pixel_sigma_px=0.3),
     # the paper's session with the kinds of bad data a real session brings (needs >= 12 acquisitions)

@@ -94,7 +94,9 @@ def design_geometry(cfg: SimConfig, rng: np.random.Generator) -> dict:
         uv += rng.uniform(-1, 1, uv.shape) * cfg.grid_jitter * np.array([cam.width, cam.height])
         uv = np.clip(uv, margin + 1, np.array([cam.width, cam.height]) - 2 - margin)
         b_cam = pixel_to_cam(uv, intr)
-        r_cam = cfg.distance_m * b_cam / b_cam[:, :1]            # on the plane x_cam = distance
+        dist = (np.resize(np.asarray(cfg.distances_m, float), len(uv)) if cfg.distances_m
+                else np.full(len(uv), cfg.distance_m))
+        r_cam = dist[:, None] * b_cam / b_cam[:, :1]             # on the plane x_cam = distance
         lat, lon, _ = ecef_to_geodetic(cam_ecef[k])
         # cam -> body -> NED at the camera -> ECEF
         targets.append(cam_ecef[k] + r_cam @ M @ M_body_ned @ M_ned_ecef(lat, lon))
@@ -123,7 +125,7 @@ def design_geometry(cfg: SimConfig, rng: np.random.Generator) -> dict:
 def _margin_px(cfg: SimConfig, cam: SimCamera, intr: Intrinsics, radius_px=None):
     """Target disc + blur + a few pixels must be inside the frame."""
     if radius_px is None:
-        radius_px = intr.K[0, 0] * cfg.antenna_diameter_m / 2 / cfg.distance_m
+        radius_px = intr.K[0, 0] * cfg.antenna_diameter_m / 2 / min(cfg.distances_m or (cfg.distance_m,))
     return radius_px + 3 * cfg.blur_sigma_px + 4.0
 
 
