@@ -18,8 +18,11 @@ __all__ = ["main", "build_parser", "format_table"]
 def _add_simulate(sub):
     p = sub.add_parser("simulate", help="write a simulated session folder with a known truth")
     p.add_argument("out", help="output session folder")
-    p.add_argument("--preset", default="paper", help="simulation preset (default: paper)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--preset", default="paper",
+                   help="simulation preset (boresight.simulate.PRESETS): paper = the paper's set-up (default); "
+                        "hard = low contrast, blur, clutter, distractors, saturation; faults = the paper's session "
+                        "with bad acquisitions (AHRS disturbed, RTK float, wrong target, hidden target)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of every error drawn (default 0)")
     p.add_argument("--force", action="store_true", help="overwrite an existing folder")
 
     def run(args):
@@ -30,6 +33,7 @@ def _add_simulate(sub):
 
 
 def _add_solve(sub):
+    from .estimate.verdict import cli_arguments
     p = sub.add_parser("solve", help="solve a session: each camera's rotation with respect to the body frame")
     p.add_argument("session", help="session folder")
     p.add_argument("--json", metavar="FILE", help="write the result JSON here")
@@ -37,13 +41,20 @@ def _add_solve(sub):
                    help="also run an N-trial Monte Carlo of the whole procedure (mc_sigma_deg)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    for flag, kw in cli_arguments():
+        p.add_argument(flag, **kw)
 
     def run(args):
         from .estimate.pipeline import solve_session, write_result
+        from .estimate.verdict import cli_overrides, override_requirements, with_requirements
+        from .formats.session_spec import RequirementsSpec
         if args.mc < 0:
             raise InputError("must be >= 0", field="--mc")
+        overrides = cli_overrides(args)
+        override_requirements(RequirementsSpec(), **overrides)   # bad values fail before the solve
         result = solve_session(args.session, mc_trials=args.mc, seed=args.seed,
                                progress=not args.no_progress and sys.stderr.isatty())
+        result = with_requirements(result, **overrides)
         print(format_table(result))
         if args.json:
             write_result(result, args.json)
@@ -114,7 +125,10 @@ def _report_error(args, err) -> SystemExit:
 
 
 def _add_report(sub):
-    p = sub.add_parser("report", help="execute the report notebook on a session: report.html + result.json")
+    from .estimate.verdict import cli_arguments
+    p = sub.add_parser("report", help="execute the report notebook on a session: report.html + result.json",
+                       description="Exit code 0 when the report is written, 2 on bad input or a failed "
+                                   "notebook cell (nothing is written then).")
     p.add_argument("session", help="session folder")
     p.add_argument("--out", help="output folder (default: reports/<session folder name>/)")
     p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
@@ -122,35 +136,86 @@ def _add_report(sub):
                    help="emcee steps of the posterior section (default 1500; 0 = off)")
     p.add_argument("--lever-arm-m", type=float, default=1.0,
                    help="camera-AHRS separation for the parallax figure (m, default 1; not in the session)")
+    p.add_argument("--pdf", action="store_true",
+                   help="also print the page to report.pdf with a headless Chromium (chromium, chromium-browser, "
+                        "google-chrome or $BORESIGHT_CHROMIUM)")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    for flag, kw in cli_arguments():
+        p.add_argument(flag, **kw)
 
     def run(args):
+        from .estimate.verdict import cli_overrides
         from .reports.runner import ReportError
         from .reports.session_report import run_report
+        if args.pdf:
+            from .reports.pdf import find_chromium
+            if find_chromium() is None:
+                raise InputError("no Chromium found (looked for chromium, chromium-browser, google-chrome and "
+                                 "$BORESIGHT_CHROMIUM): install one or print report.html from a browser",
+                                 field="--pdf")
+        out = Path(args.out) if args.out else Path("reports") / Path(args.session).resolve().name
         try:
-            run_report(args.session, args.out, mc_trials=args.mc, posterior_steps=args.posterior_steps,
-                       lever_arm_m=args.lever_arm_m)
+            run_report(args.session, out, mc_trials=args.mc, posterior_steps=args.posterior_steps,
+                       lever_arm_m=args.lever_arm_m, requirements=cli_overrides(args), progress=not args.quiet)
         except ReportError as err:
             raise _report_error(args, err) from None
-        print(f"wrote {args.out or 'reports/' + Path(args.session).resolve().name}/report.html")
+        print(f"wrote {out / 'report.html'}")
+        if args.pdf:
+            from .reports.pdf import print_pdf
+            try:
+                print(f"wrote {print_pdf(out / 'report.html', out / 'report.pdf')}")
+            except ReportError as err:
+                raise _report_error(args, err) from None
     p.set_defaults(func=run)
 
 
 def _add_batch(sub):
-    p = sub.add_parser("batch", help="report many sessions in parallel and compare them in index.html")
+    p = sub.add_parser("batch", help="report many sessions in parallel and compare them in index.html",
+                       description="Reports every session into OUT/<name>/ and writes OUT/index.html: sessions "
+                                   "in date order, each camera's change from the previous session tested "
+                                   "(moved: p < 0.01). Exit code 0 when every session was reported, 1 when "
+                                   "some failed (each is one row of index.html with its reason, and one line "
+                                   "on stderr), 2 on bad input (e.g. an unwritable OUT).")
     p.add_argument("sessions", nargs="+", help="session folders")
     p.add_argument("--out", required=True, help="output folder: one sub-folder per session and index.html")
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: CPUs)")
     p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
     def run(args):
         from .reports.batch import run_batch
-        rows = run_batch(args.sessions, args.out, jobs=args.jobs, mc_trials=args.mc)
+        rows = run_batch(args.sessions, args.out, jobs=args.jobs, mc_trials=args.mc, progress=not args.quiet)
         failed = [r for r in rows if not r["ok"]]
         for r in failed:
             print(f"boresight batch: {r['name']}: {r['error']}", file=sys.stderr)
         print(f"wrote {Path(args.out) / 'index.html'} ({len(rows) - len(failed)} of {len(rows)} sessions reported)")
         if failed:
             raise SystemExit(1)
+    p.set_defaults(func=run)
+
+
+def _add_compare(sub):
+    p = sub.add_parser("compare", help="has a camera moved? compare two sessions camera by camera",
+                       description="OLD and NEW are session folders (solved first) or result.json files (or "
+                                   "report folders holding one). Per camera in both: NEW - OLD per angle, its "
+                                   "1-sigma from the two covariances added, z, and a chi-square test of the "
+                                   "three angles (3 dof): moved when p < alpha. Exit code 0, 2 on bad input.")
+    p.add_argument("old", help="the earlier session folder or result.json")
+    p.add_argument("new", help="the later session folder or result.json")
+    p.add_argument("--json", metavar="FILE", help="write the comparison (schema boresight.compare/1) here")
+    p.add_argument("--alpha", type=float, default=0.01,
+                   help="false-alarm probability of the test for an unmoved camera (default 0.01)")
+
+    def run(args):
+        import json
+
+        from .estimate.compare import compare_results, format_compare, load_result
+        from .formats.output import atomic_write_text
+        cmp = compare_results(load_result(args.old), load_result(args.new), alpha=args.alpha,
+                              old_name=str(args.old), new_name=str(args.new))
+        print(format_compare(cmp))
+        if args.json:
+            atomic_write_text(args.json, json.dumps(cmp, indent=1, allow_nan=False) + "\n")
     p.set_defaults(func=run)
 
 
@@ -171,7 +236,9 @@ def _add_calibrate_intrinsics(sub):
     p.add_argument("--out", required=True, help="output intrinsics YAML, e.g. intrinsics/CAM.yaml")
 
     def run(args):
+        from .formats.paths import check_output_path
         from .image.calibrate import calibrate_intrinsics, write_calibration
+        check_output_path(args.out, inputs=args.images, what="--out")      # before any work: never an input
         res = calibrate_intrinsics(args.images, args.pattern, args.cols, args.rows, args.spacing_mm,
                                    fix_aspect_ratio=args.fix_aspect_ratio,
                                    fix_principal_point=args.fix_principal_point, zero_tangent=args.zero_tangent,
@@ -189,11 +256,18 @@ def _add_calibrate_intrinsics(sub):
 
 
 def format_table(sol) -> str:
-    """The per-camera table printed by ``boresight solve``: angles, rms, 1-sigma, warnings, rejections."""
+    """The per-camera table printed by ``boresight solve``: angles, rms, 1-sigma (analytic, and Monte Carlo
+    beside it when run), warnings, rejections, and the verdict against the requirements."""
+    from .estimate.serialise import result_dict
+    from .estimate.verdict import failed_checks_text
+
     head = f"{'camera':<10} {'n used':>6} {'yaw':>9} {'pitch':>9} {'roll':>9} {'rms':>7}"
     sig = any(c.uncertainty is not None for c in sol.cameras.values())
+    mc = max((c.uncertainty.mc_trials or 0 for c in sol.cameras.values() if c.uncertainty is not None), default=0)
     if sig:
-        head += f"   {'1-sigma yaw/pitch/roll':>24}"
+        head += f"   {'1-sigma yaw/pitch/roll':>23}"
+    if mc:
+        head += f"   {f'MC 1-sigma ({mc} trials)':>23}"
     lines = [f"session {sol.session.name}: camera rotation w.r.t. the AHRS body frame (deg, 3-2-1)", head]
     acq_used = dict(zip(sol.acquisitions["id"], sol.acquisitions["used"]))
     for c in sol.cameras.values():
@@ -202,24 +276,37 @@ def format_table(sol) -> str:
         if c.uncertainty is not None:
             s = c.uncertainty.sigma_deg
             line += f"   {s['yaw']:>7.3f} {s['pitch']:>7.3f} {s['roll']:>7.3f}"
+            if c.uncertainty.mc_trials and c.uncertainty.mc_sigma_deg:
+                m = c.uncertainty.mc_sigma_deg
+                line += f"   {m['yaw']:>7.3f} {m['pitch']:>7.3f} {m['roll']:>7.3f}"
         lines.append(line)
         for w in c.warnings:
             lines.append(f"  warning: {w}")
         for p in c.points[~c.points["used"].astype(bool)].itertuples():
             if acq_used.get(p.acquisition, True):  # rejected acquisitions are listed below
                 lines.append(f"  point {p.acquisition} not used: {p.reason}")
-    n_rej = int((~sol.acquisitions["used"]).sum())
+    n_rej = int((~sol.acquisitions["used"].astype(bool)).sum())
     if n_rej:
-        lines.append(f"{n_rej} acquisition(s) rejected:")
-        for a in sol.acquisitions[~sol.acquisitions["used"]].itertuples():
+        lines.append(f"{n_rej} acquisition{'s' if n_rej != 1 else ''} rejected:")
+        for a in sol.acquisitions[~sol.acquisitions["used"].astype(bool)].itertuples():
             lines.append(f"  {a.id}: {a.reason}")
+    data = result_dict(sol)
+    verdict = data["verdict"]
+    if verdict["pass"] is None:
+        lines.append("verdict: no requirement stated (session.toml [requirements] or --require-*)")
+    else:
+        lines.append(f"verdict: {'PASS' if verdict['pass'] else 'FAIL'}")
+        for c in data["cameras"]:
+            v = c["verdict"]
+            lines.append(f"  {c['id']:<10} {'PASS' if v['pass'] else 'FAIL: ' + failed_checks_text(v)}")
     return "\n".join(lines)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="boresight", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_simulate, _add_solve, _add_plan, _add_report, _add_batch, _add_calibrate_intrinsics):
+    for add in (_add_simulate, _add_solve, _add_plan, _add_report, _add_batch, _add_compare,
+                _add_calibrate_intrinsics):
         add(sub)
     from .formats import exports, rosbag
     rosbag.add_parser(sub)

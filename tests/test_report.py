@@ -1,13 +1,14 @@
-"""The session report: notebook executed on a simulated session, HTML checked against result.json, the
-page opened in headless Chromium; failures leave no half-written report; the batch index."""
+"""The session report: notebook executed on a simulated session (paper preset, with [requirements] and a
+rejected acquisition), HTML checked against result.json, session.toml and truth.json; failures leave no
+half-written report; the batch index (date order, moved cameras, failed rows). The page in headless
+Chromium: tests/test_report_browser.py."""
 
 from __future__ import annotations
 
 import json
-import os
+import re
 import shutil
-import subprocess
-import tempfile
+import tomllib
 from html.parser import HTMLParser
 
 import nbformat
@@ -20,7 +21,8 @@ from boresight.reports.batch import index_html
 from boresight.reports.runner import notebook_path
 from boresight.reports.session_report import DECIMALS, NOTEBOOK_NAME, run_report
 
-SECTIONS = ["Summary", "Target angular positions", "Angular error per point", "Residual vectors",
+SECTIONS = ["Summary", "Simulated session: the truth", "Target angular positions", "Angular error per point",
+            "Residual vectors",
             "AHRS and RTK stability", "Target detections", "Intrinsics: distortion", "Parallax", "Uncertainty",
             "Monte Carlo against the analytic propagation", "Posterior (emcee)"]
 
@@ -36,14 +38,17 @@ class Page(HTMLParser):
 
     def __init__(self):
         super().__init__()
-        self.headings, self.images, self.tables = [], [], {}
+        self.headings, self.images, self.tables, self.title = [], [], {}, None
         self._heading = None
+        self._in_title = False
         self._table = self._row = self._cell = None
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
         if tag in ("h1", "h2", "h3"):
             self._heading = ""
+        elif tag == "title":
+            self._in_title, self.title = True, ""
         elif tag == "img":
             self.images.append(a.get("src", ""))
         elif tag == "table" and a.get("id"):
@@ -56,6 +61,8 @@ class Page(HTMLParser):
             self._row[self._cell] = ""
 
     def handle_endtag(self, tag):
+        if tag == "title":
+            self._in_title = False
         if tag in ("h1", "h2", "h3") and self._heading is not None:
             self.headings.append(self._heading.replace("¶", "").strip())
             self._heading = None
@@ -65,6 +72,8 @@ class Page(HTMLParser):
             self._table = self._row = None
 
     def handle_data(self, data):
+        if self._in_title:
+            self.title += data
         if self._heading is not None:
             self._heading += data
         if self._cell is not None:
@@ -84,6 +93,9 @@ def session(tmp_path_factory):
     w = ((t >= pd.Timestamp(acq.start[1])) & (t <= pd.Timestamp(acq.end[1]))).to_numpy()
     ahrs.loc[w, "pitch_deg"] += np.linspace(0.0, 0.3, w.sum())
     ahrs.to_csv(path / "ahrs.csv", index=False, float_format="%.4f")
+    # requirements every camera meets but one: the IR camera's roll is weakly determined (about 0.3 deg)
+    with open(path / "session.toml", "a") as f:
+        f.write("\n[requirements]\nsigma_deg = [0.5, 0.5, 0.25]\nmin_points = 4\nnominal_tolerance_deg = 3.0\n")
     return path
 
 
@@ -110,7 +122,7 @@ def test_sections_and_figures(report):
     pngs = [src for src in page.images if src.startswith("data:image/png;base64,")]
     assert len(pngs) == len(page.images) == expected_figures(len(report["result"]["cameras"]))
     assert all(len(src) > 5000 for src in pngs)
-    assert 'src="http' not in report["html"], "the report must load nothing from the network"
+    assert not re.search(r'(src|href)=["\']?(https?:)?//', report["html"]), "the report must load nothing"
 
 
 def test_no_error_output(report):
@@ -120,7 +132,8 @@ def test_no_error_output(report):
             assert o["output_type"] != "error", o
             assert not (o["output_type"] == "stream" and o["name"] == "stderr"), o["text"]
     assert "Traceback" not in report["html"]
-    assert 'data-mime-type="application/vnd.jupyter.stderr"' not in report["html"]
+    assert 'class="output_subarea output_stream output_stderr' not in report["html"]
+    assert "application/vnd.jupyter.stderr" not in report["html"]
 
 
 def test_no_code_in_html(report):
@@ -138,6 +151,98 @@ def test_summary_equals_result_json(report):
             assert row[f"sigma_{a}_deg"] == f"{c['sigma_deg'][a]:.{DECIMALS['sigma']}f}"
         assert row["rms_deg"] == f"{c['rms_deg']:.{DECIMALS['rms']}f}"
         assert int(row["n_used"]) == c["n_used"] and int(row["n_rejected"]) == c["n_rejected"]
+
+
+def test_title_heading_and_no_nan(report, session):
+    """The title names the session, the date of its first acquisition (acquisitions.csv) and the cameras;
+    no table cell prints nan."""
+    toml = tomllib.loads((session / "session.toml").read_text())
+    first = sorted(pd.read_csv(session / "acquisitions.csv", dtype=str)["start"])[0][:10]
+    cams = ", ".join(c["id"] for c in toml["cameras"])
+    assert report["page"].title == f"Boresight report: {toml['name']}, {first} ({cams})"
+    assert report["page"].headings[0] == f"Boresight report: {toml['name']}"
+    for t in report["page"].tables.values():
+        for row in t:
+            assert all(v.strip().lower() != "nan" for k, v in row.items() if k != "_camera"), row
+
+
+def test_summary_against_nominal(report, session):
+    """estimate - nominal_ypr_deg of session.toml, per angle, printed with a sign."""
+    nominal = {c["id"]: c["nominal_ypr_deg"] for c in tomllib.loads((session / "session.toml").read_text())["cameras"]}
+    rows = {r["_camera"]: r for r in report["page"].tables["summary"] if r["_camera"]}
+    for c in report["result"]["cameras"]:
+        for a, nom in zip(("yaw", "pitch", "roll"), nominal[c["id"]]):
+            assert float(rows[c["id"]][f"{a}_minus_nominal_deg"]) == pytest.approx(c[f"{a}_deg"] - nom, abs=6e-4)
+
+
+def test_verdict_from_the_requirements(report):
+    """[requirements] of session.toml: a camera passes when its sigmas, points and distance from nominal meet
+    them (checked here against result.json's own numbers and the stated limits)."""
+    res = report["result"]
+    assert res["verdict"]["requirements"] == {"sigma_deg": {"yaw": 0.5, "pitch": 0.5, "roll": 0.25},
+                                              "max_rms_deg": None, "min_points": 4, "nominal_tolerance_deg": 3.0}
+    limits = {"yaw": 0.5, "pitch": 0.5, "roll": 0.25}
+    expected_fail = [c["id"] for c in res["cameras"]
+                     if any(c["sigma_deg"][a] > lim for a, lim in limits.items()) or c["n_used"] < 4]
+    assert expected_fail, "the fixture should make at least one camera fail"
+    assert res["verdict"]["pass"] is False and res["verdict"]["cameras_failed"] == expected_fail
+    rows = {r["_camera"]: r for r in report["page"].tables["verdict"] if r["_camera"]}
+    for c in res["cameras"]:
+        failed = c["id"] in expected_fail
+        assert (rows[c["id"]].get("fail") if failed else rows[c["id"]].get("pass")) == ("FAIL" if failed else "PASS")
+        if failed:
+            assert "required" in rows[c["id"]]["checks"]
+        names = [k["name"] for k in c["verdict"]["checks"]]
+        assert names == ["sigma_yaw_deg", "sigma_pitch_deg", "sigma_roll_deg", "n_used", "nominal_distance_deg"]
+    assert report["page"].headings.index("Summary") > 0 and "session-verdict" in report["html"].split("Summary")[0]
+
+
+def test_truth_section(report, session):
+    """Error = estimate - truth.json's angle, z = error / 1-sigma, and the typical/unusual statement that
+    follows from them."""
+    truth = json.loads((session / "truth.json").read_text())
+    rows = {r["_camera"]: r for r in report["page"].tables["truth"] if r["_camera"]}
+    zs = []
+    for c in report["result"]["cameras"]:
+        t = truth["cameras"][c["id"]]
+        for a in ("yaw", "pitch", "roll"):
+            err = c[f"{a}_deg"] - t[f"{a}_deg"]
+            z = err / c["sigma_deg"][a]
+            zs.append(abs(z))
+            assert float(rows[c["id"]][f"error_{a}_deg"]) == pytest.approx(err, abs=6e-4)
+            assert float(rows[c["id"]][f"z_{a}"]) == pytest.approx(z, abs=6e-3)
+    verdict = re.search(r'id="truth-verdict"><b>(\w+) draw', report["html"]).group(1)
+    assert verdict == ("Unusual" if max(zs) > 2 else "Typical")
+    draws = {r["what"]: r for r in report["page"].tables["draws"] if "what" in r}
+    bias = truth["ahrs_bias_deg"]["heading"] / truth["noise_model"]["ahrs"]["bias_sigma_deg"][0]
+    assert float(draws["AHRS heading bias"]["z"]) == pytest.approx(bias, abs=6e-3)
+
+
+def test_rejected_list_under_the_summary(report):
+    listed = re.search(r'<ul class="rejected" id="rejected-summary">(.*?)</ul>', report["html"], re.S).group(1)
+    for a in report["result"]["acquisitions"]:
+        if not a["used"]:
+            assert f"acquisition <b>{a['id']}</b> (every camera)" in listed
+    rejected_acq = {a["id"] for a in report["result"]["acquisitions"] if not a["used"]}
+    for c in report["result"]["cameras"]:
+        for p in c["points"]:
+            if not p["used"] and p["acquisition"] not in rejected_acq:
+                assert f"point <b>{p['acquisition']}</b> of {c['id']}" in listed
+
+
+def test_acquisitions_rtk_sd_as_the_pos_file_states_it(report, session):
+    """The RTK sd columns are the .pos file's own (sdn, sde, sdu), rms over each window's fixed epochs."""
+    lines = [ln for ln in (session / "gnss" / "target.pos").read_text().splitlines() if ln and not ln.startswith("%")]
+    pos = pd.DataFrame([ln.split() for ln in lines]).iloc[:, [0, 1, 5, 7, 8, 9]]
+    pos.columns = ["date", "time", "Q", "sdn", "sde", "sdu"]
+    t = pd.to_datetime(pos["date"] + " " + pos["time"], format="%Y/%m/%d %H:%M:%S.%f")
+    acq = pd.read_csv(session / "acquisitions.csv", dtype=str)
+    rows = {r["acquisition"]: r for r in report["page"].tables["acquisitions"] if "acquisition" in r}
+    for a in acq.itertuples():
+        w = (t >= pd.Timestamp(a.start)) & (t <= pd.Timestamp(a.end)) & (pos["Q"] == "1")
+        for axis in ("n", "e", "u"):
+            rms_cm = 100 * np.sqrt(np.mean(pos.loc[w, f"sd{axis}"].astype(float) ** 2))
+            assert float(rows[a.id][f"target_sd{axis}_cm"]) == pytest.approx(rms_cm, abs=0.006)
 
 
 def test_provenance_lists_every_file(report):
@@ -167,6 +272,8 @@ def test_parameters_cell_defaults_to_demo():
     assert len(tagged) == 1
     assert 'session = "sessions/demo"' in tagged[0].source
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "notebook kept with outputs"
+    # nothing depends on the source tree: an installed package has no repository around it
+    assert all("__file__" not in c.source and "parents[" not in c.source for c in nb.cells)
 
 
 def test_failed_report_leaves_nothing(tmp_path, session):
@@ -192,17 +299,49 @@ def test_cell_errors_become_one_line_library_errors():
     assert isinstance(err, ReportError) and str(err) == "report notebook failed in cell 5: KeyError: 'x' more"
 
 
-def test_index_html_lists_failures(report):
-    rows = [{"name": "a", "session": "a", "ok": True, "result": report["result"], "error": None},
-            {"name": "b", "session": "b", "ok": True, "result": report["result"], "error": None},
-            {"name": "broken", "session": "broken", "ok": False, "result": None, "error": "InputError: x: bad"}]
+def _moved(result, camera, d_yaw_deg):
+    out = json.loads(json.dumps(result))
+    for c in out["cameras"]:
+        if c["id"] == camera:
+            c["yaw_deg"] += d_yaw_deg
+    return out
+
+
+def _dated(result, day):
+    out = json.loads(json.dumps(result))
+    for a in out["acquisitions"]:
+        a["start"] = day + a["start"][10:]
+    return out
+
+
+def test_index_html_order_moved_and_failures(report):
+    """Sessions in date order; a camera whose yaw changed by 10 sigma of the difference is 'moved' with its
+    z; an unchanged one is not; a failed session is one row with its reason."""
+    res = report["result"]
+    cam = res["cameras"][0]
+    s_yaw = np.sqrt(2 * cam["covariance_deg2"][0][0])                 # sigma of the difference of two sessions
+    rows = [{"name": "march", "session": "m", "ok": True, "result": _dated(_moved(res, cam["id"], 10 * s_yaw),
+                                                                             "2026-03-01"), "error": None},
+            {"name": "january", "session": "j", "ok": True, "result": _dated(res, "2026-01-10"), "error": None},
+            {"name": "broken", "session": "b", "ok": False, "result": None, "error": "InputError: x: bad"}]
+    from boresight.reports.batch import ordered
+    rows = ordered(rows)
+    assert [r["name"] for r in rows] == ["january", "march", "broken"]
+    html = index_html(rows)
     page = Page()
-    page.feed(index_html(rows))
+    page.feed(html)
     assert len(page.images) == 1 and page.images[0].startswith("data:image/png;base64,")
     cells = page.tables["sessions"]
-    assert any(r.get("reason") == "InputError: x: bad" for r in cells)
-    assert sum(1 for r in cells if r.get("ok") == "ok") == 2 * len(report["result"]["cameras"])
-    assert 'href="a/report.html"' in index_html(rows)
+    failed = [r for r in cells if r.get("failed") == "failed"]
+    assert len(failed) == 1 and failed[0]["reason"] == "InputError: x: bad"
+    assert 'colspan="9"' in html
+    assert sum(1 for r in cells if r.get("ok") == "ok") == 2 * len(res["cameras"])
+    march = {r["camera"]: r for r in cells if r.get("ok") == "ok" and r["session"] == "march"}
+    assert march[cam["id"]]["change"].startswith("moved (z +10.0 / ")
+    for other in res["cameras"][1:]:
+        assert "moved" not in march[other["id"]]["change"] and "z +0.0 / +0.0 / +0.0" in march[other["id"]]["change"]
+    assert 'href="january/report.html"' in html and "2026-01-10" in html
+    assert "1 camera moved" in html
 
 
 def test_cli_exit_codes(tmp_path, capsys):
@@ -217,45 +356,9 @@ def test_cli_exit_codes(tmp_path, capsys):
     assert "session folder not found" in (tmp_path / "b" / "index.html").read_text()
 
 
-def _chromium():
-    return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-
-
-def _chromium_args(profile):
-    return [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            "--disable-dev-shm-usage", f"--user-data-dir={profile}", "--hide-scrollbars"]
-
-
-PROBE = """<script>
-window.addEventListener("load", () => {
-  const imgs = Array.from(document.images);
-  document.body.setAttribute("data-images", imgs.length);
-  document.body.setAttribute("data-rendered", imgs.filter(i => i.complete && i.naturalWidth > 0).length);
-});
-</script>"""
-
-
 def test_opens_in_chromium(report, tmp_path):
-    if _chromium() is None:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("chromium is not installed in CI (.ci/run installs it)")
-        pytest.skip("chromium not installed")
-    # a copy of the page with a probe that counts the decoded images once the page has loaded
-    probed = tmp_path / "probed.html"
-    probed.write_text(report["html"].replace("</body>", PROBE + "</body>"))
-    with tempfile.TemporaryDirectory() as profile:
-        dom = subprocess.run(_chromium_args(profile) + ["--virtual-time-budget=10000", "--dump-dom",
-                                                        probed.as_uri()],
-                             capture_output=True, text=True, timeout=60).stdout
-    n = expected_figures(len(report["result"]["cameras"]))
-    assert f'data-images="{n}"' in dom and f'data-rendered="{n}"' in dom, dom[:300]
-    png = tmp_path / "shot.png"
-    with tempfile.TemporaryDirectory() as profile:
-        subprocess.run(_chromium_args(profile) + [f"--screenshot={png}", "--window-size=1200,1600",
-                                                  (report["out"] / "report.html").as_uri()],
-                       capture_output=True, timeout=60, check=True)
-    import cv2
-    img = cv2.imread(str(png))
-    assert img is not None and img.shape[:2] == (1600, 1200)
-    assert (np.abs(img.astype(int) - 255).sum(axis=2) > 60).mean() > 0.01, "screenshot is blank"
+    """The paper-preset page in headless Chromium: every figure decoded, the title, no network request,
+    nothing blank (tests/test_report_browser.py holds the helpers and the faults page)."""
+    from test_report_browser import check_page_in_chromium
+    check_page_in_chromium(report["out"] / "report.html", expected_figures(len(report["result"]["cameras"])),
+                           report["page"].title, tmp_path)

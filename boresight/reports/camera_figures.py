@@ -30,19 +30,22 @@ def distortion_field(intr: Intrinsics, u_px, v_px) -> np.ndarray:
     return (uv.reshape(-1, 2) - ideal.reshape(-1, 2)).reshape(uv.shape)
 
 
-def plot_distortion(intr: Intrinsics, ax=None, step_px: float | None = None, n_contour: int = 80):
-    """Quiver of the distortion displacement on a grid every ``step_px`` (default width / 16) and contours
-    of its magnitude (px); principal point (o) and image centre (x) marked."""
+def plot_distortion(intr: Intrinsics, ax=None, step_px: float | None = None, n_contour: int = 80,
+                    colorbar: bool = True):
+    """Quiver of the distortion displacement on a grid every ``step_px`` (default width / 12), the magnitude
+    of the shift (px) as light filled bands with labelled contours and (``colorbar``) a colour bar;
+    principal point (o) and image centre (x) marked."""
     ax = _axes(ax, (8, 8 * intr.height / intr.width))
     w, h = intr.width, intr.height
-    step = step_px or w / 16
+    step = step_px or w / 12
     gu, gv = np.meshgrid(np.arange(0, w, step) + step / 2 - 0.5, np.arange(0, h, step) + step / 2 - 0.5)
     d = distortion_field(intr, gu, gv)
     cu, cv_ = np.meshgrid(np.linspace(-0.5, w - 0.5, n_contour), np.linspace(-0.5, h - 0.5, n_contour))
     mag = np.linalg.norm(distortion_field(intr, cu, cv_), axis=-1)
-    cs = ax.contour(cu, cv_, mag, levels=10, cmap="viridis", linewidths=0.8)
-    ax.clabel(cs, fmt="%.1f", fontsize=7)
-    ax.quiver(gu, gv, d[..., 0], d[..., 1], angles="xy", color="tab:red", width=0.003)
+    filled = ax.contourf(cu, cv_, mag, levels=10, cmap="viridis", alpha=0.35)
+    cs = ax.contour(cu, cv_, mag, levels=filled.levels, cmap="viridis", linewidths=0.9)
+    ax.clabel(cs, cs.levels[1::2], fmt="%.3g", fontsize=9, inline_spacing=3)
+    ax.quiver(gu, gv, d[..., 0], d[..., 1], angles="xy", color="tab:red", width=0.004)
     ax.plot(intr.K[0, 2], intr.K[1, 2], "o", color="k", mfc="none", label="principal point")
     ax.plot((w - 1) / 2, (h - 1) / 2, "x", color="k", label="image centre")
     ax.set_xlim(-0.5, w - 0.5)
@@ -50,9 +53,11 @@ def plot_distortion(intr: Intrinsics, ax=None, step_px: float | None = None, n_c
     ax.set_aspect("equal")
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
+    if colorbar:
+        ax.figure.colorbar(filled, ax=ax, label="shift (px)", shrink=0.9)
     k = ", ".join(f"{n}={x:.3g}" for n, x in zip(("k1", "k2", "p1", "p2", "k3"), intr.dist))
-    ax.set_title(f"distortion (arrows: ideal -> observed, not to scale; contours: |shift| px)\n{k}", fontsize=9)
-    ax.legend(loc="lower right", fontsize=7)
+    ax.set_title(f"distortion (arrows: ideal -> observed, not to scale; colours: |shift| px)\n{k}", fontsize=9)
+    ax.legend(loc="lower right", fontsize=8)
     return ax
 
 

@@ -23,6 +23,7 @@ function                              figure
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -116,32 +117,42 @@ def plot_angular_errors(sol) -> Figure:
     return fig
 
 
-def plot_residual_quivers(sol, magnify: float = 10.0) -> Figure:
+def plot_residual_quivers(sol, arrow_fraction: float = 0.12) -> Figure:
     """Azimuth/elevation residuals (measured minus predicted) of the used points as arrows at the target
-    pixel, over the image frame, magnified ``magnify`` times in pixel-equivalent units (paper Figure 13).
+    pixel, over the image frame (paper Figure 13). One scale for the whole figure: the same angle draws
+    the same length in every panel, the largest residual ``arrow_fraction`` of a panel's width, and the red
+    key arrow below each frame gives that scale in degrees; the axes hold every arrow.
     A systematic pattern (all arrows alike, a swirl, growth towards the edge) would point at a model
     error; random directions are what a good alignment looks like."""
     cams = list(sol.cameras.values())
-    fig, axes = _grid(len(cams), 3, 4.4, 3.8)
+    used = {c.id: c.points[c.points["used"].astype(bool)] for c in cams}
+    largest = max([float(np.nanmax(np.hypot(p["d_azimuth_deg"].to_numpy(float), p["d_elevation_deg"].to_numpy(float)),
+                                    initial=0.0)) for p in used.values()] + [0.0])
+    largest = largest if np.isfinite(largest) and largest > 0 else 0.1
+    key_deg = _nice(largest)
+    fig, axes = _grid(len(cams), 3, 4.4, 3.9)
     for ax, cam in zip(axes, cams):
-        p = cam.points[cam.points["used"].astype(bool)]
-        intr = cam.observations.intrinsics
-        px_per_deg = 1.0 / intr.ifov_deg
-        du = p["d_azimuth_deg"].to_numpy(float) * px_per_deg * magnify     # azimuth right = +u
-        dv = -p["d_elevation_deg"].to_numpy(float) * px_per_deg * magnify  # elevation up = -v
+        p, intr = used[cam.id], cam.observations.intrinsics
+        px_per_deg = arrow_fraction * intr.width / largest          # this panel's pixels per degree of residual
+        u, v = p["u_px"].to_numpy(float), p["v_px"].to_numpy(float)
+        du = p["d_azimuth_deg"].to_numpy(float) * px_per_deg       # azimuth right = +u
+        dv = -p["d_elevation_deg"].to_numpy(float) * px_per_deg    # elevation up = -v
         ax.add_patch(_frame(intr))
-        ax.quiver(p["u_px"], p["v_px"], du, dv, angles="xy", scale_units="xy", scale=1, color="tab:blue",
-                  width=0.006)
-        ax.plot(p["u_px"], p["v_px"], ".", color="k", ms=3)
-        key_deg = _nice(0.5 * np.nanmax(np.hypot(p["d_azimuth_deg"], p["d_elevation_deg"])) if len(p) else 0.1)
-        pad = 0.06 * intr.width
-        x0, y0 = 0.0, intr.height + 1.6 * pad  # key arrow below the frame
-        x1 = x0 + key_deg * px_per_deg * magnify
-        ax.annotate("", xy=(x1, y0), xytext=(x0, y0), arrowprops=dict(arrowstyle="->", color="tab:red"))
-        ax.text(x1 + 0.02 * intr.width, y0, f"{key_deg:g} deg", color="tab:red", fontsize=8, va="center")
-        ax.set(xlim=(-pad, intr.width + pad), ylim=(intr.height + 2.4 * pad, -pad), xlabel="u (px)", ylabel="v (px)",
-               title=f"{cam.id}: residuals x{magnify:g}")
+        ax.quiver(u, v, du, dv, angles="xy", scale_units="xy", scale=1, color="tab:blue", width=0.006)
+        ax.plot(u, v, ".", color="k", ms=3)
+        pad = 0.04 * intr.width
+        y_key = intr.height + 3 * pad                                 # key arrow below the frame
+        x1 = key_deg * px_per_deg
+        ax.annotate("", xy=(x1, y_key), xytext=(0.0, y_key),
+                    arrowprops=dict(arrowstyle="-|>", color="tab:red", lw=1.5, shrinkA=0, shrinkB=0))
+        ax.text(x1 + pad, y_key, f"{key_deg:g} deg", color="tab:red", fontsize=9, va="center")
+        tips_u, tips_v = np.r_[u + du, -0.5, intr.width - 0.5], np.r_[v + dv, -0.5, y_key + pad]
+        ax.set(xlim=(np.nanmin(tips_u) - pad, np.nanmax(tips_u) + pad),
+               ylim=(np.nanmax(tips_v) + pad, np.nanmin(tips_v) - pad),
+               xlabel="u (px)", ylabel="v (px)", title=f"{cam.id}: {len(p)} points")
         ax.set_aspect("equal")
+    fig.suptitle(f"Residuals, measured - predicted: one scale for every camera (red arrow = {key_deg:g} deg)",
+                 fontsize=10)
     return fig
 
 
@@ -186,9 +197,10 @@ def plot_ahrs_stability(sol) -> Figure:
     acq = sol.acquisitions
     t = _dt64(ahrs["time"])
     t0 = _dt64(acq["start"].min())
-    fig = _figure(10, 6.6)
+    fig = _figure(10, 7.2)
     axes = fig.subplots(3, 1, sharex=True)
-    for a in acq.itertuples(index=False):
+    every = max(1, int(np.ceil(len(acq) / 20)))          # at most about 20 window labels
+    for k, a in enumerate(acq.itertuples(index=False)):
         w = slice(int(np.searchsorted(t, _dt64(a.start), "left")), int(np.searchsorted(t, _dt64(a.end), "right")))
         x = _minutes(t[w], t0)
         colour = "tab:blue" if a.used else "tab:red"
@@ -196,93 +208,128 @@ def plot_ahrs_stability(sol) -> Figure:
             y = ahrs[f"{name}_deg"].to_numpy(float)[w]
             if name == "heading":
                 y = (y - y[0] + 180.0) % 360.0 - 180.0
-            ax.plot(x, y - np.mean(y), lw=0.8, color=colour)
-        axes[0].text(np.mean(x) if len(x) else 0, 1.0, a.id, transform=axes[0].get_xaxis_transform(),
-                     ha="center", va="bottom", fontsize=7, color=colour)
+            ax.plot(x, y - np.mean(y), lw=0.6, color=colour)
+        if len(x) and (k % every == 0 or not a.used):
+            axes[0].annotate(a.id, (np.mean(x), 1.0), xycoords=("data", "axes fraction"), xytext=(0, 2),
+                             textcoords="offset points", ha="center", va="bottom", fontsize=7, color=colour)
     for ax, name in zip(axes, ("heading", "pitch", "roll")):
-        ax.set_ylabel(f"{name} - window mean (deg)")
+        ax.set_ylabel(f"{name} (deg)")
         ax.grid(alpha=0.3)
+    fig.supylabel("sample minus its window's mean", fontsize=10)
     axes[-1].set_xlabel("time since the first acquisition (min); blue used, red rejected")
-    axes[0].set_title("AHRS stability in each acquisition window", pad=16)
+    fig.suptitle("AHRS stability in each acquisition window (labels: acquisition ids)", fontsize=11)
     return fig
 
 
+def rtk_sd_axes(pos) -> tuple[tuple[str, str, str], tuple[str, str, str]]:
+    """The sd columns of a ``PosSolution`` in the file's own frame and their axis names: ``(sdn_m, sde_m,
+    sdu_m), (n, e, u)`` for an llh file, ``(sdx_m, sdy_m, sdz_m), (x, y, z)`` (ECEF) for an xyz file."""
+    if pos.layout == "llh":
+        return ("sdn_m", "sde_m", "sdu_m"), ("n", "e", "u")
+    return ("sdx_m", "sdy_m", "sdz_m"), ("x", "y", "z")
+
+
 def plot_rtk_uncertainty(sol) -> Figure:
-    """RTK-reported 1-sigma of the target position (largest axis, cm) per epoch (paper Figure 8), the
-    acquisition windows shaded (green used, red rejected), float epochs marked, the quality gate dashed."""
+    """RTK-reported 1-sigma of the target position per epoch, the file's own sd columns in its own frame
+    (n, e, u for an llh file; cm; paper Figure 8), the acquisition windows shaded (green used, red
+    rejected), float epochs marked, the quality gate dashed (it tests the largest ECEF-axis sd)."""
     tgt = sol.session.target
     ep = tgt.epochs
     t = _dt64(ep["time"])
     acq = sol.acquisitions
     t0 = _dt64(acq["start"].min())
-    sd_cm = 100 * np.sqrt(np.max(np.diagonal(tgt.cov_ecef_m2, axis1=1, axis2=2), axis=1))
     x = _minutes(t, t0)
     fixed = ep["Q"].to_numpy() == 1
-    fig = _figure(10, 3.8)
+    fig = _figure(10, 3.9)
     ax = fig.subplots()
-    ax.plot(x[fixed], sd_cm[fixed], ".", ms=2, color="tab:blue", label="fixed (Q=1)")
+    columns, axes_names = rtk_sd_axes(tgt)
+    groups = []        # columns equal at every epoch share one series (else one hides the other)
+    for col, name in zip(columns, axes_names):
+        sd = ep[col].to_numpy(float)
+        same = next((g for g in groups if np.array_equal(g[0], sd, equal_nan=True)), None)
+        if same is None:
+            groups.append((sd, [name]))
+        else:
+            same[1].append(name)
+    for k, (sd, names) in enumerate(groups):
+        label = " = ".join(f"sd{n}" for n in names) + (" (equal)" if len(names) > 1 else "")
+        ax.plot(x[fixed], 100 * sd[fixed], ".", ms=2.5, color=f"C{k}", label=label)
+        if (~fixed).any():
+            ax.plot(x[~fixed], 100 * sd[~fixed], "x", ms=4, color=f"C{k}")
     if (~fixed).any():
-        ax.plot(x[~fixed], sd_cm[~fixed], ".", ms=3, color="tab:orange", label="not fixed (ignored)")
+        ax.plot([], [], "x", color="0.3", label="x: not fixed (ignored)")
     for a in acq.itertuples(index=False):
         ax.axvspan(_minutes(a.start, t0), _minutes(a.end, t0),
                    color="tab:green" if a.used else "tab:red", alpha=0.15, lw=0)
-    ax.axhline(100 * sol.session.quality.max_rtk_sd_m, color="k", ls="--", lw=1, label="quality gate")
+    ax.axhline(100 * sol.session.quality.max_rtk_sd_m, color="k", ls="--", lw=1,
+               label="quality gate (largest ECEF-axis sd)")
     ax.set_yscale("log")
     _plain_log_ticks(ax.yaxis)
     ax.set(xlabel="time since the first acquisition (min); shaded: windows (green used, red rejected)",
-           ylabel="target RTK sd, largest axis (cm)", title="RTK auto-estimated uncertainty of the target")
+           ylabel="target RTK sd (cm)",
+           title=f"RTK auto-estimated uncertainty of the target ({', '.join(axes_names)} as in {Path(tgt.path).name})")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), markerscale=3)
     return fig
 
 
 # ------------------------------------------------------------------------------------ images, optics
 
-def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 10) -> Figure:
+def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 12, display_px: int = 64) -> Figure:
     """Crops around every extracted target of one camera with the found centre marked (green cross: ok,
     red: not ok), labelled with the acquisition and the confidence (red label: point not used), drawn as
-    one mosaic. ``size_px`` (default: about two target diameters, at least 48 px) is each crop's side."""
+    one mosaic. ``size_px`` (default: about two target diameters, at least 48 px) is each crop's side in
+    the image; crops larger than ``display_px`` are shown reduced to it (area averaging)."""
+    import cv2
 
     dets = cam.detections
     if size_px is None:
         radii = [d.radius_px for d, _, _ in dets.values() if np.isfinite(d.radius_px)]
         size_px = int(max(48, 2 * np.ceil(2 * np.median(radii)))) if radii else 64
+    shown = min(size_px, display_px)
+    f = shown / size_px
     used = dict(zip(cam.points["acquisition"], cam.points["used"].astype(bool)))
     n = len(dets)
     ncols = max(1, min(ncols, n))
     nrows = max(1, int(np.ceil(n / ncols)))
     gap, label = 2, 14  # px between crops, px for the label above each crop
-    cell_w, cell_h = size_px + gap, size_px + gap + label
+    cell_w, cell_h = max(shown, 52) + gap, shown + gap + label
     mosaic = np.full((nrows * cell_h, ncols * cell_w, 3), 255, np.uint8)
     fig = _figure(max(3.0, ncols * cell_w / 100), max(1.2, nrows * cell_h / 100 + 0.4))
     ax = fig.subplots()
     for k, (acq, (det, crop, (u0, v0))) in enumerate(dets.items()):
         r, c = divmod(k, ncols)
-        y0, x0 = r * cell_h + label, c * cell_w
-        local = replace(det, u_px=det.u_px - u0, v_px=det.v_px - v0)   # the crop's own pixel coordinates
-        mosaic[y0:y0 + size_px, x0:x0 + size_px] = thumbnail(crop, local, size_px)[:, :, ::-1]
-        ax.text(x0 + size_px / 2, y0 - 2, f"{acq} {det.confidence:.2f}", ha="center", va="bottom", fontsize=6.5,
+        y0, x0 = r * cell_h + label, c * cell_w + (cell_w - gap - shown) // 2
+        img = np.asarray(crop)
+        if f < 1:
+            img = cv2.resize(img, (max(1, round(img.shape[1] * f)), max(1, round(img.shape[0] * f))),
+                             interpolation=cv2.INTER_AREA)
+        # the crop's own pixel coordinates, scaled like the crop (pixel centres: (x + 0.5) f - 0.5)
+        local = replace(det, u_px=(det.u_px - u0 + 0.5) * f - 0.5, v_px=(det.v_px - v0 + 0.5) * f - 0.5)
+        mosaic[y0:y0 + shown, x0:x0 + shown] = thumbnail(img, local, shown)[:, :, ::-1]
+        ax.text(x0 + shown / 2, y0 - 2, f"{acq} {det.confidence:.2f}", ha="center", va="bottom", fontsize=6.5,
                 color="k" if used.get(acq, False) else "tab:red")
     ax.imshow(mosaic, interpolation="nearest")
     ax.set_axis_off()
     if n == 0:
         ax.text(0.5, 0.5, "no extracted target (pixels picked by hand)", ha="center", va="center",
                 transform=ax.transAxes)
-    ax.set_title(f"{cam.id}: target crops {size_px} px (label: acquisition, confidence; red = not used)",
-                 fontsize=9)
+    scale = f"{size_px} px crops" + (f" shown at {shown} px" if shown < size_px else "")
+    ax.set_title(f"{cam.id}: target {scale} (label: acquisition, confidence; red = not used)", fontsize=9)
     return fig
 
 
 def plot_distortions(sol) -> Figure:
-    """Each camera's distortion map (paper Figure 4), drawn by ``camera_plots.plot_distortion``."""
+    """Each camera's distortion map (paper Figure 4), drawn by ``camera_figures.plot_distortion`` with its
+    colour bar of the shift (px)."""
 
     ids = list(sol.cameras)
-    fig, axes = _grid(len(ids), 3, 4.6, 3.9)
+    fig, axes = _grid(len(ids), 2, 6.0, 4.9)
     for ax, cid in zip(axes, ids):
-        plot_distortion(sol.session.intrinsics[cid], ax=ax)
-        ax.set_title(f"{cid}: {ax.get_title().splitlines()[-1]}" if ax.get_title() else cid, fontsize=8)
+        plot_distortion(sol.session.intrinsics[cid], ax=ax, colorbar=True)
+        ax.set_title(f"{cid}: {ax.get_title().splitlines()[-1]}" if ax.get_title() else cid, fontsize=9)
     fig.suptitle("Lens distortion: arrows from the ideal pinhole to the observed pixel (not to scale), "
-                 "contours of the shift (px)", fontsize=10)
+                 "colours and contours: the shift (px)", fontsize=10)
     return fig
 
 
@@ -295,30 +342,42 @@ def target_ranges_m(cam) -> np.ndarray:
 def plot_parallax(sol, lever_arm_m=1.0, bubble_m: float = 160.0) -> Figure:
     """Parallax angle ``atan(separation / range)`` between a camera's and the AHRS's line of sight to an
     object, against range (paper Figure 2). ``lever_arm_m``: the camera-AHRS separation (m), one number
-    or ``{camera id: m}``; it is not in the session. Each camera's IFOV (dotted) shows below which range
-    the parallax exceeds one pixel; the calibration ranges and the 160 m "bubble" are marked."""
+    or ``{camera id: m}``; it is not in the session. The parallax depends on the separation and the range
+    only, so cameras with the same separation share one curve (said in the legend). Each camera's IFOV
+    (dotted) shows below which range the parallax exceeds one pixel; the calibration ranges and the 160 m
+    "bubble" are marked."""
     ranges = np.geomspace(1.0, 10_000.0, 400)
-    fig = _figure(7.5, 4.6)
+    fig = _figure(8.2, 4.8)
     ax = fig.subplots()
-    for k, cam in enumerate(sol.cameras.values()):
-        arm = lever_arm_m.get(cam.id, 1.0) if isinstance(lever_arm_m, dict) else float(lever_arm_m)
+    cams = list(sol.cameras.values())
+    arms = {c.id: float(lever_arm_m.get(c.id, 1.0) if isinstance(lever_arm_m, dict) else lever_arm_m) for c in cams}
+    by_arm = {}
+    for cid, arm in arms.items():
+        by_arm.setdefault(arm, []).append(cid)
+    for k, (arm, ids) in enumerate(by_arm.items()):
+        who = ", ".join(ids) + (" (one curve: same separation)" if len(ids) > 1 else "")
+        ax.plot(ranges, np.degrees(np.arctan(arm / ranges)), color="k" if len(by_arm) == 1 else f"C{k}", lw=2,
+                ls=("-", "--", "-.", ":")[k % 4], label=f"parallax, separation {arm:g} m: {who}")
+    by_ifov = {}
+    for cam in cams:
+        by_ifov.setdefault(round(cam.observations.intrinsics.ifov_deg, 3), []).append(cam)
+    for k, (ifov, group) in enumerate(by_ifov.items()):
         colour = f"C{k}"
-        ax.plot(ranges, np.degrees(np.arctan(arm / ranges)), color=colour, lw=2 if k == 0 else 1.2,
-                ls="-" if k == 0 else (0, (4, 2 * k)), label=f"{cam.id}: separation {arm:g} m")
-        ax.axhline(cam.observations.intrinsics.ifov_deg, color=colour, ls=":", lw=1,
-                   label=f"{cam.id} IFOV {cam.observations.intrinsics.ifov_deg:.3f} deg")
-        r = target_ranges_m(cam)
+        ax.axhline(ifov, color=colour, ls=":", lw=1.2, label=f"{', '.join(c.id for c in group)} IFOV {ifov:.3f} deg")
+        r = np.concatenate([target_ranges_m(c) for c in group])
         if len(r):
-            ax.axvspan(r.min(), r.max(), color=colour, alpha=0.12, lw=0)
+            ax.axvspan(r.min(), r.max(), color=colour, alpha=0.10, lw=0)
+        for c in group:   # where this camera's parallax equals its IFOV
+            ax.plot([arms[c.id] / np.tan(np.radians(ifov))], [ifov], "o", color=colour, ms=5)
     ax.axvline(bubble_m, color="k", ls="--", lw=1)
     ax.text(bubble_m * 1.08, 0.8, f"bubble {bubble_m:g} m", transform=ax.get_xaxis_transform(), fontsize=8)
     ax.set(xscale="log", yscale="log")
     _plain_log_ticks(ax.xaxis)
     _plain_log_ticks(ax.yaxis)
-    ax.set(xlabel="range to object (m); shaded: calibration target ranges",
+    ax.set(xlabel="range to object (m); shaded: calibration target ranges; dots: parallax = IFOV",
            ylabel="parallax (deg)", title="Parallax of each camera with respect to the AHRS")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=8, loc="upper right")
     return fig
 
 
@@ -397,20 +456,31 @@ def plot_monte_carlo(cam) -> Figure:
         grid = np.linspace(-4 * s, 4 * s, 200)
         ax.plot(grid, np.exp(-0.5 * (grid / s) ** 2) / (s * np.sqrt(2 * np.pi)), "k-", lw=1.2,
                 label=f"analytic, 1-sigma {s:.3f}")
-        ax.set(xlabel=f"{angle} error (deg)", title=f"{cam.id} {angle}: MC 1-sigma {x.std(ddof=1):.3f} deg")
+        ax.set(xlabel=f"{angle} error (deg)", ylabel="probability density (1/deg)",
+               title=f"{cam.id} {angle}: MC 1-sigma {x.std(ddof=1):.3f} deg")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     return fig
 
 
-def plot_posterior(samples, truths=None):
-    """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad."""
+def plot_posterior(samples, truths=None, title: str | None = None):
+    """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad.
+    Each diagonal panel's title gives the median and the 16-84 % interval on two short lines, so that no
+    title reaches into its neighbour."""
     import corner
     import matplotlib.pyplot as plt
 
-    fig = corner.corner(np.degrees(np.asarray(samples, float)),
-                        labels=[f"{a} deviation (deg)" for a in ANGLES],
-                        truths=None if truths is None else np.degrees(np.asarray(truths, float)),
-                        quantiles=(0.16, 0.5, 0.84), show_titles=True, title_fmt=".4f")
+    x = np.degrees(np.asarray(samples, float))
+    fig = plt.figure(figsize=(8.4, 8.4))
+    corner.corner(x, fig=fig, labels=[f"{a} deviation (deg)" for a in ANGLES],
+                  truths=None if truths is None else np.degrees(np.asarray(truths, float)),
+                  quantiles=(0.16, 0.5, 0.84), show_titles=False, label_kwargs={"fontsize": 10})
+    axes = np.asarray(fig.axes).reshape(3, 3)
+    for j, angle in enumerate(ANGLES):
+        lo, mid, hi = np.percentile(x[:, j], [16, 50, 84])
+        axes[j, j].set_title(f"{angle}: {mid:+.3f} deg\n-{mid - lo:.3f} / +{hi - mid:.3f} (16-84 %)", fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.1, bottom=0.1, right=0.97, top=0.88 if title else 0.92, wspace=0.08, hspace=0.08)
     plt.close(fig)  # corner draws through pyplot: detach, so a notebook shows it only where displayed
     return fig

@@ -12,7 +12,8 @@ import io
 
 import numpy as np
 
-__all__ = ["STYLE", "escape", "fmt", "table", "figure_png_base64"]
+__all__ = ["STYLE", "escape", "fmt", "plural", "table", "figure_png", "figure_png_base64", "figure_img", "Shown",
+           "show_figure"]
 
 
 def escape(x) -> str:
@@ -25,16 +26,23 @@ def fmt(x, decimals: int) -> str:
     return "" if x is None or not np.isfinite(x) else f"{x:.{decimals}f}"
 
 
-def table(table_id: str, header: list[str], rows: list[list[tuple[str, str]]], caption: str = "",
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """``1 point``, ``2 points`` (``words``: an irregular plural)."""
+    return f"{n} {word if n == 1 else (words or word + 's')}"
+
+
+def table(table_id: str, header: list[str], rows: list[list[tuple]], caption: str = "",
           row_attrs: list[str] | None = None) -> str:
-    """An HTML table; each cell is (class, already-escaped text)."""
+    """An HTML table; each cell is (class, already-escaped text) or (class, text, extra attributes), e.g.
+    ``("reason", text, 'colspan="5"')``."""
     out = [f'<table id="{table_id}" class="boresight">']
     if caption:
         out.append(f"<caption>{escape(caption)}</caption>")
     out.append("<thead><tr>" + "".join(f"<th>{escape(h)}</th>" for h in header) + "</tr></thead><tbody>")
     for k, row in enumerate(rows):
         attrs = f" {row_attrs[k]}" if row_attrs else ""
-        out.append(f"<tr{attrs}>" + "".join(f'<td class="{c}">{t}</td>' for c, t in row) + "</tr>")
+        out.append(f"<tr{attrs}>" + "".join(f'<td class="{c[0]}"{" " + c[2] if len(c) > 2 else ""}>{c[1]}</td>'
+                                            for c in row) + "</tr>")
     out.append("</tbody></table>")
     return "\n".join(out)
 
@@ -46,13 +54,75 @@ table.boresight th {background: #f3f3f3;}
 table.boresight td.text, table.boresight td.camera, table.boresight td.reason {text-align: left;}
 details {margin: 0.5em 0 1em 0;} summary {cursor: pointer; font-weight: bold;}
 table.boresight caption {caption-side: top; text-align: left; font-weight: bold; padding: 4px 0;}
-td.ok {color: #1a7f37;} td.failed {color: #c62828;}
-</style>"""
+td.ok, td.pass, span.pass {color: #1a7f37;} td.failed, td.fail, span.fail {color: #c62828;}
+td.pass, td.fail, td.none {font-weight: bold;} td.none, span.none {color: #6b6b6b;}
+td.moved {color: #c62828; font-weight: bold;} table.boresight td.change {text-align: left;}
+div.verdict {border: 2px solid #999; padding: 0.4em 0.8em; margin: 0.5em 0 1em 0; font-size: 15px;}
+div.verdict.pass {border-color: #1a7f37; background: #eef8f0;}
+div.verdict.fail {border-color: #c62828; background: #fdeeee;}
+ul.rejected {margin: 0.2em 0 1em 0; font-size: 13px;}
+p.note {font-size: 13px; color: #444;}
+img.figure {max-width: 100%; height: auto;}
+@media print {
+  @page {size: A4; margin: 12mm 10mm;}
+  body {font-size: 10pt;}
+  img.figure, div.verdict, table.boresight tr, figure {break-inside: avoid; page-break-inside: avoid;}
+  img.figure {max-height: 240mm;}
+  table.boresight {font-size: 8pt;}
+  table.boresight thead {display: table-header-group;}
+  table.boresight caption, h1, h2, h3 {break-after: avoid; page-break-after: avoid;}
+  details > summary {list-style: none;} details > summary::-webkit-details-marker {display: none;}
+  a.anchor-link, .jp-InternalAnchorLink {display: none;}
+  .jp-Cell, .jp-OutputArea, .jp-OutputArea-child, .jp-OutputArea-output {overflow: visible !important;}
+}
+</style>
+<script>window.addEventListener("beforeprint",
+  () => document.querySelectorAll("details").forEach(d => d.open = true));</script>"""
 
 
+def figure_png(fig, dpi: int = 100) -> bytes:
+    """A matplotlib figure as a compact PNG: rendered at ``dpi``, then reduced to a 256-colour palette
+    (no dithering, so lines and text stay crisp); line plots shrink about 3x, and a palette PNG is smaller
+    than matplotlib's SVG (text as paths) for every figure of the reports."""
+    from PIL import Image
 
-def figure_png_base64(fig) -> str:
-    """A matplotlib figure as base64 PNG (for an ``<img src="data:image/png;base64,...">``)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    return base64.b64encode(buf.getvalue()).decode("ascii")
+    fig.savefig(buf, format="png", dpi=dpi)
+    img = Image.open(io.BytesIO(buf.getvalue())).convert("RGB")
+    img = img.quantize(256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    out = io.BytesIO()
+    img.save(out, format="png", optimize=True)
+    return out.getvalue()
+
+
+def figure_png_base64(fig, dpi: int = 100) -> str:
+    """:func:`figure_png` as base64 (for an ``<img src="data:image/png;base64,...">``)."""
+    return base64.b64encode(figure_png(fig, dpi)).decode("ascii")
+
+
+def figure_img(fig, alt: str, dpi: int = 100) -> str:
+    """An ``<img class="figure">`` holding the figure as an embedded compact PNG, its size in CSS pixels."""
+    png = figure_png(fig, dpi)
+    w, h = (int(round(x * 100 / dpi)) for x in _png_size(png))
+    return (f'<img class="figure" alt="{escape(alt)}" width="{w}" height="{h}" '
+            f'src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">')
+
+
+def _png_size(png: bytes) -> tuple[int, int]:
+    return int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+
+
+class Shown:
+    """What a notebook cell displays: an HTML fragment (``_repr_html_``), e.g. a figure as
+    :func:`figure_img`."""
+
+    def __init__(self, html_text: str):
+        self.html = html_text
+
+    def _repr_html_(self) -> str:
+        return self.html
+
+
+def show_figure(fig, alt: str = "figure", dpi: int = 100) -> Shown:
+    """A figure for ``display()``: one compact embedded PNG with alt text (not matplotlib's inline PNG)."""
+    return Shown(figure_img(fig, alt, dpi))

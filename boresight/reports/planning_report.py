@@ -8,7 +8,7 @@ import numpy as np
 from ..estimate import error_model
 from ..geometry.attitude import ANGLES
 from ..planning import common_mode_names, planning_inputs, predict_sigma
-from .html import STYLE, escape, table
+from .html import escape, table
 from .runner import run_notebook
 
 __all__ = ["PLANNING_NOTEBOOK", "PLANNING_OUTPUTS", "SOURCE_COLOURS", "plot_sweep",
@@ -156,7 +156,7 @@ def html_table(table_id, columns, rows, caption, row_key=None):
     attrs = None
     if row_key:
         attrs = [f'data-{row_key}="{escape(fmt.get(row_key, "{}").format(r[row_key]))}"' for r in rows]
-    return STYLE + table(table_id, [h for _, h, _ in columns], cells, caption, attrs)
+    return table(table_id, [h for _, h, _ in columns], cells, caption, attrs)
 
 
 #: printed formats of Table 2 (metres)
@@ -211,5 +211,7 @@ def run_planning_report(out, parameters: dict, *, timeout_s: float | None = 600)
     embedded) and the executed ``out/planning.ipynb`` (staging folder, atomic moves). Returns the path of
     planning.html. A failing cell raises ``InputError`` (bad parameter) or ``ReportError``."""
     planning_inputs(**parameters)                                       # fail fast, before a kernel starts
+    title = (f"Boresight test plan: FOV {parameters['hfov_deg']:g} x {parameters['vfov_deg']:g} deg, "
+             f"IFOV {parameters['ifov_deg']:g} deg")
     return run_notebook(PLANNING_NOTEBOOK, parameters, out, "planning.html", PLANNING_OUTPUTS,
-                        timeout_s=timeout_s)
+                        timeout_s=timeout_s, title=title)

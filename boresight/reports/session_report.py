@@ -23,36 +23,136 @@ import pandas as pd
 
 from .. import __version__
 from ..errors import InputError
-from ..geometry.attitude import ANGLES
-from .html import STYLE, escape, fmt, table
+from ..geometry.attitude import ANGLES, wrap_deg
+from .html import escape, fmt, plural, table
 from .runner import run_notebook
 
-__all__ = ["NOTEBOOK_NAME", "OUTPUTS", "DECIMALS", "summary_html", "provenance_html", "rejections",
-           "rejections_html", "acquisitions_html", "posterior_html", "uncertainty_html", "run_report"]
+__all__ = ["NOTEBOOK_NAME", "OUTPUTS", "DECIMALS", "title_text", "heading_html", "verdict_html", "summary_html",
+           "rejected_list_html", "provenance_html", "rejections", "rejections_html", "window_rtk_sd",
+           "acquisitions_html", "posterior_html", "uncertainty_html", "run_report"]
 
 NOTEBOOK_NAME = "session_report.ipynb"
 OUTPUTS = ("result.json", NOTEBOOK_NAME, "report.html")   # report.html last: it is what a reader opens
 #: printed precision (decimals) of the summary's columns
-DECIMALS = {"deg": 3, "sigma": 3, "rms": 3}
+DECIMALS = {"deg": 3, "sigma": 3, "rms": 3, "nominal": 3}
 
 
-def summary_html(sol) -> str:
-    """Per camera yaw/pitch/roll (deg, 3-2-1, paper Table 3) with 1-sigma, rms and points used/rejected."""
+def _text(x) -> str:
+    """A reason or label as text: empty for None/NaN (pandas stores a missing reason as NaN)."""
+    return x if isinstance(x, str) else ""
+
+
+def _first_date(data: dict) -> str:
+    starts = sorted(str(a["start"]) for a in data.get("acquisitions", []) if a.get("start"))
+    return starts[0][:10] if starts else ""
+
+
+def title_text(data: dict) -> str:
+    """The page title from result.json: session, date of its first acquisition, cameras."""
+    cams = ", ".join(c["id"] for c in data.get("cameras", []))
+    date = _first_date(data)
+    return (f"Boresight report: {data.get('session', '')}" + (f", {date}" if date else "")
+            + (f" ({cams})" if cams else ""))
+
+
+def heading_html(data: dict) -> str:
+    """The report's heading: the session, the date of its first acquisition and its cameras."""
+    date = _first_date(data)
+    cams = ", ".join(escape(c["id"]) for c in data.get("cameras", []))
+    when = f"first acquisition {escape(date)} ({escape(data.get('time_scale', ''))})" if date else ""
+    return (f'<h1 id="report-title">Boresight report: {escape(data.get("session", ""))}</h1>'
+            f'<p class="note">{when}; cameras {cams}; boresight {escape(data["software"]["version"])}</p>')
+
+
+def _verdict_word(v) -> tuple[str, str]:
+    return {True: ("pass", "PASS"), False: ("fail", "FAIL")}.get(v, ("none", "not judged"))
+
+
+def verdict_html(data: dict) -> str:
+    """PASS/FAIL per camera with the failing checks in words (result.json ``verdict``), and the
+    requirements they were judged against; or that no requirement was stated."""
+    from ..estimate.verdict import failed_checks_text
+
+    sv = data.get("verdict") or {}
+    req = sv.get("requirements") or {}
+    if sv.get("pass") is None:
+        head = ('<div class="verdict none" id="session-verdict"><b>No requirement stated</b>: the cameras are '
+                "not judged. State them in session.toml <code>[requirements]</code> or with "
+                "<code>--require-sigma-deg</code>, <code>--require-max-rms-deg</code>, "
+                "<code>--require-min-points</code>, <code>--require-nominal-tolerance-deg</code>.</div>")
+    else:
+        cls, word = _verdict_word(sv["pass"])
+        failed = sv.get("cameras_failed") or []
+        more = (f": {plural(len(failed), 'camera')} failed ({escape(', '.join(failed))})" if failed
+                else ": every camera meets the requirements")
+        head = f'<div class="verdict {cls}" id="session-verdict">Session <b>{word}</b>{more}.</div>'
+    rows, attrs = [], []
+    for c in data["cameras"]:
+        v = c.get("verdict") or {}
+        cls, word = _verdict_word(v.get("pass"))
+        checks = v.get("checks", [])
+        if v.get("pass") is False:
+            why = failed_checks_text(v)
+        elif v.get("pass"):
+            why = f"{'all ' if len(checks) > 1 else ''}{plural(len(checks), 'check')} met"
+        else:
+            why = v.get("reason", "")
+        rows.append([("camera", escape(c["id"])), (cls, word), ("text checks", escape(why))])
+        attrs.append(f'data-camera="{escape(c["id"])}"')
+    stated = []
+    if req.get("sigma_deg"):
+        stated.append("1-sigma " + " / ".join(f"{a} {req['sigma_deg'][a]:g}" for a in ANGLES) + " deg")
+    for key, words in (("max_rms_deg", "rms <= {:g} deg"), ("min_points", "points used >= {}"),
+                       ("nominal_tolerance_deg", "within {:g} deg of the nominal mounting")):
+        if req.get(key) is not None:
+            stated.append(words.format(req[key]))
+    caption = "Verdict" + (f" (required: {'; '.join(stated)})" if stated else "")
+    return head + table("verdict", ["camera", "verdict", "failing checks"], rows,
+                        caption, attrs)
+
+
+def summary_html(sol, nominal: dict | None = None) -> str:
+    """Per camera yaw/pitch/roll (deg, 3-2-1, paper Table 3) with 1-sigma, the estimate minus the session's
+    ``nominal_ypr_deg`` per angle, rms and points used/rejected."""
     header = ["camera", "yaw (deg)", "pitch (deg)", "roll (deg)", "1-sigma yaw", "1-sigma pitch",
-              "1-sigma roll", "rms (deg)", "points used", "points rejected"]
+              "1-sigma roll", "yaw - nominal", "pitch - nominal", "roll - nominal", "rms (deg)", "points used",
+              "points rejected"]
+    nominal = nominal or {c.id: c.nominal_ypr_deg for c in sol.session.cameras}
     rows, attrs = [], []
     d, s = DECIMALS["deg"], DECIMALS["sigma"]
     for c in sol.cameras.values():
         sigma = c.uncertainty.sigma_deg if c.uncertainty else {}
+        off = wrap_deg(np.asarray(c.ypr_deg, float) - np.asarray(nominal.get(c.id, (0, 0, 0)), float))
         row = [("camera", escape(c.id))]
         row += [(f"{a}_deg", fmt(v, d)) for a, v in zip(ANGLES, c.ypr_deg)]
         row += [(f"sigma_{a}_deg", fmt(sigma.get(a), s)) for a in ANGLES]
+        row += [(f"{a}_minus_nominal_deg", f"{v:+.{DECIMALS['nominal']}f}") for a, v in zip(ANGLES, off)]
         row += [("rms_deg", fmt(c.rms_deg, DECIMALS["rms"])), ("n_used", str(c.n_used)),
                 ("n_rejected", str(len(c.points) - c.n_used))]
         rows.append(row)
         attrs.append(f'data-camera="{escape(c.id)}"')
-    return STYLE + table("summary", header, rows, "Camera rotation with respect to the AHRS body frame "
-                          "(M_cam_body = M321(yaw, pitch, roll))", attrs)
+    return table("summary", header, rows, "Camera rotation with respect to the AHRS body frame "
+                 "(M_cam_body = M321(yaw, pitch, roll)); minus nominal: the estimate minus the session's "
+                 "nominal_ypr_deg", attrs)
+
+
+def rejected_list_html(sol) -> str:
+    """A short list of what was not used and why: each rejected acquisition (every camera) and each
+    rejected point of an otherwise used acquisition."""
+    acq = sol.acquisitions
+    rejected = {a.id: _text(a.reason) for a in acq.itertuples(index=False) if not a.used}
+    items = [f"<li>acquisition <b>{escape(i)}</b> (every camera): {escape(r)}</li>" for i, r in rejected.items()]
+    for c in sol.cameras.values():
+        for p in c.points.itertuples(index=False):
+            if not p.used and p.acquisition not in rejected:
+                items.append(f"<li>point <b>{escape(p.acquisition)}</b> of {escape(c.id)}: "
+                             f"{escape(_text(p.reason) or 'not usable')}</li>")
+    if not items:
+        return '<p class="note" id="rejected-summary">Every acquisition and every point was used.</p>'
+    n_points = sum(len(c.points) - c.n_used for c in sol.cameras.values())
+    head = (f"Not used: {plural(len(rejected), 'acquisition')} of {len(acq)}, "
+            f"{plural(n_points, 'point')} over all cameras (details under <i>AHRS and RTK stability</i>):")
+    return f'<p class="note">{head}</p><ul class="rejected" id="rejected-summary">{"".join(items)}</ul>'
 
 
 def provenance_html(sol, session_path=None) -> str:
@@ -77,20 +177,20 @@ def provenance_html(sol, session_path=None) -> str:
 
 def rejections(sol) -> pd.DataFrame:
     """Every rejected acquisition (camera ``all``) and every rejected point of each camera, with the reason."""
-    rows = [{"camera": "all", "acquisition": a.id, "reason": a.reason}
+    rows = [{"camera": "all", "acquisition": a.id, "reason": _text(a.reason)}
             for a in sol.acquisitions.itertuples(index=False) if not a.used]
     for c in sol.cameras.values():
         for p in c.points.itertuples(index=False):
             if not p.used:
-                rows.append({"camera": c.id, "acquisition": p.acquisition, "reason": p.reason or "not usable"})
+                rows.append({"camera": c.id, "acquisition": p.acquisition, "reason": _text(p.reason) or "not usable"})
     return pd.DataFrame(rows, columns=["camera", "acquisition", "reason"])
 
 
 def rejections_html(sol) -> str:
     df = rejections(sol)
     n_acq = int((~sol.acquisitions["used"].astype(bool)).sum())
-    caption = (f"{n_acq} of {len(sol.acquisitions)} acquisitions rejected; {int((df['camera'] != 'all').sum())} "
-               "points rejected in total")
+    caption = (f"{n_acq} of {plural(len(sol.acquisitions), 'acquisition')} rejected; "
+               f"{plural(int((df['camera'] != 'all').sum()), 'point')} rejected in total")
     rows = [[("camera", escape(r.camera)), ("text acquisition", escape(r.acquisition)), ("reason", escape(r.reason))]
             for r in df.itertuples(index=False)]
     if not rows:
@@ -98,19 +198,46 @@ def rejections_html(sol) -> str:
     return table("rejections", ["camera", "acquisition", "reason"], rows, caption)
 
 
-def acquisitions_html(sol) -> str:
-    """Per acquisition: AHRS std/drift, RTK fixed epochs and sd, verdict."""
-    header = ["acquisition", "AHRS samples", "heading std", "pitch std", "roll std", "heading drift",
-              "RTK fixed/epochs", "RTK sd max (cm)", "used", "reason"]
+def window_rtk_sd(sol) -> pd.DataFrame:
+    """Per acquisition the target's RTK sd as the .pos file states it, in the file's own frame (n, e, u for
+    an llh file, x, y, z ECEF for an xyz file): the root mean square of each sd column over the window's
+    fixed epochs (m; NaN without a fixed epoch). Columns ``id`` and ``sd<axis>_m``."""
+    from .figures import rtk_sd_axes
+
+    tgt = sol.session.target
+    columns, names = rtk_sd_axes(tgt)
+    t = tgt.epochs["time"].to_numpy("datetime64[ns]")
+    fixed = tgt.epochs["Q"].to_numpy() == 1
+    sd = tgt.epochs[list(columns)].to_numpy(float)
     rows = []
     for a in sol.acquisitions.itertuples(index=False):
+        lo = np.searchsorted(t, np.datetime64(pd.Timestamp(a.start), "ns"), "left")
+        hi = np.searchsorted(t, np.datetime64(pd.Timestamp(a.end), "ns"), "right")
+        w = np.flatnonzero(fixed[lo:hi]) + lo
+        rms = np.sqrt(np.mean(sd[w] ** 2, axis=0)) if len(w) else np.full(3, np.nan)
+        rows.append({"id": a.id, **{f"sd{n}_m": float(v) for n, v in zip(names, rms)}})
+    return pd.DataFrame(rows, columns=["id"] + [f"sd{n}_m" for n in names])
+
+
+def acquisitions_html(sol) -> str:
+    """Per acquisition: AHRS std/drift, RTK fixed epochs and the target's sd as the .pos file states it (its
+    own axes, averaged over the window's fixed epochs), used or the reason why not."""
+    sd = window_rtk_sd(sol)
+    axes = [c[2:-2] for c in sd.columns[1:]]
+    header = (["acquisition", "AHRS samples", "heading std", "pitch std", "roll std", "heading drift",
+               "RTK fixed/epochs"] + [f"RTK sd{n} (cm)" for n in axes] + ["used", "reason"])
+    rows = []
+    for a, s in zip(sol.acquisitions.itertuples(index=False), sd.itertuples(index=False)):
         rows.append([("text acquisition", escape(a.id)), ("n_ahrs", str(a.n_ahrs)),
                      ("heading_std_deg", fmt(a.heading_std_deg, 3)), ("pitch_std_deg", fmt(a.pitch_std_deg, 3)),
                      ("roll_std_deg", fmt(a.roll_std_deg, 3)), ("heading_drift_deg", fmt(a.heading_drift_deg, 3)),
-                     ("n_fixed", f"{a.n_fixed}/{a.n_epochs}"), ("target_sd_max_cm", fmt(100 * a.target_sd_max_m, 2)),
-                     ("used ok" if a.used else "used failed", "yes" if a.used else "no"),
-                     ("reason", escape(a.reason or ""))])
-    return table("acquisitions", header, rows, "Acquisitions (angles in deg; std and drift inside the window)")
+                     ("n_fixed", f"{a.n_fixed}/{a.n_epochs}")]
+                    + [(f"target_sd{n}_cm", fmt(100 * v, 2)) for n, v in zip(axes, s[1:])]
+                    + [("used ok" if a.used else "used failed", "yes" if a.used else "no"),
+                       ("reason", escape(_text(a.reason)))])
+    return table("acquisitions", header, rows,
+                 f"Acquisitions (angles in deg; std and drift inside the window; RTK sd as "
+                 f"{Path(sol.session.target.path).name} states it, {'/'.join(axes)}, rms over the fixed epochs)")
 
 
 def posterior_html(rows: list[tuple[str, dict, dict]]) -> str:
@@ -157,15 +284,27 @@ def uncertainty_html(sol) -> str:
 
 
 def run_report(session, out=None, *, mc_trials: int = 2000, posterior_steps: int = 1500,
-               lever_arm_m: float = 1.0, timeout_s: float | None = 600) -> dict:
+               lever_arm_m: float = 1.0, timeout_s: float | None = 600, requirements: dict | None = None,
+               progress: bool = False) -> dict:
     """Report one session into the folder ``out`` (default ``reports/<session name>/``); returns the
-    result dict (``result.json``). Raises ``InputError``/``SolveError``/``ReportError``."""
+    result dict (``result.json``). ``requirements``: overrides of session.toml ``[requirements]``
+    ({key: value}, :func:`boresight.estimate.verdict.override_requirements`); ``progress``: a bar per
+    notebook section on stderr. Raises ``InputError``/``SolveError``/``ReportError``."""
     session = Path(session).resolve()
     if not session.is_dir():
         raise InputError("session folder not found", file=session)
+    overrides = {k: (list(v) if isinstance(v, tuple) else v) for k, v in (requirements or {}).items() if v is not None}
+    if overrides:
+        from ..estimate.verdict import override_requirements
+        from ..formats.session_spec import RequirementsSpec
+        override_requirements(RequirementsSpec(), **overrides)        # bad values fail before a kernel starts
     out = Path(out) if out is not None else Path("reports") / session.name
     params = {"session": str(session), "mc_trials": int(mc_trials), "posterior_steps": int(posterior_steps),
-              "lever_arm_m": float(lever_arm_m)}
+              "lever_arm_m": float(lever_arm_m), "requirements": overrides}
+
+    def title(staging):
+        return title_text(json.loads((staging / "result.json").read_text()))
+
     page = run_notebook(NOTEBOOK_NAME, params, out, "report.html", OUTPUTS, timeout_s=timeout_s,
-                        staging_parameter="out")
+                        staging_parameter="out", title=title, progress="report" if progress else None)
     return json.loads((page.parent / "result.json").read_text())
