@@ -20,6 +20,7 @@ def _add_simulate(sub):
     p.add_argument("out", help="output session folder")
     p.add_argument("--preset", default="paper",
                    help="simulation preset (boresight.simulate.PRESETS): paper = the paper's set-up (default); "
+                        "two-distance = targets at about 3 m and 8 m (the camera positions become estimable); "
                         "hard = low contrast, blur, clutter, distractors, saturation; faults = the paper's session "
                         "with bad acquisitions (AHRS disturbed, RTK float, wrong target, hidden target)")
     p.add_argument("--seed", type=int, default=0, help="random seed of every error drawn (default 0)")

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..formats.output import atomic_write_text
+from ..formats.paths import check_output_path
 from ..geometry.attitude import ANGLES, quaternion_wxyz_from_matrix
 from .result import CameraResult, SessionResult
 from .verdict import with_verdicts
@@ -113,6 +114,9 @@ def _pod(pod) -> dict:
 
 
 def write_result(result: SessionResult | dict, path) -> None:
-    """Write the result JSON atomically (a temporary file in the same folder, then a rename)."""
+    """Write the result JSON atomically (a temporary file in the same folder, then a rename). Refused
+    (``InputError``) when ``path`` is, or is inside, one of the session's input files."""
+    if not isinstance(result, dict):
+        check_output_path(path, inputs=[result.session.root / f for f in result.session.files], what="result")
     data = result if isinstance(result, dict) else result_dict(result)
     atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")

@@ -30,6 +30,9 @@ def _prepare(out: Path, overwrite: bool) -> None:
     if out.is_dir() and any(out.iterdir()):
         if not overwrite:
             raise InputError("exists and is not empty (give --force to replace it)", file=out)
+        if not _is_simulated(out):   # a real session's images and GNSS files are the user's: never replaced
+            raise InputError("is not a simulated session (no simulator truth.json): refusing to replace its files",
+                             file=out)
         for name in _OURS:  # only what a simulation writes; anything else in the folder is left alone
             p = out / name
             if p.is_dir():
@@ -37,6 +40,13 @@ def _prepare(out: Path, overwrite: bool) -> None:
             elif p.exists():
                 p.unlink()
     out.mkdir(parents=True, exist_ok=True)
+
+
+def _is_simulated(out: Path) -> bool:
+    try:
+        return json.loads((out / "truth.json").read_text()).get("format") == "boresight-truth v1"
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def _render(out: Path, job) -> None:
