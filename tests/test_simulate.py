@@ -239,3 +239,13 @@ def test_hard_preset_images(tmp_path):
     assert all(len(im["distractors"]) == 3 for im in ims)
     assert any(im["saturated"] for im in ims)
     assert truth["noise_model"]["pixel"]["blur_sigma_px"] == 2.0
+
+
+def test_force_never_replaces_a_real_sessions_files(tmp_path):
+    # a session folder that the simulator did not write (no truth.json of its own) keeps its files
+    real = tmp_path / "real"
+    (real / "images").mkdir(parents=True)
+    (real / "session.toml").write_text("name = 'hangar'\n")
+    with pytest.raises(InputError, match="not a simulated session"):
+        simulate_session(real, overwrite=True, camera_ids=("ir",), **SMALL)
+    assert (real / "session.toml").read_text() == "name = 'hangar'\n" and (real / "images").is_dir()

@@ -30,7 +30,8 @@ def _prepare(out: Path, overwrite: bool) -> None:
     if out.is_dir() and any(out.iterdir()):
         if not overwrite:
             raise InputError("exists and is not empty (give --force to replace it)", file=out)
-        if not _is_simulated(out):   # a real session's images and GNSS files are the user's: never replaced
+        if any((out / n).exists() for n in _OURS) and not _is_simulated(out):
+            # a real session's images and GNSS files are the user's: never replaced
             raise InputError("is not a simulated session (no simulator truth.json): refusing to replace its files",
                              file=out)
         for name in _OURS:  # only what a simulation writes; anything else in the folder is left alone
