@@ -1,0 +1,307 @@
+"""Seeds of target candidates: the one pass over a full frame (grey, noise, a scale-space blob filter).
+
+Pixel coordinates are OpenCV's: origin at the centre of the top-left pixel, u right, v down.
+
+``detect_seeds`` gives the grey image's noise ``sigma_n`` (counts: the robust spread of horizontal pixel
+differences on every 4th row, the median interpolated within integer counts) and its blob seeds: extrema of
+the scale-normalised Laplacian of Gaussian ``-sigma^2 LoG`` on a pyramid, at radii ``r = sqrt(2) sigma`` =
+1.5 px x sqrt(2)^k, two per pyramid level (``sigma`` = 1.06 and 1.5 level pixels, the pyramid's own blur
+accounted for; the largest scales on the last level of >= 24 px), from one step below the smallest searched
+radius to one step above the largest. For a disc of contrast ``A`` the response peaks at ``0.736 A`` at
+``sigma = r / sqrt(2)`` and stays above 94 % of that between two scales.
+
+A seed is a 3 x 3 maximum (bright) or minimum (dark) of the response, not below the neighbouring scales at
+its place, above ``min_snr`` sigma_n of contrast, blob-like (the Hessian of the smoothed image has both
+curvatures of one sign, in a ratio below 10: not an edge, a ridge or a saddle), with a sub-pixel position
+(parabola at its level), radius (parabola in log-scale), ``strength`` (contrast estimate, counts) and
+``softness`` (the response at half its scale over its peak: ~0.1-0.45 for a disc whose edge blur is small
+against its radius, 0.64 for a Gaussian blob). A weaker seed is suppressed when it is the same blob as a
+stronger one (centre within half the larger radius), a response on the rim of a larger stronger disc
+(either side of its edge), or the opposite-sign ring of a much stronger blob's filter response.
+
+OpenCV runs single-threaded during this pass (its thread pool costs more CPU than it saves here), and the
+full-frame arrays are per-thread scratch buffers reused from image to image (a fresh 5 MB array costs its
+page faults, ~1-2 ms, every time).
+"""
+
+from __future__ import annotations
+
+import threading
+from contextlib import contextmanager
+
+import cv2
+import numpy as np
+
+__all__ = ["R_MIN_PX", "detect_seeds", "noise_sigma"]
+
+_LOG_PEAK = 2.0 / np.e   # -sigma^2 LoG at the centre of a unit-contrast disc, sigma = r / sqrt(2)
+R_MIN_PX = 1.5           # smallest scale of the pyramid (px)
+_STEP = np.sqrt(2.0)     # ratio of successive scales
+_MIN_SIDE = 24           # smallest pyramid level side (px)
+_EDGE_RATIO = 11.0**2 / 10.0  # (ratio + 1)^2 / ratio of the Hessian's curvatures, ratio 10
+
+
+_cv2_lock = threading.Lock()
+_cv2_state = {"depth": 0, "saved": 1}
+
+
+@contextmanager
+def _opencv_single_threaded():
+    """OpenCV's full-frame filters single-threaded for the duration (re-entrant, restored after)."""
+    with _cv2_lock:
+        if _cv2_state["depth"] == 0:
+            _cv2_state["saved"] = cv2.getNumThreads()
+            if _cv2_state["saved"] > 1:
+                cv2.setNumThreads(1)
+        _cv2_state["depth"] += 1
+    try:
+        yield
+    finally:
+        with _cv2_lock:
+            _cv2_state["depth"] -= 1
+            if _cv2_state["depth"] == 0 and _cv2_state["saved"] > 1:
+                cv2.setNumThreads(_cv2_state["saved"])
+
+
+_pool = threading.local()
+
+
+def _buffer(name, shape, dtype=np.float32) -> np.ndarray:
+    """A per-thread scratch array reused across images of one size: a fresh full-frame array costs its
+    page faults (~1-2 ms per 5 MB) every time."""
+    bufs = _pool.__dict__.setdefault("bufs", {})
+    key = (name, tuple(shape), np.dtype(dtype).str)
+    buf = bufs.get(key)
+    if buf is None:
+        if len(bufs) > 64:
+            bufs.clear()
+        buf = bufs[key] = np.empty(shape, dtype)
+    return buf
+
+
+def _detection_grey(img) -> np.ndarray:
+    """float32 grey for the detector (colour: OpenCV's luminance, rounded for 8-bit; the fit uses the
+    exact float luminance of its windows). A scratch buffer: valid until the next call in this thread."""
+    if img.ndim == 3:
+        if img.shape[2] == 1:
+            img = img[:, :, 0]
+        elif img.dtype == np.uint8 or img.dtype == np.uint16:
+            img = cv2.cvtColor(np.ascontiguousarray(img[:, :, :3]), cv2.COLOR_BGR2GRAY)
+        else:
+            img = cv2.cvtColor(img[:, :, :3].astype(np.float32), cv2.COLOR_BGR2GRAY)
+    out = _buffer("grey", img.shape[:2])
+    np.copyto(out, img, casting="unsafe")
+    return out
+
+
+def _grouped_median(counts, quantum):
+    """Median of non-negative values given as counts per multiple of ``quantum``, interpolated within
+    its cell (cell k spans (k -+ 0.5) quantum; cell 0 spans 0..0.5 quantum)."""
+    cum = np.cumsum(counts)
+    half = 0.5 * float(cum[-1])
+    m = int(np.searchsorted(cum, half))
+    below = float(cum[m - 1]) if m > 0 else 0.0
+    frac = (half - below) / max(float(counts[m]), 1.0)
+    return quantum * (frac * 0.5 if m == 0 else m - 0.5 + frac)
+
+
+def noise_sigma(image) -> float:
+    """Robust white-noise sigma (counts) of an image's grey: 1.4826 x the median absolute deviation of
+    horizontal pixel differences / sqrt(2), on every 4th row of a large image; at least 0.5. Integer
+    counts' median is interpolated within its count (else it would move in steps of ~1 count)."""
+    img = np.asarray(image)
+    rows = img[::4] if img.shape[0] > 400 else img
+    if rows.ndim == 3 and rows.shape[2] == 1:
+        rows = rows[:, :, 0]
+    if rows.shape[1] < 2:
+        return 0.5
+    if rows.ndim == 2 and np.issubdtype(rows.dtype, np.integer):
+        d = np.diff(rows.astype(np.int32), axis=1).ravel()
+        lo = int(d.min())
+        counts = np.bincount(d - lo)
+        cum = np.cumsum(counts)
+        centre = int(np.searchsorted(cum, 0.5 * cum[-1])) + lo  # the (integer) median difference
+        mad = _grouped_median(np.bincount(np.abs(d - centre)), 1.0)
+    else:
+        if rows.ndim == 3:
+            g = rows[:, :, :3].astype(np.float32) @ np.array([0.114, 0.587, 0.299], np.float32)
+        else:
+            g = rows.astype(np.float32)
+        d = np.diff(g, axis=1).ravel()
+        d = d[:: max(1, d.size // 100_000)]  # 100k differences are plenty
+        centre = float(np.median(d))
+        mad = _grouped_median(np.bincount(np.rint(np.abs(d - centre) * 8.0).astype(np.intp)), 0.125)
+    return max(1.4826 * mad / np.sqrt(2.0), 0.5)  # at least the quantisation noise of integer counts
+
+
+def _peaks(resp, thr, sign):
+    """(x, y) integer coordinates of interior 3 x 3 local maxima of sign * resp above thr."""
+    mask = _buffer("mask", resp.shape, np.uint8)
+    if sign > 0:
+        cv2.compare(resp, float(thr), cv2.CMP_GT, dst=mask)
+    else:
+        cv2.compare(resp, -float(thr), cv2.CMP_LT, dst=mask)
+    pts = cv2.findNonZero(mask)
+    if pts is None:
+        return np.empty((0, 2), np.intp)
+    pts = pts.reshape(-1, 2)
+    x, y = pts[:, 0].astype(np.intp), pts[:, 1].astype(np.intp)
+    h, w = resp.shape
+    keep = (x > 0) & (y > 0) & (x < w - 1) & (y < h - 1)
+    x, y = x[keep], y[keep]
+    c = sign * resp[y, x]
+    ok = np.ones(x.size, bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dx or dy:
+                ok &= c >= sign * resp[y + dy, x + dx]
+    return np.column_stack([x[ok], y[ok]])
+
+
+def _scale_space(g, r_lo, r_hi):
+    """{k: (level, response)}: -sigma^2 LoG at radii 1.5 sqrt(2)^k from one step below r_lo to one above
+    r_hi (as far as the pyramid goes)."""
+    k_lo = max(0, int(np.floor(np.log(r_lo / R_MIN_PX) / np.log(_STEP) + 1e-9)) - 1)
+    k_hi = int(np.ceil(np.log(r_hi / R_MIN_PX) / np.log(_STEP) - 1e-9)) + 1
+    levels, out, blurred = [g], {}, {}
+    for k in range(k_lo, k_hi + 1):
+        lvl = k // 2
+        while len(levels) <= lvl and min(levels[-1].shape) >= 2 * _MIN_SIDE:
+            prev = levels[-1]
+            levels.append(cv2.pyrDown(prev, dst=_buffer(f"pyr{len(levels)}", ((prev.shape[0] + 1) // 2,
+                                                                               (prev.shape[1] + 1) // 2))))
+        lvl = min(lvl, len(levels) - 1)  # the largest scales on the last level (sigma up to 5 px)
+        sigma = R_MIN_PX * _STEP**k / np.sqrt(2.0) / 2**lvl  # 1.06 or 1.5 level pixels (or more, at the top)
+        if sigma > 5.0:
+            break
+        b = _buffer(f"blur{k}", levels[lvl].shape)
+        if (k - 1) in blurred and out[k - 1][0] == lvl:  # from the level's previous scale
+            s_e = np.sqrt(sigma**2 - (sigma / _STEP) ** 2)
+            cv2.GaussianBlur(blurred[k - 1], (2 * int(np.ceil(2.5 * s_e)) + 1,) * 2, s_e, dst=b)
+        else:
+            own = np.sqrt(max(0.0, (4.0**lvl - 1) / 3.0)) / 2**lvl  # the pyramid's blur, level pixels
+            s_e = np.sqrt(sigma**2 - own**2)
+            cv2.GaussianBlur(levels[lvl], (2 * int(np.ceil(2.5 * s_e)) + 1,) * 2, s_e, dst=b)
+        blurred[k] = b
+        resp = cv2.Laplacian(b, cv2.CV_32F, dst=_buffer(f"resp{k}", b.shape), ksize=1)
+        np.multiply(resp, np.float32(-(sigma**2)), out=resp)
+        out[k] = (lvl, resp, b)
+    return out
+
+
+def _blob_like(b, x, y):
+    """True where the Hessian of the blurred image b is blob-like: both curvatures of one sign and their
+    ratio below 10 (an edge, a ridge or a saddle is not; as SIFT's edge test)."""
+    dxx = b[y, x + 1] - 2 * b[y, x] + b[y, x - 1]
+    dyy = b[y + 1, x] - 2 * b[y, x] + b[y - 1, x]
+    dxy = 0.25 * (b[y + 1, x + 1] - b[y + 1, x - 1] - b[y - 1, x + 1] + b[y - 1, x - 1])
+    tr, det = dxx + dyy, dxx * dyy - dxy * dxy
+    return (det > 0) & (tr * tr < _EDGE_RATIO * det)
+
+
+def _sample(space, k, u, v):
+    """Responses of scale k at level-0 positions (u, v) (nearest pixels of its level); None if absent."""
+    if k not in space:
+        return None
+    lvl, resp, _ = space[k]
+    x = np.clip(np.rint(u / 2**lvl).astype(np.intp), 0, resp.shape[1] - 1)
+    y = np.clip(np.rint(v / 2**lvl).astype(np.intp), 0, resp.shape[0] - 1)
+    return resp[y, x].astype(np.float64)
+
+
+def _parabola(a, c, b):
+    """Offset (-0.5..0.5) of the vertex of the parabola through (-1, a), (0, c), (1, b); 0 if not a max."""
+    den = a - 2 * c + b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        off = np.where(den < 0, 0.5 * (a - b) / den, 0.0)
+    return np.clip(off, -0.5, 0.5)
+
+
+def _softness(space, k, dk, u, v, sign, peak):
+    """The response at half the blob's (interpolated) scale over its peak: ~0.1-0.35 for a disc whose
+    edge blur is small against its radius, 0.64 for a Gaussian blob; NaN where not computed."""
+    kh = k + dk - 2.0
+    ka = np.floor(kh).astype(int)
+    w = kh - ka
+    r3, r2, r1 = (_sample(space, k - j, u, v) for j in (3, 2, 1))
+    out = np.full(peak.size, np.nan)
+    for base, a, b in ((k - 3, r3, r2), (k - 2, r2, r1)):
+        sel = ka == base
+        if a is not None and b is not None and np.any(sel):
+            out[sel] = sign * ((1 - w[sel]) * a[sel] + w[sel] * b[sel]) / peak[sel]
+    return out
+
+
+def _extrema(g, r_lo, r_hi, signs, thr):
+    """Seeds (u, v, r, strength counts, sign, softness): scale-space extrema, sub-pixel in position and
+    scale. ``softness`` = the response at half the scale / the peak (about 0.2 for a sharp disc, 0.64 for
+    a Gaussian blob; NaN when that scale was not computed)."""
+    space = _scale_space(g, r_lo, r_hi)
+    out = []
+    for k, (lvl, resp, smooth) in space.items():
+        f = 2.0**lvl
+        for sign in signs:
+            pts = _peaks(resp, thr * _LOG_PEAK, sign)
+            if pts.size:
+                pts = pts[_blob_like(smooth, pts[:, 0], pts[:, 1])]
+            if not pts.size:
+                continue
+            x, y = pts[:, 0], pts[:, 1]
+            c = sign * resp[y, x].astype(np.float64)
+            du = _parabola(sign * resp[y, x - 1], c, sign * resp[y, x + 1])
+            dv = _parabola(sign * resp[y - 1, x], c, sign * resp[y + 1, x])
+            u, v = (x + du) * f, (y + dv) * f  # pyrDown's pixel i is centred on level-0 pixel 2^lvl i
+            lo, hi = _sample(space, k - 1, u, v), _sample(space, k + 1, u, v)
+            keep = np.ones(c.size, bool)
+            if lo is not None:
+                lo = sign * lo
+                keep &= lo <= c
+            if hi is not None:
+                hi = sign * hi
+                keep &= hi <= c  # else not the blob's scale
+            dk, peak = np.zeros(c.size), c
+            if lo is not None and hi is not None:
+                dk = _parabola(lo, c, hi)
+                peak = c - 0.25 * (lo - hi) * dk
+            soft = _softness(space, k, dk, u, v, sign, peak)
+            r = R_MIN_PX * _STEP ** (k + dk)
+            keep &= (r >= r_lo / 1.3) & (r <= 1.3 * r_hi)
+            out += [(float(u[i]), float(v[i]), float(r[i]), float(peak[i]) / _LOG_PEAK, sign, float(soft[i]))
+                    for i in np.flatnonzero(keep)]
+    return out
+
+
+def _suppress(seeds):
+    """Drop a seed that is the same blob as a stronger one, on the rim of a larger stronger disc (either
+    sign: the filter's response just inside and just outside an edge), or the opposite-sign ring of a
+    much stronger blob's filter response."""
+    kept = []
+    for c in sorted(seeds, key=lambda c: -c[3]):
+        same = False
+        for k in kept:
+            d = np.hypot(c[0] - k[0], c[1] - k[1])
+            if k[4] == c[4] and d < max(0.5 * max(k[2], c[2]), 1.5):
+                same = True
+            elif c[2] < 0.6 * k[2] and abs(d - k[2]) < c[2] + 2.0 + 0.1 * k[2] and c[3] < 0.6 * k[3]:
+                same = True  # on the rim of a larger disc (either side of its edge)
+            elif k[4] != c[4] and d < 1.5 * (c[2] + k[2]) and c[3] * 3 <= k[3]:
+                same = True
+            if same:
+                break
+        if not same:
+            kept.append(c)
+    return kept
+
+
+def detect_seeds(image, r_lo, r_hi, signs=(1, -1), min_snr=3.0):
+    """(sigma_n, seeds) of an image: seeds (u, v, r, strength counts, sign, softness) with radii about
+    r_lo..r_hi px, of the polarities ``signs`` (+1 bright, -1 dark), strongest first; ``seeds`` is None
+    when the image has no contrast (its range below 6 sigma_n)."""
+    img = np.asarray(image)
+    with _opencv_single_threaded():
+        g = _detection_grey(img)
+        sigma_n = noise_sigma(img)
+        lo_val, hi_val = cv2.minMaxLoc(g)[:2]
+        if hi_val - lo_val < 6 * sigma_n:
+            return sigma_n, None
+        return sigma_n, _suppress(_extrema(g, r_lo, r_hi, signs, min_snr * sigma_n))
