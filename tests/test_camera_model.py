@@ -5,7 +5,7 @@ intrinsics."""
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import FrozenInstanceError, replace
 
 import numpy as np
 import pytest
@@ -93,6 +93,14 @@ def test_shapes_broadcast_and_behind_the_camera_is_nan():
     assert pixel_to_cam(uv, DISTORTED).shape == (3, 4, 3)
     out = cam_to_pixel([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1e-9, 0.0, 0.0]], PINHOLE)
     assert np.isnan(out[0]).all() and np.isnan(out[1]).all() and np.isfinite(out[2]).all()
+
+
+def test_intrinsics_is_a_value():
+    # frozen (shared by every solve of a camera); provenance and extra keys are not part of its identity
+    with pytest.raises(FrozenInstanceError):
+        PINHOLE.width = 640
+    assert PINHOLE.source is None and PINHOLE.extra == {}
+    assert replace(PINHOLE, extra={"intrinsics_sigma": [1.0] * 9}) == PINHOLE
 
 
 def test_fov_and_ifov_closed_forms():
