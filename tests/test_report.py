@@ -362,3 +362,14 @@ def test_opens_in_chromium(report, tmp_path):
     from test_report_browser import check_page_in_chromium
     check_page_in_chromium(report["out"] / "report.html", expected_figures(len(report["result"]["cameras"])),
                            report["page"].title, tmp_path)
+
+
+def test_simulate_help_lists_every_preset(capsys):
+    from boresight.cli import main
+    from boresight.simulate import PRESETS
+
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name in PRESETS:
+        assert f"{name} = " in text, name
