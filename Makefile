@@ -29,6 +29,38 @@ bench: $(STAMP)
 clean:
 	rm -rf $(VENV) sessions/demo reports/demo
 
+# Mutation testing (not in CI; docs/testing.md): mutmut 2 (the dev extra) over the core modules, each against
+# its own fast tests, in a copy of the working tree (mutmut 2 edits the files it mutates), never this checkout.
+#   make mutate                                   # the pure math: qmethod attitude geodesy camera
+#   make mutate MUTATE="error_model pipeline"     # slow: end-to-end sessions for every mutant
+MUTATE ?= qmethod attitude geodesy camera
+MUTATE_DIR ?= $(or $(TMPDIR),/tmp)/boresight-mutate
+# mutmut 2 counts only exit code 1 as a kill: a mutant that breaks collection (pytest exit 2) would "survive"
+MUTATE_PYTEST = $(abspath $(PY)) -c "import sys, pytest; sys.exit(1 if pytest.main(sys.argv[1:]) else 0)" \
+    -x -q -p no:cacheprovider
+mutate_src_qmethod := boresight/estimate/qmethod.py
+mutate_tests_qmethod := tests/test_solve.py
+mutate_src_attitude := boresight/geometry/attitude.py
+mutate_tests_attitude := tests/test_attitude.py
+mutate_src_geodesy := boresight/geometry/geodesy.py
+mutate_tests_geodesy := tests/test_geodesy.py
+mutate_src_camera := boresight/geometry/camera.py
+mutate_tests_camera := tests/test_camera_model.py
+mutate_src_error_model := boresight/estimate/error_model.py
+mutate_tests_error_model := tests/test_error_model.py tests/test_uncertainty.py
+mutate_src_pipeline := boresight/estimate/windows.py,boresight/estimate/align.py,boresight/estimate/identify.py
+mutate_tests_pipeline := tests/test_mountings.py tests/test_faults.py
+
+.PHONY: mutate
+mutate: $(STAMP)
+	$(PY) -c 'import mutmut' 2>/dev/null || $(PY) -m pip install --quiet -e '.[dev]'
+	rm -rf $(MUTATE_DIR) && mkdir -p $(MUTATE_DIR)
+	git ls-files -z --cached --others --exclude-standard | tar --null --ignore-failed-read -T - -cf - | tar -xf - -C $(MUTATE_DIR)
+	# no bytecode: a same-size mutant written within the second of the last one would run the stale .pyc
+	cd $(MUTATE_DIR) && export PYTHONDONTWRITEBYTECODE=1 && $(foreach m,$(MUTATE),$(abspath $(PY)) -m mutmut run --paths-to-mutate '$(mutate_src_$(m))' \
+	    --tests-dir tests --runner '$(MUTATE_PYTEST) $(mutate_tests_$(m))' --simple-output --no-progress; ) \
+	    $(abspath $(PY)) -m mutmut results
+
 # The package as a user gets it: a wheel built from the tracked files, installed outside the checkout, runs simulate, report and plan --report.
 # The fresh venv borrows the project venv's dependencies (a .pth line, and nbconvert's templates, which pip
 # would have put in the venv's share/) and installs only the wheel (--no-deps): the package's own files are
