@@ -18,7 +18,8 @@ Method (``find_candidates``):
    ``<= 5 px`` (wider is a soft blob - a warm patch, a shadow - not the antenna) and a residual consistent
    with a disc (``shape >= 0.1``), and, with a prediction, within 5 sigma of the predicted pixel; else its
    ``reason`` says which test failed. ``snr = |A| / sigma_n``; ``shape = 1 / (1 + (excess sigma_n / (0.05
-   |A|))^2)`` with ``excess`` the residual rms beyond the noise, in noise units; ``size`` is 1, or with
+   |A|))^2)`` with ``excess`` the residual rms beyond the noise, in noise units (the larger of the window's
+   robust rms and the edge's trimmed rms: a square misses on its edge); ``size`` is 1, or with
    ``expected_radius_px`` the log-normal (30 %) radius mismatch; ``looks = sqrt(snr) * shape * size``
    (target-likeness, independent of position); ``strength = looks * prior`` with the heavy-tailed prior
    ``1 / (1 + d^2 / 2)`` of the distance ``d`` (in predicted sigmas) to the predicted pixel (1 without a
@@ -93,7 +94,8 @@ class CandidateSet:
 def _judge(fit, sign, sigma_n, r_range, expected_r, pred, psig):
     """Candidate from a fit: its measures and, when implausible, the first failed test as ``reason``."""
     snr = abs(fit.A) / sigma_n
-    excess = max(0.0, fit.rms / sigma_n - 1.0)  # residual beyond noise, in noise units
+    resid = max(fit.rms, fit.edge_rms) if np.isfinite(fit.edge_rms) else fit.rms
+    excess = max(0.0, resid / sigma_n - 1.0)  # residual beyond noise, in noise units
     shape = 1.0 / (1.0 + (excess * sigma_n / (0.05 * max(abs(fit.A), 1e-9))) ** 2)
     size = 1.0
     if expected_r:
@@ -103,26 +105,33 @@ def _judge(fit, sign, sigma_n, r_range, expected_r, pred, psig):
         d = float(np.hypot(fit.u - pred[0], fit.v - pred[1]) / psig)
         prior = 1.0 / (1.0 + 0.5 * d * d)  # heavy-tailed: the prediction itself may be off by 2-3 sigma
     looks = float(np.sqrt(snr) * shape * size)
-    reason = None
-    if not fit.refined or fit.s > _MAX_BLUR_PX:
-        reason = f"edge blur {fit.s:.1f} px > {_MAX_BLUR_PX:g} px: a soft blob, not a disc"
-    elif not fit.inside:
-        reason = "fit did not converge inside its window"
-    elif np.sign(fit.A) != sign:
-        reason = "fit converged to the opposite polarity"
-    elif snr < _MIN_SNR:
-        reason = f"contrast below {_MIN_SNR:g} sigma (SNR {snr:.1f})"
-    elif fit.r < 1.0:
-        reason = f"radius {fit.r:.2f} px below 1 px"
-    elif not r_range[0] <= fit.r <= r_range[1]:
-        reason = (f"outside the expected radius range (radius {fit.r:.1f} px, range "
-                  f"{r_range[0]:.1f}-{r_range[1]:.1f} px)")
-    elif shape < _MIN_SHAPE:
-        reason = f"not disc-shaped (residual {fit.rms / sigma_n:.2f} sigma_n, shape {shape:.3f})"
-    elif pred is not None and d > _GATE_SIGMA:
-        reason = f"{d:.1f} sigma from the predicted pixel (gate {_GATE_SIGMA:g})"
+    tests = [  # (failed, reason), in order; a fit stopped after its coarse stage skips the window tests
+        (fit.s > _MAX_BLUR_PX, f"edge blur {fit.s:.1f} px > {_MAX_BLUR_PX:g} px: a soft blob, not a disc"),
+        (fit.refined and not fit.inside, "fit did not converge inside its window"),
+        (np.sign(fit.A) != sign, "fit converged to the opposite polarity"),
+        (snr < _MIN_SNR, f"contrast below {_MIN_SNR:g} sigma (SNR {snr:.1f})"),
+        (fit.r < 1.0, f"radius {fit.r:.2f} px below 1 px"),
+        (not r_range[0] <= fit.r <= r_range[1],
+         f"outside the expected radius range (radius {fit.r:.1f} px, range {r_range[0]:.1f}-{r_range[1]:.1f} px)"),
+        (fit.refined and shape < _MIN_SHAPE,
+         f"not disc-shaped (residual {resid / sigma_n:.2f} sigma_n, shape {shape:.3f})"),
+        (pred is not None and d > _GATE_SIGMA, f"{d:.1f} sigma from the predicted pixel (gate {_GATE_SIGMA:g})"),
+        (not fit.refined, "stopped after the coarse fit"),
+    ]
+    reason = next((why for failed, why in tests if failed), None)
+    if reason is not None and not fit.refined:
+        reason += " (coarse fit)"
     return Candidate(fit.u, fit.v, fit.r, fit.s, fit.A, float(snr), float(shape), looks, looks * prior,
                      reason is None, reason)
+
+
+def _hopeless(sign, sigma_n, r_range, pred, psig):
+    """The test of a coarse fit that no refinement could make plausible (with margins)."""
+    def test(f):
+        return bool(f.s > 1.5 * _MAX_BLUR_PX or np.sign(f.A) != sign or abs(f.A) < 0.6 * _MIN_SNR * sigma_n
+                    or not 0.6 * r_range[0] <= f.r <= 1.5 * r_range[1]
+                    or (pred is not None and np.hypot(f.u - pred[0], f.v - pred[1]) > 1.5 * _GATE_SIGMA * psig))
+    return test
 
 
 def _radius_range(shape, expected_radius_px, radius_range_px):
@@ -157,7 +166,8 @@ def _refine(src, seeds, bound, soft, sigma_n, k, accept, expected_r, pred, psig)
                 continue
             n_soft += 1
         n_fits += 1
-        fit = fit_disc(src, u0, v0, r0, 1.0, sign, max_blur=_MAX_BLUR_PX)
+        fit = fit_disc(src, u0, v0, r0, 1.0, sign, hopeless=_hopeless(sign, sigma_n, accept, pred, psig),
+                       max_blur=_MAX_BLUR_PX)
         if fit is None:
             rejected.append(Candidate(u0, v0, r0, np.nan, np.nan, np.nan, np.nan, 0.0, 0.0, False,
                                       "no fit: window degenerate (at the image border)"))

@@ -29,6 +29,7 @@ bias the centre.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,8 @@ _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 _COARSE_PIXELS = 1000   # the coarse stage sub-samples its window to about this many pixels
 _FINE_PIXELS = 8000     # the fine stage keeps an annulus about the edge when its disc has more pixels
 _LOG_S_MIN = np.log(0.2)
+_TUKEY = 4.685
+_TRIMMED_RMS = 0.82  # rms of the 92 % smallest of unit Gaussian samples
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,9 @@ class DiscFit:
     ``A`` counts (positive bright), ``rms`` the robust rms of the residual (counts), ``n_pixels`` used,
     ``inside`` True when the fit is sane (centre inside its window, radius within it, blur not at its
     bound, amplitude within the data's range); ``refined`` False when the fit stopped after its coarse
-    stage (an edge far softer than ``max_blur``)."""
+    stage (``fit_disc``'s ``hopeless``); ``edge_rms`` the residual rms on the disc's edge (within 2 s +
+    1.5 px of it), its largest 8 % trimmed and scaled to be the noise sigma for pure Gaussian noise: a
+    square or a polygon misses there, while the whole window's robust ``rms`` hardly sees it."""
 
     u: float
     v: float
@@ -60,6 +65,7 @@ class DiscFit:
     n_pixels: int
     inside: bool
     refined: bool = True
+    edge_rms: float = float("nan")
 
 
 class GreyWindows:
@@ -253,19 +259,35 @@ def _fit_stage(src, u, v, r, s, h, *, stride=1, ring=None, robust=False, max_eva
             return None
         res = coef[0] * D + coef[1:] @ prob.B - prob.z
         rms = 1.4826 * float(np.median(np.abs(res)))
-        prob.set_weights(np.sqrt(np.minimum(1.0, 2.5 * max(rms, 0.5) / np.maximum(np.abs(res), 1e-12))))
+        huber_w = np.sqrt(np.minimum(1.0, 2.5 * max(rms, 0.5) / np.maximum(np.abs(res), 1e-12)))
+        prob.set_weights(huber_w)
     out = _levenberg_marquardt(prob, p, lo, hi, max_evals=max_evals, tol_px=tol_px)
     if out is None:
         return None
     p, coef, D = out
+    if robust and _TUKEY:
+        res = coef[0] * D + coef[1:] @ prob.B - prob.z
+        rms = max(1.4826 * float(np.median(np.abs(res))), 0.5)
+        t = np.clip(res / (_TUKEY * rms), -1.0, 1.0)
+        prob.set_weights(1.0 - t * t)  # sqrt of Tukey's biweight (1 - t^2)^2
+        out2 = _levenberg_marquardt(prob, p, lo, hi, max_evals=max_evals, tol_px=tol_px)
+        # the biweight refines (a pole, a neighbour's edge weigh nothing) but must not jump to another
+        # solution (a part of the disc): beyond that, keep the Huber fit
+        if out2 is not None and (np.hypot(*(out2[0][:2] - p[:2])) <= max(0.25, 0.05 * p[2])
+                                 and abs(out2[0][2] - p[2]) <= 0.1 * p[2]):
+            p, coef, D = out2
+        else:
+            prob.set_weights(huber_w)
     return p, coef, prob, (r0, r1, c0, c1, lo, hi, h), D
 
 
 def fit_disc(src: GreyWindows, u0: float, v0: float, r0: float, blur0: float = 1.0, sign: int = 0,
-             max_blur: float | None = None) -> DiscFit | None:
+             hopeless: Callable[[DiscFit], bool] | None = None, max_blur: float | None = None
+             ) -> DiscFit | None:
     """Fit a blurred disc from the seed (u0, v0, radius r0, blur0) px; None if the window is degenerate.
-    ``sign``: the seed's polarity (+1 bright, -1 dark, 0 unknown). ``max_blur``: when the coarse stage
-    finds an edge blur beyond 1.5 x this, the fit stops there (``refined`` False): a soft blob.
+    ``sign``: the seed's polarity (+1 bright, -1 dark, 0 unknown). ``hopeless``: a test of the coarse
+    stage's fit; when true, the fit stops there (``refined`` False: it could not become a plausible
+    target, so its refinement would be wasted). ``max_blur``: the fine stage's blur bound is 3 x this.
 
     ``src`` gives the image's grey windows (:class:`GreyWindows`). The coarse stage uses a round window
     of radius 1.5 r0 + 3 blur0 + 4 (the seed radius is approximate), sub-sampled to ~1000 pixels, the
@@ -285,8 +307,10 @@ def fit_disc(src: GreyWindows, u0: float, v0: float, r0: float, blur0: float = 1
     u1, v1, r1, s1 = float(p1[0]), float(p1[1]), float(p1[2]), float(np.exp(p1[3]))
     if not (np.isfinite(u1) and np.isfinite(v1)):
         return None
-    if max_blur is not None and s1 > 1.5 * max_blur:
-        return _result(*coarse, refined=False)
+    if hopeless is not None:
+        first = _result(*coarse, refined=False)
+        if hopeless(first):
+            return first
     r1 = min(r1, 2.0 * h1)
     s1 = min(s1, 0.5 * h1 + 1.0)
     h = int(np.ceil(1.2 * r1 + 3 * s1 + 4))
@@ -313,5 +337,10 @@ def _result(p, coef, prob, box, D, refined=True):
     peak = abs(coef[0]) * -np.expm1(-0.5 * (p[2] / np.exp(p[3])) ** 2)  # the blurred disc's centre height
     inside = bool((cc0 + 1 <= p[0] <= cc1 - 2) and (rr0 + 1 <= p[1] <= rr1 - 2) and p[2] < h
                   and p[3] < hi[3] - 0.05 and peak <= 1.3 * span + 1.0)
+    band = np.abs(np.hypot(prob.x - p[0], prob.y - p[1]) - p[2]) < 2.0 * np.exp(p[3]) + 1.5
+    edge_rms = np.nan
+    if np.count_nonzero(band) >= 10:  # the edge's residual, its largest 8 % trimmed (a pole crossing it)
+        e2 = np.sort(res[band] ** 2)[: int(np.ceil(0.92 * np.count_nonzero(band)))]
+        edge_rms = float(np.sqrt(e2.mean()) / _TRIMMED_RMS)
     return DiscFit(float(p[0]), float(p[1]), float(p[2]), float(np.exp(p[3])), float(coef[0]), rms,
-                   int(prob.z.size), inside, refined)
+                   int(prob.z.size), inside, refined, edge_rms)

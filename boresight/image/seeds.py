@@ -19,7 +19,8 @@ against its radius, 0.64 for a Gaussian blob). A weaker seed is suppressed when 
 stronger one (centre within half the larger radius), a response on the rim of a larger stronger disc
 (either side of its edge), or the opposite-sign ring of a much stronger blob's filter response.
 
-OpenCV runs single-threaded during this pass (its thread pool costs more CPU than it saves here), and the
+OpenCV runs single-threaded during this pass (its thread pool costs more CPU than it saves here); the pyramid
+is built in the image's own type and a level converted to float only when one of its scales is searched; the
 full-frame arrays are per-thread scratch buffers reused from image to image (a fresh 5 MB array costs its
 page faults, ~1-2 ms, every time).
 """
@@ -80,8 +81,8 @@ def _buffer(name, shape, dtype=np.float32) -> np.ndarray:
 
 
 def _detection_grey(img) -> np.ndarray:
-    """float32 grey for the detector (colour: OpenCV's luminance, rounded for 8-bit; the fit uses the
-    exact float luminance of its windows). A scratch buffer: valid until the next call in this thread."""
+    """The detector's grey image in the image's own type (colour: OpenCV's luminance, rounded for integer
+    types; the fit uses the exact float luminance of its windows)."""
     if img.ndim == 3:
         if img.shape[2] == 1:
             img = img[:, :, 0]
@@ -89,8 +90,17 @@ def _detection_grey(img) -> np.ndarray:
             img = cv2.cvtColor(np.ascontiguousarray(img[:, :, :3]), cv2.COLOR_BGR2GRAY)
         else:
             img = cv2.cvtColor(img[:, :, :3].astype(np.float32), cv2.COLOR_BGR2GRAY)
-    out = _buffer("grey", img.shape[:2])
-    np.copyto(out, img, casting="unsafe")
+    if img.dtype not in (np.uint8, np.uint16, np.float32):
+        img = img.astype(np.float32)
+    return np.ascontiguousarray(img)
+
+
+def _float(level, name) -> np.ndarray:
+    """float32 copy of a pyramid level (a scratch buffer), or the level itself when already float32."""
+    if level.dtype == np.float32:
+        return level
+    out = _buffer(name, level.shape)
+    np.copyto(out, level, casting="unsafe")
     return out
 
 
@@ -107,10 +117,11 @@ def _grouped_median(counts, quantum):
 
 def noise_sigma(image) -> float:
     """Robust white-noise sigma (counts) of an image's grey: 1.4826 x the median absolute deviation of
-    horizontal pixel differences / sqrt(2), on every 4th row of a large image; at least 0.5. Integer
-    counts' median is interpolated within its count (else it would move in steps of ~1 count)."""
+    horizontal pixel differences / sqrt(2), on ~120 rows spread over the image (every row of a small one);
+    at least 0.5. Integer counts' median is interpolated within its count (else it would move in steps of
+    ~1 count)."""
     img = np.asarray(image)
-    rows = img[::4] if img.shape[0] > 400 else img
+    rows = img[:: max(1, img.shape[0] // 120)]
     if rows.ndim == 3 and rows.shape[2] == 1:
         rows = rows[:, :, 0]
     if rows.shape[1] < 2:
@@ -120,8 +131,13 @@ def noise_sigma(image) -> float:
         lo = int(d.min())
         counts = np.bincount(d - lo)
         cum = np.cumsum(counts)
-        centre = int(np.searchsorted(cum, 0.5 * cum[-1])) + lo  # the (integer) median difference
-        mad = _grouped_median(np.bincount(np.abs(d - centre)), 1.0)
+        c = int(np.searchsorted(cum, 0.5 * cum[-1]))  # index of the (integer) median difference
+        n = max(c, counts.size - 1 - c) + 1
+        padded = np.zeros(2 * n + 1, counts.dtype)
+        padded[n - c:n - c + counts.size] = counts  # the median difference at index n
+        folded = padded[n:].copy()
+        folded[1:] += padded[n - 1::-1][: n]  # |d - median| histogram
+        mad = _grouped_median(folded, 1.0)
     else:
         if rows.ndim == 3:
             g = rows[:, :, :3].astype(np.float32) @ np.array([0.114, 0.587, 0.299], np.float32)
@@ -168,8 +184,8 @@ def _scale_space(g, r_lo, r_hi):
         lvl = k // 2
         while len(levels) <= lvl and min(levels[-1].shape) >= 2 * _MIN_SIDE:
             prev = levels[-1]
-            levels.append(cv2.pyrDown(prev, dst=_buffer(f"pyr{len(levels)}", ((prev.shape[0] + 1) // 2,
-                                                                               (prev.shape[1] + 1) // 2))))
+            shape = ((prev.shape[0] + 1) // 2, (prev.shape[1] + 1) // 2)  # in the image's type (fast)
+            levels.append(cv2.pyrDown(prev, dst=_buffer(f"pyr{len(levels)}", shape, prev.dtype)))
         lvl = min(lvl, len(levels) - 1)  # the largest scales on the last level (sigma up to 5 px)
         sigma = R_MIN_PX * _STEP**k / np.sqrt(2.0) / 2**lvl  # 1.06 or 1.5 level pixels (or more, at the top)
         if sigma > 5.0:
@@ -181,7 +197,8 @@ def _scale_space(g, r_lo, r_hi):
         else:
             own = np.sqrt(max(0.0, (4.0**lvl - 1) / 3.0)) / 2**lvl  # the pyramid's blur, level pixels
             s_e = np.sqrt(sigma**2 - own**2)
-            cv2.GaussianBlur(levels[lvl], (2 * int(np.ceil(2.5 * s_e)) + 1,) * 2, s_e, dst=b)
+            cv2.GaussianBlur(_float(levels[lvl], f"level{lvl}"), (2 * int(np.ceil(2.5 * s_e)) + 1,) * 2, s_e,
+                             dst=b)
         blurred[k] = b
         resp = cv2.Laplacian(b, cv2.CV_32F, dst=_buffer(f"resp{k}", b.shape), ksize=1)
         np.multiply(resp, np.float32(-(sigma**2)), out=resp)
