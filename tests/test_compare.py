@@ -125,3 +125,16 @@ def test_cli_compare_result_files(tmp_path, capsys):
     assert "bad.json: not a result.json" in capsys.readouterr().err
     with pytest.raises(InputError, match="neither a session folder"):
         load_result(tmp_path / "missing")
+
+
+def test_cli_compare_session_folders(paper_session, tmp_path, capsys):
+    """A session folder is solved first; the same session against itself: no change, z = 0, not moved."""
+    folder, _ = paper_session
+    out = tmp_path / "cmp.json"
+    assert main(["compare", str(folder), str(folder), "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert [c["id"] for c in data["cameras"]] == ["pan", "colour", "ir"]
+    for c in data["cameras"]:
+        assert c["chi2"] == pytest.approx(0.0, abs=1e-12) and c["moved"] is False and c["p_value"] == pytest.approx(1.0)
+        assert all(abs(v) < 1e-12 for v in c["diff_deg"].values())
+    assert "not moved" in capsys.readouterr().out
