@@ -1,6 +1,6 @@
-"""The paper's figures from a solved session (:class:`boresight.pipeline.Solution`).
+"""The paper's figures from a solved session (:class:`boresight.estimate.result.SessionResult`).
 
-Every function takes a ``Solution`` or a ``CameraSolution`` and returns a new ``matplotlib.figure.Figure``
+Every function takes a ``SessionResult`` or a ``CameraResult`` and returns a new ``matplotlib.figure.Figure``
 (made without pyplot, so nothing stays open and a notebook shows each figure once, as the cell's value).
 Angles are in degrees; azimuth is positive right and elevation positive up (docs/architecture.md).
 
@@ -9,7 +9,7 @@ function                              figure
 ====================================  ==================================================================
 :func:`plot_angular_positions`        target azimuth/elevation, image vs GPS/AHRS (paper Figures 9-11)
 :func:`plot_angular_errors`           angle between measured and predicted per point, rms line (Fig. 12)
-:func:`plot_residual_quivers`         magnified azimuth/elevation residuals over the image (Fig. 13)
+:func:`plot_residual_quivers`         azimuth/elevation residuals over the image, one scale (Fig. 13)
 :func:`plot_ahrs_stability`           heading/pitch/roll over each acquisition window
 :func:`plot_rtk_uncertainty`          target RTK sd per epoch, windows and gate (Figure 8)
 :func:`plot_thumbnails`               target crops with the found centre marked
@@ -35,7 +35,10 @@ from ..geometry.attitude import ANGLES
 from ..image.target import thumbnail
 from .camera_figures import plot_distortion
 
-__all__ = ["MEASURED", "PREDICTED", "camera_angles", "plot_angular_positions", "plot_angular_errors", "plot_residual_quivers", "plot_ahrs_stability", "plot_rtk_uncertainty", "plot_thumbnails", "plot_distortions", "target_ranges_m", "plot_parallax", "plot_error_budget", "plot_batch_angles", "plot_monte_carlo", "plot_posterior"]
+__all__ = ["MEASURED", "PREDICTED", "camera_angles", "plot_angular_positions", "plot_angular_errors",
+           "plot_residual_quivers", "plot_ahrs_stability", "rtk_sd_axes", "plot_rtk_uncertainty", "plot_thumbnails",
+           "plot_distortions", "target_ranges_m", "plot_parallax", "plot_error_budget", "plot_batch_angles",
+           "plot_monte_carlo", "plot_posterior"]
 
 MEASURED = dict(marker="o", mfc="none", mec="tab:blue", ls="none", ms=7, label="measured (image)")
 PREDICTED = dict(marker="x", color="tab:red", ls="none", ms=7, label="predicted (GPS/AHRS + rotation)")
