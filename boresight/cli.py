@@ -63,23 +63,48 @@ def _add_solve(sub):
 
 
 def _add_plan(sub):
-    p = sub.add_parser("plan", help="pre-test planning: FOV/IFOV table, target distance, predicted sigma",
-                       description="Bounds of every option: boresight.planning.LIMITS (docs/session-format.md).")
-    p.add_argument("--fov-deg", nargs=2, type=float, required=True, metavar=("H", "V"), help="field of view")
-    p.add_argument("--ifov-deg", type=float, required=True, help="instantaneous field of view (one pixel)")
-    p.add_argument("--gps-sigma-mm", nargs="+", type=float, required=True, metavar=("H", "V"),
-                   help="RTK rms, constant part (mm): horizontal [vertical] (RTK vertical is typically 1.5-2x)")
-    p.add_argument("--gps-ppm", type=float, required=True, help="RTK rms, part proportional to the baseline")
+    p = sub.add_parser("plan", help="pre-test planning: FOV/IFOV table, target distance, predicted sigma, pod layout",
+                       description="One camera (--fov-deg, --ifov-deg) or a pod (--session or --camera ...): the "
+                                   "pod gets one set of target positions for all its cameras, each camera's and "
+                                   "each pair's predicted 1-sigma. Error sizes given here win over the session's "
+                                   "[errors]. Bounds of every option: boresight.planning.LIMITS.")
+    p.add_argument("--fov-deg", nargs=2, type=float, metavar=("H", "V"), help="field of view (one camera)")
+    p.add_argument("--ifov-deg", type=float, help="instantaneous field of view, one pixel (one camera)")
+    p.add_argument("--session", metavar="SESSION_OR_TOML",
+                   help="plan for the pod of this session folder or session.toml: every camera's intrinsics and "
+                        "nominal_ypr_deg, [errors], [quality] min_points (nothing else need exist yet)")
+    p.add_argument("--camera", nargs="+", action="append", metavar="ID H V IFOV [YAW PITCH ROLL]",
+                   help="a camera of the pod given here (repeat per camera): id, FOV H V, IFOV, nominal mounting (deg)")
+    p.add_argument("--min-points", type=int, help="points each pod camera needs (default [quality] min_points, 3)")
+    p.add_argument("--layout-distance-m", type=float,
+                   help="distance of the pod's target positions along each camera's axis (default: recommended)")
+    p.add_argument("--gps-sigma-mm", nargs="+", type=float, metavar=("H", "V"),
+                   help="RTK rms, constant part (mm): horizontal [vertical] (RTK vertical is typically 1.5-2x); "
+                        "required unless the --session gives [errors] target_sigma_m")
+    p.add_argument("--gps-ppm", type=float, default=0.0,
+                   help="RTK rms, part proportional to the baseline (ppm, default 0)")
     p.add_argument("--baseline-m", type=float, default=10.0, help="RTK base to target (default 10 m)")
     p.add_argument("--distances", default="2,4,5,10,20", help="target distances in m, comma-separated")
     p.add_argument("--points", default="15", help="number(s) of target points, comma-separated")
-    p.add_argument("--ahrs-sigma-deg", nargs="+", type=float, default=[0.1], metavar="DEG",
-                   help="AHRS absolute attitude error: one value or yaw pitch roll (default 0.1)")
-    p.add_argument("--pixel-sigma-px", type=float, default=0.5, help="target pixel extraction error")
+    p.add_argument("--ahrs-sigma-deg", nargs="+", type=float, metavar="DEG",
+                   help="AHRS absolute attitude error (bias): one value or yaw pitch roll (default [errors], 0.1)")
+    p.add_argument("--ahrs-noise-sigma-deg", nargs="+", type=float, default=[0.0], metavar="DEG",
+                   help="AHRS noise of a window's mean angles (per-sample sd / sqrt(samples per window)): one value "
+                        "or yaw pitch roll (default 0)")
+    p.add_argument("--pixel-sigma-px", type=float, help="target pixel extraction error (default [errors], 0.5)")
     p.add_argument("--camera-sigma-mm", nargs="+", type=float, metavar=("H", "V"),
-                   help="camera position survey error, horizontal [vertical] (mm; default: the GPS rms)")
-    p.add_argument("--declination-sigma-deg", type=float, default=0.0)
+                   help="camera position survey error, horizontal [vertical] (mm; default [errors] camera_sigma_m, "
+                        "else the GPS rms)")
+    p.add_argument("--declination-sigma-deg", type=float, help="declination error (default [errors], 0)")
     p.add_argument("--spread", type=float, default=0.8, help="fraction of the FOV covered by the grid")
+    p.add_argument("--weights", choices=("error-model", "equal"), default="error-model",
+                   help="the estimator planned for, as [solve] weights (default error-model)")
+    p.add_argument("--target-sigma-deg", type=float,
+                   help="say how many sessions on different headings reach this yaw 1-sigma (deg)")
+    p.add_argument("--mc-trials", type=int, default=2000,
+                   help="report: Monte Carlo trials at each checked value of the sweeps (default 2000, 0 = off)")
+    p.add_argument("--posterior-steps", type=int, default=1000,
+                   help="report: emcee steps of the posterior at three distances (default 1000, 0 = off)")
     p.add_argument("--json", metavar="FILE", help="write the plan JSON here")
     p.add_argument("--report", metavar="DIR",
                    help="also write the planning report DIR/planning.html (+ the executed notebook)")
@@ -88,6 +113,7 @@ def _add_plan(sub):
         import json
 
         from .planning import format_plan, plan
+        from .planning_pod import plan_parameters
 
         def numbers(text, field, kind=float):
             try:
@@ -99,12 +125,18 @@ def _add_plan(sub):
             if values is not None and len(values) > 2:
                 raise InputError(f"give one value (both axes) or two (horizontal vertical), got {len(values)}",
                                  field=name)
-        params = dict(hfov_deg=args.fov_deg[0], vfov_deg=args.fov_deg[1], ifov_deg=args.ifov_deg,
-                      gps_sigma_mm=list(args.gps_sigma_mm), gps_ppm=args.gps_ppm, baseline_m=args.baseline_m,
-                      ahrs_sigma_deg=list(args.ahrs_sigma_deg), pixel_sigma_px=args.pixel_sigma_px,
-                      declination_sigma_deg=args.declination_sigma_deg, camera_sigma_mm=args.camera_sigma_mm,
-                      distances_m=numbers(args.distances, "--distances"),
-                      points=numbers(args.points, "--points", int), spread=args.spread)
+        if args.min_points is not None and args.min_points < 2:
+            raise InputError(f"{args.min_points}: expected a whole number >= 2", field="--min-points")
+        params = plan_parameters(
+            fov_deg=args.fov_deg, ifov_deg=args.ifov_deg, session=args.session, cameras=args.camera,
+            min_points=args.min_points, gps_sigma_mm=args.gps_sigma_mm, gps_ppm=args.gps_ppm,
+            ahrs_sigma_deg=args.ahrs_sigma_deg, pixel_sigma_px=args.pixel_sigma_px,
+            declination_sigma_deg=args.declination_sigma_deg, camera_sigma_mm=args.camera_sigma_mm,
+            baseline_m=args.baseline_m, distances_m=numbers(args.distances, "--distances"),
+            points=numbers(args.points, "--points", int), spread=args.spread,
+            ahrs_noise_sigma_deg=list(args.ahrs_noise_sigma_deg), weights=args.weights,
+            layout_distance_m=args.layout_distance_m, target_sigma_deg=args.target_sigma_deg,
+            mc_trials=args.mc_trials, posterior_steps=args.posterior_steps)
         result = plan(**params, option_names=True)       # the inputs are checked here, once
         print(format_plan(result))
         if args.json:

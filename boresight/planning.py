@@ -14,11 +14,16 @@ line of sight, ``sqrt((H^2 + V^2) / 2)``.
 (:func:`layout_observations`: N target directions on a regular nx x ny grid over a fraction ``spread``
 of the image, on the plane at ``d`` along the optical axis of a camera at its nominal mounting, the
 aircraft level at a mid-latitude site) and propagated through the same error model as a solved session
-(:mod:`boresight.estimate.error_model`: one vocabulary of sources, the same chain, the same q-method),
-so the prediction holds for any mounting (nadir included) and anisotropic RTK errors. The per-point
+(:mod:`boresight.estimate.error_model`: one vocabulary of sources, the same chain) and the same estimator
+(``weights``: "error-model", a solve's default, or "equal", the paper's q-method; :mod:`boresight.planning_model`),
+so the prediction holds for any mounting (nadir included) and anisotropic RTK errors, and matches the analytic
+sigma of a solved session of the same set-up (tests/test_planning.py: within 1 % per angle). The per-point
 sources shrink like 1/sqrt(N) (target GPS also like 1/d); the common-mode ones (camera survey ~ 1/d, AHRS
-bias, declination) do not. Angles in the output are degrees; the Jacobians of each layout are computed
-once and reused for every error size.
+bias, declination) do not. Angles in the output are degrees; the weighting and the Jacobians of each layout
+are computed once per per-point error sizes and reused for every common-mode size.
+
+The pod (several cameras, one layout) and the headings: :mod:`boresight.planning_pod`; the Monte Carlo and
+posterior checks of the sweeps: :mod:`boresight.planning_checks`.
 """
 
 from __future__ import annotations
@@ -29,23 +34,28 @@ from functools import lru_cache
 import numpy as np
 
 from .errors import InputError
-from .estimate.error_model import common_sources, jacobians, source_covariances, source_names
-from .estimate.observations import CameraObservations
+from .estimate.align import WEIGHTS
+from .estimate.error_model import common_sources, source_covariances, source_names
 from .formats.session_spec import QualitySpec
 from .geometry.attitude import ANGLES, M321
-from .geometry.camera import Intrinsics, cam_to_pixel, pixel_to_cam
-from .geometry.geodesy import M_ned_ecef, enu_cov_to_ecef, geodetic_to_ecef
+from .geometry.camera import cam_to_pixel, pixel_to_cam
+from .planning_model import (
+    hv_pair,
+    linear_jacobians,
+    planned_intrinsics,
+    site_observations,
+    three,
+    weighted,
+    with_errors,
+)
 
-__all__ = ["common_mode_names", "SWEEP_POINTS", "LIMITS", "fov_table", "gps_sigma_m",
+__all__ = ["common_mode_names", "SWEEP_POINTS", "SWEEPS", "LIMITS", "fov_table", "gps_sigma_m",
            "recommended_distance_m", "grid_shape", "grid_directions", "layout_observations", "predict_sigma",
-           "plan", "format_plan", "planning_inputs", "sweep", "variance_shares", "dominance_map",
+           "plan", "format_plan", "planning_inputs", "varied", "sweep", "variance_shares", "dominance_map",
            "common_mode_split", "target_layout"]
 
 #: point counts of the sweeps and the dominance map (counts with a near-rectangular grid)
 SWEEP_POINTS = (4, 6, 8, 9, 12, 15, 20, 24, 30, 40, 60, 100)
-#: the site and parked attitude of a planned layout (they barely matter: level aircraft, mid-latitude)
-_SITE = (np.radians(45.0), 0.0, 100.0)
-_ATTITUDE_RAD = np.zeros(3)
 
 
 def common_mode_names() -> tuple[str, ...]:
@@ -91,67 +101,55 @@ def grid_directions(n_points, hfov_deg, vfov_deg, spread=0.8) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _pair(x) -> tuple[float, float]:
-    """(horizontal, vertical) of a scalar or a pair."""
-    a = np.atleast_1d(np.asarray(x, float))
-    return (float(a[0]), float(a[-1]))
-
-
-def _cov_enu_to_ecef(sigma_hv, lat, lon) -> np.ndarray:
-    h, v = _pair(sigma_hv)
-    return enu_cov_to_ecef(np.diag([h * h, h * h, v * v]), lat, lon)
-
-
-@lru_cache(maxsize=256)
-def _layout(hfov_deg, vfov_deg, ifov_deg, distance_m, n_points, spread, nominal_ypr_deg, sources):
-    """(observations with no errors, M_cam_body, Jacobians) of a planned layout (cached; ``sources``: the
-    names of the error model's sources, part of the key)."""
-    f = 1.0 / np.radians(ifov_deg)
-    w, h = 2 * f * np.tan(np.radians(hfov_deg) / 2), 2 * f * np.tan(np.radians(vfov_deg) / 2)
-    intr = Intrinsics(int(np.ceil(w)), int(np.ceil(h)), np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1]]),
-                      np.zeros(5))
+@lru_cache(maxsize=64)
+def _geometry(hfov_deg, vfov_deg, ifov_deg, distance_m, n_points, spread, nominal_ypr_deg):
+    """(error-free observations, M_cam_body) of a planned layout (cached)."""
+    intr = planned_intrinsics(hfov_deg, vfov_deg, ifov_deg)
     uv = cam_to_pixel(grid_directions(n_points, hfov_deg, vfov_deg, spread), intr)
     b = pixel_to_cam(uv, intr)                                  # the measured directions, as a session's
     M = M321(*np.radians(nominal_ypr_deg))
-    lat, lon, hgt = _SITE
-    cam = geodetic_to_ecef(lat, lon, hgt)
-    r_cam = distance_m * b / b[:, :1]                           # on the plane x_cam = distance
-    M_ecef_body = (M321(*_ATTITUDE_RAD) @ M_ned_ecef(lat, lon)).T
-    target = cam + r_cam @ M @ M_ecef_body.T
-    n = len(b)
-    obs = CameraObservations(
-        camera_id="plan", acquisition_ids=tuple(str(i) for i in range(n)), uv_px=uv, b_cam=b, target_ecef_m=target,
-        target_cov_ecef_m2=np.zeros((n, 3, 3)), camera_ecef_m=cam, camera_cov_ecef_m2=np.zeros((3, 3)),
-        ypr_body_ned_rad=np.tile(_ATTITUDE_RAD, (n, 1)), ypr_noise_sigma_rad=np.zeros((n, 3)), lat_rad=lat,
-        lon_rad=lon, intrinsics=intr)
-    return obs, M, jacobians(obs, M)
+    r_body = (distance_m * b / b[:, :1]) @ M                    # on the plane x_cam = distance
+    return site_observations("plan", [str(i) for i in range(len(b))], uv, intr, r_body), M
+
+
+@lru_cache(maxsize=512)
+def _layout(geometry, gps_hv, noise3, pixel, weights, sources):
+    """(observations with the per-point errors and the estimator's weighting, M_cam_body, Jacobians) of a
+    planned layout (cached: the weighting and the Jacobians depend on the geometry and the per-point error
+    sizes only; ``sources``, the names of the error model's sources, is part of the key)."""
+    obs, M = _geometry(*geometry)
+    obs = weighted(with_errors(obs, gps_sigma_m=gps_hv, camera_sigma_m=0.0, pixel_sigma_px=pixel,
+                               ahrs_noise_sigma_deg=noise3), M, weights)
+    return obs, M, linear_jacobians(obs, M)[0]
 
 
 def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, gps_sigma_m, pixel_sigma_px=0.5,
                         camera_sigma_m=None, ahrs_sigma_deg=(0.1, 0.1, 0.1), ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
-                        declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0)):
-    """(CameraObservations, M_cam_body, Jacobians) of a planned layout with the given error sizes:
-    ``gps_sigma_m`` and ``camera_sigma_m`` are a scalar or (horizontal, vertical) 1-sigma per axis (m);
-    ``camera_sigma_m`` None = ``gps_sigma_m``; ``ahrs_sigma_deg`` a scalar or (yaw, pitch, roll)."""
-    obs, M, J = _layout(float(hfov_deg), float(vfov_deg), float(ifov_deg), float(distance_m), int(points),
-                        float(spread), tuple(float(a) for a in nominal_ypr_deg), source_names())
-    n = obs.n
-    cam = gps_sigma_m if camera_sigma_m is None else camera_sigma_m
-    obs = replace(obs, target_cov_ecef_m2=np.broadcast_to(_cov_enu_to_ecef(gps_sigma_m, obs.lat_rad, obs.lon_rad),
-                                                          (n, 3, 3)),
-                  camera_cov_ecef_m2=_cov_enu_to_ecef(cam, obs.lat_rad, obs.lon_rad),
-                  ypr_noise_sigma_rad=np.tile(np.radians(np.broadcast_to(ahrs_noise_sigma_deg, (3,))), (n, 1)),
-                  ahrs_bias_sigma_deg=tuple(np.broadcast_to(np.asarray(ahrs_sigma_deg, float), (3,)).tolist()),
-                  declination_sigma_deg=float(declination_sigma_deg), pixel_sigma_px=float(pixel_sigma_px))
+                        declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0),
+                        weights="error-model"):
+    """(CameraObservations, M_cam_body, Jacobians) of a planned layout with the given error sizes (see
+    :func:`boresight.planning_model.with_errors`), weighted as a session solved with ``weights`` is
+    (:func:`boresight.planning_model.weighted`; the Jacobians are that estimator's,
+    :func:`boresight.planning_model.linear_jacobians`)."""
+    geometry = (float(hfov_deg), float(vfov_deg), float(ifov_deg), float(distance_m), int(points), float(spread),
+                tuple(float(a) for a in nominal_ypr_deg))
+    noise3 = tuple(three(ahrs_noise_sigma_deg).tolist())
+    obs, M, J = _layout(geometry, hv_pair(gps_sigma_m), noise3, float(pixel_sigma_px), weights, source_names())
+    obs = replace(obs, **{k: getattr(with_errors(obs, gps_sigma_m=gps_sigma_m, camera_sigma_m=camera_sigma_m,
+                                                 ahrs_sigma_deg=ahrs_sigma_deg,
+                                                 declination_sigma_deg=declination_sigma_deg), k)
+                          for k in ("camera_cov_ecef_m2", "ahrs_bias_sigma_deg", "declination_sigma_deg")})
     return obs, M, J
 
 
 def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gps_sigma_m, pixel_sigma_px=0.5,
                   camera_sigma_m=None, ahrs_sigma_deg=(0.1, 0.1, 0.1), ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
-                  declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0)) -> list[dict]:
+                  declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0),
+                  weights="error-model") -> list[dict]:
     """Predicted 1-sigma (deg) of yaw, pitch, roll for every (points, distance), points-major, with the
     per-source split (``sigma_by_source_deg``: {source: [yaw, pitch, roll]}, the error model's sources) and
-    the dominant source (largest variance summed over the three angles)."""
+    the dominant source (largest variance summed over the three angles); the estimator of a session solved
+    with ``[solve] weights`` = ``weights``."""
     rows = []
     for n in np.atleast_1d(points):
         for dist in np.atleast_1d(distances_m):
@@ -159,7 +157,8 @@ def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gp
                 hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, distance_m=dist, points=int(n),
                 gps_sigma_m=gps_sigma_m, pixel_sigma_px=pixel_sigma_px, camera_sigma_m=camera_sigma_m,
                 ahrs_sigma_deg=ahrs_sigma_deg, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
-                declination_sigma_deg=declination_sigma_deg, spread=spread, nominal_ypr_deg=nominal_ypr_deg)
+                declination_sigma_deg=declination_sigma_deg, spread=spread, nominal_ypr_deg=nominal_ypr_deg,
+                weights=weights)
             C = source_covariances(obs)
             var = {k: np.clip(np.diag(J[k] @ C[k] @ J[k].T), 0.0, None) for k in source_names()}
             total = np.degrees(np.sqrt(sum(var.values())))
@@ -173,19 +172,38 @@ def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gp
 
 
 def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0, distances_m=(2, 4, 5, 10, 20),
-         points=(15,), option_names: bool = False, **error_model) -> dict:
+         points=(15,), option_names: bool = False, **inputs) -> dict:
     """Everything ``boresight plan`` prints: ``{"rows", "recommended_distance_m", "gps_sigma_m",
-    "gps_sigma_hv_m", "predicted"}``. The inputs are checked by :func:`planning_inputs` (``gps_sigma_mm``
-    and ``camera_sigma_mm`` a scalar or (horizontal, vertical); the other keywords are its own)."""
+    "gps_sigma_hv_m", "weights", "predicted", "pod", "headings"}``. The inputs are checked by
+    :func:`planning_inputs` (``gps_sigma_mm`` and ``camera_sigma_mm`` a scalar or (horizontal, vertical); the
+    other keywords are its own). ``pod``: with ``cameras``, :func:`boresight.planning_pod.plan_pod` at
+    ``layout_distance_m`` (default the recommended distance) with the first of ``points``, else None;
+    ``headings``: with ``target_sigma_deg``, the sessions on different headings that reach it in yaw
+    (:func:`boresight.planning_pod.headings_to_reach`; per pod camera, or of this camera's layout), else None."""
     inp = planning_inputs(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm,
                           gps_ppm=gps_ppm, baseline_m=baseline_m, distances_m=distances_m, points=points,
-                          option_names=option_names, **error_model)
-    return {
+                          option_names=option_names, **inputs)
+    out = {
         "rows": fov_table(hfov_deg, vfov_deg, ifov_deg, inp["distances_m"]),
         "recommended_distance_m": inp["recommended_distance_m"],
         "gps_sigma_m": inp["gps_sigma_m"], "gps_sigma_hv_m": list(inp["gps_sigma_hv_m"]),
+        "weights": inp["model"]["weights"],
         "predicted": predict_sigma(**inp["model"], distances_m=inp["distances_m"], points=inp["points"]),
+        "pod": None, "headings": None,
     }
+    d, n, target = inp["layout_distance_m"] or inp["recommended_distance_m"], inp["points"][0], inp["target_sigma_deg"]
+    if inp["cameras"] is None and target is None:
+        return out
+    from .planning_pod import headings_to_reach, plan_pod
+    if inp["cameras"] is not None:
+        out["pod"] = plan_pod(inp["cameras"], inp["model"], distance_m=d, points=n, target_sigma_deg=target)
+        if target is not None:
+            out["headings"] = [{"id": c["id"], "headings": c["headings"]} for c in out["pod"]["cameras"]]
+    else:
+        obs, _, J = layout_observations(**inp["model"], distance_m=d, points=n)
+        out["headings"] = [{"id": "camera", "distance_m": d, "points": n,
+                            "headings": headings_to_reach(obs, J, target)}]
+    return out
 
 
 def format_plan(result) -> str:
@@ -200,6 +218,12 @@ def format_plan(result) -> str:
     for p in result["predicted"]:
         lines.append(f"{p['distance_m']:12.3g}  {p['points']:6d}  {p['sigma_yaw_deg']:15.3f}  "
                      f"{p['sigma_pitch_deg']:17.3f}  {p['sigma_roll_deg']:16.3f}  {p['dominant_source']}")
+    if result.get("pod") or result.get("headings"):
+        from .planning_pod import format_headings, format_pod
+        if result.get("pod"):
+            lines += ["", format_pod(result["pod"])]
+        if result.get("headings"):
+            lines += ["", format_headings(result["headings"])]
     return "\n".join(lines)
 
 
@@ -213,58 +237,84 @@ LIMITS = {
     "ahrs_sigma_deg": (0.0, 10.0, False, "deg", 3), "pixel_sigma_px": (0.0, 100.0, False, "px", 1),
     "declination_sigma_deg": (0.0, 30.0, False, "deg", 1), "camera_sigma_mm": (0.0, 1000.0, False, "mm", 2),
     "distances_m": (0.0, 1000.0, True, "m", 100), "points": (QualitySpec().min_points, 1000, False, "", 50),
-    "spread": (0.0, 1.0, True, "", 1),
+    "spread": (0.0, 1.0, True, "", 1), "ahrs_noise_sigma_deg": (0.0, 10.0, False, "deg", 3),
+    "target_sigma_deg": (0.0, 90.0, True, "deg", 1), "layout_distance_m": (0.0, 1000.0, True, "m", 1),
+    "mc_trials": (0, 1_000_000, False, "", 1), "posterior_steps": (0, 1_000_000, False, "", 1),
 }
+_WHOLE = ("points", "mc_trials", "posterior_steps")       # whole numbers
+_TRIPLES = ("ahrs_sigma_deg", "ahrs_noise_sigma_deg")      # one value (every axis) or heading, pitch, roll
+
+
+def _checked(name, value, option_names) -> np.ndarray:
+    """``value`` as a flat float array, checked against ``LIMITS[name]`` (``InputError`` naming the field)."""
+    lo, hi, lo_open, unit, count = LIMITS[name]
+    field = "--" + name.replace("_", "-") if option_names else name
+    try:
+        v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"expected numbers, got {value!r}", field=field) from None
+    allowed = (1, 3) if name in _TRIPLES else range(1, count + 1)
+    if v.size not in allowed:
+        want = "1 or 3" if name in _TRIPLES else f"1 to {count}"
+        raise InputError(f"expected {want} values, got {v.size}", field=field)
+    bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False)
+    if name in _WHOLE:
+        bad |= v != np.round(v)
+    if bad.any():
+        what = "whole numbers" if name in _WHOLE else "numbers"
+        raise InputError(f"{value!r}: expected {what} in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+                         + (f" {unit}" if unit else ""), field=field)
+    return v
 
 
 def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0,
                     ahrs_sigma_deg=0.1, pixel_sigma_px=0.5, declination_sigma_deg=0.0, camera_sigma_mm=None,
-                    distances_m=(2, 4, 5, 10, 20), points=(15,), spread=0.8, option_names: bool = False) -> dict:
+                    distances_m=(2, 4, 5, 10, 20), points=(15,), spread=0.8, ahrs_noise_sigma_deg=0.0,
+                    weights="error-model", cameras=None, layout_distance_m=None, target_sigma_deg=None,
+                    mc_trials=2000, posterior_steps=1000, option_names: bool = False) -> dict:
     """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter, or the
     command-line option when ``option_names``) and turned into ``{"model": predict_sigma keywords without
-    distances/points, "distances_m", "points", "gps_sigma_m", "recommended_distance_m", "ahrs_sigma_deg"}``."""
+    distances/points, "distances_m", "points", "gps_sigma_m", "gps_sigma_hv_m", "recommended_distance_m",
+    "ahrs_sigma_deg", "cameras", "layout_distance_m", "target_sigma_deg", "mc_trials", "posterior_steps"}``.
+    ``ahrs_sigma_deg`` is the AHRS bias, ``ahrs_noise_sigma_deg`` the noise of a window's mean AHRS angles
+    (per-sample sd / sqrt(samples)); ``weights`` the estimator (``[solve] weights``); ``cameras``: the pod
+    (dicts of :meth:`boresight.planning_pod.PlanCamera.to_dict`, or None); ``layout_distance_m``: the pod
+    layout's distance (None: the recommended one); ``target_sigma_deg``: the yaw 1-sigma the headings must
+    reach; ``mc_trials``, ``posterior_steps``: the report's Monte Carlo trials and emcee steps (0 = off)."""
     given = dict(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm, gps_ppm=gps_ppm,
                  baseline_m=baseline_m, ahrs_sigma_deg=ahrs_sigma_deg, pixel_sigma_px=pixel_sigma_px,
                  declination_sigma_deg=declination_sigma_deg, camera_sigma_mm=camera_sigma_mm,
-                 distances_m=distances_m, points=points, spread=spread)
-    checked = {}
-    for name, value in given.items():
-        if value is None:
-            checked[name] = None
-            continue
-        lo, hi, lo_open, unit, count = LIMITS[name]
-        field = "--" + name.replace("_", "-") if option_names else name
-        try:
-            v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
-        except (TypeError, ValueError):
-            raise InputError(f"expected numbers, got {value!r}", field=field) from None
-        allowed = (1, 3) if name == "ahrs_sigma_deg" else range(1, count + 1)
-        if v.size not in allowed:
-            want = "1 or 3" if name == "ahrs_sigma_deg" else f"1 to {count}"
-            raise InputError(f"expected {want} values, got {v.size}", field=field)
-        bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False)
-        if name == "points":
-            bad |= v != np.round(v)
-        if bad.any():
-            what = "whole numbers" if name == "points" else "numbers"
-            raise InputError(f"{value!r}: expected {what} in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
-                             + (f" {unit}" if unit else ""), field=field)
-        checked[name] = v
-    h_mm, v_mm = _pair(checked["gps_sigma_mm"])
+                 distances_m=distances_m, points=points, spread=spread, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
+                 layout_distance_m=layout_distance_m, target_sigma_deg=target_sigma_deg, mc_trials=mc_trials,
+                 posterior_steps=posterior_steps)
+    checked = {name: None if value is None else _checked(name, value, option_names) for name, value in given.items()}
+    if weights not in WEIGHTS:
+        raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="--weights" if option_names
+                         else "weights")
+    h_mm, v_mm = hv_pair(checked["gps_sigma_mm"])
     hv = (gps_sigma_m(h_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])),
           gps_sigma_m(v_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])))
     sigma = float(np.sqrt((hv[0] ** 2 + hv[1] ** 2) / 2))
     if sigma <= 0:
         raise InputError("the GPS rms is zero: give gps_sigma_mm or gps_ppm > 0",
                          field="--gps-sigma-mm" if option_names else "gps_sigma_mm")
-    ahrs3 = tuple(np.broadcast_to(checked["ahrs_sigma_deg"], (3,)).astype(float).tolist())
-    cam = None if checked["camera_sigma_mm"] is None else tuple(1e-3 * x for x in _pair(checked["camera_sigma_mm"]))
+    three = {k: tuple(np.broadcast_to(checked[k], (3,)).astype(float).tolist()) for k in _TRIPLES}
+    cam = None if checked["camera_sigma_mm"] is None else tuple(1e-3 * x for x in hv_pair(checked["camera_sigma_mm"]))
     model = dict(hfov_deg=float(hfov_deg), vfov_deg=float(vfov_deg), ifov_deg=float(ifov_deg), gps_sigma_m=hv,
-                 pixel_sigma_px=float(checked["pixel_sigma_px"][0]), camera_sigma_m=cam, ahrs_sigma_deg=ahrs3,
-                 declination_sigma_deg=float(checked["declination_sigma_deg"][0]), spread=float(checked["spread"][0]))
+                 pixel_sigma_px=float(checked["pixel_sigma_px"][0]), camera_sigma_m=cam,
+                 ahrs_sigma_deg=three["ahrs_sigma_deg"], ahrs_noise_sigma_deg=three["ahrs_noise_sigma_deg"],
+                 declination_sigma_deg=float(checked["declination_sigma_deg"][0]), spread=float(checked["spread"][0]),
+                 weights=weights)
+    if cameras is not None:
+        from .planning_pod import cameras_from_dicts
+        cameras = cameras_from_dicts(cameras, field="--camera" if option_names else "cameras")
+    scalar = {k: None if checked[k] is None else float(checked[k][0])
+              for k in ("layout_distance_m", "target_sigma_deg")}
     return {"model": model, "distances_m": checked["distances_m"].tolist(),
             "points": [int(p) for p in checked["points"]], "gps_sigma_m": sigma, "gps_sigma_hv_m": hv,
-            "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)), "ahrs_sigma_deg": ahrs3}
+            "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)),
+            "ahrs_sigma_deg": three["ahrs_sigma_deg"], "cameras": cameras, **scalar,
+            "mc_trials": int(checked["mc_trials"][0]), "posterior_steps": int(checked["posterior_steps"][0])}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -278,25 +328,41 @@ def _collect(rows) -> dict:
             "dominant": [r["dominant_source"] for r in rows]}
 
 
+#: the inputs :func:`sweep` (and the Monte Carlo checks of :mod:`boresight.planning_checks`) can vary
+SWEEPS = ("distance_m", "points", "gps_sigma_m", "ahrs_sigma_deg", "pixel_sigma_px", "spread")
+
+
+def varied(model: dict, name: str, value, *, distance_m: float, points: int) -> tuple[dict, float, int]:
+    """(model, distance_m, points) with the input ``name`` (one of :data:`SWEEPS`) set to ``value``:
+    ``gps_sigma_m`` is the horizontal RTK sigma (m; the vertical keeps its ratio, the camera survey follows
+    when ``model["camera_sigma_m"]`` is None), ``ahrs_sigma_deg`` the AHRS bias, the same on every axis."""
+    if name == "distance_m":
+        return model, float(value), int(points)
+    if name == "points":
+        return model, float(distance_m), int(value)
+    if name == "gps_sigma_m":
+        h, v = hv_pair(model["gps_sigma_m"])
+        return {**model, name: (float(value), float(value) * v / h)}, float(distance_m), int(points)
+    if name in ("ahrs_sigma_deg", "pixel_sigma_px", "spread"):
+        return {**model, name: float(value)}, float(distance_m), int(points)
+    raise ValueError(f"cannot vary {name!r} (one of {', '.join(SWEEPS)})")
+
+
 def sweep(model: dict, name: str, values, *, distance_m: float, points: int) -> dict:
     """Predicted 1-sigma when one input varies and the others stay at ``model`` (keywords of
     :func:`predict_sigma` without distances/points), at ``distance_m`` and ``points`` unless the varied
-    input is one of them. ``name``: ``distance_m``, ``points``, ``gps_sigma_m`` (m, horizontal; the vertical
-    keeps its ratio and the camera survey follows when ``model["camera_sigma_m"]`` is None),
-    ``ahrs_sigma_deg`` (same on every axis), ``pixel_sigma_px`` or ``spread``. Returns ``{"name", "values",
-    "total_deg" (V, 3), "by_source_deg" {source: (V, 3)}, "dominant"}``; columns yaw, pitch, roll."""
+    input is one of them (:func:`varied`). Returns ``{"name", "values", "total_deg" (V, 3), "by_source_deg"
+    {source: (V, 3)}, "dominant"}``; columns yaw, pitch, roll."""
     values = list(np.atleast_1d(values))
     if name == "distance_m":
         rows = predict_sigma(**model, distances_m=values, points=(int(points),))
     elif name == "points":
         rows = predict_sigma(**model, distances_m=[distance_m], points=[int(v) for v in values])
-    elif name in ("gps_sigma_m", "ahrs_sigma_deg", "pixel_sigma_px", "spread"):
-        h, v = _pair(model["gps_sigma_m"])
-        scale = (lambda x: (x, x * v / h)) if name == "gps_sigma_m" else float
-        rows = [predict_sigma(**{**model, name: scale(float(x))}, distances_m=[distance_m], points=(int(points),))[0]
-                for x in values]
     else:
-        raise ValueError(f"cannot sweep {name!r}")
+        rows = []
+        for x in values:
+            m, d, n = varied(model, name, x, distance_m=distance_m, points=points)
+            rows.append(predict_sigma(**m, distances_m=[d], points=(n,))[0])
     return {"name": name, "values": np.asarray(values, float), **_collect(rows)}
 
 

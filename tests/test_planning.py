@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from boresight.cli import main
+from boresight.errors import InputError
 from boresight.planning import (
     fov_table,
     gps_sigma_m,
@@ -93,7 +94,7 @@ def test_error_model_matches_the_closed_form_for_a_symmetric_grid(n):
     # for a camera aligned with the level body frame it must equal Shuster's closed form
     b = grid_directions(n, 48.6, 37.6)
     rows = predict_sigma(distances_m=[4.0, 10.0], points=[n], gps_sigma_m=3e-3, camera_sigma_m=3e-3,
-                         pixel_sigma_px=0.0, ahrs_sigma_deg=0.0, **KW)
+                         pixel_sigma_px=0.0, ahrs_sigma_deg=0.0, weights="equal", **KW)
     for row, d in zip(rows, [4.0, 10.0]):
         per_point, common = closed_form_symmetric_grid(b, d, 3e-3, 3e-3)
         np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], np.degrees(per_point[::-1]), rtol=1e-4)
@@ -114,10 +115,10 @@ def test_anisotropic_rtk_sigma_matches_the_closed_form():
     inner = sum(c @ np.diag([h * h, h * h, v * v]) @ c.T / r ** 2 for c, r in zip(cross, rho))
     expected = np.degrees(np.sqrt(np.diag(F_inv @ inner @ F_inv)))[::-1]      # (yaw, pitch, roll)
     row = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
-                        ahrs_sigma_deg=0.0, **KW)[0]
+                        ahrs_sigma_deg=0.0, weights="equal", **KW)[0]
     np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], expected, rtol=1e-4)
     iso = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=h, camera_sigma_m=0.0, pixel_sigma_px=0.0,
-                        ahrs_sigma_deg=0.0, **KW)[0]["sigma_by_source_deg"]["target_gps"]
+                        ahrs_sigma_deg=0.0, weights="equal", **KW)[0]["sigma_by_source_deg"]["target_gps"]
     assert row["sigma_by_source_deg"]["target_gps"][1] > 1.8 * iso[1]          # the vertical part drives pitch
 
 
@@ -126,7 +127,7 @@ def sigmas(rows, source):
 
 
 def test_per_point_part_scales_like_1_over_d_and_1_over_sqrt_n_common_mode_does_not():
-    kw = dict(gps_sigma_m=3e-3, spread=0.8, **KW)
+    kw = dict(gps_sigma_m=3e-3, spread=0.8, weights="equal", **KW)
     rows = predict_sigma(distances_m=[4.0, 8.0], points=[15, 60, 240], **kw)
     by = {(r["distance_m"], r["points"]): i for i, r in enumerate(rows)}
     gps, cam = sigmas(rows, "target_gps"), sigmas(rows, "camera_gps")
@@ -179,3 +180,192 @@ def test_cli_plan_rejects_bad_input(capsys):
     assert main(["plan", "--fov-deg", "48.6", "37.6", "--ifov-deg", "0.041", "--gps-sigma-mm", "3",
                  "--gps-ppm", "1", "--distances", "2,x"]) == 2
     assert "--distances" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------------
+# The planner's prediction against what a session then gives: simulated session folders solved by the
+# pipeline (pixels.csv: the true pixel + the declared pixel noise, so no image extraction), compared on
+# their analytic sigma (deterministic given the geometry: no seed luck).
+
+def solved_sigma(tmp_path, cam_id, seed=1, **overrides):
+    """(the solved camera's analytic 1-sigma (yaw, pitch, roll) deg and points used, the SimConfig)."""
+    from boresight.estimate.pipeline import solve_session
+    from boresight.simulate import make_config, simulate_session
+
+    folder = tmp_path / f"{cam_id}-{seed}"
+    truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=(cam_id,), **overrides)
+    rng = np.random.default_rng(seed)
+    sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
+    rows = ["acquisition,camera,u_px,v_px"]
+    for acq in truth["acquisitions"]:
+        img = acq["images"].get(cam_id)
+        if img:
+            u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
+            rows.append(f"{acq['id']},{cam_id},{u:.4f},{v:.4f}")
+    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+    cam = solve_session(folder).cameras[cam_id]
+    return np.array([cam.uncertainty.sigma_deg[a] for a in ("yaw", "pitch", "roll")]), cam.n_used, \
+        make_config("paper", camera_ids=(cam_id,), **overrides)
+
+
+def planner_inputs_of(cfg):
+    """The planner's inputs for the simulator's set-up, from the SimConfig: the camera's pinhole FOV and its
+    IFOV (1 / fx), the grid (its pixel extent undistorted to the pinhole's tan(angle), as a fraction of the
+    FOV), the RTK sigmas (horizontal = East, vertical = Up), the survey, the AHRS bias, the noise of a window's
+    mean (per-sample sd / sqrt(samples in the 20 s window at 20 Hz, ends included)), declination, pixel."""
+    from boresight.geometry.camera import pixel_to_cam
+
+    cam = cfg.cameras[0]
+    intr = cam.intrinsics()
+    cx, cy = intr.K[0, 2], intr.K[1, 2]
+    bh = pixel_to_cam(np.array([cx + cfg.grid_fill * cam.width / 2, cy]), intr)
+    bv = pixel_to_cam(np.array([cx, cy + cfg.grid_fill * cam.height / 2]), intr)
+    spread = (bh[1] / bh[0] / np.tan(np.radians(cam.fov_deg[0] / 2))
+              + bv[2] / bv[0] / np.tan(np.radians(cam.fov_deg[1] / 2))) / 2
+    samples = int(round(cfg.window_s * cfg.ahrs_rate_hz)) + 1
+    return dict(hfov_deg=cam.fov_deg[0], vfov_deg=cam.fov_deg[1], ifov_deg=float(np.degrees(1 / intr.K[0, 0])),
+                distance_m=cfg.distance_m, points=cam.grid[0] * cam.grid[1],
+                gps_sigma_m=(cfg.target_sigma_enu_m[0], cfg.target_sigma_enu_m[2]),
+                camera_sigma_m=(cfg.camera_survey_sigma_m, cfg.camera_survey_sigma_m),
+                pixel_sigma_px=cfg.pixel_sigma_px, ahrs_sigma_deg=cfg.ahrs_bias_sigma_deg,
+                ahrs_noise_sigma_deg=np.array(cfg.ahrs_noise_sigma_deg) / np.sqrt(samples),
+                declination_sigma_deg=cfg.declination_sigma_deg, spread=spread)
+
+
+PAPER_RTK = dict(target_sigma_enu_m=(0.003, 0.003, 0.0048), camera_survey_sigma_m=0.004)   # vertical 1.6 x
+CASES = {
+    "pan-paper": ("pan", PAPER_RTK),
+    "ir-paper": ("ir", PAPER_RTK),
+    "colour-8m-gps": ("colour", dict(distance_m=8.0, target_sigma_enu_m=(0.01, 0.01, 0.03), pixel_sigma_px=0.5,
+                                     ahrs_bias_sigma_deg=(0.02, 0.01, 0.01), declination_sigma_deg=0.0)),
+    "pan-2.5m-heading-300": ("pan", dict(distance_m=2.5, target_sigma_enu_m=(0.01, 0.01, 0.03), heading_deg=300.0,
+                                         pitch_deg=3.0, roll_deg=2.0, ahrs_bias_sigma_deg=(0.01, 0.01, 0.01),
+                                         declination_sigma_deg=0.0)),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_planner_predicts_the_sigma_a_solved_session_gives(tmp_path, case):
+    cam_id, overrides = CASES[case]
+    solved, n_used, cfg = solved_sigma(tmp_path, cam_id, **overrides)
+    kw = planner_inputs_of(cfg)
+    assert n_used == kw["points"]
+    row = predict_sigma(**{k: v for k, v in kw.items() if k not in ("distance_m", "points")},
+                        distances_m=[kw["distance_m"]], points=[kw["points"]])[0]
+    planned = np.array([row[f"sigma_{a}_deg"] for a in ("yaw", "pitch", "roll")])
+    # measured: within 1 % per angle on these cases (grid jitter, distortion, attitude, window means)
+    np.testing.assert_allclose(planned, solved, rtol=0.15)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The planner's estimator: the error-model weighting of a solve, its Jacobians linearised
+
+@pytest.mark.parametrize("weights", ["equal", "error-model"])
+@pytest.mark.parametrize("nominal", [(0.0, 0.0, 0.0), (55.0, -20.0, 3.0), (10.0, -80.0, 5.0)])
+def test_linear_jacobians_equal_the_error_models_re_solved_ones(weights, nominal):
+    from boresight.estimate.error_model import jacobians_with_axes
+    from boresight.planning import layout_observations
+    from boresight.planning_model import linear_jacobians
+
+    obs, M, _ = layout_observations(distance_m=4.0, points=15, gps_sigma_m=(3e-3, 5e-3), pixel_sigma_px=0.3,
+                                    ahrs_noise_sigma_deg=(0.01, 0.002, 0.002), nominal_ypr_deg=nominal,
+                                    weights=weights, **KW)
+    J, Ja = linear_jacobians(obs, M)
+    ref, ref_a = jacobians_with_axes(obs, M)            # every perturbation re-solved by the estimator
+    for k in ref:
+        scale = max(np.abs(ref[k]).max(), 1e-12)
+        np.testing.assert_allclose(J[k], ref[k], atol=2e-6 * scale, err_msg=k)
+        np.testing.assert_allclose(Ja[k], ref_a[k], atol=2e-6 * max(np.abs(ref_a[k]).max(), 1e-12), err_msg=k)
+
+
+def test_error_model_weighting_matches_the_generalised_least_squares_closed_form():
+    # target GPS only (vertical twice the horizontal), camera along the level body axes heading north (cam =
+    # body = NED up to names): point i's tangent-plane residual is e_i = -E_i d_i / rho_i, covariance C_i =
+    # E_i C E_i^T / rho_i^2; the GLS estimate's small rotation has P = (sum G_i^T C_i^-1 G_i)^-1 with
+    # G_i = E_i [b_i x] (any orthonormal basis E_i of the plane normal to b_i: P does not depend on it)
+    h, v, d = 3e-3, 6e-3, 4.0
+    b = grid_directions(15, 48.6, 37.6)
+    rho = d / b[:, 0]
+    C = np.diag([h * h, h * h, v * v])
+    info = np.zeros((3, 3))
+    for u, r in zip(b, rho):
+        E = np.linalg.svd(np.eye(3) - np.outer(u, u))[0][:, :2].T              # (2, 3) orthonormal, normal to u
+        G = E @ np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+        info += G.T @ np.linalg.inv(E @ C @ E.T / r ** 2) @ G
+    expected = np.degrees(np.sqrt(np.diag(np.linalg.inv(info))))[::-1]      # (yaw, pitch, roll)
+    row = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                        ahrs_sigma_deg=0.0, **KW)[0]
+    np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], expected, rtol=1e-4)
+    equal = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                          ahrs_sigma_deg=0.0, weights="equal", **KW)[0]["sigma_by_source_deg"]["target_gps"]
+    assert np.all(np.array(row["sigma_by_source_deg"]["target_gps"]) <= np.array(equal) * (1 + 1e-9))
+
+
+def test_ahrs_window_noise_and_weights_are_planning_inputs(tmp_path, capsys):
+    from boresight.planning import planning_inputs
+
+    inp = planning_inputs(gps_sigma_mm=3, gps_ppm=1, ahrs_noise_sigma_deg=[0.003, 0.001, 0.001], weights="equal",
+                          **KW)
+    assert inp["model"]["ahrs_noise_sigma_deg"] == (0.003, 0.001, 0.001) and inp["model"]["weights"] == "equal"
+    with pytest.raises(InputError, match="weights"):
+        planning_inputs(gps_sigma_mm=3, gps_ppm=1, weights="optimal", **KW)
+    out = tmp_path / "p.json"
+    argv = ["plan", "--fov-deg", "48.6", "37.6", "--ifov-deg", "0.041", "--gps-sigma-mm", "3", "--gps-ppm", "1",
+            "--pixel-sigma-px", "0", "--distances", "4", "--json", str(out)]
+    assert main(argv + ["--ahrs-noise-sigma-deg", "0.05"]) == 0
+    noisy = json.loads(out.read_text())["predicted"][0]["sigma_by_source_deg"]["ahrs_noise"]
+    assert main(argv) == 0
+    assert json.loads(out.read_text())["predicted"][0]["sigma_by_source_deg"]["ahrs_noise"] == [0.0, 0.0, 0.0]
+    assert min(noisy) > 0.05 / np.sqrt(15) / 2                               # per point: shrinks like 1/sqrt(N)
+    capsys.readouterr()
+    assert main(argv + ["--ahrs-noise-sigma-deg", "1", "2"]) == 2
+    assert "--ahrs-noise-sigma-deg" in capsys.readouterr().err
+
+
+def test_cli_plan_says_how_many_headings_reach_a_target_sigma(tmp_path, capsys):
+    out = tmp_path / "p.json"
+    assert main(["plan", "--fov-deg", "48.6", "37.6", "--ifov-deg", "0.041", "--gps-sigma-mm", "3", "--gps-ppm", "1",
+                 "--ahrs-sigma-deg", "0.2", "0", "0", "--target-sigma-deg", "0.1", "--json", str(out)]) == 0
+    assert "session(s) on different headings reach yaw 1-sigma 0.1 deg" in capsys.readouterr().out
+    (h,) = json.loads(out.read_text())["headings"]
+    k, rest = h["headings"]["headings"], h["headings"]["floor_deg"]
+    assert h["headings"]["heading_part_deg"] == pytest.approx(0.2, rel=1e-6)
+    assert k == int(np.ceil(0.04 / (0.01 - rest ** 2)))
+
+
+# ---------------------------------------------------------------------------------------------------
+# The Monte Carlo and emcee checks of the sweeps
+
+def test_standard_error_of_the_sd_is_calibrated():
+    from boresight.planning_checks import sd_standard_error
+
+    rng = np.random.default_rng(0)
+    x = np.stack([rng.standard_normal((300, 500)), rng.laplace(size=(300, 500))], -1)   # normal, kurtosis 6
+    s, se = np.array([sd_standard_error(xi) for xi in x]).transpose(1, 0, 2)
+    np.testing.assert_allclose(se.mean(0), s.std(0), rtol=0.15)
+    assert se[:, 0].mean() == pytest.approx(1 / np.sqrt(2 * 500), rel=0.05)             # normal: sd / sqrt(2 n)
+    assert se[:, 1].mean() > 1.5 * se[:, 0].mean()                                      # heavier tail, wider
+
+
+def test_monte_carlo_agrees_with_the_analytic_sigma_and_parts_where_the_model_is_not_linear():
+    from boresight.planning import planning_inputs
+    from boresight.planning_checks import monte_carlo_sweep, parted
+
+    m = planning_inputs(gps_sigma_mm=3, gps_ppm=0, ahrs_sigma_deg=0.0, camera_sigma_mm=0, **KW)["model"]
+    mc = monte_carlo_sweep(m, "gps_sigma_m", [0.003, 0.6], distance_m=1.0, points=15, n_trials=2000, seed=3)
+    # 3 mm at 1 m: linear; 0.6 m at 1 m (30 deg per point): the first-order sigma is far off
+    assert not mc["parted"][0].any() and np.abs(mc["z"][0]).max() < 3
+    assert mc["parted"][1].all() and np.all(mc["mc_sd_deg"][1] > mc["analytic_deg"][1])
+    np.testing.assert_allclose(mc["mc_sd_se_deg"][0], mc["mc_sd_deg"][0] / np.sqrt(2 * 2000), rtol=0.15)
+    assert len(parted(mc, label="RTK", unit="m")) == 3 and "roll at RTK 0.6 m" in parted(mc, label="RTK", unit="m")[2]
+
+
+def test_posterior_width_of_one_simulated_session_is_the_analytic_sigma():
+    from boresight.planning import planning_inputs
+    from boresight.planning_checks import posterior_widths
+
+    m = planning_inputs(gps_sigma_mm=3, gps_ppm=1, ahrs_sigma_deg=[0.1, 0.05, 0.05], declination_sigma_deg=0.05,
+                        **KW)["model"]
+    post = posterior_widths(m, [2.0, 8.0], points=15, n_steps=600, seed=2)
+    assert not post["parted"].any()
+    np.testing.assert_allclose(post["posterior_sd_deg"], post["analytic_deg"], rtol=0.15)
