@@ -252,6 +252,38 @@ def _add_compare(sub):
     p.set_defaults(func=run)
 
 
+def _add_combine(sub):
+    p = sub.add_parser("combine", help="one estimate per camera from several sessions (e.g. different headings)",
+                       description="S are session folders (solved first) or result.json files (or report folders "
+                                   "holding one). Per camera in every session: the inverse-covariance-weighted mean "
+                                   "of the rotations (in the tangent space of the rotation), its covariance, and a "
+                                   "chi-square test of the sessions' deviations from it (3 (K - 1) dof): consistent "
+                                   "when p >= alpha. Independent sessions share no common-mode error, but a "
+                                   "constant AHRS bias in the body frame repeats unless the aircraft is re-levelled "
+                                   "and re-headed. Exit code 0, 2 on bad input.")
+    p.add_argument("sessions", nargs="+", metavar="S", help="session folders or result.json files (two or more)")
+    p.add_argument("--json", metavar="FILE", help="write the combination (schema boresight.combine/1) here")
+    p.add_argument("--alpha", type=float, default=0.01,
+                   help="false-alarm probability of the consistency test (default 0.01)")
+
+    def run(args):
+        import json
+
+        from .estimate.combine import combine_results, format_combine
+        from .estimate.compare import load_result
+        from .formats.output import atomic_write_text
+        if not 0.0 < args.alpha < 1.0:
+            raise InputError(f"must be in (0, 1), got {args.alpha:g}", field="--alpha")
+        if len(args.sessions) < 2:
+            raise InputError(f"give at least two sessions to combine, got {len(args.sessions)}", field="S")
+        cmb = combine_results([load_result(s) for s in args.sessions], alpha=args.alpha,
+                              names=[str(s) for s in args.sessions])
+        print(format_combine(cmb))
+        if args.json:
+            atomic_write_text(args.json, json.dumps(cmb, indent=1, allow_nan=False) + "\n")
+    p.set_defaults(func=run)
+
+
 def _add_calibrate_intrinsics(sub):
     p = sub.add_parser("calibrate-intrinsics", help="calibrate a camera's intrinsics from planar-pattern images")
     p.add_argument("images", nargs="+", help="images of the pattern")
@@ -338,7 +370,7 @@ def format_table(sol) -> str:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="boresight", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_simulate, _add_solve, _add_plan, _add_report, _add_batch, _add_compare,
+    for add in (_add_simulate, _add_solve, _add_plan, _add_report, _add_batch, _add_compare, _add_combine,
                 _add_calibrate_intrinsics):
         add(sub)
     from .formats import exports, rosbag
