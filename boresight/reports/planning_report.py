@@ -215,3 +215,142 @@ def run_planning_report(out, parameters: dict, *, timeout_s: float | None = 600)
              f"IFOV {parameters['ifov_deg']:g} deg")
     return run_notebook(PLANNING_NOTEBOOK, parameters, out, "planning.html", PLANNING_OUTPUTS,
                         timeout_s=timeout_s, title=title)
+
+
+# ----------------------------------------------------------- simulation checks, the pod, the headings
+# (the numbers come from boresight.planning_checks and boresight.planning_pod)
+
+def overlay_checks(fig, mc: dict | None = None, posterior: dict | None = None, *, scale: float = 1.0):
+    """Draw on :func:`plot_sweep`'s figure (panels yaw, pitch, roll) the Monte Carlo sd at each checked value
+    with +-1 standard error of that sd (open circles, red where it parts from the analytic curve by more
+    than :data:`boresight.planning_checks.PART_SD` of them) and the emcee posterior 1-sigma of one simulated
+    session (diamonds, same convention); ``scale`` multiplies the checked values (the sweep's x unit)."""
+    axes = fig.axes[:3]
+    for check, key, marker, name in ((mc, "mc_sd", "o", "Monte Carlo sd"), (posterior, "posterior_sd", "D",
+                                                                           "posterior 1-sigma")):
+        if check is None:
+            continue
+        x = np.asarray(check["values"], float) * scale
+        label = name + (f" ({check['n_trials']} trials)" if "n_trials" in check else " (one session)")
+        for j, ax in enumerate(axes):
+            y, e, bad = check[f"{key}_deg"][:, j], check[f"{key}_se_deg"][:, j], check["parted"][:, j]
+            ax.errorbar(x[~bad], y[~bad], yerr=e[~bad], fmt=marker, ms=5, mfc="w", mec="k", ecolor="k", capsize=2,
+                        zorder=5, label=label)
+            if bad.any():
+                ax.errorbar(x[bad], y[bad], yerr=e[bad], fmt=marker, ms=6, mfc="w", mec="tab:red", ecolor="tab:red",
+                            capsize=2, zorder=6, label=f"{name}: parts from the analytic curve")
+    legend = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(lab, h)
+    axes[-1].legend(legend.values(), legend.keys(), fontsize=8, loc="best")
+    return fig
+
+
+def checks_html(mc: dict | None, posterior: dict | None = None, *, label: str, unit: str = "",
+                scale: float = 1.0) -> str:
+    """One paragraph under a sweep: what the Monte Carlo (and posterior) points are and whether they agree
+    with the analytic curve within :data:`~boresight.planning_checks.PART_SD` of their standard errors, or
+    where they part."""
+    from ..planning_checks import PART_SD, parted
+
+    if mc is None and posterior is None:
+        return "<p>Monte Carlo and posterior checks are off (--mc-trials 0, --posterior-steps 0).</p>"
+    parts, text = [], []
+    if mc is not None:
+        text.append(f"Points: the sd of each angle over {mc['n_trials']} simulated sessions of the layout at each of "
+                    f"{len(mc['values'])} values (every error source drawn, solved by the same estimator: "
+                    "the error model's chain, no images), with +-1 standard error of that sd.")
+        parts += parted(mc, label=label, unit=unit, scale=scale)
+    if posterior is not None:
+        text.append(f"Diamonds: the emcee posterior 1-sigma of one simulated session at each of "
+                    f"{len(posterior['values'])} distances ({posterior['n_steps']} steps, common-mode sources as "
+                    "nuisance parameters), +-1 standard error from the chain's effective sample size.")
+        parts += ["posterior: " + p for p in parted(posterior, label=label, unit=unit, scale=scale)]
+    if parts:
+        text.append(f"<b>The simulation and the analytic curve part (beyond {PART_SD:g} standard errors)</b> at: "
+                    + escape("; ".join(parts)) + ". There the first-order propagation misses a non-linearity: "
+                    "trust the simulation.")
+    else:
+        text.append(f"They agree with the analytic curve within {PART_SD:g} standard errors everywhere.")
+    return "<p>" + " ".join(text) + "</p>"
+
+
+def plot_camera_views(pod: dict):
+    """Each pod camera's view of the planned positions (:func:`boresight.planning_pod.plan_pod`): its frame
+    in pixels (u right, v down), the positions it sees numbered, coloured by the camera they were laid out
+    for."""
+    import matplotlib.pyplot as plt
+
+    cams = pod["cameras"]
+    ncol = min(len(cams), 3)
+    nrow = -(-len(cams) // ncol)
+    aspect = max(c["height"] / c["width"] for c in cams)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 4.2 * nrow * aspect + 0.8), squeeze=False,
+                             constrained_layout=True)
+    designers = list(dict.fromkeys(t["designed_for"] for t in pod["targets"]))
+    colours = {d: f"C{k}" for k, d in enumerate(designers)}
+    for ax, c in zip(axes.ravel(), cams):
+        ax.add_patch(plt.Rectangle((-0.5, -0.5), c["width"], c["height"], fill=False, lw=1.5, color="k"))
+        for p, u, v in zip(c["points"], c["u_px"], c["v_px"]):
+            ax.scatter(u, v, s=170, color=colours[pod["targets"][p - 1]["designed_for"]], zorder=2)
+            ax.text(u, v, str(p), color="w", ha="center", va="center", fontsize=7, fontweight="bold", zorder=3)
+        ax.set_xlim(-0.05 * c["width"], 1.05 * c["width"])
+        ax.set_ylim(1.05 * c["height"], -0.05 * c["height"])
+        ax.set_aspect("equal")
+        ax.set_title(f"{c['id']}: sees {len(c['points'])} positions (needs {c['min_points']})", fontsize=9)
+        ax.set_xlabel("u (px)")
+        ax.set_ylabel("v (px)")
+    for ax in axes.ravel()[len(cams):]:
+        ax.set_visible(False)
+    handles = [plt.Line2D([], [], marker="o", ls="", color=colours[d], label=f"laid out for {d}") for d in designers]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(designers), fontsize=8)
+    return fig
+
+
+def pod_layout_html(pod: dict) -> str:
+    """The positions to mark on the floor (``<table id="pod_layout">``, ``data-point``): from the reference
+    camera's projection centre, distance, azimuth, elevation, and body-frame x, y, z."""
+    rows = [{**t, "seen": " ".join(t["seen_by"])} for t in pod["targets"]]
+    cols = [("point", "point", "{:d}"), ("designed_for", "laid out for", "{}"),
+            ("distance_m", "distance (m)", "{:.3f}"),
+            ("azimuth_deg", "azimuth (deg)", "{:+.2f}"), ("elevation_deg", "elevation (deg)", "{:+.2f}"),
+            ("x_m", "x (m)", "{:+.3f}"), ("y_m", "y (m)", "{:+.3f}"), ("z_m", "z (m)", "{:+.3f}"),
+            ("seen", "seen by", "{}")]
+    return html_table("pod_layout", cols, rows, "Target positions from the projection centre of "
+                      f"{pod['reference_camera']} (body frame: x nose, y right, z down; azimuth from the nose, "
+                      "positive right; elevation positive up), in the carrying order", row_key="point")
+
+
+def pod_sigma_html(pod: dict) -> str:
+    """Predicted 1-sigma of every camera and every relative rotation (``<table id="pod_sigma">``, ``data-row``)."""
+    rows = [{"row": c["id"], "points": str(c["n_points"]), **{a: c["sigma_deg"][a] for a in ANGLES}}
+            for c in pod["cameras"]]
+    rows += [{"row": f"{r['to']} from {r['from']}", "points": "", **{a: r["sigma_deg"][a] for a in ANGLES}}
+             for r in pod["relative"]]
+    cols = [("row", "camera or pair", "{}"), ("points", "points seen", "{}")] + [
+        (a, f"1-sigma {a} (deg)", "{:.4f}") for a in ANGLES]
+    return html_table("pod_sigma", cols, rows, "Predicted 1-sigma of each camera and of each camera-to-camera "
+                      "rotation (the errors the cameras share cancel in it)", row_key="row")
+
+
+def headings_html(headings: list[dict]) -> str:
+    """How many sessions on different headings reach the target yaw 1-sigma, per camera
+    (:func:`boresight.planning_pod.headings_to_reach`), with the caveat."""
+    items = []
+    for c in headings:
+        h = c["headings"]
+        reach = (f"<b>{h['headings']} session(s)</b> on different headings reach it" if h["headings"] is not None
+                 else "<b>no number of headings</b> reaches it: the part that does not average is "
+                 f"{h['floor_deg']:.4f} deg")
+        items.append(f"<li>{escape(c['id'])}: yaw 1-sigma {h['sigma_yaw_deg']:.4f} deg from one session, of which the "
+                     f"AHRS heading bias {h['heading_part_deg']:.4f} deg; {reach}.</li>")
+    target = headings[0]["headings"]["target_sigma_deg"]
+    return (f"<p>Target yaw 1-sigma {target:g} deg, assuming the AHRS heading bias averages down like 1/sqrt(k) over "
+            "k sessions on different headings (combined with <code>boresight combine</code>) and nothing else does:"
+            f"</p><ul>{''.join(items)}</ul><p>A constant AHRS bias in the <i>body</i> frame repeats in every session "
+            "unless the aircraft is re-levelled and re-headed: it averages down only when the bias depends on the "
+            "heading.</p>")
+
+
+__all__ += ["overlay_checks", "checks_html", "plot_camera_views", "pod_layout_html", "pod_sigma_html", "headings_html"]
