@@ -278,3 +278,26 @@ def test_gps_sigma_is_required_unless_the_session_gives_it(tmp_path, capsys):
     out = tmp_path / "p.json"
     assert main(["plan", "--session", str(folder), "--json", str(out)]) == 0
     assert json.loads(out.read_text())["gps_sigma_hv_m"] == pytest.approx([0.004, 0.004])
+
+
+def test_report_tables_and_figures_of_the_pod(layout):
+    # the planning report's pod section (boresight.reports.planning_report), drawn from a pod plan
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from boresight.reports import planning_report as R
+
+    pod = plan_pod(PAPER_POD, model(), distance_m=4.0, points=15, target_sigma_deg=0.08)
+    html = R.pod_layout_html(pod)
+    assert html.count("<tr data-point=") == len(pod["targets"]) and 'data-point="23"' in html
+    sigma = R.pod_sigma_html(pod)
+    assert sigma.count("<tr data-row=") == 3 + 3 and 'data-row="ir from pan"' in sigma
+    fig = R.plot_camera_views(pod)
+    shown = [a for a in fig.axes if a.get_visible() and a.get_title()]
+    assert [a.get_title().split(":")[0] for a in shown] == ["pan", "colour", "ir"]
+    assert [len(a.collections) for a in shown] == [len(c["points"]) for c in pod["cameras"]]
+    plt.close(fig)
+    heads = R.headings_html([{"id": c["id"], "headings": c["headings"]} for c in pod["cameras"]])
+    assert heads.count("<li>") == 3 and "re-levelled" in heads

@@ -369,3 +369,27 @@ def test_posterior_width_of_one_simulated_session_is_the_analytic_sigma():
     post = posterior_widths(m, [2.0, 8.0], points=15, n_steps=600, seed=2)
     assert not post["parted"].any()
     np.testing.assert_allclose(post["posterior_sd_deg"], post["analytic_deg"], rtol=0.15)
+
+
+def test_report_says_where_the_monte_carlo_parts_from_the_analytic_curve():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from boresight.planning import planning_inputs, sweep
+    from boresight.planning_checks import monte_carlo_sweep
+    from boresight.reports import planning_report as R
+
+    m = planning_inputs(gps_sigma_mm=3, gps_ppm=0, ahrs_sigma_deg=0.0, camera_sigma_mm=0, **KW)["model"]
+    kw = dict(distance_m=1.0, points=15, n_trials=1000, seed=3)
+    good, bad = (monte_carlo_sweep(m, "gps_sigma_m", v, **kw) for v in ([0.003, 0.01], [0.003, 0.6]))
+    assert "agree with the analytic curve within 3 standard errors everywhere" in R.checks_html(good, label="RTK")
+    text = R.checks_html(bad, label="RTK", unit="mm", scale=1e3)
+    assert "part" in text and "roll at RTK 600 mm" in text and "RTK 3 mm" not in text
+    fig = R.plot_sweep(sweep(m, "gps_sigma_m", np.geomspace(0.003, 0.6, 5), distance_m=1.0, points=15),
+                       xlabel="RTK (m)")
+    R.overlay_checks(fig, bad)
+    labels = fig.axes[-1].get_legend_handles_labels()[1]
+    assert "Monte Carlo sd (1000 trials)" in labels and "Monte Carlo sd: parts from the analytic curve" in labels
+    plt.close(fig)
