@@ -127,11 +127,14 @@ def test_cli_compare_result_files(tmp_path, capsys):
         load_result(tmp_path / "missing")
 
 
-def test_cli_compare_session_folders(paper_session, tmp_path, capsys):
-    """A session folder is solved first; the same session against itself: no change, z = 0, not moved."""
+def test_cli_compare_session_folder_against_its_result(paper_session, paper_solution, tmp_path, capsys):
+    """A session folder is solved first; the same session against its own result.json: no change, z = 0."""
+    from boresight.estimate.serialise import write_result
+
     folder, _ = paper_session
+    write_result(paper_solution, tmp_path / "result.json")
     out = tmp_path / "cmp.json"
-    assert main(["compare", str(folder), str(folder), "--json", str(out)]) == 0
+    assert main(["compare", str(tmp_path / "result.json"), str(folder), "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert [c["id"] for c in data["cameras"]] == ["pan", "colour", "ir"]
     for c in data["cameras"]:
