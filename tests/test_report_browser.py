@@ -103,7 +103,7 @@ def faults(tmp_path_factory):
     simulate_session(session, preset="faults", seed=1, grid={"pan": (3, 2), "colour": (3, 2), "ir": (3, 2)})
     out = tmp_path_factory.mktemp("out") / "faults"
     assert main(["report", str(session), "--out", str(out), "--mc", "100", "--posterior-steps", "200",
-                 "--quiet", "--pdf"]) == 0
+                 "--quiet", "--pdf", "--require-max-rms-deg", "0.31", "--require-min-points", "12"]) == 0
     return {"session": session, "out": out, "html": (out / "report.html").read_text(encoding="utf-8"),
             "result": json.loads((out / "result.json").read_text())}
 
@@ -142,6 +142,19 @@ def test_faults_tables_say_what_was_rejected(faults):
     for ids in (faulty["ahrs_disturbed"], faulty["rtk_float"]):
         for i in ids:
             assert f"acquisition <b>{i}</b>" in listed
+
+
+def test_cli_requirements_reach_the_verdict(faults):
+    """--require-* options given to `boresight report` (the session states none) judge every camera."""
+    res = faults["result"]
+    req = res["verdict"]["requirements"]
+    assert req["max_rms_deg"] == 0.31 and req["min_points"] == 12 and req["sigma_deg"] is None
+    failed = [c["id"] for c in res["cameras"] if c["rms_deg"] > 0.31 or c["n_used"] < 12]
+    assert res["verdict"]["cameras_failed"] == failed and res["verdict"]["pass"] is (not failed)
+    for c in res["cameras"]:
+        assert [k["name"] for k in c["verdict"]["checks"]] == ["rms_deg", "n_used"]
+    word = "FAIL" if failed else "PASS"
+    assert f"Session <b>{word}</b>" in faults["html"]
 
 
 def test_pdf_printed(faults):
