@@ -101,7 +101,7 @@ def test_valid_session_loads(good):
     s = load_session(good)
     assert s.name == "tiny" and s.time_scale == "UTC" and s.heading_reference == "magnetic"
     assert s.declination_setting == 2.5 and s.declination.deg == 2.5 and [c.id for c in s.cameras] == ["vis", "ir"]
-    assert s.cameras[0].nominal_ypr_deg == (1.0, -2.0, 0.5) and s.cameras[1].nominal_ypr_deg == (0, 0, 0)
+    assert s.cameras[0].nominal_ypr_deg == (1.0, -2.0, 0.5) and s.cameras[1].nominal_ypr_deg is None   # not stated
     assert s.errors.pixel_sigma_px == 0.3 and s.errors.ahrs_bias_sigma_deg == (0.1, 0.1, 0.1)
     assert s.errors.declination_sigma_deg == 0.0 and s.errors.target_sigma_m is None
     assert s.quality == QualitySpec(min_points=2)

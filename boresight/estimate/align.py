@@ -35,7 +35,7 @@ class AlignContext:
     session: object
     geometry: CameraGeometry
     acquisitions: pd.DataFrame
-    nominal_ypr_deg: tuple[float, float, float]
+    nominal_ypr_deg: tuple[float, float, float] | None
     weights: str = "error-model"
     antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     estimate_position: bool | str = False      # True, False or "auto" (targets at two or more distances)
@@ -249,6 +249,8 @@ def heading_radians_hint(session) -> str | None:
 
 
 def _check_plausible(ctx: AlignContext, a: Alignment) -> None:
+    if ctx.geometry.M_nominal is None:          # no nominal stated: nothing to compare with (warned)
+        return
     deviation = float(np.degrees(rotation_angle(a.M_cam_body @ ctx.geometry.M_nominal.T)))
     limit = ctx.session.quality.max_nominal_deviation_deg
     if deviation > limit:

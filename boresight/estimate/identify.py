@@ -1,38 +1,50 @@
-"""Target identification: which pixel of each image is the target (paper section 2: "image analysis allows
-target centre pixel to be identified in each image").
+"""Target identification across the session: which pixel of each image is the target (paper section 2:
+"image analysis allows target centre pixel to be identified in each image").
 
-First look: in every image the target is searched for near the pixel predicted by the nominal mounting
-(``nominal_ypr_deg``, wide: :data:`NOMINAL_SIGMA_DEG`), with the target's expected radius from the range
-once one target is found. Second look: where the first left the target ambiguous or not found, it is
-searched for again near the pixel predicted by a first solve (a few pixels instead of degrees). Pixels
-picked by hand in ``pixels.csv`` take the place of the extraction. Every image's decoded pixels are used
-once and then dropped; a crop around each detection is kept for the report's thumbnails.
+1. Every image gives its few target-like candidates, at every scale (``boresight.image.candidates``), each
+   rejected one with its reason. Candidates that stay at the same pixel while the target moves between
+   acquisitions are background (a lamp, a hot exhaust), whatever their strength.
+2. Per camera, the assignment one rotation explains (:func:`boresight.estimate.consensus.consensus`), the
+   stated ``nominal_ypr_deg`` a prior of width ``nominal_sigma_deg``, not a gate; without a nominal, by
+   consensus alone (with a warning: the plausibility check is off). Two assignments that explain the data
+   about equally well are ambiguous: the camera is refused with both hypotheses, never guessed.
+3. An image whose candidates the rotation does not explain gets a second look at the pixel the rotation
+   predicts (a weak target the first pass ranked below a distractor).
+
+Pixels picked by hand in ``pixels.csv`` take the place of the extraction. Every image is decoded from the
+bytes whose SHA-256 the session recorded when it was loaded (so the provenance is of the pixels used); a
+crop around each candidate is kept for the report's thumbnails.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-
 import hashlib
 import os
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
-from ..geometry.attitude import M321
-from ..geometry.camera import cam_to_pixel
-from ..errors import InputError
+from ..errors import InputError, SolveError
 from ..formats.images import MAX_IMAGE_FILE_BYTES, decode_image
 from ..formats.textfile import read_regular_file
+from ..geometry.attitude import M321
+from ..geometry.camera import cam_to_pixel, pixel_to_cam
+from ..image.candidates import find_candidates
 from ..image.target import Detection, detect_target
+from .consensus import consensus, static_candidates
 from .observations import line_of_sight_body
 from .reasons import reason, text
 
-__all__ = ["NOMINAL_SIGMA_DEG", "CameraGeometry", "Identification", "POINT_COLUMNS", "identify_targets"]
+__all__ = ["NOMINAL_SIGMA_DEG", "MAX_CANDIDATES", "CameraGeometry", "Identification", "POINT_COLUMNS",
+           "identify_targets", "nominal_matrix"]
 
-#: 1-sigma of the drawing's nominal mounting used to predict where the target should appear (deg).
+#: default 1-sigma of the drawing's nominal mounting (deg), ``[[cameras]] nominal_sigma_deg``
 NOMINAL_SIGMA_DEG = 3.0
+#: candidates kept per image
+MAX_CANDIDATES = 5
+#: the inlier gate: this many of a point's modelled angular sigmas, and at least _MIN_GATE_DEG
+_GATE_SIGMAS, _MIN_GATE_DEG = 5.0, 0.3
 #: the columns of a camera's points table
 POINT_COLUMNS = ("acquisition", "image", "pixel_source", "u_px", "v_px", "confidence", "r_body", "range_m",
                  "used", "reasons", "reason")
@@ -41,8 +53,8 @@ POINT_COLUMNS = ("acquisition", "image", "pixel_source", "u_px", "v_px", "confid
 @dataclass(frozen=True)
 class CameraGeometry:
     """Where one camera is: its id, intrinsics, surveyed ECEF position and covariance, and the geodetic
-    latitude/longitude of that position (the origin of its NED frame), with its nominal mounting and the
-    mean parked attitude (``M_ecef_body``)."""
+    latitude/longitude of that position (the origin of its NED frame), with its nominal mounting (or None)
+    and the mean parked attitude (``M_ecef_body``)."""
 
     camera_id: str
     intrinsics: object
@@ -50,25 +62,36 @@ class CameraGeometry:
     camera_cov_ecef_m2: np.ndarray
     lat_rad: float
     lon_rad: float
-    M_nominal: np.ndarray
+    M_nominal: np.ndarray | None
     M_ecef_body: np.ndarray
+    nominal_sigma_deg: float = NOMINAL_SIGMA_DEG
 
 
 @dataclass(frozen=True)
 class Identification:
-    """The points table of one camera (:data:`POINT_COLUMNS`: one row per acquisition listing an image
-    of it or a picked pixel) and, per extracted image, ``(Detection, crop, (u0, v0))``: the detection and
-    a crop of the image around it whose top-left pixel is (u0, v0) in the image."""
+    """The points table of one camera (:data:`POINT_COLUMNS`: one row per acquisition listing an image of it
+    or a picked pixel); per extracted image ``(Detection, crop, (u0, v0))`` (the chosen target, a crop around
+    it whose top-left pixel is (u0, v0)); per image every candidate with its verdict (``candidates``:
+    {acquisition: [(Candidate, verdict)]}, verdict "chosen" or why not); ``warnings``; ``consensus``: the
+    best and runner-up hypotheses (or None)."""
 
     points: pd.DataFrame
     detections: dict = field(default_factory=dict)
+    candidates: dict = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    consensus: object = None
 
 
-def _crop(image: np.ndarray, det: Detection):
+def nominal_matrix(ypr_deg) -> np.ndarray | None:
+    """``M321`` of a nominal mounting given in degrees (None when none is stated)."""
+    return None if ypr_deg is None else M321(*np.radians(ypr_deg))
+
+
+def _crop(image: np.ndarray, u: float, v: float, radius_px: float):
     h, w = image.shape[:2]
-    found = np.isfinite(det.u_px) and np.isfinite(det.v_px)
-    uc, vc = (det.u_px, det.v_px) if found else ((w - 1) / 2, (h - 1) / 2)
-    half = int(max(40, 4 * (det.radius_px if np.isfinite(det.radius_px) else 0) + 8))
+    found = np.isfinite(u) and np.isfinite(v)
+    uc, vc = (u, v) if found else ((w - 1) / 2, (h - 1) / 2)
+    half = int(max(40, 4 * (radius_px if np.isfinite(radius_px) else 0) + 8))
     u0, v0 = max(0, int(round(uc)) - half), max(0, int(round(vc)) - half)
     return np.array(image[v0:int(round(vc)) + half + 1, u0:int(round(uc)) + half + 1]), (u0, v0)
 
@@ -79,12 +102,13 @@ class _Identifier:
     def __init__(self, session, acq: pd.DataFrame, geo: CameraGeometry, progress):
         self.session, self.geo, self.progress = session, geo, progress
         self.quality = session.quality
-        self.rows, self.detections, self.images, self.px_m = [], {}, {}, None
+        self.rows, self.detections, self.candidates, self.sets, self.crops = [], {}, {}, {}, {}
         images = session.acquisitions.set_index("id")[geo.camera_id]
         picked = {}
         if session.pixels is not None and len(session.pixels):
             sel = session.pixels[session.pixels["camera"] == geo.camera_id]
             picked = {r.acquisition: (r.u_px, r.v_px) for r in sel.itertuples(index=False)}
+        self.acq = acq.set_index("id")
         for a in acq.itertuples(index=False):
             image = str(images.get(a.id, "") or "")
             if image or a.id in picked:
@@ -99,12 +123,19 @@ class _Identifier:
         if np.all(np.isfinite(target)):
             row["r_body"] = line_of_sight_body(target[None], g.camera_ecef_m, ypr[None], g.lat_rad, g.lon_rad)[0]
             row["range_m"] = float(np.linalg.norm(target - g.camera_ecef_m))
+            row["sigma_rad"] = self._point_sigma(np.asarray(a.target_cov_ecef_m2), row["range_m"])
         else:
-            row["r_body"], row["range_m"] = np.full(3, np.nan), np.nan
+            row["r_body"], row["range_m"], row["sigma_rad"] = np.full(3, np.nan), np.nan, np.nan
         if picked is not None:
             row["u_px"], row["v_px"] = picked
             row["pixel_source"], row["confidence"] = "picked", 1.0
         return row
+
+    def _point_sigma(self, cov, range_m) -> float:
+        """A point's modelled angular 1-sigma (rad): its target's RTK sigma over the range and the pixel's."""
+        s_t = np.sqrt(np.trace(cov) / 3) if np.all(np.isfinite(cov)) else np.nan
+        pixel = float(self.session.errors.pixel_sigma_px) / float(self.geo.intrinsics.K[0, 0])
+        return float(np.hypot(s_t / range_m, pixel))
 
     def read(self, rel: str) -> np.ndarray:
         """The pixels of one image: its bytes read once, checked against the SHA-256 the session recorded when
@@ -117,47 +148,145 @@ class _Identifier:
         intr = self.geo.intrinsics
         return decode_image(data, path, expected_size=(intr.width, intr.height))
 
-    def detect(self, row: dict, image: np.ndarray, M: np.ndarray, sigma_px: float) -> None:
-        """Extract the target near the pixel predicted by mounting ``M``; fill the row's pixel fields."""
-        intr = self.geo.intrinsics
-        pred = cam_to_pixel(M @ row["r_body"], intr) if np.all(np.isfinite(row["r_body"])) else None
-        if pred is not None and not np.all(np.isfinite(pred)):
-            pred = None
-        expected = self.px_m / row["range_m"] if self.px_m and np.isfinite(row["range_m"]) else None
-        det = detect_target(image, predicted_uv=pred, predicted_sigma_px=sigma_px, expected_radius_px=expected)
-        if det.ok and not self.px_m and np.isfinite(row["range_m"]):
-            self.px_m = det.radius_px * row["range_m"]   # the target's apparent radius x range (px m)
-        crop, origin = _crop(image, det)
-        self.detections[row["acquisition"]] = (det, crop, origin)
-        row["pixel_source"], row["confidence"] = "extracted", det.confidence
-        row["u_px"], row["v_px"] = det.u_px, det.v_px
-        row["detection"] = ()
-        if not det.ok:
-            code = "ambiguous" if det.ambiguous else "not_found"
-            row["detection"] = (reason(code, detail=det.reason, predicted=pred is not None),)
-        elif det.confidence < self.quality.min_detection_confidence:
-            row["detection"] = (reason("low_confidence", value=det.confidence,
-                                       limit=self.quality.min_detection_confidence),)
+    # ----------------------------------------------------------------------------------- the three steps
 
-    def first_look(self) -> None:
-        g = self.geo
-        sigma_px = float(g.intrinsics.K[0, 0] * np.radians(NOMINAL_SIGMA_DEG))
+    def candidates_pass(self) -> None:
         for row in self.rows:
             if row["pixel_source"] != "picked":
                 image = self.read(row["image"])
-                self.detect(row, image, g.M_nominal, sigma_px)
-                if self.needs_second_look(row):
-                    self.images[row["acquisition"]] = image   # kept only while a second look may need it
+                cs = find_candidates(image, max_candidates=MAX_CANDIDATES)
+                self.sets[row["acquisition"]] = cs
+                self.crops[row["acquisition"]] = [_crop(image, c.u_px, c.v_px, c.radius_px) for c in cs.plausible]
             self.progress.update(1)
 
-    def needs_second_look(self, row) -> bool:
-        return bool(row["detection"]) and row["window_ok"] and bool(np.all(np.isfinite(row["r_body"])))
+    def _arrays(self):
+        rows = [r for r in self.rows if r["acquisition"] in self.sets]
+        k = max([len(self.sets[r["acquisition"]].plausible) for r in rows] + [1])
+        uv = np.full((len(rows), k, 2), np.nan)
+        for i, r in enumerate(rows):
+            for c, cand in enumerate(self.sets[r["acquisition"]].plausible):
+                uv[i, c] = cand.u_px, cand.v_px
+        valid = np.all(np.isfinite(uv), -1)
+        b = np.zeros((len(rows), k, 3))
+        if valid.any():
+            b[valid] = pixel_to_cam(uv[valid], self.geo.intrinsics)
+        return rows, uv, valid, b
 
-    def second_look(self, M: np.ndarray, rms_deg: float) -> None:
-        sigma_px = float(self.geo.intrinsics.K[0, 0] * np.radians(max(2.0 * rms_deg, 0.1)))
+    def identify(self):
+        """The consensus over the candidates; returns (result or None, rows, uv, static)."""
+        rows, uv, valid, b = self._arrays()
+        if not rows:
+            return None, rows, uv, valid
+        r = np.array([row["r_body"] for row in rows])
+        voter = np.array([row["window_ok"] and np.all(np.isfinite(row["r_body"])) for row in rows])
+        static = static_candidates(uv, valid & voter[:, None], np.where(np.isfinite(r), r, 0.0))
+        gate = np.array([max(_GATE_SIGMAS * row["sigma_rad"], np.radians(_MIN_GATE_DEG))
+                         if np.isfinite(row["sigma_rad"]) else np.inf for row in rows])
+        usable = valid & ~static
+        if voter.sum() < 3:
+            return None, rows, uv, static
+        g = self.geo
+        result = consensus(b[voter], usable[voter], r[voter], gate[voter], M_nominal=g.M_nominal,
+                           nominal_sigma=np.radians(g.nominal_sigma_deg))
+        if result.best is None:
+            return None, rows, uv, static
+        # every image, voting or not, takes the candidate the best rotation predicts, within its own gate
+        p = r @ result.best.M_cam_body.T
+        d = np.arccos(np.clip(np.einsum("ni,nki->nk", np.nan_to_num(p), b), -1, 1))
+        d = np.where(usable, d, np.inf)
+        self._apply(rows, d, gate, static, result)
+        return result, rows, uv, static
+
+    def _apply(self, rows, d, gate, static, result) -> None:
+        px_m = []
+        for i, row in enumerate(rows):
+            a = row["acquisition"]
+            cs = self.sets[a]
+            best = int(np.argmin(d[i])) if d.shape[1] else -1
+            chosen = best if best >= 0 and d[i, best] < gate[i] else -1
+            verdicts = []
+            for c, cand in enumerate(cs.plausible):
+                if c == chosen:
+                    verdicts.append((cand, "chosen"))
+                elif static[i, c]:
+                    verdicts.append((cand, "static background: at the same pixel in several images while the "
+                                           "target moved"))
+                else:
+                    off = np.degrees(d[i, c]) if np.isfinite(d[i, c]) else float("nan")
+                    verdicts.append((cand, f"not explained by the session's rotation ({off:.2f} deg from the "
+                                           "predicted direction)"))
+            verdicts += [(cand, cand.reason) for cand in cs.rejected]
+            self.candidates[a] = verdicts
+            if chosen >= 0:
+                cand = cs.plausible[chosen]
+                self._set(row, cand.u_px, cand.v_px, min(1.0, cand.snr / 10.0), cand.radius_px, cand.contrast,
+                          cand.snr, len(cs.plausible), self.crops[a][chosen], ())
+                if np.isfinite(row["range_m"]):
+                    px_m.append(cand.radius_px * row["range_m"])
+            else:
+                nearest = np.degrees(d[i].min()) if np.isfinite(d[i]).any() else None
+                detail = (f"no candidate within {np.degrees(gate[i]):.2f} deg of the direction the session's rotation "
+                          "predicts" + (f" (nearest {nearest:.2f} deg)" if nearest is not None else ""))
+                why = reason("not_identified", detail=detail)
+                if not cs.plausible:
+                    why = reason("not_found", detail="no blob found" + (f" ({cs.reason})" if cs.reason else ""),
+                                 predicted=False)
+                self._set(row, np.nan, np.nan, 0.0, np.nan, np.nan, np.nan, len(cs.plausible),
+                          (np.zeros((1, 1), np.uint8), (0, 0)), (why,))
+        self.px_m = float(np.median(px_m)) if px_m else None
+        self.result = result
+
+    def _set(self, row, u, v, conf, radius, contrast, snr, n, crop_origin, detection) -> None:
+        ok = not detection
+        det = Detection(float(u), float(v), float(conf), ok, None if ok else str(detection[0]), False, n,
+                        float(radius), "extracted", float(contrast), float(snr))
+        crop, (u0, v0) = crop_origin
+        self.detections[row["acquisition"]] = (det, crop, (u0, v0))
+        row["pixel_source"], row["confidence"], row["u_px"], row["v_px"] = "extracted", det.confidence, u, v
+        row["detection"] = detection
+        if ok and det.confidence < self.quality.min_detection_confidence:
+            row["detection"] = (reason("low_confidence", value=det.confidence,
+                                       limit=self.quality.min_detection_confidence),)
+
+    def second_look(self, M: np.ndarray, rms_deg: float | None = None) -> None:
+        """Where the rotation ``M`` explains no candidate, look again at the pixel it predicts."""
+        intr = self.geo.intrinsics
         for row in self.rows:
-            if row["acquisition"] in self.images and self.needs_second_look(row):
-                self.detect(row, self.images[row["acquisition"]], M, sigma_px)
+            if (row["pixel_source"] != "extracted" or not row["detection"] or not row["window_ok"]
+                    or not np.all(np.isfinite(row["r_body"]))):
+                continue
+            pred = cam_to_pixel(M @ row["r_body"], intr)
+            if not np.all(np.isfinite(pred)):
+                continue
+            sigma_deg = rms_deg if rms_deg else max(np.degrees(row["sigma_rad"]), 0.1)
+            sigma_px = float(intr.K[0, 0] * np.radians(max(2.0 * sigma_deg, 0.1)))
+            image = self.read(row["image"])
+            expected = self.px_m / row["range_m"] if self.px_m and np.isfinite(row["range_m"]) else None
+            det = detect_target(image, predicted_uv=pred, predicted_sigma_px=sigma_px, expected_radius_px=expected)
+            if det.ok:
+                self._set(row, det.u_px, det.v_px, det.confidence, det.radius_px, det.contrast, det.snr,
+                          det.n_candidates, _crop(image, det.u_px, det.v_px, det.radius_px), ())
+
+    def first_look_alone(self) -> None:
+        """Without a consensus (fewer than three usable images): each image judged alone against the
+        nominal mounting's prediction (or the strongest blob without one)."""
+        g, intr = self.geo, self.geo.intrinsics
+        sigma_px = float(intr.K[0, 0] * np.radians(g.nominal_sigma_deg))
+        for row in self.rows:
+            if row["acquisition"] not in self.sets:
+                continue
+            pred = None
+            if g.M_nominal is not None and np.all(np.isfinite(row["r_body"])):
+                pred = cam_to_pixel(g.M_nominal @ row["r_body"], intr)
+                pred = pred if np.all(np.isfinite(pred)) else None
+            image = self.read(row["image"])
+            det = detect_target(image, predicted_uv=pred, predicted_sigma_px=sigma_px)
+            detail = () if det.ok else (reason("ambiguous" if det.ambiguous else "not_found", detail=det.reason,
+                                               predicted=pred is not None),)
+            self._set(row, det.u_px, det.v_px, det.confidence, det.radius_px, det.contrast, det.snr,
+                      det.n_candidates, _crop(image, det.u_px, det.v_px, det.radius_px), detail)
+            self.candidates[row["acquisition"]] = [(c, "judged alone" if c.ok else c.reason)
+                                                   for c in self.sets[row["acquisition"]].candidates]
 
     def table(self) -> pd.DataFrame:
         out = []
@@ -168,25 +297,30 @@ class _Identifier:
         return pd.DataFrame(out, columns=list(POINT_COLUMNS))
 
 
-def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *,
-                     first_solve: Callable[[pd.DataFrame], tuple[np.ndarray, float] | None],
-                     progress) -> Identification:
-    """Find the target in every image of one camera (see the module docstring). ``first_solve(points)``
-    returns ``(M_cam_body, rms_deg)`` of a first alignment of the points table, or ``None`` if that cannot
-    be trusted; it is called only when some images need a second look."""
+def _ambiguity(camera_id, result) -> SolveError:
+    b, r = result.best, result.runner_up
+    fmt = lambda h: (f"yaw {h.ypr_deg()[0]:.2f}, pitch {h.ypr_deg()[1]:.2f}, roll {h.ypr_deg()[2]:.2f} deg "  # noqa: E731
+                     f"({h.n_inliers} images, score {h.score:.1f})")
+    return SolveError(f"camera {camera_id}: target identification is ambiguous: two assignments of the candidates "
+                      f"explain the data alike: {fmt(b)} and {fmt(r)}; state nominal_ypr_deg (and nominal_sigma_deg) "
+                      "or pick the pixels in pixels.csv")
+
+
+def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progress) -> Identification:
+    """Find the target in every image of one camera (see the module docstring). Raises ``SolveError`` when
+    two assignments explain the images equally well."""
     ident = _Identifier(session, acq, geo, progress)
-    ident.first_look()
-    points = ident.table()
-    retry = [r for r in ident.rows if ident.needs_second_look(r)]
-    if retry and not points.empty and int(points["used"].sum()) >= session.quality.min_points:
-        first = first_solve(points)
-        if first is not None:
-            ident.second_look(*first)
-            points = ident.table()
-    ident.images.clear()
-    return Identification(points, dict(ident.detections))
-
-
-def nominal_matrix(ypr_deg) -> np.ndarray:
-    """``M321`` of a nominal mounting given in degrees."""
-    return M321(*np.radians(ypr_deg))
+    ident.px_m, ident.result = None, None
+    ident.candidates_pass()
+    result, rows, _, _ = ident.identify()
+    warnings = []
+    if geo.M_nominal is None:
+        warnings.append("no nominal_ypr_deg stated: the target was identified by consensus alone and the "
+                        "plausibility check against the nominal mounting is off")
+    if result is None:
+        ident.first_look_alone()
+    elif result.ambiguous:
+        raise _ambiguity(geo.camera_id, result)
+    else:
+        ident.second_look(result.best.M_cam_body)
+    return Identification(ident.table(), dict(ident.detections), dict(ident.candidates), tuple(warnings), result)

@@ -21,7 +21,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import InputError, SolveError
+from ..errors import InputError
 from ..formats.session import CameraSpec, Session, load_session
 from ..geometry.attitude import ANGLES, M321
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
@@ -45,7 +45,7 @@ def _geometry(session: Session, cam: CameraSpec, acq) -> CameraGeometry:
     cam_ecef, cam_cov = camera_position(session, cam.id, M_ecef_body)
     lat, lon, _ = ecef_to_geodetic(cam_ecef)
     return CameraGeometry(cam.id, session.intrinsics[cam.id], cam_ecef, cam_cov, float(lat), float(lon),
-                          nominal_matrix(cam.nominal_ypr_deg), M_ecef_body)
+                          nominal_matrix(cam.nominal_ypr_deg), M_ecef_body, cam.nominal_sigma_deg)
 
 
 def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: str = "error-model",
@@ -55,17 +55,10 @@ def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: s
     ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights, cam.antenna_offset_sigma_m,
                        estimate_position)
 
-    def first_solve(points):
-        try:
-            a = align(ctx, points)
-        except SolveError:
-            return None
-        return a.M_cam_body, a.rms_deg
-
-    ident = identify_targets(session, acq, geo, first_solve=first_solve, progress=progress)
+    ident = identify_targets(session, acq, geo, progress=progress)
     if ident.points.empty:
         raise refusal("no_images", camera=cam.id)
-    return align(ctx, ident.points), ident.detections
+    return align(ctx, ident.points), ident
 
 
 def solve_session(session: Session | str | os.PathLike, *, progress: bool = False, uncertainty: bool = True,
@@ -90,7 +83,7 @@ def solve_session(session: Session | str | os.PathLike, *, progress: bool = Fals
                                            estimate_position=session.solve.estimate_position
                                            if estimate_position is None else estimate_position)
     if not uncertainty:
-        cameras = {cid: CameraResult(a, None, d) for cid, (a, d) in aligned.items()}
+        cameras = {cid: CameraResult(a, None, d.detections, d.warnings, None, d) for cid, (a, d) in aligned.items()}
         return SessionResult(session, acq, cameras, session.declination)
     analytic = {cid: camera_uncertainty(a.observations, a.M_cam_body) for cid, (a, _) in aligned.items()}
     pod_cams = [PodCamera(cid, a.observations, a.M_cam_body, analytic[cid].J_euler, analytic[cid].J_axes)
@@ -104,7 +97,7 @@ def solve_session(session: Session | str | os.PathLike, *, progress: bool = Fals
             replace(r, mc_sigma_deg=dict(zip(ANGLES, np.degrees(mc_rel[r.from_id, r.to_id].std(0, ddof=1)).tolist())))
             for r in pod.relative))
     cameras = {}
-    for cid, (alignment, detections) in aligned.items():
+    for cid, (alignment, ident) in aligned.items():
         u = analytic[cid]
         if cid in draws:
             u = camera_uncertainty(alignment.observations, alignment.M_cam_body, mc_draws_rad=draws[cid])
@@ -113,6 +106,7 @@ def solve_session(session: Session | str | os.PathLike, *, progress: bool = Fals
             from .posterior import posterior_result    # emcee: only when asked for
             post, warn = posterior_result(alignment.observations, alignment.M_cam_body, n_steps=posterior_steps,
                                           seed=seed)
-        cameras[cid] = CameraResult(alignment, u, detections, tuple(u.warnings) + ((warn,) if warn else ()), post)
+        warnings = ident.warnings + tuple(u.warnings) + ((warn,) if warn else ())
+        cameras[cid] = CameraResult(alignment, u, ident.detections, warnings, post, ident)
     return SessionResult(session, acq, cameras, session.declination, pod)
 

@@ -30,6 +30,7 @@ TEMPLATES = {
                      "(window mistimed? check time_scale)"),
     # target identification (estimate.identify)
     "not_found": "target not extracted: {detail}",
+    "not_identified": "target not identified: {detail}",
     "ambiguous": "target not extracted: {detail}",
     "low_confidence": "detection confidence {value:.2f} < {limit:.2f}",
     # alignment (estimate.align)
@@ -105,6 +106,7 @@ def too_few_points(camera: str, n_used: int, need: int, points, *, time_scale: s
     all_reasons = points["reasons"].tolist()
     n_pred = sum(has(r, "not_found", predicted=True) for r in all_reasons)
     n_moved = sum(has(r, "target_moved") for r in all_reasons)
+    n_unexplained = sum(has(r, "not_identified") for r in all_reasons)
     hints = []
     if n_pred and n_pred >= len(points) / 2:
         hints.append(f"the target was not found near the pixel predicted from nominal_ypr_deg in {n_pred} of "
@@ -113,7 +115,10 @@ def too_few_points(camera: str, n_used: int, need: int, points, *, time_scale: s
     if n_moved and n_moved >= len(points) / 2:
         hints.append(f"the target RTK positions move during {n_moved} of {len(points)} windows: acquisitions.csv "
                      f"times and the .pos times do not match (session.toml time_scale = {time_scale!r}?)")
-    if radians_hint and n_pred:
+    if n_unexplained and n_unexplained >= len(points) / 2:
+        hints.append(f"one rotation explains the candidates of only {len(points) - n_unexplained} of {len(points)} "
+                     "images: a unit, declination, time or frame mistake in the GPS/AHRS lines of sight?")
+    if radians_hint and (n_pred or n_unexplained):
         hints.append(radians_hint)
     err = SolveError("; ".join([msg] + hints) + "; " + rejection_summary(points))
     err.code, err.values = "too_few_points", {"camera": camera, "n_used": n_used, "need": need}

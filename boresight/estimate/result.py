@@ -31,6 +31,7 @@ class CameraResult:
     detections: Mapping
     warnings: tuple[str, ...] = ()
     posterior: dict | None = None
+    identification: object = None
 
     @property
     def id(self) -> str:

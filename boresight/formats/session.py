@@ -49,7 +49,8 @@ class CameraSpec:
     id: str
     intrinsics_file: Path
     position_file: Path
-    nominal_ypr_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    nominal_ypr_deg: tuple[float, float, float] | None = None
+    nominal_sigma_deg: float = 3.0
     antenna_offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
@@ -207,7 +208,7 @@ def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
         raise T.error("must be one or more [[cameras]] tables", None, "cameras")
     cameras = []
     for i, c in enumerate(cams_t):
-        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "antenna_offset_body_m",
+        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "nominal_sigma_deg", "antenna_offset_body_m",
                          "antenna_offset_sigma_m"), ("id", "intrinsics", "position"), "cameras", i)
         cid = T.string(c, "id", "cameras", index=i)
         if not _ID.fullmatch(cid) or cid in ("id", "start", "end"):
@@ -216,11 +217,12 @@ def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
         if cid in (k.id for k in cameras):
             raise T.error(f"camera id {cid!r} used twice", "cameras", "id", i)
         ypr = T.triple(c, "nominal_ypr_deg", "cameras", ((-180, 360, True), (-90, 90, False), (-180, 180, False)),
-                       (0.0, 0.0, 0.0), i)
+                       None, i)
+        nominal_sigma = T.number(c, "nominal_sigma_deg", "cameras", 0.0, 90.0, 3.0, lo_open=True, index=i)
         offset = T.triple(c, "antenna_offset_body_m", "cameras", ((-10, 10, False),) * 3, (0.0, 0.0, 0.0), i)
         sigma = _sigma3(T, c, "antenna_offset_sigma_m", "cameras", i)
         cameras.append(CameraSpec(cid, _file_key(T, root, c, "intrinsics", "cameras", i),
-                                  _file_key(T, root, c, "position", "cameras", i), ypr, offset, sigma))
+                                  _file_key(T, root, c, "position", "cameras", i), ypr, nominal_sigma, offset, sigma))
     return tuple(cameras)
 
 
