@@ -107,6 +107,17 @@ class SimConfig:
     n_distractors: int = 0
     saturate_fraction: float = 0.0
     polarity: int = +1
+    # a real scene (issue 10): target-like discs (size and brightness within +-10 %), "moving" (anywhere, a new
+    # place in each image), "static" (the same pixel in every image of a camera) or "both" (half each); a lamp of
+    # the target's size, brightness x lamp_brightness, a third of the image width from the target; the antenna on
+    # a pole; vignetting; a fraction of the disc occluded; warm blobs in the IR images
+    n_lookalikes: int = 0
+    lookalike_motion: str = "both"
+    lamp_brightness: float = 0.0            # 0 = no lamp
+    pole: bool = False
+    vignetting: float = 0.0
+    occlusion_fraction: float = 0.0
+    n_hot_spots: int = 0
     nominal_round_deg: float = 1.0    # nominal_ypr_deg = truth rounded to this step
     # injected faults (see FAULTS): {category: acquisition ids}; None = a clean session
     faults: dict | None = None
@@ -138,6 +149,11 @@ PRESETS: dict[str, dict] = {
     "paper": {},
     # targets at about 3 m and 8 m, alternating along the carrying order: the camera position is observable
     "two-distance": dict(distances_m=(3.0, 8.0), grid=(5, 4)),
+    # a hangar scene: two target-like distractors per image (one static, one moving), a lamp a third of the
+    # image away slightly brighter than the target, the antenna on a pole, vignetting, blur, low contrast,
+    # warm blobs in the IR
+    "cluttered": dict(n_lookalikes=2, lookalike_motion="both", lamp_brightness=1.05, pole=True, vignetting=0.3,
+                      blur_sigma_px=1.5, contrast=0.3, n_hot_spots=3, backgrounds=("gradient", "clutter")),
     "hard": dict(contrast=0.2, blur_sigma_px=2.0, noise_sigma=0.03, backgrounds=("gradient", "clutter"),
                  n_distractors=3, saturate_fraction=0.25, pixel_sigma_px=0.3),
     # the paper's session with the kinds of bad data a real session brings (needs >= 12 acquisitions)
@@ -214,5 +230,8 @@ def noise_model(cfg: SimConfig) -> dict:
                   "description": "target rendered at its true pixel; image noise/blur/clutter is the only error",
                   "contrast": cfg.contrast, "blur_sigma_px": cfg.blur_sigma_px, "noise_sigma": cfg.noise_sigma,
                   "backgrounds": list(cfg.backgrounds), "n_distractors": cfg.n_distractors,
-                  "saturate_fraction": cfg.saturate_fraction},
+                  "saturate_fraction": cfg.saturate_fraction, "n_lookalikes": cfg.n_lookalikes,
+                  "lookalike_motion": cfg.lookalike_motion, "lamp_brightness": cfg.lamp_brightness, "pole": cfg.pole,
+                  "vignetting": cfg.vignetting, "occlusion_fraction": cfg.occlusion_fraction,
+                  "n_hot_spots": cfg.n_hot_spots},
     }

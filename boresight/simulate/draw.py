@@ -265,9 +265,42 @@ def _draw_surveys(cfg, geo, tl, rng_survey) -> tuple[dict, np.ndarray]:
     return surveys, cam_err
 
 
+def _scene(cfg, cam, uv, r, rng, static) -> dict:
+    """The real-scene render options of one image (none drawn when the config asks for none)."""
+    out = {}
+    if cfg.n_lookalikes:
+        n_static = {"static": cfg.n_lookalikes, "moving": 0}.get(cfg.lookalike_motion, cfg.n_lookalikes // 2)
+        moving = []
+        while len(moving) < cfg.n_lookalikes - n_static:
+            du, dv = rng.uniform(0.05, 0.95) * cam.width, rng.uniform(0.05, 0.95) * cam.height
+            if np.hypot(du - uv[0], dv - uv[1]) > 6 * r:
+                moving.append((du, dv, rng.uniform(0.9, 1.1), rng.uniform(0.9, 1.1)))
+        fixed = [s for s in static[:n_static] if np.hypot(s[0] - uv[0], s[1] - uv[1]) > 4 * r]
+        out["lookalikes"] = fixed + moving
+    if cfg.lamp_brightness:
+        a = rng.uniform(0, 2 * np.pi)
+        lamp = (uv[0] + cam.width / 3 * np.cos(a), uv[1] + cam.width / 3 * np.sin(a), 1.0, cfg.lamp_brightness)
+        if 0 <= lamp[0] < cam.width and 0 <= lamp[1] < cam.height:
+            out.setdefault("lookalikes", []).append(lamp)
+    if cfg.pole:
+        out["pole"] = (max(2.0, 0.5 * r), 0.5 * cfg.contrast)
+    if cfg.vignetting:
+        out["vignetting"] = cfg.vignetting
+    if cfg.occlusion_fraction:
+        out["occlusion"] = (cfg.occlusion_fraction, float(rng.uniform(0, 360)))
+    if cfg.n_hot_spots and cam.kind == "ir16":
+        out["hot_spots"] = [(rng.uniform(0, cam.width), rng.uniform(0, cam.height), r * rng.uniform(0.7, 4.0),
+                             cfg.contrast * rng.uniform(0.3, 1.0)) for _ in range(cfg.n_hot_spots)]
+    return out
+
+
 def _draw_images(cfg, geo, fault_of, acq_ids, rng_img) -> tuple[list, list]:
     """Per image (acquisition-major, camera order): its render parameters, drawn in a fixed order."""
     jobs, image_truth = [], [dict() for _ in acq_ids]
+    real_scene = cfg.n_lookalikes or cfg.lamp_brightness or cfg.pole or cfg.vignetting or cfg.occlusion_fraction \
+        or cfg.n_hot_spots
+    statics = {c.id: [(rng_img.uniform(0.1, 0.9) * c.width, rng_img.uniform(0.1, 0.9) * c.height, 1.0, 1.05)
+                      for _ in range(cfg.n_lookalikes)] for c in cfg.cameras} if cfg.n_lookalikes else {}
     for i in range(len(acq_ids)):
         for k, cam in enumerate(cfg.cameras):
             if not geo["seen"][i, k]:
@@ -278,6 +311,8 @@ def _draw_images(cfg, geo, fault_of, acq_ids, rng_img) -> tuple[list, list]:
                       background=cfg.backgrounds[int(rng_img.integers(len(cfg.backgrounds)))],
                       saturate=bool(rng_img.uniform() < cfg.saturate_fraction),
                       distractors=_distractors(cfg, cam, uv, r, rng_img), rng=int(rng_img.integers(2**63)))
+            if real_scene:
+                kw.update(_scene(cfg, cam, uv, r, rng_img, statics.get(cam.id, [])))
             path = f"images/{cam.id}/{acq_ids[i]}.png"
             uv_drawn = uv
             if fault_of.get(i) == "wrong_target":  # hide the target, draw the same blob beside it
@@ -290,6 +325,8 @@ def _draw_images(cfg, geo, fault_of, acq_ids, rng_img) -> tuple[list, list]:
             image_truth[i][cam.id] = dict(image=path, u_px=float(uv[0]), v_px=float(uv[1]), radius_px=float(r),
                                           background=kw["background"], saturated=kw["saturate"],
                                           distractors=[list(map(float, d)) for d in kw["distractors"]])
+            if "lookalikes" in kw:
+                image_truth[i][cam.id]["lookalikes"] = [list(map(float, d)) for d in kw["lookalikes"]]
             if fault_of.get(i) == "wrong_target":
                 image_truth[i][cam.id].update(blob_u_px=float(uv_drawn[0]), blob_v_px=float(uv_drawn[1]))
             elif fault_of.get(i) == "target_hidden":
