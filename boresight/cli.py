@@ -1,4 +1,4 @@
-"""Command line: ``boresight simulate|solve|report|batch|plan|calibrate-intrinsics``.
+"""Command line: ``boresight simulate|solve|report|batch|compare|combine|plan|calibrate-intrinsics|import-rosbag|export``.
 
 Each sub-command is registered by an ``_add_<name>(subparsers)`` function that sets ``func``.
 Bad input (``InputError``) and refused solves (``SolveError``) print one line on stderr and exit 2.

@@ -27,7 +27,7 @@ ACQUISITION_COLUMNS = (
     "id", "start", "end", "n_ahrs", "heading_true_deg", "pitch_deg", "roll_deg", "heading_std_deg",
     "heading_drift_deg", "pitch_std_deg", "pitch_drift_deg", "roll_std_deg", "roll_drift_deg", "n_epochs",
     "n_fixed", "target_x_m", "target_y_m", "target_z_m", "target_cov_ecef_m2", "target_sd_max_m",
-    "target_spread_m", "used", "reasons", "reason")
+    "target_spread_m", "target_sd_file_m", "used", "reasons", "reason")
 
 
 def _window(times: np.ndarray, start, end) -> slice:
@@ -96,7 +96,8 @@ def _rtk_window(session: Session, acq, row: dict, reasons: list) -> None:
     if len(fixed) == 0:
         reasons.insert(0, reason("no_fixed_epoch", n_epochs=n_epochs, file=Path(session.target.path).name))
         row.update(target_x_m=np.nan, target_y_m=np.nan, target_z_m=np.nan,
-                   target_cov_ecef_m2=np.full((3, 3), np.nan), target_sd_max_m=np.nan, target_spread_m=np.nan)
+                   target_cov_ecef_m2=np.full((3, 3), np.nan), target_sd_max_m=np.nan, target_spread_m=np.nan,
+                   target_sd_file_m=(np.nan,) * 3)
         return
     xyz = epochs[["x_m", "y_m", "z_m"]].to_numpy()[fixed]
     mean = xyz.mean(axis=0)
@@ -110,8 +111,11 @@ def _rtk_window(session: Session, acq, row: dict, reasons: list) -> None:
     # scatter of the fixed positions themselves: a static target does not move; a target that was still
     # being carried (mistimed window, wrong time scale) does
     spread = float(np.sqrt(np.linalg.eigvalsh(np.cov(xyz.T))[-1])) if len(fixed) > 1 else 0.0
+    cols = ("sdn_m", "sde_m", "sdu_m") if session.target.layout in ("llh", "nmea") else ("sdx_m", "sdy_m", "sdz_m")
+    sd_file = (tuple(np.sqrt(np.mean(epochs[list(cols)].to_numpy(float)[fixed] ** 2, axis=0)))
+               if all(k in epochs for k in cols) else (np.nan,) * 3)
     row.update(target_x_m=mean[0], target_y_m=mean[1], target_z_m=mean[2], target_cov_ecef_m2=c,
-               target_sd_max_m=sd_max, target_spread_m=spread)
+               target_sd_max_m=sd_max, target_spread_m=spread, target_sd_file_m=sd_file)
     if len(fixed) < q.min_fixed_epochs:
         reasons.append(reason("fixed_epochs", n=len(fixed), limit=q.min_fixed_epochs))
     if sd_max > q.max_rtk_sd_m:
@@ -140,7 +144,9 @@ def acquisition_table(session: Session) -> pd.DataFrame:
         row["reasons"] = tuple(reasons)
         row["reason"] = text(reasons)
         rows.append(row)
-    return pd.DataFrame(rows, columns=list(ACQUISITION_COLUMNS))
+    table = pd.DataFrame(rows, columns=list(ACQUISITION_COLUMNS))
+    table["reason"] = pd.Series([r["reason"] for r in rows], dtype=object, index=table.index)  # None stays None
+    return table
 
 
 def mean_attitude_rad(acq: pd.DataFrame) -> np.ndarray:
