@@ -80,6 +80,39 @@ def test_noise_free_recovery_batched_with_two_leading_axes():
     np.testing.assert_allclose(Mw, M_true, atol=1e-13)
 
 
+def test_leading_axes_broadcast_like_numpy():
+    # b, r and w each with their own leading axes: the batch is their numpy broadcast, and every element
+    # is the unbatched solve of its own (b, r, w)
+    rng = np.random.default_rng(13)
+    r = unit(rng.standard_normal((3, 6, 3)))                  # (3, N, 3)
+    M_true = Rotation.random(2, random_state=4).as_matrix()   # one rotation per row of the batch
+    b = unit(np.einsum("aij,cnj->acni", M_true, r)[:, :1] + 0.01 * rng.standard_normal((2, 1, 6, 3)))  # (2, 1, N, 3)
+    w = rng.uniform(0.5, 2.0, (2, 3, 6))                      # (2, 3, N)
+    M = q_method(b, r, w)
+    assert M.shape == (2, 3, 3, 3)
+    for i in range(2):
+        for j in range(3):
+            np.testing.assert_allclose(M[i, j], scipy_M(b[i, 0], r[j], w[i, j]), atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [3, 15])
+def test_well_posed_problems_take_the_fast_path(monkeypatch, n):
+    # the docstring's promise: LAPACK's eigh only for the problems the fast path cannot certify
+    from boresight.estimate import qmethod
+
+    sent = []
+    real = qmethod._q_method_eigh
+    monkeypatch.setattr(qmethod, "_q_method_eigh", lambda b, r, w: sent.append(len(b)) or real(b, r, w))
+    rng = np.random.default_rng(21)
+    M_true = Rotation.random(6000, random_state=5).as_matrix()
+    r = unit(rng.standard_normal((6000, n, 3)))
+    b = unit(np.einsum("kij,knj->kni", M_true, r) + 0.01 * rng.standard_normal((6000, n, 3)))
+    ok = np.array([well_posed(b[k], r[k], rel_gap=0.05) for k in range(6000)])
+    M = q_method(b[ok], r[ok])
+    assert sum(sent) == 0
+    np.testing.assert_allclose(M, _q_method_eigh(b[ok], r[ok], None), atol=1e-12)
+
+
 def test_large_batch_mixes_fast_path_and_eigh_fallback():
     # degenerate problems (all vectors parallel) are sent to eigh; the others must be unaffected
     rng = np.random.default_rng(11)
