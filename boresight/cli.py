@@ -18,11 +18,10 @@ __all__ = ["main", "build_parser", "format_table"]
 def _add_simulate(sub):
     p = sub.add_parser("simulate", help="write a simulated session folder with a known truth")
     p.add_argument("out", help="output session folder")
+    from .simulate.config import PRESET_HELP
     p.add_argument("--preset", default="paper",
-                   help="simulation preset (boresight.simulate.PRESETS): paper = the paper's set-up (default); "
-                        "two-distance = targets at about 3 m and 8 m (the camera positions become estimable); "
-                        "hard = low contrast, blur, clutter, distractors, saturation; faults = the paper's session "
-                        "with bad acquisitions (AHRS disturbed, RTK float, wrong target, hidden target)")
+                   help="simulation preset (boresight.simulate.PRESETS): "
+                        + "; ".join(f"{k} = {v}" for k, v in PRESET_HELP.items()))
     p.add_argument("--seed", type=int, default=0, help="random seed of every error drawn (default 0)")
     p.add_argument("--force", action="store_true", help="overwrite an existing folder")
 

@@ -41,9 +41,9 @@ faulty session equals the clean session of the same seed except inside the fault
 truth.json records them (``faults`` and each acquisition's ``fault``).
 """
 
-from .config import FAULTS, PAPER_CAMERAS, PRESETS, SimCamera, SimConfig, make_config
+from .config import FAULTS, PAPER_CAMERAS, PRESET_HELP, PRESETS, SimCamera, SimConfig, make_config
 from .draw import SimulatedSession, design_geometry, draw_session, true_pixel
 from .write import simulate_session, write_session
 
-__all__ = ["FAULTS", "PAPER_CAMERAS", "PRESETS", "SimCamera", "SimConfig", "make_config", "SimulatedSession",
+__all__ = ["FAULTS", "PAPER_CAMERAS", "PRESETS", "PRESET_HELP", "SimCamera", "SimConfig", "make_config", "SimulatedSession",
            "design_geometry", "draw_session", "true_pixel", "simulate_session", "write_session"]
