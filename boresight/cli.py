@@ -41,6 +41,16 @@ def _add_solve(sub):
                    help="also run an N-trial Monte Carlo of the whole procedure (mc_sigma_deg)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--weights", choices=("error-model", "equal"),
+                   help="the estimator: error-model (generalised least squares with each point's modelled "
+                        "covariance) or equal (the paper's q-method); default: the session's [solve] weights")
+    p.add_argument("--estimate-position", nargs="?", const="true", choices=("true", "false", "auto"),
+                   help="estimate each camera's position with its rotation (6-DoF, the survey as prior); "
+                        "auto: when the targets span two distances; default: the session's [solve] estimate_position")
+    p.add_argument("--posterior", action="store_true",
+                   help="also sample each camera's posterior with emcee (result.json cameras[].posterior)")
+    p.add_argument("--posterior-steps", type=int, default=5000, metavar="N",
+                   help="emcee steps per camera with --posterior (default 5000, about 50 autocorrelation times)")
     for flag, kw in cli_arguments():
         p.add_argument(flag, **kw)
 
@@ -48,11 +58,15 @@ def _add_solve(sub):
         from .estimate.pipeline import solve_session, write_result
         from .estimate.verdict import cli_overrides, override_requirements, with_requirements
         from .formats.session_spec import RequirementsSpec
-        if args.mc < 0:
-            raise InputError("must be >= 0", field="--mc")
+        if not 0 <= args.mc <= 10_000_000:
+            raise InputError(f"{args.mc}: expected 0 to 10000000 trials", field="--mc")
+        if not 100 <= args.posterior_steps <= 1_000_000:
+            raise InputError(f"{args.posterior_steps}: expected 100 to 1000000 steps", field="--posterior-steps")
         overrides = cli_overrides(args)
         override_requirements(RequirementsSpec(), **overrides)   # bad values fail before the solve
-        result = solve_session(args.session, mc_trials=args.mc, seed=args.seed,
+        position = {"true": True, "false": False, "auto": "auto", None: None}[args.estimate_position]
+        result = solve_session(args.session, mc_trials=args.mc, seed=args.seed, weights=args.weights,
+                               estimate_position=position, posterior_steps=args.posterior_steps if args.posterior else 0,
                                progress=not args.no_progress and sys.stderr.isatty())
         result = with_requirements(result, **overrides)
         print(format_table(result))
@@ -322,6 +336,8 @@ def _add_calibrate_intrinsics(sub):
 def format_table(sol) -> str:
     """The per-camera table printed by ``boresight solve``: angles, rms, 1-sigma (analytic, and Monte Carlo
     beside it when run), warnings, rejections, and the verdict against the requirements."""
+    import numpy as np
+
     from .estimate.serialise import result_dict
     from .estimate.verdict import failed_checks_text
 
@@ -344,6 +360,13 @@ def format_table(sol) -> str:
                 m = c.uncertainty.mc_sigma_deg
                 line += f"   {m['yaw']:>7.3f} {m['pitch']:>7.3f} {m['roll']:>7.3f}"
         lines.append(line)
+        pos = c.uncertainty.position if c.uncertainty is not None else None
+        if pos:
+            off, sd = pos["offset_body_m"], pos["sigma_body_m"]
+            s0 = pos["sigma_deg_without_position"]
+            lines.append(f"  position estimated: {1000 * off[0]:+.1f} {1000 * off[1]:+.1f} {1000 * off[2]:+.1f} mm from the "
+                         f"survey (body x y z, 1-sigma {1000 * sd[0]:.1f} {1000 * sd[1]:.1f} {1000 * sd[2]:.1f}); "
+                         f"1-sigma without it {s0['yaw']:.3f} {s0['pitch']:.3f} {s0['roll']:.3f}")
         for w in c.warnings:
             lines.append(f"  warning: {w}")
         for p in c.points[~c.points["used"].astype(bool)].itertuples():
@@ -354,6 +377,12 @@ def format_table(sol) -> str:
         lines.append(f"{n_rej} acquisition{'s' if n_rej != 1 else ''} rejected:")
         for a in sol.acquisitions[~sol.acquisitions["used"].astype(bool)].itertuples():
             lines.append(f"  {a.id}: {a.reason}")
+    if sol.pod is not None and sol.pod.relative:
+        lines.append("relative rotations M_to_from = M_to_body M_from_body^T (deg, 3-2-1; common errors cancel):")
+        for r in sol.pod.relative:
+            sd = np.sqrt(np.diag(r.covariance_deg2))
+            lines.append(f"  {r.from_id + ' -> ' + r.to_id:<20} {r.ypr_deg[0]:>9.3f} {r.ypr_deg[1]:>9.3f} {r.ypr_deg[2]:>9.3f}"
+                         f"   {sd[0]:>7.3f} {sd[1]:>7.3f} {sd[2]:>7.3f}")
     data = result_dict(sol)
     verdict = data["verdict"]
     if verdict["pass"] is None:

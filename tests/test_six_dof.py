@@ -47,3 +47,16 @@ def test_estimated_position_finds_the_centre_and_tightens_the_angles(poor_survey
     t = truth["cameras"]["pan"]
     err = np.array(cam.ypr_deg) - [t["yaw_deg"], t["pitch_deg"], t["roll_deg"]]
     assert np.all(np.abs(err) < 3.5 * np.array(list(with_.values())))
+
+
+def test_cli_solve_options_reach_the_solve(poor_survey, tmp_path, capsys):
+    from boresight.cli import main
+    out, _ = poor_survey
+    assert main(["solve", str(out), "--estimate-position", "--weights", "equal", "--json", str(tmp_path / "r.json"),
+                 "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "position estimated" in text
+    import json
+    cam = json.loads((tmp_path / "r.json").read_text())["cameras"][0]
+    assert cam["position"]["estimated"] and len(cam["position"]["offset_body_m"]) == 3
+    assert main(["solve", str(out), "--mc", "-1"]) == 2
