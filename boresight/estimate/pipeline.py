@@ -61,9 +61,27 @@ def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: s
     return align(ctx, ident.points), ident
 
 
-def solve_session(session: Session | str | os.PathLike, *, progress: bool = False, uncertainty: bool = True,
-                  mc_trials: int = 0, seed: int = 0, weights: str | None = None,
-                  posterior_steps: int = 0, estimate_position: bool | str | None = None) -> SessionResult:
+def solve_session(session: Session | str | os.PathLike, *, threads: int | None = 1, **kw) -> SessionResult:
+    """Solve every camera of a session (see :func:`_solve_session` for the keywords). ``threads``: the
+    BLAS/LAPACK and OpenCV threads the solve may use (default 1: its linear algebra is small and many, and a
+    thread pool only spins; ``None``: the libraries' defaults)."""
+    if threads is None:
+        return _solve_session(session, **kw)
+    import cv2
+    from threadpoolctl import threadpool_limits
+
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(int(threads))
+    try:
+        with threadpool_limits(limits=int(threads)):
+            return _solve_session(session, **kw)
+    finally:
+        cv2.setNumThreads(before)
+
+
+def _solve_session(session: Session | str | os.PathLike, *, progress: bool = False, uncertainty: bool = True,
+                   mc_trials: int = 0, seed: int = 0, weights: str | None = None,
+                   posterior_steps: int = 0, estimate_position: bool | str | None = None) -> SessionResult:
     """Solve every camera of a session. ``weights``: the q-method's, "equal" or "error-model" (default: the
     session's ``[solve] weights``); ``posterior_steps`` > 0 also samples each camera's posterior with emcee
     (:func:`boresight.estimate.posterior.posterior_result`); ``estimate_position`` True / False / "auto"
