@@ -165,7 +165,8 @@ def cameras_from_dicts(items, field: str = "cameras") -> tuple[PlanCamera, ...]:
 
 def cameras_from_session(path) -> tuple[tuple[PlanCamera, ...], dict]:
     """(cameras, error sizes) of a session folder or a session.toml, before the test: every ``[[cameras]]``
-    ``id``, ``intrinsics`` (the file must exist), ``nominal_ypr_deg``, ``antenna_offset_sigma_m`` and
+    ``id``, ``intrinsics`` (the file must exist), ``nominal_ypr_deg`` (required here: the layout depends on
+    where each camera looks), ``antenna_offset_sigma_m`` and
     ``[quality] min_points``; the error sizes of ``[errors]`` as a solve reads them (its defaults for keys
     not given): ``{"ahrs_sigma_deg", "pixel_sigma_px", "declination_sigma_deg" (None: not given),
     "target_sigma_m", "camera_sigma_m" (None: not given)}``. Other tables and files are not read."""
@@ -187,8 +188,8 @@ def cameras_from_session(path) -> tuple[tuple[PlanCamera, ...], dict]:
     errors = parse_table(T, T.table(doc, "errors", False), ErrorSpec, "errors")
     cameras = []
     for i, c in enumerate(cams_t):
-        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "antenna_offset_body_m",
-                         "antenna_offset_sigma_m"), ("id", "intrinsics"), "cameras", i)
+        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "nominal_sigma_deg",
+                         "antenna_offset_body_m", "antenna_offset_sigma_m"), ("id", "intrinsics"), "cameras", i)
         cid = _camera_id(T.string(c, "id", "cameras", index=i), [k.id for k in cameras],
                          lambda msg, i=i: T.error(msg, "cameras", "id", i))
         rel = T.string(c, "intrinsics", "cameras", index=i)
@@ -196,7 +197,9 @@ def cameras_from_session(path) -> tuple[tuple[PlanCamera, ...], dict]:
                               field=f"cameras[{i}].intrinsics")
         if not full.is_file():
             raise T.error(f"file {rel!r} not found in the session folder", "cameras", "intrinsics", i)
-        ypr = T.triple(c, "nominal_ypr_deg", "cameras", _YPR_BOUNDS, (0.0, 0.0, 0.0), i)
+        ypr = T.triple(c, "nominal_ypr_deg", "cameras", _YPR_BOUNDS, None, i)
+        if ypr is None:
+            raise T.error("planning needs where the camera looks: give its nominal_ypr_deg", "cameras", None, i)
         one = c.get("antenna_offset_sigma_m")
         if isinstance(one, (int, float)) and not isinstance(one, bool):
             sigma = (T.number(c, "antenna_offset_sigma_m", "cameras", 0.0, 1.0, index=i),) * 3

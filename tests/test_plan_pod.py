@@ -217,6 +217,10 @@ def test_cameras_and_errors_from_a_session_toml(tmp_path):
     assert errors["declination_sigma_deg"] is None
     with pytest.raises(InputError, match=r"session.toml:\d+: cameras\[1\]\.intrinsics: .*not found"):
         cameras_from_session(planning_session(tmp_path / "m", missing_intrinsics=True))
+    toml = tmp_path / "s" / "session.toml"                    # a nominal is optional to a solve, not to a plan
+    toml.write_text(toml.read_text().replace("nominal_ypr_deg = [1.0, 0.0, -1.0]\n", "nominal_sigma_deg = 5.0\n"))
+    with pytest.raises(InputError, match=r"session.toml:\d+: cameras\[1\]: planning needs .*nominal_ypr_deg"):
+        cameras_from_session(toml)
 
 
 def test_cli_plan_for_the_pod_of_a_session(tmp_path, capsys):
