@@ -13,7 +13,8 @@ from .runner import run_notebook
 
 __all__ = ["PLANNING_NOTEBOOK", "PLANNING_OUTPUTS", "SOURCE_COLOURS", "plot_sweep",
            "plot_dominance_map", "plot_variance_shares", "plot_layout", "html_table", "table2_html",
-           "predicted_html", "budget_html", "layout_html", "run_planning_report"]
+           "predicted_html", "budget_html", "layout_html", "run_planning_report", "overlay_checks", "checks_html",
+           "plot_camera_views", "pod_layout_html", "pod_sigma_html", "headings_html"]
 
 PLANNING_NOTEBOOK = "planning.ipynb"
 PLANNING_OUTPUTS = (PLANNING_NOTEBOOK, "planning.html")    # planning.html last: it is what a reader opens
@@ -353,4 +354,3 @@ def headings_html(headings: list[dict]) -> str:
             "heading.</p>")
 
 
-__all__ += ["overlay_checks", "checks_html", "plot_camera_views", "pod_layout_html", "pod_sigma_html", "headings_html"]
