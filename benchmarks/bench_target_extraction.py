@@ -445,9 +445,11 @@ def scene_options(n, rng):
                 e.append([d.u_px - c[0], d.v_px - c[1]])
             else:
                 fails += 1
-        e = np.array(e)
-        rows.append(dict(condition=label, mean_u_px=float(e[:, 0].mean()), mean_v_px=float(e[:, 1].mean()),
-                         rms_px=float(np.sqrt((e ** 2).sum(axis=1).mean())), not_found=fails))
+        e = np.array(e).reshape(-1, 2)
+        nan = float("nan")
+        rows.append(dict(condition=label, mean_u_px=float(e[:, 0].mean()) if len(e) else nan,
+                         mean_v_px=float(e[:, 1].mean()) if len(e) else nan,
+                         rms_px=float(np.sqrt((e ** 2).sum(axis=1).mean())) if len(e) else nan, not_found=fails))
     return rows
 
 

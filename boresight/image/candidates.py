@@ -171,11 +171,10 @@ def _refine(src, seeds, bound, soft, sigma_n, k, accept, expected_r, pred, psig)
         if fit is None:
             rejected.append(Candidate(u0, v0, r0, np.nan, np.nan, np.nan, np.nan, 0.0, 0.0, False,
                                       "no fit: window degenerate (at the image border)"))
-            fitted.append((u0, v0, r0))
             continue
         cand = _judge(fit, sign, sigma_n, accept, expected_r, pred, psig)
-        if cand.ok or fit.inside:
-            fitted.append((cand.u_px, cand.v_px, cand.radius_px))
+        if cand.ok or (fit.refined and fit.inside and fit.s <= _MAX_BLUR_PX):
+            fitted.append((cand.u_px, cand.v_px, cand.radius_px))  # a disc: its other seeds are not refitted
         if not cand.ok:
             rejected.append(cand)
             continue

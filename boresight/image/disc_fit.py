@@ -14,17 +14,22 @@ derivatives (``q = (rho - r) / s``, ``phi`` the standard normal density)::
     dD/du = phi(q) / s * (x - u) / rho     dD/dv = phi(q) / s * (y - v) / rho
     dD/dr = phi(q) / s                     dD/dlog s = q * phi(q)
 
-Each step solves the joint 11 x 11 normal equations of (theta, A, background) at the linear optimum (the
-Kaufman variable-projection step), damped on the theta block; the linear part is then re-solved exactly.
-All reductions are one small matrix product per iteration (5 x n by n x 12, n <= ~9000 pixels: OpenBLAS
-runs it single-threaded; no large matrix products, no threads).
+Each step solves the Gauss-Newton normal equations of (theta, A) with the background eliminated by its
+Schur complement (the background's 6 x 6 block is fixed for a weighting, its inverse computed once) - the
+Kaufman variable-projection step - damped on the theta block; the linear part is then re-solved exactly (a
+1 x 1 Schur complement). Per iteration the pixels are reduced by three small matrix products (5 x n by
+n x 5, 5 x n by n x 6, 6 x n by n); n stays below ~8000, where OpenBLAS runs single-threaded (measured in
+benchmarks/bench_target_extraction.py: the same CPU time with OPENBLAS_NUM_THREADS=1), so no threads.
 
-``fit_disc`` works in two stages: a coarse fit from the detector's seed on a window sized by the seed
-radius (sub-sampled on a pixel stride when large, so its cost does not grow with the disc), then the full
-resolution fit on a round window re-centred and re-sized on the coarse result: least squares, then
-Huber-reweighted least squares (a neighbour or an edge in part of the window is down-weighted). The model
-is radially symmetric, so its mismatch (a small disc's blurred profile is not exactly an erfc) does not
-bias the centre.
+``fit_disc`` works in two stages. The coarse stage fits, from the detector's seed, a round window of radius
+1.5 r0 + 3 blur0 + 4 sub-sampled on a pixel stride to ~1000 pixels (its cost does not grow with the disc),
+the radius started at the steepest edge of the window's radial profile. A caller's ``hopeless`` test may
+stop there. The fine stage fits, at full resolution, a round window of radius 1.2 r + 3 s + 4 about the
+coarse result (a large disc: only its edge annulus): least squares Huber-weighted from the coarse fit's
+residual, then, when that leaves outliers (beyond 4 robust sigmas), a Tukey-biweight pass (a pole, a
+neighbour's edge weigh nothing), kept unless it jumps to another solution. The model is radially
+symmetric, so its mismatch (a small disc's blurred profile is not exactly an erfc) does not bias the
+centre.
 """
 
 from __future__ import annotations
@@ -127,9 +132,10 @@ class _Problem:
             self.BtB_inv = np.linalg.pinv(self.Bw @ self.Bw.T)
         self.cz = self.BtB_inv @ self.Btz  # background coefficients of the data alone
 
-    def evaluate(self, p):
-        """(cost, coef, D, derivatives) at theta p; coef = (A, 6 background coefficients) solved exactly."""
-        D, dD = _profile(self.x, self.y, p)
+    def evaluate(self, p, profile=None):
+        """(cost, coef, D, derivatives) at theta p; coef = (A, 6 background coefficients) solved exactly.
+        ``profile``: (D, derivatives) already computed at p (for new weights)."""
+        D, dD = _profile(self.x, self.y, p) if profile is None else profile
         Dw = D * self.sw
         BtD = self.Bw @ Dw
         cD = self.BtB_inv @ BtD
@@ -158,10 +164,10 @@ class _Problem:
         return M1 - M2 @ self.BtB_inv @ M2.T, g
 
 
-def _levenberg_marquardt(prob, p, lo, hi, *, max_evals=30, tol_px=1e-4):
-    """Minimise the projected cost from p within [lo, hi] in at most max_evals evaluations of the model.
-    Returns (p, coef, D) or None."""
-    cost, coef, D, dD = prob.evaluate(p)
+def _levenberg_marquardt(prob, p, lo, hi, *, max_evals=30, tol_px=1e-4, profile=None):
+    """Minimise the projected cost from p within [lo, hi] in at most max_evals evaluations of the model
+    (``profile``: the model's (D, derivatives) at p, when known). Returns (p, coef, D, dD) or None."""
+    cost, coef, D, dD = prob.evaluate(p, profile)
     if coef is None:
         return None
     lam = 1e-3
@@ -193,7 +199,7 @@ def _levenberg_marquardt(prob, p, lo, hi, *, max_evals=30, tol_px=1e-4):
         lam = max(lam / 3.0, 1e-7)
         if moved[:3].max() < tol_px and moved[3] < tol_px:
             break
-    return p, coef, D
+    return p, coef, D, dD
 
 
 def _window(shape, u, v, h, stride=1):
@@ -253,29 +259,33 @@ def _fit_stage(src, u, v, r, s, h, *, stride=1, ring=None, robust=False, max_eva
     hi = np.array([c1 - 0.5, r1 - 0.5, max(2.0 * h, 2.0), np.log(s_max if s_max else max(10.0, r))])
     p = np.clip(np.array([u, v, max(r, 1.0), np.log(max(s, 0.5))]) if p0 is None else np.asarray(p0, float),
                 lo + 1e-6, hi - 1e-6)
+    profile = None
     if robust:  # Huber weights from the residual of the starting (coarse least-squares) parameters
-        cost, coef, D, _ = prob.evaluate(p)
+        cost, coef, D, dD = prob.evaluate(p)
         if coef is None:
             return None
         res = coef[0] * D + coef[1:] @ prob.B - prob.z
         rms = 1.4826 * float(np.median(np.abs(res)))
         huber_w = np.sqrt(np.minimum(1.0, 2.5 * max(rms, 0.5) / np.maximum(np.abs(res), 1e-12)))
         prob.set_weights(huber_w)
-    out = _levenberg_marquardt(prob, p, lo, hi, max_evals=max_evals, tol_px=tol_px)
+        profile = (D, dD)
+    out = _levenberg_marquardt(prob, p, lo, hi, max_evals=max_evals, tol_px=tol_px, profile=profile)
     if out is None:
         return None
-    p, coef, D = out
+    p, coef, D, dD = out
     if robust and _TUKEY:
         res = coef[0] * D + coef[1:] @ prob.B - prob.z
         rms = max(1.4826 * float(np.median(np.abs(res))), 0.5)
+        if np.count_nonzero(np.abs(res) > 4.0 * rms) <= max(3, 0.002 * res.size):
+            return p, coef, prob, (r0, r1, c0, c1, lo, hi, h), D  # no outliers: the biweight would not move
         t = np.clip(res / (_TUKEY * rms), -1.0, 1.0)
         prob.set_weights(1.0 - t * t)  # sqrt of Tukey's biweight (1 - t^2)^2
-        out2 = _levenberg_marquardt(prob, p, lo, hi, max_evals=max_evals, tol_px=tol_px)
+        out2 = _levenberg_marquardt(prob, p, lo, hi, max_evals=max_evals, tol_px=tol_px, profile=(D, dD))
         # the biweight refines (a pole, a neighbour's edge weigh nothing) but must not jump to another
         # solution (a part of the disc): beyond that, keep the Huber fit
         if out2 is not None and (np.hypot(*(out2[0][:2] - p[:2])) <= max(0.25, 0.05 * p[2])
                                  and abs(out2[0][2] - p[2]) <= 0.1 * p[2]):
-            p, coef, D = out2
+            p, coef, D = out2[:3]
         else:
             prob.set_weights(huber_w)
     return p, coef, prob, (r0, r1, c0, c1, lo, hi, h), D
@@ -299,8 +309,8 @@ def fit_disc(src: GreyWindows, u0: float, v0: float, r0: float, blur0: float = 1
     stride = max(1, int(round(np.sqrt(np.pi * h1 * h1 / _COARSE_PIXELS))))
     # the radius starts at the radial profile's steepest edge; else a soft edge (0.15 r0) that overlaps
     # the data's though r0 be 25 % off
-    coarse = _fit_stage(src, u0, v0, r0, max(blur0, 0.15 * r0), h1, stride=stride, max_evals=30,
-                        tol_px=1e-2 * stride, sign=sign, s_max=max(6.0, 0.3 * r0))
+    coarse = _fit_stage(src, u0, v0, r0, max(blur0, 0.15 * r0), h1, stride=stride, max_evals=20,
+                        tol_px=1e-2 * stride, sign=sign, s_max=max(12.0, 0.3 * r0))
     if coarse is None:
         return None
     p1 = coarse[0]

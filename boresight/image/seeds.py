@@ -40,6 +40,7 @@ R_MIN_PX = 1.5           # smallest scale of the pyramid (px)
 _STEP = np.sqrt(2.0)     # ratio of successive scales
 _MIN_SIDE = 24           # smallest pyramid level side (px)
 _EDGE_RATIO = 11.0**2 / 10.0  # (ratio + 1)^2 / ratio of the Hessian's curvatures, ratio 10
+_MAX_PER_SCALE = 64      # strongest seeds kept per scale and polarity
 
 
 _cv2_lock = threading.Lock()
@@ -115,11 +116,19 @@ def _grouped_median(counts, quantum):
     return quantum * (frac * 0.5 if m == 0 else m - 0.5 + frac)
 
 
+def _unclipped(rows):
+    """Mask of horizontal pixel pairs not both at the rows' minimum or both at their maximum: a region
+    clipped black or saturated white has no noise, and would otherwise take the estimate to zero."""
+    a, b = rows[:, :-1], rows[:, 1:]
+    lo, hi = rows.min(), rows.max()
+    return ~(((a == lo) & (b == lo)) | ((a == hi) & (b == hi)))
+
+
 def noise_sigma(image) -> float:
     """Robust white-noise sigma (counts) of an image's grey: 1.4826 x the median absolute deviation of
-    horizontal pixel differences / sqrt(2), on ~120 rows spread over the image (every row of a small one);
-    at least 0.5. Integer counts' median is interpolated within its count (else it would move in steps of
-    ~1 count)."""
+    horizontal pixel differences / sqrt(2), on ~120 rows spread over the image (every row of a small one),
+    leaving out pairs clipped at the image's minimum or maximum; at least 0.5. Integer counts' median is
+    interpolated within its count (else it would move in steps of ~1 count)."""
     img = np.asarray(image)
     rows = img[:: max(1, img.shape[0] // 120)]
     if rows.ndim == 3 and rows.shape[2] == 1:
@@ -127,7 +136,11 @@ def noise_sigma(image) -> float:
     if rows.shape[1] < 2:
         return 0.5
     if rows.ndim == 2 and np.issubdtype(rows.dtype, np.integer):
-        d = np.diff(rows.astype(np.int32), axis=1).ravel()
+        r32 = rows.astype(np.int32)
+        d = np.diff(r32, axis=1)
+        d = d[_unclipped(r32)] if d.size else d.ravel()
+        if d.size == 0:
+            return 0.5
         lo = int(d.min())
         counts = np.bincount(d - lo)
         cum = np.cumsum(counts)
@@ -143,7 +156,9 @@ def noise_sigma(image) -> float:
             g = rows[:, :, :3].astype(np.float32) @ np.array([0.114, 0.587, 0.299], np.float32)
         else:
             g = rows.astype(np.float32)
-        d = np.diff(g, axis=1).ravel()
+        d = np.diff(g, axis=1)[_unclipped(g)]
+        if d.size == 0:
+            return 0.5
         d = d[:: max(1, d.size // 100_000)]  # 100k differences are plenty
         centre = float(np.median(d))
         mad = _grouped_median(np.bincount(np.rint(np.abs(d - centre) * 8.0).astype(np.intp)), 0.125)
@@ -283,8 +298,10 @@ def _extrema(g, r_lo, r_hi, signs, thr):
             soft = _softness(space, k, dk, u, v, sign, peak)
             r = R_MIN_PX * _STEP ** (k + dk)
             keep &= (r >= r_lo / 1.3) & (r <= 1.3 * r_hi)
+            idx = np.flatnonzero(keep)
+            idx = idx[np.argsort(-peak[idx], kind="stable")[:_MAX_PER_SCALE]]
             out += [(float(u[i]), float(v[i]), float(r[i]), float(peak[i]) / _LOG_PEAK, sign, float(soft[i]))
-                    for i in np.flatnonzero(keep)]
+                    for i in idx]
     return out
 
 
@@ -292,22 +309,25 @@ def _suppress(seeds):
     """Drop a seed that is the same blob as a stronger one, on the rim of a larger stronger disc (either
     sign: the filter's response just inside and just outside an edge), or the opposite-sign ring of a
     much stronger blob's filter response."""
-    kept = []
-    for c in sorted(seeds, key=lambda c: -c[3]):
-        same = False
-        for k in kept:
-            d = np.hypot(c[0] - k[0], c[1] - k[1])
-            if k[4] == c[4] and d < max(0.5 * max(k[2], c[2]), 1.5):
-                same = True
-            elif c[2] < 0.6 * k[2] and abs(d - k[2]) < c[2] + 2.0 + 0.1 * k[2] and c[3] < 0.6 * k[3]:
-                same = True  # on the rim of a larger disc (either side of its edge)
-            elif k[4] != c[4] and d < 1.5 * (c[2] + k[2]) and c[3] * 3 <= k[3]:
-                same = True
-            if same:
-                break
-        if not same:
-            kept.append(c)
-    return kept
+    seeds = sorted(seeds, key=lambda c: -c[3])
+    kept = np.empty((len(seeds), 4))  # u, v, r, strength x sign of the kept seeds
+    n = 0
+    out = []
+    for c in seeds:
+        if n:
+            k = kept[:n]
+            d = np.hypot(c[0] - k[:, 0], c[1] - k[:, 1])
+            same_sign = np.sign(k[:, 3]) == c[4]
+            strength = np.abs(k[:, 3])
+            if np.any((same_sign & (d < np.maximum(0.5 * np.maximum(k[:, 2], c[2]), 1.5)))
+                      | ((c[2] < 0.6 * k[:, 2]) & (np.abs(d - k[:, 2]) < c[2] + 2.0 + 0.1 * k[:, 2])
+                         & (c[3] < 0.6 * strength))  # on the rim of a larger disc (either side of its edge)
+                      | (~same_sign & (d < 1.5 * (c[2] + k[:, 2])) & (3 * c[3] <= strength))):
+                continue
+        kept[n] = (c[0], c[1], c[2], c[3] * c[4])
+        n += 1
+        out.append(c)
+    return out
 
 
 def detect_seeds(image, r_lo, r_hi, signs=(1, -1), min_snr=3.0):
