@@ -22,15 +22,16 @@ from boresight.reports.runner import notebook_path
 from boresight.reports.session_report import DECIMALS, NOTEBOOK_NAME, run_report
 
 SECTIONS = ["Summary", "Simulated session: the truth", "Target angular positions", "Angular error per point",
-            "Residual vectors",
+            "Influence of each point", "Residual vectors",
             "AHRS and RTK stability", "Target detections", "Intrinsics: distortion", "Parallax", "Uncertainty",
-            "Monte Carlo against the analytic propagation", "Posterior (emcee)"]
+            "Relative rotations", "Monte Carlo against the analytic propagation", "Posterior (emcee)"]
 
 
-def expected_figures(n_cameras: int) -> int:
-    # per camera: angular positions, thumbnails, Monte Carlo vs analytic, posterior corner plot;
-    # once: errors, quivers, AHRS, RTK, distortion, parallax, budget
-    return 4 * n_cameras + 7
+def expected_figures(n_cameras: int, solve_posterior: bool = False) -> int:
+    # per camera: angular positions, thumbnails, Monte Carlo vs analytic (and, sampled by the notebook, the
+    # posterior corner plot); once: errors, influence, quivers, AHRS, RTK, distortion, parallax, budget (and,
+    # sampled by the solve, the posterior intervals)
+    return (3 + (not solve_posterior)) * n_cameras + 8 + solve_posterior
 
 
 class Page(HTMLParser):
@@ -102,7 +103,7 @@ def session(tmp_path_factory):
 @pytest.fixture(scope="module")
 def report(session, tmp_path_factory):
     out = tmp_path_factory.mktemp("out") / "sim"
-    result = run_report(session, out, mc_trials=300, posterior_steps=400)
+    result = run_report(session, out, mc_trials=300, posterior_steps=400, solve_posterior=True)
     page = Page()
     page.feed((out / "report.html").read_text())
     return {"out": out, "result": result, "page": page, "html": (out / "report.html").read_text()}
@@ -120,7 +121,7 @@ def test_sections_and_figures(report):
     for s in SECTIONS:
         assert s in page.headings, f"section {s!r} missing: {page.headings}"
     pngs = [src for src in page.images if src.startswith("data:image/png;base64,")]
-    assert len(pngs) == len(page.images) == expected_figures(len(report["result"]["cameras"]))
+    assert len(pngs) == len(page.images) == expected_figures(len(report["result"]["cameras"]), solve_posterior=True)
     assert all(len(src) > 5000 for src in pngs)
     assert not re.search(r'(src|href)=["\']?(https?:)?//', report["html"]), "the report must load nothing"
 
@@ -164,6 +165,74 @@ def test_title_heading_and_no_nan(report, session):
     for t in report["page"].tables.values():
         for row in t:
             assert all(v.strip().lower() != "nan" for k, v in row.items() if k != "_camera"), row
+    assert not re.search(r"\bnan\b", visible_text(report["html"]), re.I)
+
+
+def visible_text(html: str) -> str:
+    """The page's text without its style sheets, scripts and embedded images."""
+    html = re.sub(r"<(style|script)\b.*?</\1>", " ", html, flags=re.S | re.I)
+    return re.sub(r"<[^>]*>", " ", html)
+
+
+def _f(x, d):
+    return f"{x:.{d}f}"
+
+
+def test_sigma_about_the_axes_and_relative_rotations_equal_result_json(report):
+    """The uncertainty table's 1-sigma about each camera's axes and the relative rotations' angles, 1-sigma
+    (analytic, Monte Carlo, about the to camera's axes) and each camera's own yaw 1-sigma are result.json's at
+    the printed precision; the sentence under them gives the relative yaw 1-sigma below both cameras' (the
+    paper pod: AHRS bias and declination dominate each camera's yaw)."""
+    d = DECIMALS["uncertainty"]
+    res = report["result"]
+    cams = {c["id"]: c for c in res["cameras"]}
+    sigma = {r["_camera"]: r for r in report["page"].tables["sigma"] if r["_camera"]}
+    for cid, c in cams.items():
+        for k in "xyz":
+            assert sigma[cid][f"sigma_{k}_deg"] == _f(c["sigma_axes_deg"][k], d)
+    assert 'id="gimbal-warning"' not in report["html"] and 'id="position-note"' in report["html"]
+    rows = [r for r in report["page"].tables["relative"] if "from" in r]
+    assert [(r["from"], r["to"]) for r in rows] == [(r["from"], r["to"]) for r in res["relative"]] and len(rows) == 3
+    note = re.search(r'id="relative-note">(.*?)</p>', report["html"], re.S).group(1)
+    for row, rel in zip(rows, res["relative"]):
+        for a in ("yaw", "pitch", "roll"):
+            assert row[f"{a}_deg"] == _f(rel[f"{a}_deg"], DECIMALS["deg"])
+            assert row[f"sigma_{a}_deg"] == _f(rel["sigma_deg"][a], d)
+            assert row[f"mc_sigma_{a}_deg"] == _f(rel["mc_sigma_deg"][a], d)
+        for k in "xyz":
+            assert row[f"sigma_{k}_deg"] == _f(rel["sigma_axes_deg"][k], d)
+        own = [cams[rel[w]]["sigma_deg"]["yaw"] for w in ("from", "to")]
+        assert [row["sigma_yaw_from_deg"], row["sigma_yaw_to_deg"]] == [_f(x, d) for x in own]
+        assert rel["sigma_deg"]["yaw"] < min(own)                      # the common terms cancel
+        assert f"{rel['sigma_deg']['yaw']:.3f} deg for {rel['from']}→{rel['to']}" in note
+    assert "smaller than either camera's own yaw 1-sigma" in note and "not below" not in note
+
+
+def test_posterior_of_the_solve_shown_not_sampled_again(report):
+    """solve_posterior: result.json holds each camera's posterior and the posterior table is its numbers (no
+    corner plot: the figure count); the notebook sampled nothing of its own."""
+    d = DECIMALS["posterior"]
+    rows = {(r["_camera"], r["angle"]): r for r in report["page"].tables["posterior-solve"] if r["_camera"]}
+    assert "posterior" not in report["page"].tables
+    for c in report["result"]["cameras"]:
+        post = c["posterior"]
+        assert post["n_steps"] == 400
+        for a in ("yaw", "pitch", "roll"):
+            row = rows[c["id"], a]
+            assert row["mean_deg"] == _f(post[a]["mean"], d)
+            assert [row["ci68_lo_deg"], row["ci68_hi_deg"]] == [_f(x, d) for x in post[a]["ci68"]]
+            assert [row["ci95_lo_deg"], row["ci95_hi_deg"]] == [_f(x, d) for x in post[a]["ci95"]]
+            assert row["sigma_deg"] == _f(c["sigma_deg"][a], d)
+
+
+def test_influence_and_candidates(report):
+    """The candidates not taken are listed (or said to be none); influence_deg is in result.json for every used
+    point (more than 3 used) and null for the others."""
+    html = report["html"]
+    assert ('id="rejected-candidates"' in html) != ('id="rejected-candidates-note"' in html)
+    for c in report["result"]["cameras"]:
+        for p in c["points"]:
+            assert (p["influence_deg"] is not None) == (p["used"] and c["n_used"] > 3)
 
 
 def test_summary_against_nominal(report, session):
@@ -266,6 +335,117 @@ def test_rejections_table_lists_every_rejected_point(report):
             assert ("all", a["id"]) in listed
 
 
+@pytest.fixture(scope="module")
+def nadir_pod(tmp_path_factory):
+    """Two cameras, pan looking forward and colour near nadir (pitch -88), targets at 3 m and 8 m, a poor
+    camera survey (both camera positions estimated) and a cluttered scene (two target-like discs in every
+    image, the antenna on a pole, blur, low contrast): candidates rejected near the target. Solved here,
+    without a kernel."""
+    import dataclasses
+
+    from boresight.estimate.pipeline import result_dict, solve_session
+    from boresight.simulate import PAPER_CAMERAS, simulate_session
+
+    path = tmp_path_factory.mktemp("nadir") / "s"
+    nadir = dataclasses.replace(PAPER_CAMERAS[1], ypr_deg=(12.0, -88.0, 4.0))
+    simulate_session(path, preset="two-distance", seed=5, cameras=(PAPER_CAMERAS[0], nadir), grid=(3, 2),
+                     camera_survey_sigma_m=0.03, n_lookalikes=2, pole=True, blur_sigma_px=1.5, contrast=0.3,
+                     backgrounds=("gradient", "clutter"))
+    sol = solve_session(path, estimate_position=True)
+    return sol, result_dict(sol)
+
+
+def test_nadir_warning_and_position_block(nadir_pod):
+    """The camera near nadir is flagged under the sigma table (its row marked) with its 1-sigma about its own
+    axes; the 6-DoF table holds result.json's position block in mm and each angle's 1-sigma with and without
+    the position; the relative rotation of the pair is compared about the to camera's axes, not in 3-2-1
+    angles."""
+    from boresight.reports.session_report import position_html, relative_html, uncertainty_html
+
+    sol, res = nadir_pod
+    html = uncertainty_html(sol) + position_html(sol) + relative_html(sol)
+    page = Page()
+    page.feed(html)
+    warning = re.search(r'id="gimbal-warning">(.*?)</div>', html, re.S).group(1)
+    assert "<b>colour</b> is near nadir" in warning and "<b>pan</b>" not in warning
+    assert 'data-camera="colour" class="gimbal"' in html and 'data-camera="pan" class="gimbal"' not in html
+    d = DECIMALS["uncertainty"]
+    sigma = {r["_camera"]: r for r in page.tables["sigma"] if r["_camera"]}
+    pos = {r["_camera"]: r for r in page.tables["position"] if r["_camera"]}
+    for c in res["cameras"]:
+        ax = c["sigma_axes_deg"]
+        assert [sigma[c["id"]][f"sigma_{k}_deg"] for k in "xyz"] == [_f(ax[k], d) for k in "xyz"]
+        assert f"x (optical axis) {ax['x']:.3f}, y {ax['y']:.3f}, z {ax['z']:.3f} deg" in warning or c["id"] == "pan"
+        p, row = c["position"], pos[c["id"]]
+        for k, off, sd in zip("xyz", p["offset_body_m"], p["sigma_body_m"]):
+            assert row[f"offset_{k}_mm"] == _f(1000 * off, DECIMALS["mm"])
+            assert row[f"sigma_{k}_mm"] == _f(1000 * sd, DECIMALS["mm"])
+        for a in ("yaw", "pitch", "roll"):
+            assert row[f"sigma_{a}_deg"] == _f(c["sigma_deg"][a], d)
+            assert row[f"sigma_{a}_without_deg"] == _f(p["sigma_deg_without_position"][a], d)
+    note = re.search(r'id="relative-note">(.*?)</p>', html, re.S).group(1)
+    rel = res["relative"][0]
+    assert "pan→colour the 3-2-1 angles are ill-conditioned" in note and "smaller than" not in note
+    assert ", ".join(f"{k} {rel['sigma_axes_deg'][k]:.3f}" for k in "xyz") in note
+
+
+def test_influence_and_thumbnail_figures(nadir_pod):
+    """One influence panel per camera, its title naming the point that moves an angle most (result.json's
+    influence_deg); the thumbnails' legend line under the mosaic; candidate labels from their reasons."""
+    from boresight.reports.figures import candidate_label, plot_influence, plot_thumbnails
+
+    sol, res = nadir_pod
+    fig = plot_influence(sol)
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(panels) == len(res["cameras"])
+    for ax, c in zip(panels, res["cameras"]):
+        pts = [p for p in c["points"] if p["influence_deg"] is not None]
+        acq, angle, v = max(((p["acquisition"], a, abs(x)) for p in pts for a, x in p["influence_deg"].items()),
+                            key=lambda t: t[2])
+        assert ax.get_title() == f"{c['id']}: largest {acq}, {angle} {v:.3f} deg"
+    legend = plot_thumbnails(sol.cameras["pan"])._supxlabel.get_text()
+    assert legend.startswith("green +: the chosen candidate")
+    assert candidate_label("static background: at the same pixel in several images while the target moved") == "bg"
+    assert candidate_label("not explained by the session's rotation (1.08 deg from the predicted direction)") == "rot"
+    assert candidate_label("contrast below 6 sigma (SNR 3.1)") == "snr"
+    assert candidate_label("7.1 sigma from the predicted pixel (gate 5)") == "far"
+    assert candidate_label("something new") == "other"
+
+
+def test_rejected_candidates_marked_and_listed(nadir_pod):
+    """Every candidate not taken (not chosen, not at the point's pixel) is one row of the collapsible table with
+    its reason and short label; those inside a crop are red circles on the thumbnails, named on the legend."""
+    from matplotlib.patches import Circle
+
+    from boresight.reports.figures import CANDIDATE_LABELS, candidate_label, plot_thumbnails
+    from boresight.reports.session_report import rejected_candidates_html
+
+    sol, _ = nadir_pod
+    html = rejected_candidates_html(sol)
+    page = Page()
+    page.feed(html)
+    rows = [r for r in page.tables["rejected-candidates"] if "camera" in r]
+    expected = []
+    for c in sol.cameras.values():
+        pixel = {p.acquisition: (p.u_px, p.v_px) for p in c.points.itertuples()}
+        for acq, verdicts in c.identification.candidates.items():
+            for cand, verdict in verdicts:
+                u, v = pixel[acq]
+                if verdict != "chosen" and not np.hypot(cand.u_px - u, cand.v_px - v) <= 1.0:
+                    expected.append((c.id, acq, f"{cand.u_px:.1f}", f"{cand.v_px:.1f}", verdict))
+    assert expected and [(r["camera"], r["acquisition"], r["u_px"], r["v_px"], r["reason"]) for r in rows] == expected
+    assert all(r["label"] == candidate_label(r["reason"]) for r in rows)
+    assert html.startswith('<details id="rejected-candidates-details"><summary>Rejected target candidates: '
+                           f"{len(rows)} candidates in ")
+    circles, labels = 0, set()
+    for c in sol.cameras.values():
+        fig = plot_thumbnails(c)
+        circles += sum(isinstance(p, Circle) for p in fig.axes[0].patches)
+        legend = fig._supxlabel.get_text()
+        labels |= {k for k in CANDIDATE_LABELS if f"{k} = " in legend}
+    assert circles > 0 and labels <= {r["label"] for r in rows} and labels
+
+
 def test_parameters_cell_defaults_to_demo():
     nb = nbformat.read(notebook_path(NOTEBOOK_NAME), as_version=4)
     tagged = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
@@ -360,7 +540,8 @@ def test_opens_in_chromium(report, tmp_path):
     """The paper-preset page in headless Chromium: every figure decoded, the title, no network request,
     nothing blank (tests/test_report_browser.py holds the helpers and the faults page)."""
     from test_report_browser import check_page_in_chromium
-    check_page_in_chromium(report["out"] / "report.html", expected_figures(len(report["result"]["cameras"])),
+    check_page_in_chromium(report["out"] / "report.html",
+                           expected_figures(len(report["result"]["cameras"]), solve_posterior=True),
                            report["page"].title, tmp_path)
 
 

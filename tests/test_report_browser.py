@@ -144,6 +144,21 @@ def test_faults_tables_say_what_was_rejected(faults):
             assert f"acquisition <b>{i}</b>" in listed
 
 
+def test_faults_sigma_about_the_axes_and_posterior_sampled_here(faults):
+    """The sigma table's 1-sigma about each camera's axes are result.json's; without the solve's posterior the
+    notebook samples its own (the analytic vs posterior table, corner plots in the figure count)."""
+    from test_report import Page
+
+    page = Page()
+    page.feed(faults["html"])
+    res = faults["result"]
+    sigma = {r["_camera"]: r for r in page.tables["sigma"] if r["_camera"]}
+    for c in res["cameras"]:
+        assert [sigma[c["id"]][f"sigma_{k}_deg"] for k in "xyz"] == [f"{c['sigma_axes_deg'][k]:.4f}" for k in "xyz"]
+        assert "posterior" not in c
+    assert "posterior" in page.tables and "posterior-solve" not in page.tables
+
+
 def test_cli_requirements_reach_the_verdict(faults):
     """--require-* options given to `boresight report` (the session states none) judge every camera."""
     res = faults["result"]

@@ -61,12 +61,15 @@ div.verdict {border: 2px solid #999; padding: 0.4em 0.8em; margin: 0.5em 0 1em 0
 div.verdict.pass {border-color: #1a7f37; background: #eef8f0;}
 div.verdict.fail {border-color: #c62828; background: #fdeeee;}
 ul.rejected {margin: 0.2em 0 1em 0; font-size: 13px;}
+div.warning {border-left: 4px solid #c62828; background: #fff4e5; padding: 0.3em 0.8em; margin: 0.2em 0 1em 0;
+  font-size: 13px;} div.warning ul {margin: 0.2em 0;}
+table.boresight tr.gimbal td {background: #fff4e5;}
 p.note {font-size: 13px; color: #444;}
 img.figure {max-width: 100%; height: auto;}
 @media print {
   @page {size: A4; margin: 12mm 10mm;}
   body {font-size: 10pt;}
-  img.figure, div.verdict, table.boresight tr, figure {break-inside: avoid; page-break-inside: avoid;}
+  img.figure, div.verdict, div.warning, table.boresight tr, figure {break-inside: avoid; page-break-inside: avoid;}
   img.figure {max-height: 240mm;}
   table.boresight {font-size: 8pt;}
   table.boresight thead {display: table-header-group;}
