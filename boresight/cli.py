@@ -186,11 +186,15 @@ def _add_report(sub):
                    help="also print the page to report.pdf with a headless Chromium (chromium, chromium-browser, "
                         "google-chrome or $BORESIGHT_CHROMIUM)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--posterior", action="store_true",
+                   help="the solve samples each camera's posterior (result.json cameras[].posterior) and the report "
+                        "shows its intervals instead of sampling its own (no corner plots)")
     for flag, kw in cli_arguments():
         p.add_argument(flag, **kw)
 
     def run(args):
         from .estimate.verdict import cli_overrides
+        from .formats.paths import check_output_path
         from .reports.runner import ReportError
         from .reports.session_report import run_report
         if args.pdf:
@@ -200,9 +204,12 @@ def _add_report(sub):
                                  "$BORESIGHT_CHROMIUM): install one or print report.html from a browser",
                                  field="--pdf")
         out = Path(args.out) if args.out else Path("reports") / Path(args.session).resolve().name
+        session_dir = Path(args.session).parent if Path(args.session).is_file() else Path(args.session)
+        check_output_path(out, inputs=[], input_dirs=[session_dir], what="--out")   # never over the session
         try:
             run_report(args.session, out, mc_trials=args.mc, posterior_steps=args.posterior_steps,
-                       lever_arm_m=args.lever_arm_m, requirements=cli_overrides(args), progress=not args.quiet)
+                       lever_arm_m=args.lever_arm_m, requirements=cli_overrides(args), progress=not args.quiet,
+                       solve_posterior=args.posterior)
         except ReportError as err:
             raise _report_error(args, err) from None
         print(f"wrote {out / 'report.html'}")
@@ -229,7 +236,11 @@ def _add_batch(sub):
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
     def run(args):
+        from .formats.paths import check_output_path
         from .reports.batch import run_batch
+        if args.jobs is not None and not 1 <= args.jobs <= 256:
+            raise InputError(f"{args.jobs}: expected 1 to 256 processes", field="--jobs")
+        check_output_path(args.out, inputs=[], input_dirs=[Path(s) for s in args.sessions], what="--out")
         rows = run_batch(args.sessions, args.out, jobs=args.jobs, mc_trials=args.mc, progress=not args.quiet)
         failed = [r for r in rows if not r["ok"]]
         for r in failed:

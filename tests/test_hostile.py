@@ -169,16 +169,25 @@ def test_calibration_never_writes_over_its_images(tmp_path, capsys):
 
 # ------------------------------------------------------------------------------------------ decompression bombs
 
+# the peak resident memory of this process (KiB): /proc's VmHWM, not getrusage's ru_maxrss, which Linux keeps
+# across execve (a child of a large pytest process would report the parent's size)
+PEAK = """
+import sys
+def peak_kib():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1])
+"""
+
 @pytest.mark.parametrize("sample", ["image-bomb-20000x20000.bmp", "image-huge-ihdr-100000x100000.png",
                                     "image-truncated.png", "image-corrupt-zlib-valid-crc.png", "image-text.png"])
 def test_bomb_and_corrupt_images_are_one_line_with_bounded_memory(good, tmp_path, sample):
     sess = Path(shutil.copytree(good, tmp_path / "s"))
     shutil.copy(BAD / sample, sess / "images" / "pan" / "T04.png")
-    p = subprocess.run([sys.executable, "-c", f"""
-import resource, sys
+    p = subprocess.run([sys.executable, "-c", PEAK + f"""
 from boresight.cli import main
 rc = main(["solve", {str(sess)!r}, "--no-progress"])
-sys.stdout.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
+sys.stdout.write(str(peak_kib()))
 sys.exit(rc)"""], capture_output=True, text=True)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "T04.png" in p.stderr, p.stderr
@@ -190,11 +199,10 @@ def test_peak_memory_of_a_paper_sized_solve_is_bounded(tmp_path):
     # a second look); a paper-sized session (45 images, 1280 x 960 and 320 x 240) stays under 400 MB
     folder = tmp_path / "paper"
     simulate_session(folder, preset="paper", seed=2)
-    p = subprocess.run([sys.executable, "-c", f"""
-import resource, sys
+    p = subprocess.run([sys.executable, "-c", PEAK + f"""
 from boresight.estimate.pipeline import solve_session
 solve_session({str(folder)!r}, uncertainty=False)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"""], capture_output=True, text=True)
+print(peak_kib())"""], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert int(p.stdout.strip()) < 400_000, p.stdout
 
@@ -270,3 +278,9 @@ def test_leap_second_in_a_utc_csv_is_the_leap_second():
     assert [str(x) for x in t.astype("datetime64[ms]")] == ["2017-01-01T00:00:16.500", "2017-01-01T00:00:17.500",
                                                           "2017-01-01T00:00:18.500"]
     assert np.all(np.diff(t.astype(np.int64)) == 10**9)
+
+
+def test_report_and_batch_outputs_never_overlap_a_session(sess, capsys):
+    before = hashes(sess)
+    refused(capsys, ["report", str(sess), "--out", str(sess / "report")], names=["--out"], before=before, folder=sess)
+    refused(capsys, ["batch", str(sess), "--out", str(sess.parent)], names=["--out"], before=before, folder=sess)

@@ -266,6 +266,9 @@ class _Identifier:
             if det.ok:
                 self._set(row, det.u_px, det.v_px, det.confidence, det.radius_px, det.contrast, det.snr,
                           det.n_candidates, _crop(image, det.u_px, det.v_px, det.radius_px), ())
+                self.candidates[row["acquisition"]] = [
+                    (c, "chosen (second look)" if np.hypot(c.u_px - det.u_px, c.v_px - det.v_px) <= 1.0 else v)
+                    for c, v in self.candidates.get(row["acquisition"], [])]
 
     def first_look_alone(self) -> None:
         """Without a consensus (fewer than three usable images): each image judged alone against the
