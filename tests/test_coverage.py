@@ -100,7 +100,7 @@ def _normalised_error_of_one_session(seed: int) -> list[float]:
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "s"
-        truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",))
+        truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",), blank_images=True)
         rng = np.random.default_rng(10_000 + seed)
         sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
         rows = ["acquisition,camera,u_px,v_px"]

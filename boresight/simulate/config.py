@@ -118,6 +118,7 @@ class SimConfig:
     vignetting: float = 0.0
     occlusion_fraction: float = 0.0
     n_hot_spots: int = 0
+    blank_images: bool = False            # constant images of the right size, no target (for pixels.csv tests)
     nominal_round_deg: float = 1.0    # nominal_ypr_deg = truth rounded to this step
     # injected faults (see FAULTS): {category: acquisition ids}; None = a clean session
     faults: dict | None = None

@@ -10,6 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
+import numpy as np
 import tomli_w
 
 from ..errors import InputError
@@ -50,9 +51,13 @@ def _is_simulated(out: Path) -> bool:
         return False
 
 
-def _render(out: Path, job) -> None:
+def _render(out: Path, job, blank: bool = False) -> None:
     path, w, h, uv, r, kw = job
-    img = render_target_image(w, h, uv, r, **kw)
+    if blank:
+        img = np.full((h, w, 3) if kw["kind"] == "rgb8" else (h, w), 128 if kw["kind"] != "ir16" else 8000,
+                      np.uint16 if kw["kind"] == "ir16" else np.uint8)
+    else:
+        img = render_target_image(w, h, uv, r, **kw)
     # noise-dominated pixels: no row filter + Huffman only is 2x faster than the default and as small
     ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER,
                                          cv2.IMWRITE_PNG_FILTER_NONE, cv2.IMWRITE_PNG_STRATEGY,
@@ -80,7 +85,7 @@ def write_session(sim: SimulatedSession, out, *, overwrite: bool = False) -> dic
     for cid in sim.intrinsics:
         (out / "images" / cid).mkdir(parents=True)
     with ThreadPoolExecutor(max_workers=min(8, os.cpu_count() or 1)) as pool:
-        list(pool.map(lambda job: _render(out, job), sim.images))
+        list(pool.map(lambda job: _render(out, job, sim.cfg.blank_images), sim.images))
     with open(out / "acquisitions.csv", "w", newline="") as f:
         f.write(",".join(["id", "start", "end"] + list(sim.intrinsics)) + "\n")
         for row in sim.acquisitions:
