@@ -11,8 +11,9 @@ Method (``find_candidates``):
    blob: clutter, a warm patch) is refined last, and only 3 of them.
 3. Seeds are refined strongest first (strength x prediction prior) by ``disc_fit.fit_disc`` until
    ``max_candidates`` plausible candidates are found and no remaining seed could beat the weakest of them
-   (a seed's fitted contrast can be up to 3 x its filter estimate, for small blurred discs), or after
-   ``_MAX_FITS`` fits. A seed lying on a blob already fitted is not refitted.
+   (a seed's fitted contrast can be up to 1.4 + 2.4 / r^0.8 times its filter estimate: 3 x for a blurred
+   1.5 px disc, 1.5 x at 40 px), or after ``_MAX_FITS`` fits. A seed lying on a disc already fitted is not
+   refitted. (``detect_target`` also skips the seeds that could be neither the best nor its rival.)
 4. A fitted candidate is plausible (``ok``) if its fit converged inside its window with the requested
    polarity, a contrast ``|A| >= 6 sigma_n``, a radius >= 1 px and within the searched range, an edge blur
    ``<= 5 px`` (wider is a soft blob - a warm patch, a shadow - not the antenna) and a residual consistent
@@ -42,12 +43,14 @@ _SEED_SNR = 0.5 * _MIN_SNR  # seeds: filter contrast estimate above this many si
 _GATE_SIGMA = 5.0        # candidates farther than this many predicted sigmas are implausible
 _MAX_BLUR_PX = 5.0       # an edge blur wider than this is a soft blob, not the target
 _MIN_SHAPE = 0.1
-_LOG_UNDER = 3.0         # a seed's fitted contrast can be up to this many times its filter estimate
+_LOG_UNDER = 1.4         # a seed's fitted contrast is at most (this + 2.4 / r^0.8) x its filter estimate
+                         # (measured: 2.7 below 3 px, 1.74 at 5-10 px, 1.3 at 20-40 px, blur up to 3 px)
 _MAX_FITS = 24           # fits per image at most
 _SOFT = 0.55             # a seed of radius >= 12 px whose response at half its scale is above this
 _SOFT_LARGE = 0.4        # (this from 20 px) fraction of its peak is soft (a disc with an edge blur of up
 _SOFT_MIN_R = 12.0       # to 3 px: 0.3-0.48 at 12-14 px, ~0.2 from 20 px; a Gaussian blob 0.64)
 _MAX_SOFT_FITS = 3       # soft seeds are refined last, and only this many
+_RIVAL_SIGMA = 4.0       # detect_target: a look-alike this close to the prediction is a rival
 
 
 @dataclass(frozen=True)
@@ -148,16 +151,22 @@ def _radius_range(shape, expected_radius_px, radius_range_px):
     return (R_MIN_PX, hi), (1.0, 1.3 * hi)  # a blurred 1.5 px disc fits ~1.0-1.5 px
 
 
-def _refine(src, seeds, bound, soft, sigma_n, k, accept, expected_r, pred, psig):
+def _refine(src, seeds, bound, looks, soft, sigma_n, k, accept, expected_r, pred, psig, rival_ratio=None):
     """Fit seeds in decreasing ``bound`` (the best strength each could reach) until k plausible ones are
     found that no remaining seed could beat, or _MAX_FITS fits (of which _MAX_SOFT_FITS ``soft`` seeds at
-    most). Returns (plausible, rejected)."""
+    most). With ``rival_ratio``, a seed is skipped when it could neither score nor (within 4 sigma of the
+    prediction) look ``rival_ratio`` times as much as the best plausible one. Returns (plausible, rejected)."""
     plausible, rejected, fitted, n_fits, n_soft = [], [], [], 0, 0
     for i in np.argsort(-bound, kind="stable"):
         u0, v0, r0, _, sign, _ = seeds[i]
         if n_fits >= _MAX_FITS or (len(plausible) >= k
                                     and bound[i] < sorted(q.strength for q in plausible)[-k]):
             break
+        if rival_ratio is not None and plausible:
+            best = max(plausible, key=lambda q: q.strength)
+            near = pred is not None and np.hypot(u0 - pred[0], v0 - pred[1]) <= _RIVAL_SIGMA * psig + r0
+            if bound[i] < rival_ratio * best.strength and not (near and looks[i] >= rival_ratio * best.looks):
+                continue
         if any(np.hypot(u0 - f[0], v0 - f[1]) < max(0.5 * f[2], 1.5) and 0.5 < r0 / f[2] < 2.0
                for f in fitted):
             continue  # a blob already fitted
@@ -203,6 +212,15 @@ def find_candidates(image, *, max_candidates: int = 5, expected_radius_px=None, 
     only blobs within 5 sigma can be plausible, and ``strength`` includes the prior of the distance.
     See the module docstring for the method.
     """
+    return _search(image, max_candidates=max_candidates, expected_radius_px=expected_radius_px,
+                   radius_range_px=radius_range_px, polarity=polarity, predicted_uv=predicted_uv,
+                   predicted_sigma_px=predicted_sigma_px)
+
+
+def _search(image, *, max_candidates, expected_radius_px, radius_range_px, polarity, predicted_uv,
+            predicted_sigma_px, rival_ratio=None) -> CandidateSet:
+    """``find_candidates``; with ``rival_ratio`` (``detect_target``'s ambiguity ratio), seeds that could be
+    neither the best candidate nor its rival are not refined (the single-image judgement needs no more)."""
     if polarity not in ("auto", "bright", "dark"):
         raise ValueError("polarity must be auto, bright or dark")
     if int(max_candidates) < 1:
@@ -224,9 +242,12 @@ def find_candidates(image, *, max_candidates: int = 5, expected_radius_px=None, 
                           for c in seeds])
     # the best strength each seed could reach; a soft large blob (clutter, a warm patch) is refined last
     soft = np.array([c[2] >= _SOFT_MIN_R and c[5] > (_SOFT if c[2] < 20 else _SOFT_LARGE) for c in seeds], bool)
-    bound = np.sqrt(_LOG_UNDER * np.array([c[3] for c in seeds]) / sigma_n) * prior * np.where(soft, 0.2, 1.0)
-    plausible, rejected = _refine(GreyWindows(img), seeds, bound, soft, sigma_n, int(max_candidates), accept,
-                                  expected_radius_px, pred, psig)
+    radius = np.array([c[2] for c in seeds])
+    under = _LOG_UNDER + 2.4 / np.maximum(radius, 1.0) ** 0.8  # fitted / filter contrast, at most
+    looks = np.sqrt(under * np.array([c[3] for c in seeds]) / sigma_n)
+    bound = looks * prior * np.where(soft, 0.2, 1.0)
+    plausible, rejected = _refine(GreyWindows(img), seeds, bound, looks, soft, sigma_n, int(max_candidates), accept,
+                                  expected_radius_px, pred, psig, rival_ratio)
     return CandidateSet(sigma_n, tuple(plausible[: int(max_candidates)]) + tuple(rejected), len(seeds))
 
 

@@ -11,7 +11,7 @@ that module for the method and the candidate measures ``snr``, ``shape``, ``look
 * the strongest plausible candidate is chosen unless a rival scores at least half as much, or a rival within
   4 sigma of the prediction looks at least half as target-like (``looks``) - the prediction alone never
   decides between two look-alike blobs: then the result is ``ambiguous`` and not ``ok`` (flag, never
-  guess).
+  guess). Seeds that could be neither the best nor such a rival are not refined.
 
 ``Detection.confidence`` (0..1) = the winner's share of the summed strengths of all plausible candidates
 (1 = no rival) times ``min(1, SNR / 10)`` (detection strength: a blob at SNR >= 10 is a sure detection;
@@ -27,13 +27,12 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from .candidates import Candidate, CandidateSet, find_candidates
+from .candidates import _RIVAL_SIGMA, Candidate, CandidateSet, _search, find_candidates
 
 __all__ = ["Candidate", "CandidateSet", "Detection", "detect_target", "find_candidates", "read_image",
            "thumbnail"]
 
 _AMBIGUITY_RATIO = 0.5  # runner-up strength / best strength at or above which the result is ambiguous
-_RIVAL_SIGMA = 4.0      # a look-alike blob this close to the prediction makes the result ambiguous
 _SURE_SNR = 10.0        # a blob at this SNR or more is a sure detection (confidence factor 1)
 _MAX_PLAUSIBLE = 8      # plausible candidates weighed against each other
 
@@ -97,8 +96,9 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
     GPS/AHRS geometry; ``expected_radius_px`` narrows the searched sizes; ``polarity`` is "auto", "bright"
     or "dark".
     """
-    cs = find_candidates(image, max_candidates=_MAX_PLAUSIBLE, expected_radius_px=expected_radius_px,
-                         polarity=polarity, predicted_uv=predicted_uv, predicted_sigma_px=predicted_sigma_px)
+    cs = _search(image, max_candidates=_MAX_PLAUSIBLE, expected_radius_px=expected_radius_px,
+                 radius_range_px=None, polarity=polarity, predicted_uv=predicted_uv,
+                 predicted_sigma_px=predicted_sigma_px, rival_ratio=_AMBIGUITY_RATIO)
     if cs.reason == "empty image":
         return _not_found("empty image")
     if cs.reason is not None:
