@@ -172,6 +172,16 @@ def test_residuals_against_closed_forms():
     np.testing.assert_allclose(d_el, 0, atol=1e-14)
 
 
+def test_residuals_off_the_optical_axis_are_measured_minus_predicted():
+    # predicted (M r) at az 2, el 1 deg; measured at az 2.5, el 1.75 deg: d_az = +0.5, d_el = +0.75 deg
+    def los(az_deg, el_deg):
+        az, el = np.radians(az_deg), np.radians(el_deg)
+        return np.array([[np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), -np.sin(el)]])
+    angle, d_az, d_el = residuals(los(2.5, 1.75), los(2.0, 1.0), np.eye(3))
+    np.testing.assert_allclose(np.degrees([d_az[0], d_el[0]]), [0.5, 0.75], atol=1e-12)
+    assert np.degrees(angle[0]) == pytest.approx(np.degrees(np.arccos(los(2.5, 1.75)[0] @ los(2.0, 1.0)[0])), abs=1e-9)
+
+
 def test_residuals_wrap_azimuth_across_180():
     b = unit([[-1.0, -1e-3, 0.0]])
     p = unit([[-1.0, 1e-3, 0.0]])
