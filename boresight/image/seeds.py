@@ -3,11 +3,12 @@
 Pixel coordinates are OpenCV's: origin at the centre of the top-left pixel, u right, v down.
 
 ``detect_seeds`` gives the grey image's noise ``sigma_n`` (counts: the robust spread of horizontal pixel
-differences on every 4th row, the median interpolated within integer counts) and its blob seeds: extrema of
-the scale-normalised Laplacian of Gaussian ``-sigma^2 LoG`` on a pyramid, at radii ``r = sqrt(2) sigma`` =
-1.5 px x sqrt(2)^k, two per pyramid level (``sigma`` = 1.06 and 1.5 level pixels, the pyramid's own blur
-accounted for; the largest scales on the last level of >= 24 px), from one step below the smallest searched
-radius to one step above the largest. For a disc of contrast ``A`` the response peaks at ``0.736 A`` at
+differences on ~120 rows, clipped pixels left out, the median interpolated within integer counts) and its
+blob seeds: extrema of the scale-normalised Laplacian of Gaussian ``-sigma^2 LoG`` on a pyramid, at radii
+``r = sqrt(2) sigma`` = 1.5 px x sqrt(2)^k, two per pyramid level (``sigma`` = 1.06 and 1.5 level pixels,
+the pyramid's own blur accounted for; the largest scales on the last level of >= 24 px), from one step
+below the smallest searched radius (but from 2.1 px at least: a blurred 1.5 px disc peaks there too) to one
+step above the largest. For a disc of contrast ``A`` the response peaks at ``0.736 A`` at
 ``sigma = r / sqrt(2)`` and stays above 94 % of that between two scales.
 
 A seed is a 3 x 3 maximum (bright) or minimum (dark) of the response, not below the neighbouring scales at
@@ -40,7 +41,7 @@ R_MIN_PX = 1.5           # smallest scale of the pyramid (px)
 _STEP = np.sqrt(2.0)     # ratio of successive scales
 _MIN_SIDE = 24           # smallest pyramid level side (px)
 _EDGE_RATIO = 11.0**2 / 10.0  # (ratio + 1)^2 / ratio of the Hessian's curvatures, ratio 10
-_MAX_PER_SCALE = 64      # strongest seeds kept per scale and polarity
+_MAX_PER_SCALE = 96      # strongest seeds kept per scale
 
 
 _cv2_lock = threading.Lock()
@@ -117,10 +118,14 @@ def _grouped_median(counts, quantum):
 
 
 def _unclipped(rows):
-    """Mask of horizontal pixel pairs not both at the rows' minimum or both at their maximum: a region
-    clipped black or saturated white has no noise, and would otherwise take the estimate to zero."""
-    a, b = rows[:, :-1], rows[:, 1:]
+    """Mask of horizontal pixel pairs not both at the rows' minimum or both at their maximum (a region
+    clipped black or saturated white has no noise, and would take the estimate to zero), or a slice of
+    all of them when under 1 % of the pixels are at either."""
     lo, hi = rows.min(), rows.max()
+    n_lo, n_hi = np.count_nonzero(rows == lo), np.count_nonzero(rows == hi)
+    if max(n_lo, n_hi) < 0.01 * rows.size:
+        return slice(None)
+    a, b = rows[:, :-1], rows[:, 1:]
     return ~(((a == lo) & (b == lo)) | ((a == hi) & (b == hi)))
 
 
@@ -138,7 +143,7 @@ def noise_sigma(image) -> float:
     if rows.ndim == 2 and np.issubdtype(rows.dtype, np.integer):
         r32 = rows.astype(np.int32)
         d = np.diff(r32, axis=1)
-        d = d[_unclipped(r32)] if d.size else d.ravel()
+        d = d[_unclipped(r32)].ravel()
         if d.size == 0:
             return 0.5
         lo = int(d.min())
@@ -156,7 +161,7 @@ def noise_sigma(image) -> float:
             g = rows[:, :, :3].astype(np.float32) @ np.array([0.114, 0.587, 0.299], np.float32)
         else:
             g = rows.astype(np.float32)
-        d = np.diff(g, axis=1)[_unclipped(g)]
+        d = np.diff(g, axis=1)[_unclipped(g)].ravel()
         if d.size == 0:
             return 0.5
         d = d[:: max(1, d.size // 100_000)]  # 100k differences are plenty
@@ -165,34 +170,37 @@ def noise_sigma(image) -> float:
     return max(1.4826 * mad / np.sqrt(2.0), 0.5)  # at least the quantisation noise of integer counts
 
 
-def _peaks(resp, thr, sign):
-    """(x, y) integer coordinates of interior 3 x 3 local maxima of sign * resp above thr."""
+def _peaks(resp, thr, signs):
+    """(x, y, sign) of the interior 3 x 3 maxima of sign * resp above thr, for the signs asked."""
     mask = _buffer("mask", resp.shape, np.uint8)
-    if sign > 0:
-        cv2.compare(resp, float(thr), cv2.CMP_GT, dst=mask)
-    else:
-        cv2.compare(resp, -float(thr), cv2.CMP_LT, dst=mask)
-    pts = cv2.findNonZero(mask)
-    if pts is None:
-        return np.empty((0, 2), np.intp)
-    pts = pts.reshape(-1, 2)
-    x, y = pts[:, 0].astype(np.intp), pts[:, 1].astype(np.intp)
+    found = []
+    for sign in signs:
+        cv2.compare(resp, sign * float(thr), cv2.CMP_GT if sign > 0 else cv2.CMP_LT, dst=mask)
+        pts = cv2.findNonZero(mask)
+        if pts is not None:
+            pts = pts.reshape(-1, 2).astype(np.intp)
+            found.append(np.column_stack([pts, np.full(len(pts), sign, np.intp)]))
+    if not found:
+        return np.empty(0, np.intp), np.empty(0, np.intp), np.empty(0)
+    x, y, sg = np.concatenate(found).T
     h, w = resp.shape
     keep = (x > 0) & (y > 0) & (x < w - 1) & (y < h - 1)
-    x, y = x[keep], y[keep]
-    c = sign * resp[y, x]
+    x, y, sg = x[keep], y[keep], sg[keep].astype(np.float32)
+    c = sg * resp[y, x]
     ok = np.ones(x.size, bool)
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             if dx or dy:
-                ok &= c >= sign * resp[y + dy, x + dx]
-    return np.column_stack([x[ok], y[ok]])
+                ok &= c >= sg * resp[y + dy, x + dx]
+    return x[ok], y[ok], sg[ok].astype(np.float64)
 
 
 def _scale_space(g, r_lo, r_hi):
-    """{k: (level, response)}: -sigma^2 LoG at radii 1.5 sqrt(2)^k from one step below r_lo to one above
-    r_hi (as far as the pyramid goes)."""
-    k_lo = max(0, int(np.floor(np.log(r_lo / R_MIN_PX) / np.log(_STEP) + 1e-9)) - 1)
+    """{k: (level, response, smoothed level)}: -sigma^2 LoG at radii 1.5 sqrt(2)^k from one step below r_lo
+    (at least 2.1 px) to one above r_hi (as far as the pyramid goes)."""
+    # from one step below r_lo, but never below 2.1 px (k = 1): a 1.5 px disc, blurred by the optics,
+    # peaks there too (>= 82 % of its response at 1.5 px), and the 1.5 px scale would cost a full-frame filter
+    k_lo = max(1, int(np.floor(np.log(r_lo / R_MIN_PX) / np.log(_STEP) + 1e-9)) - 1)
     k_hi = int(np.ceil(np.log(r_hi / R_MIN_PX) / np.log(_STEP) - 1e-9)) + 1
     levels, out, blurred = [g], {}, {}
     for k in range(k_lo, k_hi + 1):
@@ -215,8 +223,7 @@ def _scale_space(g, r_lo, r_hi):
             cv2.GaussianBlur(_float(levels[lvl], f"level{lvl}"), (2 * int(np.ceil(2.5 * s_e)) + 1,) * 2, s_e,
                              dst=b)
         blurred[k] = b
-        resp = cv2.Laplacian(b, cv2.CV_32F, dst=_buffer(f"resp{k}", b.shape), ksize=1)
-        np.multiply(resp, np.float32(-(sigma**2)), out=resp)
+        resp = cv2.Laplacian(b, cv2.CV_32F, dst=_buffer(f"resp{k}", b.shape), ksize=1, scale=-(sigma**2))
         out[k] = (lvl, resp, b)
     return out
 
@@ -260,7 +267,7 @@ def _softness(space, k, dk, u, v, sign, peak):
     for base, a, b in ((k - 3, r3, r2), (k - 2, r2, r1)):
         sel = ka == base
         if a is not None and b is not None and np.any(sel):
-            out[sel] = sign * ((1 - w[sel]) * a[sel] + w[sel] * b[sel]) / peak[sel]
+            out[sel] = np.broadcast_to(sign, peak.shape)[sel] * ((1 - w[sel]) * a[sel] + w[sel] * b[sel]) / peak[sel]
     return out
 
 
@@ -271,37 +278,36 @@ def _extrema(g, r_lo, r_hi, signs, thr):
     space = _scale_space(g, r_lo, r_hi)
     out = []
     for k, (lvl, resp, smooth) in space.items():
+        x, y, sg = _peaks(resp, thr * _LOG_PEAK, signs)
+        if x.size:
+            ok = _blob_like(smooth, x, y)
+            x, y, sg = x[ok], y[ok], sg[ok]
+        if not x.size:
+            continue
         f = 2.0**lvl
-        for sign in signs:
-            pts = _peaks(resp, thr * _LOG_PEAK, sign)
-            if pts.size:
-                pts = pts[_blob_like(smooth, pts[:, 0], pts[:, 1])]
-            if not pts.size:
-                continue
-            x, y = pts[:, 0], pts[:, 1]
-            c = sign * resp[y, x].astype(np.float64)
-            du = _parabola(sign * resp[y, x - 1], c, sign * resp[y, x + 1])
-            dv = _parabola(sign * resp[y - 1, x], c, sign * resp[y + 1, x])
-            u, v = (x + du) * f, (y + dv) * f  # pyrDown's pixel i is centred on level-0 pixel 2^lvl i
-            lo, hi = _sample(space, k - 1, u, v), _sample(space, k + 1, u, v)
-            keep = np.ones(c.size, bool)
-            if lo is not None:
-                lo = sign * lo
-                keep &= lo <= c
-            if hi is not None:
-                hi = sign * hi
-                keep &= hi <= c  # else not the blob's scale
-            dk, peak = np.zeros(c.size), c
-            if lo is not None and hi is not None:
-                dk = _parabola(lo, c, hi)
-                peak = c - 0.25 * (lo - hi) * dk
-            soft = _softness(space, k, dk, u, v, sign, peak)
-            r = R_MIN_PX * _STEP ** (k + dk)
-            keep &= (r >= r_lo / 1.3) & (r <= 1.3 * r_hi)
-            idx = np.flatnonzero(keep)
-            idx = idx[np.argsort(-peak[idx], kind="stable")[:_MAX_PER_SCALE]]
-            out += [(float(u[i]), float(v[i]), float(r[i]), float(peak[i]) / _LOG_PEAK, sign, float(soft[i]))
-                    for i in idx]
+        c = sg * resp[y, x]
+        du = _parabola(sg * resp[y, x - 1], c, sg * resp[y, x + 1])
+        dv = _parabola(sg * resp[y - 1, x], c, sg * resp[y + 1, x])
+        u, v = (x + du) * f, (y + dv) * f  # pyrDown's pixel i is centred on level-0 pixel 2^lvl i
+        lo, hi = _sample(space, k - 1, u, v), _sample(space, k + 1, u, v)
+        keep = np.ones(c.size, bool)
+        if lo is not None:
+            lo = sg * lo
+            keep &= lo <= c
+        if hi is not None:
+            hi = sg * hi
+            keep &= hi <= c  # else not the blob's scale
+        dk, peak = np.zeros(c.size), c
+        if lo is not None and hi is not None:
+            dk = _parabola(lo, c, hi)
+            peak = c - 0.25 * (lo - hi) * dk
+        soft = _softness(space, k, dk, u, v, sg, peak)
+        r = R_MIN_PX * _STEP ** (k + dk)
+        keep &= (r >= r_lo / 1.3) & (r <= 1.3 * r_hi)
+        idx = np.flatnonzero(keep)
+        idx = idx[np.argsort(-peak[idx], kind="stable")[:_MAX_PER_SCALE]]
+        out += [(float(u[i]), float(v[i]), float(r[i]), float(peak[i]) / _LOG_PEAK, int(sg[i]), float(soft[i]))
+                for i in idx]
     return out
 
 
