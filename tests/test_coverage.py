@@ -121,7 +121,7 @@ def test_sigma_is_honest_over_200_simulated_session_folders():
 
     with ProcessPoolExecutor(2) as pool:
         z = np.array(list(pool.map(_normalised_error_of_one_session, range(1, N_FILE_SESSIONS + 1))))
-    mean_square = (z ** 2).mean(axis=0)       # sd of the estimate sqrt(2 / 200) = 0.10
-    coverage = (np.abs(z) < 1).mean(axis=0)   # sd of the estimate sqrt(0.68 * 0.32 / 200) = 0.033
-    np.testing.assert_allclose(mean_square, 1.0, atol=0.3)
-    np.testing.assert_allclose(coverage, 0.6827, atol=0.05)
+    mean_square = (z ** 2).mean(axis=0)       # chi-square(200) / 200: [0.67, 1.42] holds it but for 1e-4 tails
+    coverage = (np.abs(z) < 1).mean(axis=0)   # sd of the estimate sqrt(0.68 * 0.32 / 200) = 0.033: +-0.10 is 3 sd
+    assert np.all((0.67 < mean_square) & (mean_square < 1.42)), mean_square
+    np.testing.assert_allclose(coverage, 0.6827, atol=0.10)

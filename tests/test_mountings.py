@@ -417,10 +417,9 @@ def test_centre_bias_has_teeth(runs, monkeypatch):
 
 # ------------------------------------------------------------------------------------------ bugs found
 
-@pytest.mark.xfail(strict=True, raises=InputError,
-                   reason="simulate_session writes nominal_ypr_deg = truth rounded to 1 deg without wrapping: a "
-                          "camera at yaw -179.7 gets nominal yaw -180, which session.toml refuses ((-180, 360])")
 def test_rear_looking_camera_session_is_valid(tmp_path):
+    # was a bug: the simulator wrote nominal_ypr_deg = truth rounded to 1 deg without wrapping, so a camera at
+    # yaw -179.7 got nominal yaw -180, which session.toml refuses ((-180, 360]); it now wraps into (-180, 180]
     pan = make_config("paper", camera_ids=("pan",)).cameras[0]
     truth = simulate_session(tmp_path / "s", preset="paper", seed=1, grid=GRID,
                              cameras=(dataclasses.replace(pan, ypr_deg=(-179.7, -5.0, 2.0)),))

@@ -124,14 +124,16 @@ def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
             assert np.hypot(p.u_px - img["u_px"], p.v_px - img["v_px"]) < 0.5
 
 
-def test_analytic_and_monte_carlo_sigmas_agree_within_10_percent_on_the_session(paper_solution):
+def test_analytic_and_monte_carlo_sigmas_agree_on_the_session(paper_solution):
     from boresight.estimate.error_model import common_sources, monte_carlo
 
     for cam in paper_solution.cameras.values():
         draws = monte_carlo(cam.observations, cam.M_cam_body, 20_000, seed=4)
         mc = np.degrees(draws.std(axis=0, ddof=1))
         analytic = [cam.uncertainty.sigma_deg[k] for k in ("yaw", "pitch", "roll")]
-        np.testing.assert_allclose(mc, analytic, rtol=0.10, err_msg=cam.id)
+        # 20 000 draws: the Monte Carlo's own sd of a sigma is 0.5 %; dropping the declination from either side
+        # (~8 % of yaw here) fails
+        np.testing.assert_allclose(mc, analytic, rtol=0.03, err_msg=cam.id)
         # the common-mode sources dominate yaw: the rms residual alone would understate it
         budget = cam.uncertainty.error_budget_deg
         common = np.sqrt(sum(budget[s]["yaw"] ** 2 for s in (c.name for c in common_sources())))

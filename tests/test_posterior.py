@@ -22,7 +22,7 @@ def full_model():
     obs, M = make_obs(ypr_cam_deg=(-3.94, 0.06, -1.06), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.01,
                       camera_sigma_m=0.004, noise_deg=(0.01, 0.003, 0.003))
     obs = errors(dataclasses.replace(obs, declination_sigma_deg=0.05), bias=(0.1, 0.05, 0.05), pixel=0.2)
-    samples = posterior_samples(obs, M, seed=1)
+    samples = posterior_samples(obs, M, n_steps=4000, burn=500, seed=1)
     return obs, M, samples, posterior_summary(samples)
 
 
@@ -31,7 +31,8 @@ def test_posterior_sigma_matches_the_analytic_covariance(full_model):
     cov, _ = analytic_covariance(obs, M)
     analytic = np.degrees(np.sqrt(np.diag(cov)))
     posterior = np.array([summary["sigma_deg"][a] for a in ANGLES])
-    np.testing.assert_allclose(posterior, analytic, rtol=0.12)
+    # 32 x 3500 samples: the posterior sigma's own sd is ~1.2 %; dropping a nuisance (declination: -8 % in yaw) fails
+    np.testing.assert_allclose(posterior, analytic, rtol=0.05)
     # the correlations too (the model is near-linear: the posterior is the analytic Gaussian)
     corr = lambda c: np.asarray(c) / np.sqrt(np.outer(np.diag(c), np.diag(c)))  # noqa: E731
     np.testing.assert_allclose(corr(summary["covariance_deg2"]), corr(cov), atol=0.1)
@@ -42,12 +43,13 @@ def test_posterior_mean_is_the_solution(full_model):
     *_, summary = full_model
     for a in ANGLES:
         mc_error = summary["sigma_deg"][a] / np.sqrt(summary["ess"][a])
-        assert abs(summary["mean_deg"][a]) < 4 * mc_error, (a, summary["mean_deg"][a], mc_error)
+        # the chain's spread is ~1.5 x the ESS-based error (measured over 8 seeds): 6 errors is ~4 sigma
+        assert abs(summary["mean_deg"][a]) < 6 * mc_error, (a, summary["mean_deg"][a], mc_error)
 
 
 def test_sampler_diagnostics_and_corner_plot(full_model):
     *_, samples, summary = full_model
-    assert samples.shape == (32 * 1500, 3)
+    assert samples.shape == (32 * 3500, 3)
     assert 0.2 < summary["acceptance_fraction"] < 0.8
     assert all(5 < summary["autocorr_steps"][a] < 300 for a in ANGLES)
     assert posterior_summary(samples, n_walkers=None)["acceptance_fraction"] is None
@@ -64,7 +66,7 @@ def test_heading_bias_alone_gives_the_prior_sigma_in_yaw():
     assert s["sigma_deg"]["yaw"] == pytest.approx(0.1, rel=0.06)
     cov, _ = analytic_covariance(obs, M)
     np.testing.assert_allclose([s["sigma_deg"]["pitch"], s["sigma_deg"]["roll"]],
-                               np.degrees(np.sqrt(np.diag(cov)[1:])), rtol=0.12)
+                               np.degrees(np.sqrt(np.diag(cov)[1:])), rtol=0.06)   # measured <= 3.3 %
     assert s["sigma_deg"]["pitch"] < 1e-3
 
 

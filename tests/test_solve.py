@@ -222,3 +222,38 @@ def test_property_q_method_equals_scipy(M, pts, noise, seed, weighted):
     np.testing.assert_allclose(q_method(b, r, w), scipy_M(b, r, w), atol=1e-11)
     if noise == 0:
         np.testing.assert_allclose(q_method(b, r, w), M, atol=1e-11)
+
+
+def test_gls_refinement_is_the_minimum_scipy_finds():
+    # the generalised least-squares refinement against an independent minimiser of the same cost:
+    # sum_i e_i^T W_i e_i, e_i = E_i (b_i - M r_i), with anisotropic W_i
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
+
+    from boresight.estimate.error_model import tangent_basis
+    from boresight.estimate.qmethod import refine_gls
+
+    rng = np.random.default_rng(3)
+    n = 12
+    r = rng.normal(size=(n, 3)) + [4.0, 0.0, 0.0]
+    r /= np.linalg.norm(r, axis=1, keepdims=True)
+    M_true = Rotation.from_euler("ZYX", [0.3, -0.2, 0.1]).as_matrix()
+    b = r @ M_true.T + 2e-3 * rng.normal(size=(n, 3))
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    E = tangent_basis(b)
+    A = rng.normal(size=(n, 2, 2))
+    W = A @ np.swapaxes(A, 1, 2) + 0.5 * np.eye(2)                     # positive definite, anisotropic
+    L = np.linalg.cholesky(W)
+
+    def whitened(phi):
+        M = Rotation.from_rotvec(phi).as_matrix() @ q_method(b, r)
+        e = np.einsum("nai,ni->na", E, b - r @ M.T)
+        return np.einsum("nba,nb->na", L, e).ravel()                   # |L^T e|^2 = e^T W e
+    phi = least_squares(whitened, np.zeros(3), xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+    expected = Rotation.from_rotvec(phi).as_matrix() @ q_method(b, r)
+    got = refine_gls(q_method(b, r), b, r, E, W)
+    np.testing.assert_allclose(got, expected, atol=1e-10)
+    assert np.abs(got - q_method(b, r)).max() > 1e-5                   # the weighting moved the estimate
+    # batched: the same for a stack of problems
+    many = refine_gls(np.stack([q_method(b, r)] * 3), np.stack([b] * 3), np.stack([r] * 3), E, W)
+    np.testing.assert_allclose(many, np.stack([got] * 3), atol=1e-14)

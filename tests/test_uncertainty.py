@@ -51,7 +51,7 @@ def test_target_noise_matches_shusters_covariance():
     F = sum(np.eye(3) - np.outer(b, b) for b in obs.b_cam)
     P = (s / 4.0) ** 2 * np.linalg.inv(F)
     expected = P[::-1, ::-1]  # (x, y, z) -> (yaw, pitch, roll) = (z, y, x)
-    np.testing.assert_allclose(cov, expected, rtol=0.02, atol=1e-12)
+    np.testing.assert_allclose(cov, expected, rtol=1e-5, atol=1e-12)        # measured 3e-7
     assert np.allclose(parts["pixel"], 0) and np.allclose(parts["ahrs_bias"], 0)
 
 
@@ -59,7 +59,7 @@ def test_heading_bias_passes_straight_into_yaw_and_does_not_shrink_with_points()
     for n_az in (3, 9):
         obs, M = make_obs(n_az=n_az)
         cov, parts = analytic_covariance(errors(obs, bias=(0.1, 0.0, 0.0)), M)
-        assert np.degrees(np.sqrt(cov[0, 0])) == pytest.approx(0.1, rel=1e-4)
+        assert np.degrees(np.sqrt(cov[0, 0])) == pytest.approx(0.1, rel=1e-9)     # measured 7e-12
         assert np.degrees(np.sqrt(cov[1, 1])) < 1e-6
 
 
@@ -71,17 +71,18 @@ def test_camera_position_error_is_common_mode():
         obs, M = make_obs(n_az=n, n_el=n, half_fov_deg=(5, 4), camera_sigma_m=0.01)
         cov, _ = analytic_covariance(obs, M)
         sig.append(np.degrees(np.sqrt(np.diag(cov))))
-    assert sig[0][0] == pytest.approx(np.degrees(0.01 / 4), rel=0.05)
-    assert sig[1][0] == pytest.approx(sig[0][0], rel=0.02)
+    assert sig[0][0] == pytest.approx(np.degrees(0.01 / 4), rel=0.005)    # measured 9e-4
+    assert sig[1][0] == pytest.approx(sig[0][0], rel=0.002)           # measured 3e-4
 
 
-def test_analytic_and_monte_carlo_agree_within_10_percent():
+def test_analytic_and_monte_carlo_agree_within_the_monte_carlos_own_spread():
     obs, M = make_obs(ypr_cam_deg=(-3.94, 0.06, -1.06), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.01,
                       camera_sigma_m=0.004, noise_deg=(0.01, 0.003, 0.003))
-    obs = errors(obs, bias=(0.1, 0.05, 0.05), pixel=0.2)
+    obs = errors(dataclasses.replace(obs, declination_sigma_deg=0.05), bias=(0.1, 0.05, 0.05), pixel=0.2)
     cov, _ = analytic_covariance(obs, M)
     draws = monte_carlo(obs, M, 20_000, seed=1)
-    np.testing.assert_allclose(draws.std(axis=0), np.sqrt(np.diag(cov)), rtol=0.10)
+    # the Monte Carlo's own sd of a sigma is 0.5 % (20 000 draws); the first-order propagation is within 0.09 %
+    np.testing.assert_allclose(draws.std(axis=0), np.sqrt(np.diag(cov)), rtol=0.025)
 
 
 def test_residuals_normalise_to_unit_variance_under_the_model():
@@ -112,10 +113,10 @@ def test_principal_point_uncertainty_moves_yaw_and_pitch_by_sigma_over_f():
     from boresight.estimate.error_model import intrinsics_sigma
     obs = dataclasses.replace(obs, intrinsics=intr, intrinsics_sigma=intrinsics_sigma(intr))
     cov, parts = analytic_covariance(obs, M)
-    assert np.degrees(np.sqrt(parts["intrinsics"][0, 0])) == pytest.approx(np.degrees(2.0 / 1417.0), rel=0.02)
-    assert np.degrees(np.sqrt(parts["intrinsics"][1, 1])) == pytest.approx(np.degrees(1.0 / 1410.0), rel=0.02)
+    assert np.degrees(np.sqrt(parts["intrinsics"][0, 0])) == pytest.approx(np.degrees(2.0 / 1417.0), rel=0.005)
+    assert np.degrees(np.sqrt(parts["intrinsics"][1, 1])) == pytest.approx(np.degrees(1.0 / 1410.0), rel=0.005)
     draws = monte_carlo(obs, M, 20_000, seed=3)
-    np.testing.assert_allclose(draws.std(axis=0)[:2], np.sqrt(np.diag(cov))[:2], rtol=0.05)
+    np.testing.assert_allclose(draws.std(axis=0)[:2], np.sqrt(np.diag(cov))[:2], rtol=0.025)
 
 
 def test_calibration_file_sigmas_reach_the_error_model(tmp_path):

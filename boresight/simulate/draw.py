@@ -420,6 +420,14 @@ def _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err,
     return truth
 
 
+def _nominal(ypr_deg, step) -> list[float]:
+    """The truth rounded to ``step`` deg, yaw and roll wrapped into (-180, 180] (session.toml's ranges)."""
+    out = [float(np.round(a / step) * step) + 0.0 for a in ypr_deg]
+    for k in (0, 2):
+        out[k] = float(180.0 - np.mod(180.0 - out[k], 360.0)) + 0.0
+    return out
+
+
 def draw_session(cfg: SimConfig, *, seed: int = 0, preset: str = "paper") -> SimulatedSession:
     """Draw a whole simulated session from ``cfg`` and ``seed`` (see the module docstring)."""
     # the first six streams are those of a clean session; faults draw from their own seventh stream
@@ -442,8 +450,7 @@ def draw_session(cfg: SimConfig, *, seed: int = 0, preset: str = "paper") -> Sim
     starts, ends = iso_times(tl["win_start"], cfg.time_scale), iso_times(tl["win_end"], cfg.time_scale)
     rows = tuple([acq_ids[i], starts[i], ends[i]] + [image_truth[i].get(c.id, {}).get("image", "") for c in cfg.cameras]
                  for i in range(n_acq))
-    nominal = {c.id: [float(np.round(a / cfg.nominal_round_deg) * cfg.nominal_round_deg) + 0.0 for a in c.ypr_deg]
-               for c in cfg.cameras}
+    nominal = {c.id: _nominal(c.ypr_deg, cfg.nominal_round_deg) for c in cfg.cameras}
     truth = _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err, intrs, image_truth, nominal)
     return SimulatedSession(cfg, cfg.time_scale, ahrs, target, surveys, {c.id: i for c, i in zip(cfg.cameras, intrs)},
                             tuple(jobs), rows,
