@@ -406,10 +406,11 @@ def blas_check():
     """CPU s of the same fits with OpenBLAS free to use its threads and limited to one: equal if the fit
     never calls a multithreaded BLAS routine (spinning threads would add CPU time)."""
     out = {}
-    for label, env in (("default", {}), ("OPENBLAS_NUM_THREADS=1", {"OPENBLAS_NUM_THREADS": "1"})):
-        p = subprocess.run([sys.executable, "-c", _BLAS_PROBE], capture_output=True, text=True, check=True,
-                           env={**os.environ, **env})
-        out[label] = float(p.stdout.strip())
+    for _ in range(3):  # alternated, the least of three each: a shared machine's load comes and goes
+        for label, env in (("default", {}), ("OPENBLAS_NUM_THREADS=1", {"OPENBLAS_NUM_THREADS": "1"})):
+            p = subprocess.run([sys.executable, "-c", _BLAS_PROBE], capture_output=True, text=True, check=True,
+                               env={**os.environ, **env})
+            out[label] = min(out.get(label, np.inf), float(p.stdout.strip()))
     return out
 
 
