@@ -344,14 +344,15 @@ def fit_comparison(n, rng):
 
 def detect_comparison(n, rng):
     """Old and new detect_target on the same images: CPU ms per image and centre rms, with the expected
-    radius (as the pipeline after its first image) and without (its first image)."""
+    radius (as the pipeline after its first image; n images) and without (its first image; n / 3)."""
     rows = []
     for label, w, h, r, kw in FIT_CONDITIONS:
         if r == 38:
             continue
         for expected in (r, None):
             res = {"old": [0.0, [], 0], "new": [0.0, [], 0]}
-            for _ in range(n):
+            m = n if expected else max(3, n // 3)  # the old search without hints takes seconds in clutter
+            for _ in range(m):
                 c = rng.uniform([r + 20, r + 20], [w - r - 20, h - r - 20])
                 img = render_target_image(w, h, c, r, rng=rng, **kw)
                 for name, f in (("old", old_detect_target), ("new", detect_target)):
@@ -361,9 +362,9 @@ def detect_comparison(n, rng):
                         res[name][1].append(np.hypot(d.u_px - c[0], d.v_px - c[1]))
                     else:
                         res[name][2] += 1
-            row = dict(condition=label, expected_radius=expected is not None)
+            row = dict(condition=label, expected_radius=expected is not None, images=m)
             for name, (t, e, fails) in res.items():
-                row[f"{name}_ms"] = 1e3 * t / n
+                row[f"{name}_ms"] = 1e3 * t / m
                 row[f"{name}_rms_px"] = float(np.sqrt(np.mean(np.square(e)))) if e else float("nan")
                 row[f"{name}_not_ok"] = fails
             row["ratio"] = row["old_ms"] / row["new_ms"]
@@ -544,7 +545,7 @@ def main():
                            ("new_rms_px", 11)])
     print("\n== detect_target per image, old vs new (CPU ms; expected radius given = the pipeline's usual call)")
     report["detect"] = detect_comparison(args.n, rng)
-    _table(report["detect"], [("condition", 36), ("expected_radius", 6), ("old_ms", 8), ("new_ms", 8),
+    _table(report["detect"], [("condition", 36), ("expected_radius", 6), ("images", 6), ("old_ms", 8), ("new_ms", 8),
                               ("ratio", 6), ("old_rms_px", 11), ("new_rms_px", 11), ("old_not_ok", 5),
                               ("new_not_ok", 5)])
     print("\n== centre bias (new), mean error per axis over random sub-pixel centres")
