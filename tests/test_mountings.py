@@ -408,7 +408,16 @@ def test_centre_bias_has_teeth(runs, monkeypatch):
             det = f(*a, **k)
             return dataclasses.replace(det, u_px=det.u_px + 0.04) if det.ok else det
         return detect
+    def biased_set(f):
+        def find(*a, **k):
+            cs = f(*a, **k)
+            moved = [dataclasses.replace(c, u_px=c.u_px + 0.04) for c in cs.candidates]
+            return dataclasses.replace(cs, candidates=type(cs.candidates)(moved))
+        return find
+    # the identification takes its pixels from the candidate search and, on a second look, from detect_target
     _patch(monkeypatch, ("boresight.estimate.identify:detect_target", "boresight.image.target:detect_target"), biased)
+    _patch(monkeypatch, ("boresight.estimate.identify:find_candidates",
+                         "boresight.image.candidates:find_candidates"), biased_set)
     cam = _resolve(run)["cameras"][0]
     images = {a["id"]: a["images"][cam["id"]] for a in run.truth["acquisitions"]}
     du = np.mean([p["u_px"] - images[p["acquisition"]]["u_px"] for p in cam["points"]])
