@@ -40,7 +40,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import stats
+from scipy.special import gammaincc
 from scipy.spatial.transform import Rotation
 
 from ..geometry.attitude import euler321_from_matrix, wrap_pi
@@ -429,4 +429,4 @@ def chi_square(obs: CameraObservations, M: np.ndarray) -> dict:
     chi2 = float(np.sum(z ** 2))
     dof = 2 * obs.n - 3
     return {"chi2": chi2, "dof": dof, "variance_factor": chi2 / dof if dof > 0 else None,
-            "p_value": float(stats.chi2.sf(chi2, dof)) if dof > 0 else None}
+            "p_value": float(gammaincc(dof / 2, chi2 / 2)) if dof > 0 else None}  # chi2 survival

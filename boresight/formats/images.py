@@ -23,11 +23,12 @@ containers that are truncated or inconsistent:
 ``decode_image(data, path, expected_size=None)`` checks the header first -- a 20000 x 20000 BMP of
 1 kB is refused before anything is allocated -- then decodes with ``cv2.imdecode(IMREAD_UNCHANGED)``
 (BGRA -> BGR; the result must have the header's size). Nothing is written to stderr: OpenCV's log is
-silenced around the call; for PNG the zlib stream is inflated here first (bounded, streaming) and must
-give exactly the rows the header announces with valid filter bytes, and only IHDR/PLTE/tRNS/IDAT/IEND
-are handed to libpng, so libpng never sees data it would complain about; libjpeg and libtiff, whose
-warnings about corrupt entropy-coded data cannot be ruled out by such checks, run with fd 2 redirected
-to a temporary file, and anything they write turns into the ``InputError``.
+silenced around the call, and the decoders (libpng, libjpeg, libtiff print their errors and warnings
+straight to stderr) run with fd 2 redirected to a temporary file: anything they write turns into the
+``InputError``. Only IHDR/PLTE/tRNS/IDAT/IEND are handed to libpng. When libpng refuses or warns, the
+zlib stream is inflated here (bounded, streaming) to say what is wrong: rows missing or in excess of the
+header's, an invalid filter byte, a corrupt or unterminated stream. A good PNG is inflated once, by
+libpng.
 """
 
 from __future__ import annotations
@@ -162,9 +163,9 @@ def _png_rows(width, height, interlace, bits_per_pixel):
     return out
 
 
-def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> bytes:
-    """Inflate the IDAT stream (bounded) and check it gives exactly the announced rows with filter
-    types 0..4; return a PNG of the critical chunks (+ tRNS) only, for the decoder."""
+def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> None:
+    """Inflate the IDAT stream (bounded, streaming) and check it gives exactly the announced rows with
+    filter types 0..4: the precise reason once libpng has refused or warned."""
     segments, start = [], 0
     for rows, stride in _png_rows(header.width, header.height, layout.interlace, layout.bits_per_pixel):
         segments.append((start, rows, stride))
@@ -205,6 +206,11 @@ def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> b
         raise _Bad("corrupt or truncated PNG (compressed image data incomplete)")
     if produced != expected:
         raise _Bad(f"corrupt PNG ({produced} bytes of image data, the header announces {expected})")
+
+
+def _png_critical(data: bytes, layout: _PngLayout) -> bytes:
+    """The PNG of ``data``'s critical chunks (+ tRNS) only, for the decoder (the ancillary chunks are
+    CRC-checked by the header parser; libpng need not see them)."""
     kept = [data[pos - 8:pos + length + 4] for kind, pos, length in layout.chunks if kind in _PNG_KEEP]
     return _PNG_SIGNATURE + b"".join(kept)
 
@@ -500,18 +506,18 @@ def decode_image(data: bytes, path, expected_size: tuple[int, int] | None = None
     import cv2
 
     header, extra = _header(data, path, expected_size)
-    payload = data
-    if header.format == "png":
-        try:
-            payload = _check_png_stream(data, header, extra)
-        except _Bad as e:
-            raise InputError(str(e), file=path) from None
-    with _quiet_opencv(header.format in ("jpeg", "tiff")) as captured:
+    payload = _png_critical(data, extra) if header.format == "png" else data
+    with _quiet_opencv(True) as captured:
         try:
             img = cv2.imdecode(np.frombuffer(payload, np.uint8), cv2.IMREAD_UNCHANGED)
         except cv2.error:
             img = None
     said = " ".join("".join(captured).split())
+    if header.format == "png" and (said or img is None):
+        try:  # libpng complained: say what is wrong with the compressed rows
+            _check_png_stream(data, header, extra)
+        except _Bad as e:
+            raise InputError(str(e), file=path) from None
     name = header.format.upper()
     if said:
         raise InputError(f"corrupt {name} data ({said[:160]})", file=path)

@@ -41,9 +41,24 @@ faulty session equals the clean session of the same seed except inside the fault
 truth.json records them (``faults`` and each acquisition's ``fault``).
 """
 
-from .config import FAULTS, PAPER_CAMERAS, PRESET_HELP, PRESETS, SimCamera, SimConfig, make_config
-from .draw import SimulatedSession, design_geometry, draw_session, true_pixel
-from .write import simulate_session, write_session
+import importlib
 
-__all__ = ["FAULTS", "PAPER_CAMERAS", "PRESETS", "PRESET_HELP", "SimCamera", "SimConfig", "make_config", "SimulatedSession",
-           "design_geometry", "draw_session", "true_pixel", "simulate_session", "write_session"]
+_HOME = {"FAULTS": "config", "PAPER_CAMERAS": "config", "PRESETS": "config", "PRESET_HELP": "config",
+         "SimCamera": "config", "SimConfig": "config", "make_config": "config", "SimulatedSession": "draw",
+         "design_geometry": "draw", "draw_session": "draw", "true_pixel": "draw", "simulate_session": "write",
+         "write_session": "write"}
+__all__ = list(_HOME)
+
+
+def __getattr__(name):
+    """The public names, imported from their module on first use (the CLI's parser reads the presets'
+    help without loading the renderer and the writers)."""
+    if name not in _HOME:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_HOME[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
