@@ -5,7 +5,6 @@ under load"). Prints the ratio default / one-thread; the goal is <= 1.2 (the sol
 from __future__ import annotations
 
 import json
-import resource
 import subprocess
 import sys
 import tempfile

@@ -1,4 +1,5 @@
-"""Command line: ``boresight simulate|solve|report|batch|compare|combine|plan|calibrate-intrinsics|import-rosbag|export``.
+"""Command line: ``boresight simulate|solve|report|batch|compare|combine|plan|calibrate-intrinsics|import-rosbag|
+export``.
 
 Each sub-command is registered by an ``_add_<name>(subparsers)`` function that sets ``func``.
 Bad input (``InputError``) and refused solves (``SolveError``) print one line on stderr and exit 2.
@@ -65,8 +66,9 @@ def _add_solve(sub):
         overrides = cli_overrides(args)
         override_requirements(RequirementsSpec(), **overrides)   # bad values fail before the solve
         position = {"true": True, "false": False, "auto": "auto", None: None}[args.estimate_position]
+        steps = args.posterior_steps if args.posterior else 0
         result = solve_session(args.session, mc_trials=args.mc, seed=args.seed, weights=args.weights,
-                               estimate_position=position, posterior_steps=args.posterior_steps if args.posterior else 0,
+                               estimate_position=position, posterior_steps=steps,
                                progress=not args.no_progress and sys.stderr.isatty())
         result = with_requirements(result, **overrides)
         print(format_table(result))
@@ -375,7 +377,8 @@ def format_table(sol) -> str:
         if pos:
             off, sd = pos["offset_body_m"], pos["sigma_body_m"]
             s0 = pos["sigma_deg_without_position"]
-            lines.append(f"  position estimated: {1000 * off[0]:+.1f} {1000 * off[1]:+.1f} {1000 * off[2]:+.1f} mm from the "
+            lines.append(f"  position estimated: {1000 * off[0]:+.1f} {1000 * off[1]:+.1f} {1000 * off[2]:+.1f} mm "
+                         "from the "
                          f"survey (body x y z, 1-sigma {1000 * sd[0]:.1f} {1000 * sd[1]:.1f} {1000 * sd[2]:.1f}); "
                          f"1-sigma without it {s0['yaw']:.3f} {s0['pitch']:.3f} {s0['roll']:.3f}")
         for w in c.warnings:
@@ -392,7 +395,8 @@ def format_table(sol) -> str:
         lines.append("relative rotations M_to_from = M_to_body M_from_body^T (deg, 3-2-1; common errors cancel):")
         for r in sol.pod.relative:
             sd = np.sqrt(np.diag(r.covariance_deg2))
-            lines.append(f"  {r.from_id + ' -> ' + r.to_id:<20} {r.ypr_deg[0]:>9.3f} {r.ypr_deg[1]:>9.3f} {r.ypr_deg[2]:>9.3f}"
+            ypr = r.ypr_deg
+            lines.append(f"  {r.from_id + ' -> ' + r.to_id:<20} {ypr[0]:>9.3f} {ypr[1]:>9.3f} {ypr[2]:>9.3f}"
                          f"   {sd[0]:>7.3f} {sd[1]:>7.3f} {sd[2]:>7.3f}")
     data = result_dict(sol)
     verdict = data["verdict"]

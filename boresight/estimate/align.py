@@ -20,11 +20,12 @@ from ..geometry.camera import pixel_to_cam
 from .error_model import intrinsics_sigma, normalised_residuals, point_covariances, tangent_basis
 from .identify import CameraGeometry
 from .observations import CameraObservations, line_of_sight_body
-from .six_dof import MIN_RANGE_RATIO, range_ratio, refine_pose
 from .qmethod import q_method, refine_gls, residuals
 from .reasons import reason, refusal, text, too_few_points
+from .six_dof import MIN_RANGE_RATIO, range_ratio, refine_pose
 
-__all__ = ["WEIGHTS", "error_model_weighting", "influence_deg", "AlignContext", "Alignment", "align", "point_vectors", "point_spread_deg", "heading_radians_hint"]
+__all__ = ["WEIGHTS", "error_model_weighting", "influence_deg", "AlignContext", "Alignment", "align", "point_vectors",
+           "point_spread_deg", "heading_radians_hint"]
 
 
 @dataclass(frozen=True)

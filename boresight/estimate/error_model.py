@@ -40,8 +40,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.special import gammaincc
 from scipy.spatial.transform import Rotation
+from scipy.special import gammaincc
 
 from ..geometry.attitude import euler321_from_matrix, wrap_pi
 from ..geometry.camera import pixel_to_cam
@@ -145,7 +145,8 @@ SOURCES: tuple[Source, ...] = (
     Source("target_gps", "target GPS", "acquisition", 1e-3,
            shape=lambda o: (o.n, 3),
            covariance=lambda o: _block_diagonal(o.target_cov_ecef_m2),
-           draw=lambda o, t, rng: np.einsum("nij,tnj->tni", np.linalg.cholesky(o.target_cov_ecef_m2 + 1e-30 * np.eye(3)),
+           draw=lambda o, t, rng: np.einsum("nij,tnj->tni",
+                                            np.linalg.cholesky(o.target_cov_ecef_m2 + 1e-30 * np.eye(3)),
                                             rng.standard_normal((t, o.n, 3))),
            perturb=lambda o, x, d: replace(x, target_ecef_m=x.target_ecef_m + d),
            point_covariance=lambda o: ("full", o.target_cov_ecef_m2)),

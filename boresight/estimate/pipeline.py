@@ -85,8 +85,8 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
     """Solve every camera of a session. ``weights``: the q-method's, "equal" or "error-model" (default: the
     session's ``[solve] weights``); ``posterior_steps`` > 0 also samples each camera's posterior with emcee
     (:func:`boresight.estimate.posterior.posterior_result`); ``estimate_position`` True / False / "auto"
-    estimates each camera's position with its rotation (default: the session's ``[solve] estimate_position``). Raises ``InputError`` on bad input and ``SolveError`` when a camera
-    cannot be aligned trustworthily."""
+    estimates each camera's position with its rotation (default: the session's ``[solve] estimate_position``).
+    Raises ``InputError`` on bad input and ``SolveError`` when a camera cannot be aligned trustworthily."""
     if not isinstance(session, Session):
         session = load_session(session)
     weights = weights or session.solve.weights
@@ -121,7 +121,7 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
             u = camera_uncertainty(alignment.observations, alignment.M_cam_body, mc_draws_rad=draws[cid])
         post, warn = None, None
         if posterior_steps:
-            from .posterior import posterior_result    # emcee: only when asked for
+            from .posterior import posterior_result  # emcee: only when asked for
             post, warn = posterior_result(alignment.observations, alignment.M_cam_body, n_steps=posterior_steps,
                                           seed=seed)
         warnings = ident.warnings + tuple(u.warnings) + ((warn,) if warn else ())

@@ -139,7 +139,8 @@ def rejection_summary(points, limit: int = 4) -> str:
     parts = []
     for members in list(groups.values())[:limit]:
         ids = ", ".join(a for a, _ in members)
-        parts.append(f"{ids}: {members[0][1]}" if len(members) == 1 else f"{ids}: e.g. {members[0][0]}: {members[0][1]}")
+        first_id, first_text = members[0]
+        parts.append(f"{ids}: {first_text}" if len(members) == 1 else f"{ids}: e.g. {first_id}: {first_text}")
     if len(groups) > limit:
         parts.append(f"and {sum(len(v) for v in list(groups.values())[limit:])} more")
     return f"rejected {len(bad)}: " + "; ".join(parts)

@@ -178,8 +178,9 @@ def _ros_tf(cams, out_dir, parent):
         cmds.append("ros2 run tf2_ros static_transform_publisher " + " ".join(
             f"--{k} {_num(v)}" for k, v in zip(("x", "y", "z", "qx", "qy", "qz", "qw"), (*t, *q)))
             + f" --frame-id {parent} --child-frame-id {child} &")
-    head = ("# boresight export: static transforms parent (AHRS body, FLU) -> child (optical frame, x right, y down,\n"
-            "# z forward); rotation maps child vectors into the parent, translation = the child origin in the parent.\n")
+    head = ("# boresight export: static transforms parent (AHRS body, FLU) -> child (optical frame, x right,\n"
+            "# y down, z forward); rotation maps child vectors into the parent, translation = the child origin\n"
+            "# in the parent.\n")
     head += "".join(f"# {c.id}: projection centre not known in the body frame: translation = 0.\n"
                     for c in cams if c.position_body_m is None)
     y = Path(out_dir) / "static_transforms.yaml"
@@ -216,9 +217,10 @@ def _kalibr(cams, out_dir, parent):
         if n:
             cam["T_cn_cnm1"] = (c.T_cam_imu @ np.linalg.inv(cams[n - 1].T_cam_imu)).tolist()
         chain[f"cam{n}"] = cam
-    head = ("# boresight export: Kalibr camera chain. imu = the AHRS body frame of the session (FRD: x nose, y right\n"
-            "# wing, z down); cam = the optical frame (x right, y down, z forward); p_cam = T_cam_imu @ p_imu.\n"
-            "# T_cam_imu_covariance_deg2: yaw/pitch/roll covariance (deg^2) of the rotation M_cam_body = M321(y, p, r).\n")
+    head = ("# boresight export: Kalibr camera chain. imu = the AHRS body frame of the session (FRD: x nose,\n"
+            "# y right wing, z down); cam = the optical frame (x right, y down, z forward);\n"
+            "# p_cam = T_cam_imu @ p_imu. T_cam_imu_covariance_deg2: yaw/pitch/roll covariance (deg^2) of the\n"
+            "# rotation M_cam_body = M321(y, p, r).\n")
     for c in cams:
         if c.position_body_m is None:
             head += f"# {c.id}: projection centre not known in the body frame: T_cam_imu translation = 0.\n"

@@ -147,7 +147,8 @@ def read_windows_csv(path) -> list[dict]:
         raise InputError(f"cannot read the windows file ({e.strerror})", file=path) from None
     except UnicodeDecodeError:
         raise InputError("not UTF-8 text", file=path) from None
-    rows = [(n, [f.strip() for f in r]) for n, r in enumerate(csv.reader(text.splitlines()), 1) if any(f.strip() for f in r)]
+    rows = [(n, [f.strip() for f in r]) for n, r in enumerate(csv.reader(text.splitlines()), 1)
+            if any(f.strip() for f in r)]
     if not rows or rows[0][1] != ["id", "start", "end"]:
         raise InputError("header must be exactly id,start,end", file=path, line=rows[0][0] if rows else None)
     out, seen = [], {}
@@ -287,7 +288,8 @@ def _decode(msgtype, m, field, bag):
     import cv2
     if msgtype.endswith("CompressedImage"):
         data = np.asarray(m.data, dtype=np.uint8)
-        kind = "png" if data[:8].tobytes() == b"\x89PNG\r\n\x1a\n" else "jpeg" if data[:2].tobytes() == b"\xff\xd8" else None
+        magic = data[:8].tobytes()
+        kind = "png" if magic == b"\x89PNG\r\n\x1a\n" else "jpeg" if magic[:2] == b"\xff\xd8" else None
         img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if kind else None
         if img is None or (img.ndim == 3 and img.shape[2] != 3):
             raise InputError(f"CompressedImage format {m.format!r}: not a decodable PNG or JPEG (grey or BGR)",

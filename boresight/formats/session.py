@@ -35,7 +35,8 @@ from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
 from .textfile import read_regular_file
 from .toml import TomlDoc, parse_toml
 
-__all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec", "RequirementsSpec", "load_session"]
+__all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec",
+           "RequirementsSpec", "load_session"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the largest text input read (session.toml, the CSV files, .pos, intrinsics YAML), bytes
@@ -208,8 +209,9 @@ def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
         raise T.error("must be one or more [[cameras]] tables", None, "cameras")
     cameras = []
     for i, c in enumerate(cams_t):
-        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "nominal_sigma_deg", "antenna_offset_body_m",
-                         "antenna_offset_sigma_m"), ("id", "intrinsics", "position"), "cameras", i)
+        T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "nominal_sigma_deg",
+                         "antenna_offset_body_m", "antenna_offset_sigma_m"),
+                     ("id", "intrinsics", "position"), "cameras", i)
         cid = T.string(c, "id", "cameras", index=i)
         if not _ID.fullmatch(cid) or cid in ("id", "start", "end"):
             raise T.error(f"{cid!r}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)",

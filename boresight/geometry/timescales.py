@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["GPS_EPOCH", "SECONDS_PER_WEEK", "LEAP_SECONDS", "LEAP_STEPS_UTC", "LEAP_STEPS_GPST", "JST_MINUS_UTC", "TimeFieldError",
+__all__ = ["GPS_EPOCH", "SECONDS_PER_WEEK", "LEAP_SECONDS", "LEAP_STEPS_UTC", "LEAP_STEPS_GPST", "JST_MINUS_UTC",
+           "TimeFieldError",
            "gps_minus_utc_s", "utc_to_gpst", "gpst_to_utc", "jst_to_gpst", "gpst_to_jst", "to_gpst",
            "from_gpst", "fields_to_gpst", "utc_fields_to_gpst", "gps_week_tow_to_datetime64",
            "datetime64_to_gps_week_tow"]

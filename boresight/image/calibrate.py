@@ -28,7 +28,8 @@ from ..errors import InputError
 from ..formats.intrinsics import write_intrinsics
 from ..geometry.camera import Intrinsics
 
-__all__ = ["PATTERNS", "SIGMA_NAMES", "CalibrationResult", "calibration_flags", "pattern_object_points", "find_pattern", "calibrate_intrinsics", "flag_names", "write_calibration"]
+__all__ = ["PATTERNS", "SIGMA_NAMES", "CalibrationResult", "calibration_flags", "pattern_object_points", "find_pattern",
+           "calibrate_intrinsics", "flag_names", "write_calibration"]
 
 PATTERNS = ("chessboard", "charuco", "circles", "acircles")
 SIGMA_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")  # order of stdDeviationsIntrinsics

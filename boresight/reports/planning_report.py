@@ -93,8 +93,9 @@ def plot_dominance_map(dm: dict, *, recommended_distance_m=None):
     ax.set_xlabel("target distance (m)")
     ax.set_ylabel("number of target points")
     present = sorted(set(dm["dominant"].ravel().tolist()))
-    ax.legend(handles=[Patch(color=_colour(names[i]), alpha=0.75, label=_label(names[i])) for i in present], loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8,
-              title="dominant source", title_fontsize=8)
+    handles = [Patch(color=_colour(names[i]), alpha=0.75, label=_label(names[i])) for i in present]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="dominant source",
+              title_fontsize=8)
     ax.set_title("dominant error source; contours: total 1-sigma (deg, rss of yaw, pitch, roll)", fontsize=10)
     return fig
 

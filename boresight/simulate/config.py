@@ -167,7 +167,8 @@ PRESETS: dict[str, dict] = {
 PRESET_HELP = {
     "paper": "the paper's set-up (default)",
     "two-distance": "targets at about 3 m and 8 m (the camera positions become estimable)",
-    "cluttered": "a hangar scene: target-like distractors (static and moving), a lamp, a pole, vignetting, IR hot spots",
+    "cluttered": ("a hangar scene: target-like distractors (static and moving), a lamp, a pole, vignetting, "
+                  "IR hot spots"),
     "hard": "low contrast, blur, clutter, distractors, saturation",
     "faults": "the paper's session with bad acquisitions (AHRS disturbed, RTK float, wrong target, hidden target)",
 }

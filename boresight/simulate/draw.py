@@ -452,7 +452,6 @@ def draw_session(cfg: SimConfig, *, seed: int = 0, preset: str = "paper") -> Sim
                  for i in range(n_acq))
     nominal = {c.id: _nominal(c.ypr_deg, cfg.nominal_round_deg) for c in cfg.cameras}
     truth = _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err, intrs, image_truth, nominal)
+    toml = _session_toml(cfg, preset, seed, ahrs["decl_stated"], nominal, _stated_offsets(cfg, rng_offsets))
     return SimulatedSession(cfg, cfg.time_scale, ahrs, target, surveys, {c.id: i for c, i in zip(cfg.cameras, intrs)},
-                            tuple(jobs), rows,
-                            _session_toml(cfg, preset, seed, ahrs["decl_stated"], nominal, _stated_offsets(cfg, rng_offsets)),
-                            truth)
+                            tuple(jobs), rows, toml, truth)
