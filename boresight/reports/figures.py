@@ -2,6 +2,8 @@
 
 Every function takes a ``SessionResult`` or a ``CameraResult`` and returns a new ``matplotlib.figure.Figure``
 (made without pyplot, so nothing stays open and a notebook shows each figure once, as the cell's value).
+The uncertainty figures live in :mod:`.uncertainty_figures`, the thumbnails in :mod:`.thumbnails`; both
+are imported here, so every figure of the report is a name of this module.
 Angles are in degrees; azimuth is positive right and elevation positive up (docs/architecture.md).
 
 ====================================  ==================================================================
@@ -24,7 +26,6 @@ function                              figure
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +35,17 @@ from matplotlib.figure import Figure
 from ..estimate.align import point_vectors
 from ..estimate.qmethod import azimuth_elevation
 from ..geometry.attitude import ANGLES
-from ..image.target import thumbnail
 from .camera_figures import plot_distortion
+from .layout import new_figure as _figure
+from .layout import panel_grid as _grid
+from .thumbnails import CANDIDATE_LABELS, candidate_label, plot_thumbnails, rejected_candidates
+from .uncertainty_figures import (
+    plot_error_budget,
+    plot_influence,
+    plot_monte_carlo,
+    plot_posterior,
+    plot_posterior_intervals,
+)
 
 __all__ = ["MEASURED", "PREDICTED", "CANDIDATE_LABELS", "camera_angles", "plot_angular_positions",
            "plot_angular_errors", "plot_influence", "plot_residual_quivers", "plot_ahrs_stability", "rtk_sd_axes",
@@ -45,20 +55,6 @@ __all__ = ["MEASURED", "PREDICTED", "CANDIDATE_LABELS", "camera_angles", "plot_a
 
 MEASURED = dict(marker="o", mfc="none", mec="tab:blue", ls="none", ms=7, label="measured (image)")
 PREDICTED = dict(marker="x", color="tab:red", ls="none", ms=7, label="predicted (GPS/AHRS + rotation)")
-
-
-def _figure(w=6.4, h=4.8, **kw) -> Figure:
-    return Figure(figsize=(w, h), layout="constrained", **kw)
-
-
-def _grid(n, ncols, w_each=4.2, h_each=3.6, **kw):
-    ncols = max(1, min(ncols, n))
-    nrows = int(np.ceil(n / ncols)) if n else 1
-    fig = _figure(w_each * ncols, h_each * nrows)
-    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False, **kw).ravel())
-    for ax in axes[n:]:
-        ax.set_visible(False)
-    return fig, axes
 
 
 def camera_angles(cam) -> dict:
@@ -121,50 +117,6 @@ def plot_angular_errors(sol) -> Figure:
         ax.legend(fontsize=8)
     axes[0].set_ylabel("angular error (deg)")
     return fig
-
-
-def plot_influence(sol) -> Figure:
-    """Per camera, how much each angle moves when one point is left out: ``|influence_deg|`` of every used
-    point (points table, the leave-one-out change of the same estimator), bars per angle; the point that
-    moves each angle most is named above its bar."""
-    cams = list(sol.cameras.values())
-    fig, axes = _grid(max(len(cams), 1), 3, 4.4, 3.5)
-    for ax, cam in zip(axes, cams):
-        p = cam.points[cam.points["used"].astype(bool)]
-        infl = np.array([np.asarray(v, float) for v in p["influence_deg"]]).reshape(-1, 3) \
-            if "influence_deg" in p else np.full((len(p), 3), np.nan)
-        ok = np.all(np.isfinite(infl), axis=1)
-        acq, infl = p["acquisition"].to_numpy()[ok], np.abs(infl[ok])
-        x = np.arange(len(acq))
-        if not len(acq):
-            ax.text(0.5, 0.5, "no influence (3 points or fewer)", ha="center", va="center", transform=ax.transAxes)
-        top = float(infl.max()) if len(acq) else 1.0
-        named = {}                                   # point -> the angles it moves most
-        for j, angle in enumerate(ANGLES):
-            ax.bar(x + (j - 1) * 0.27, infl[:, j] if len(acq) else [], 0.27, color=f"C{j}", label=angle)
-            if len(acq):
-                named.setdefault(int(np.argmax(infl[:, j])), []).append(j)
-        for k, js in named.items():
-            ax.annotate(f"{acq[k]}\n" + "\n".join(f"{ANGLES[j]} {infl[k, j]:.3f}" for j in js),
-                        (x[k], infl[k].max()), xytext=(0, 2), textcoords="offset points", ha="center",
-                        va="bottom", fontsize=6.5, color="0.2",
-                        bbox=dict(fc="white", ec="none", alpha=0.75, pad=0.4))
-        if len(acq):
-            k, j = np.unravel_index(int(np.argmax(infl)), infl.shape)
-            title = f"{cam.id}: largest {acq[k]}, {ANGLES[j]} {infl[k, j]:.3f} deg"
-        else:
-            title = cam.id
-        ax.set_xticks(x, list(acq), rotation=90, fontsize=7)
-        ax.set_ylim(0, 1.45 * top if top > 0 else 1.0)
-        ax.set(title=title, xlabel="point left out (acquisition)")
-        ax.title.set_fontsize(9)
-        ax.grid(alpha=0.3, axis="y")
-        ax.legend(fontsize=7, loc="upper right")
-    axes[0].set_ylabel("|change of the angle| (deg)")
-    fig.suptitle("How much each angle moves when one point is left out (used points; the largest named)",
-                 fontsize=10)
-    return fig
-
 
 
 def plot_residual_quivers(sol, arrow_fraction: float = 0.12) -> Figure:
@@ -325,139 +277,6 @@ def plot_rtk_uncertainty(sol) -> Figure:
 
 # ------------------------------------------------------------------------------------ images, optics
 
-#: short labels of a rejected candidate's verdict (the start of its reason) and what each means
-CANDIDATE_LABELS = {
-    "bg": ("static background", "static background (same pixel while the target moved)"),
-    "rot": ("not explained by the session's rotation", "not explained by the session's rotation"),
-    "dup": ("same blob", "same blob as a stronger candidate"),
-    "soft": ("edge blur", "soft blob (edge blur)"),
-    "fit": ("fit did not converge", "fit did not converge"),
-    "pol": ("fit converged to the opposite polarity", "opposite polarity"),
-    "snr": ("contrast below", "contrast too low"),
-    "size": ("radius", "radius out of range"),
-    "shape": ("not disc-shaped", "not disc-shaped"),
-    "far": ("", "far from the predicted pixel"),
-    "coarse": ("stopped after the coarse fit", "coarse fit only"),
-    "alone": ("judged alone", "judged alone (no consensus), not picked"),
-}
-
-
-def candidate_label(verdict: str | None) -> str:
-    """The short label (:data:`CANDIDATE_LABELS`) of a rejected candidate's verdict; ``other`` when none
-    fits."""
-    v = verdict or ""
-    if "sigma from the predicted pixel" in v:
-        return "far"
-    if v.startswith("outside the expected radius range"):
-        return "size"
-    for key, (start, _) in CANDIDATE_LABELS.items():
-        if start and v.startswith(start):
-            return key
-    return "other"
-
-
-def rejected_candidates(cam) -> list[tuple[str, object, str]]:
-    """Every candidate of a camera's images that was not taken as the target: ``(acquisition, Candidate,
-    verdict)`` in image order, the candidate at the pixel finally used (within 1 px: the chosen one, or the one
-    a second look took) left out. Empty without an identification (pixels picked by hand)."""
-    ident = getattr(cam, "identification", None)
-    if ident is None:
-        return []
-    pixel = {p.acquisition: (p.u_px, p.v_px) for p in cam.points.itertuples(index=False)}
-    out = []
-    for acq, verdicts in ident.candidates.items():
-        u, v = pixel.get(acq, (np.nan, np.nan))
-        for cand, verdict in verdicts:
-            if verdict == "chosen" or (np.isfinite(u) and np.hypot(cand.u_px - u, cand.v_px - v) <= 1.0):
-                continue
-            out.append((acq, cand, verdict or "rejected"))
-    return out
-
-
-def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 12, display_px: int = 64) -> Figure:
-    """Crops around every extracted target of one camera with the found centre marked (green cross: the
-    chosen candidate, ok; red cross: not ok), labelled with the acquisition and the confidence (red label:
-    point not used), drawn as one mosaic; every rejected candidate (:func:`rejected_candidates`) whose centre
-    falls inside a crop is a small red circle with its short label (:data:`CANDIDATE_LABELS`), explained on
-    a legend line below the mosaic. ``size_px`` (default: about two target diameters, at least 48 px) is
-    each crop's side in the image; crops larger than ``display_px`` are shown reduced to it (area
-    averaging)."""
-    import cv2
-    from matplotlib.patches import Circle, Rectangle
-
-    dets = cam.detections
-    if size_px is None:
-        radii = [d.radius_px for d, _, _ in dets.values() if np.isfinite(d.radius_px)]
-        size_px = int(max(48, 2 * np.ceil(2 * np.median(radii)))) if radii else 64
-    shown = min(size_px, display_px)
-    f = shown / size_px
-    used = dict(zip(cam.points["acquisition"], cam.points["used"].astype(bool)))
-    others = {}
-    for acq, cand, verdict in rejected_candidates(cam):
-        others.setdefault(acq, []).append((cand, candidate_label(verdict)))
-    n = len(dets)
-    ncols = max(1, min(ncols, n))
-    nrows = max(1, int(np.ceil(n / ncols)))
-    gap, label = 2, 14  # px between crops, px for the label above each crop
-    cell_w, cell_h = max(shown, 52) + gap, shown + gap + label
-    mosaic = np.full((nrows * cell_h, ncols * cell_w, 3), 255, np.uint8)
-    fig = _figure(max(3.0, ncols * cell_w / 100), max(1.2, nrows * cell_h / 100 + 0.6))
-    ax = fig.subplots()
-    marks, labels_shown = [], []
-    for k, (acq, (det, crop, (u0, v0))) in enumerate(dets.items()):
-        r, c = divmod(k, ncols)
-        y0, x0 = r * cell_h + label, c * cell_w + (cell_w - gap - shown) // 2
-        img = np.asarray(crop)
-        if f < 1:
-            img = cv2.resize(img, (max(1, round(img.shape[1] * f)), max(1, round(img.shape[0] * f))),
-                             interpolation=cv2.INTER_AREA)
-        # the crop's own pixel coordinates, scaled like the crop (pixel centres: (x + 0.5) f - 0.5)
-        local = replace(det, u_px=(det.u_px - u0 + 0.5) * f - 0.5, v_px=(det.v_px - v0 + 0.5) * f - 0.5)
-        mosaic[y0:y0 + shown, x0:x0 + shown] = thumbnail(img, local, shown)[:, :, ::-1]
-        ax.text(x0 + shown / 2, y0 - 2, f"{acq} {det.confidence:.2f}", ha="center", va="bottom", fontsize=6.5,
-                color="k" if used.get(acq, False) else "tab:red")
-        # where thumbnail() put its window in the scaled crop: centred on the detection (or the crop's centre)
-        found = np.isfinite(local.u_px) and np.isfinite(local.v_px)
-        cu, cv_ = (local.u_px, local.v_px) if found else ((img.shape[1] - 1) / 2, (img.shape[0] - 1) / 2)
-        tu0, tv0 = int(round(cu)) - shown // 2, int(round(cv_)) - shown // 2
-        h_crop, w_crop = np.asarray(crop).shape[:2]
-        for cand, short in others.get(acq, []):
-            if not (u0 - 0.5 <= cand.u_px < u0 + w_crop - 0.5 and v0 - 0.5 <= cand.v_px < v0 + h_crop - 0.5):
-                continue                                     # outside the crop the report holds
-            x = (cand.u_px - u0 + 0.5) * f - 0.5 - tu0
-            y = (cand.v_px - v0 + 0.5) * f - 0.5 - tv0
-            if not (-0.5 <= x < shown - 0.5 and -0.5 <= y < shown - 0.5):
-                continue                                     # outside the part shown
-            marks.append((x0 + x, y0 + y, max(2.5, min(cand.radius_px * f, 6.0)), short,
-                          Rectangle((x0 - 0.5, y0 - 0.5), shown, shown)))
-            labels_shown.append(short)
-    ax.imshow(mosaic, interpolation="nearest")
-    import matplotlib.patheffects as pe
-    for x, y, rad, short, cell in marks:
-        cell.set_transform(ax.transData)
-        circle = Circle((x, y), rad, fill=False, ec="tab:red", lw=0.9)
-        ax.add_patch(circle)
-        circle.set_clip_path(cell)
-        t = ax.text(x + rad * 0.7 + 1, y - rad * 0.7 - 1, short, color="tab:red", fontsize=5.5, ha="left",
-                    va="bottom", path_effects=[pe.withStroke(linewidth=1.5, foreground="white")])
-        t.set_clip_path(cell)
-    ax.set_axis_off()
-    if n == 0:
-        ax.text(0.5, 0.5, "no extracted target (pixels picked by hand)", ha="center", va="center",
-                transform=ax.transAxes)
-    scale = f"{size_px} px crops" + (f" shown at {shown} px" if shown < size_px else "")
-    sep = " " if fig.get_figwidth() >= 6.0 else "\n"
-    ax.set_title(f"{cam.id}: target {scale}{sep}(label: acquisition, confidence; red = not used)", fontsize=9)
-    keys = [k for k in dict.fromkeys(labels_shown)]
-    legend = "green +: the chosen candidate (the target); red +: not usable"
-    if keys:
-        legend += "; red o: rejected candidate in the crop: " + ", ".join(
-            f"{k} = {CANDIDATE_LABELS[k][1] if k in CANDIDATE_LABELS else 'other reason'}" for k in keys)
-    else:
-        legend += "; no rejected candidate inside the crops"
-    fig.supxlabel(legend, fontsize=7, wrap=True)
-    return fig
-
 
 def plot_distortions(sol) -> Figure:
     """Each camera's distortion map (paper Figure 4), drawn by ``camera_figures.plot_distortion`` with its
@@ -521,28 +340,7 @@ def plot_parallax(sol, lever_arm_m=1.0, bubble_m: float = 160.0) -> Figure:
     return fig
 
 
-# ------------------------------------------------------------------------------------------ uncertainty
-
-def plot_error_budget(sol) -> Figure:
-    """Per camera, the 1-sigma contribution (deg) of each error source to yaw, pitch and roll (bars),
-    from ``CameraResult.uncertainty.error_budget_deg``; the total analytic 1-sigma as a black tick."""
-    cams = [c for c in sol.cameras.values() if c.uncertainty is not None]
-    fig, axes = _grid(max(len(cams), 1), 3, 4.4, 3.6, sharey=True)
-    for ax, cam in zip(axes, cams):
-        budget = cam.uncertainty.error_budget_deg
-        sources = list(budget)
-        x = np.arange(len(sources))
-        for j, angle in enumerate(ANGLES):
-            ax.bar(x + (j - 1) * 0.27, [budget[s][angle] for s in sources], 0.27, label=angle, color=f"C{j}")
-        total = cam.uncertainty.sigma_deg
-        for j, angle in enumerate(ANGLES):
-            ax.axhline(total[angle], color=f"C{j}", ls="--", lw=0.8)
-        ax.set_xticks(x, sources, rotation=35, ha="right", fontsize=8)
-        ax.set(title=f"{cam.id} (dashed: total 1-sigma)")
-        ax.grid(alpha=0.3, axis="y")
-    axes[0].set_ylabel("1-sigma contribution (deg)")
-    axes[0].legend(fontsize=8)
-    return fig
+# ------------------------------------------------------------------------------------------------ batch
 
 
 def plot_batch_angles(rows: list[dict]) -> Figure:
@@ -580,82 +378,4 @@ def plot_batch_angles(rows: list[dict]) -> Figure:
             if j == 0:
                 ax.set_ylabel(f"{angle} (deg)")
     fig.suptitle("Camera angles across sessions (1-sigma error bars; dashed: weighted mean)")
-    return fig
-
-
-def plot_monte_carlo(cam) -> Figure:
-    """Histograms of the Monte Carlo errors of yaw, pitch and roll (deg) with the analytic first-order
-    Gaussian drawn over them: the two propagations of the same error model, side by side."""
-    draws = np.degrees(cam.mc_draws_rad)
-    sigma = cam.uncertainty.sigma_deg
-    fig, axes = _grid(3, 3, 3.6, 2.9)
-    for ax, j, angle in zip(axes, range(3), ANGLES):
-        x = draws[:, j]
-        ax.hist(x, bins=60, density=True, color=f"C{j}", alpha=0.55, label=f"Monte Carlo ({len(x)} trials)")
-        s = sigma[angle]
-        grid = np.linspace(-4 * s, 4 * s, 200)
-        ax.plot(grid, np.exp(-0.5 * (grid / s) ** 2) / (s * np.sqrt(2 * np.pi)), "k-", lw=1.2,
-                label=f"analytic, 1-sigma {s:.3f}")
-        ax.set(xlabel=f"{angle} error (deg)", ylabel="probability density (1/deg)",
-               title=f"{cam.id} {angle}: MC 1-sigma {x.std(ddof=1):.3f} deg")
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-    return fig
-
-
-def plot_posterior(samples, truths=None, title: str | None = None):
-    """Corner plot (``corner`` package) of the yaw, pitch, roll deviations in deg; ``truths`` in rad.
-    Each diagonal panel's title gives the median and the 16-84 % interval on two short lines, so that no
-    title reaches into its neighbour."""
-    import corner
-    import matplotlib.pyplot as plt
-
-    x = np.degrees(np.asarray(samples, float))
-    fig = plt.figure(figsize=(8.4, 8.4))
-    corner.corner(x, fig=fig, labels=[f"{a} deviation (deg)" for a in ANGLES],
-                  truths=None if truths is None else np.degrees(np.asarray(truths, float)),
-                  quantiles=(0.16, 0.5, 0.84), show_titles=False, label_kwargs={"fontsize": 10})
-    axes = np.asarray(fig.axes).reshape(3, 3)
-    for j, angle in enumerate(ANGLES):
-        lo, mid, hi = np.percentile(x[:, j], [16, 50, 84])
-        axes[j, j].set_title(f"{angle}: {mid:+.3f} deg\n-{mid - lo:.3f} / +{hi - mid:.3f} (16-84 %)", fontsize=9)
-    if title:
-        fig.suptitle(title, fontsize=11)
-    fig.subplots_adjust(left=0.1, bottom=0.1, right=0.97, top=0.88 if title else 0.92, wspace=0.08, hspace=0.08)
-    plt.close(fig)  # corner draws through pyplot: detach, so a notebook shows it only where displayed
-    return fig
-
-
-def plot_posterior_intervals(sol) -> Figure:
-    """The posterior the solve sampled (``CameraResult.posterior``: per angle the mean and the central 68 % and
-    95 % intervals) against the analytic first-order Gaussian (+-1 and +-1.96 sigma), both as deviations from
-    the estimate (deg), one panel per camera."""
-    cams = [c for c in sol.cameras.values() if c.posterior is not None]
-    fig, axes = _grid(max(len(cams), 1), 3, 4.4, 2.9)
-    for ax, cam in zip(axes, cams):
-        post, sigma = cam.posterior, cam.uncertainty.sigma_deg if cam.uncertainty else {}
-        for j, (angle, est) in enumerate(zip(ANGLES, cam.ypr_deg)):
-            y = 2 - j
-            lo68, hi68 = (np.asarray(post[angle]["ci68"], float) - est)
-            lo95, hi95 = (np.asarray(post[angle]["ci95"], float) - est)
-            ax.plot([lo95, hi95], [y + 0.12] * 2, color=f"C{j}", lw=1.2)
-            ax.plot([lo68, hi68], [y + 0.12] * 2, color=f"C{j}", lw=4, solid_capstyle="butt",
-                    label="posterior 68 / 95 %" if j == 0 else None)
-            ax.plot([post[angle]["mean"] - est], [y + 0.12], "o", color="k", ms=3.5,
-                    label="posterior mean" if j == 0 else None)
-            s = sigma.get(angle)
-            if s is not None and np.isfinite(s):
-                ax.plot([-1.96 * s, 1.96 * s], [y - 0.12] * 2, color="0.55", lw=1.2)
-                ax.plot([-s, s], [y - 0.12] * 2, color="0.55", lw=4, solid_capstyle="butt",
-                        label="analytic +-1 / +-1.96 sigma" if j == 0 else None)
-        ax.axvline(0.0, color="k", lw=0.6, ls=":")
-        ax.set_yticks([2, 1, 0], list(ANGLES))
-        ax.set_ylim(-0.6, 2.6)
-        ax.set(xlabel="deviation from the estimate (deg)",
-               title=f"{cam.id}: {post.get('n_steps', '?')} steps x {post.get('n_walkers', '?')} walkers")
-        ax.title.set_fontsize(9)
-        ax.grid(alpha=0.3, axis="x")
-    if cams:
-        fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=8)
-    fig.suptitle("Posterior (emcee, from the solve) against the analytic first-order 1-sigma", fontsize=10)
     return fig
