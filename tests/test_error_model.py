@@ -3,6 +3,8 @@ Monte Carlo, the posterior's nuisances and the planner. Here: a leaning target m
 east by one unknown amount for the whole session), checked against its closed form."""
 
 import dataclasses
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -53,3 +55,143 @@ def test_a_new_common_source_becomes_a_posterior_nuisance(with_mast):
     obs, M = make_obs(target_sigma_m=0.01)
     names = [s.name for s, _ in _Model(obs, M).nuisances]
     assert "mast_lean" in names
+
+
+# --------------------------------------------------------------- each source against its own closed form
+# Small errors of the lines of sight b_i (cam frame) move the q-method's rotation vector phi (cam axes) by
+# phi = F^-1 sum_i [b_i x]^T db_i with F = sum_i (I - b_i b_i^T) (Wahba's problem linearised; Shuster), so
+# Cov(phi) = F^-1 (sum_i [b_i x]^T Cov(db_i) [b_i x]) F^-1; for the identity mounting used here
+# (yaw, pitch, roll) = (phi_z, phi_y, phi_x).
+
+def _cross(b):
+    return np.array([[0, -b[2], b[1]], [b[2], 0, -b[0]], [-b[1], b[0], 0]])
+
+
+def _wahba_ypr_covariance(b_cam, cov_db):
+    F = sum(np.eye(3) - np.outer(b, b) for b in b_cam)
+    G = sum(_cross(b).T @ C @ _cross(b) for b, C in zip(b_cam, cov_db))
+    Fi = np.linalg.inv(F)
+    return (Fi @ G @ Fi)[::-1, ::-1]
+
+
+def test_the_source_table_is_the_documented_vocabulary():
+    # docs/result-format.md lists the keys of error_budget_deg in order; each source's scope is what the
+    # error model's table (and the issue that made it) says it is common to
+    doc = (Path(__file__).parents[1] / "docs" / "result-format.md").read_text()
+    line = next(x for x in doc.splitlines() if x.startswith("| `error_budget_deg`"))
+    documented = re.findall(r"`([a-z_]+)`", line.split("sources", 1)[1].split("(", 1)[0])
+    assert error_model.source_names() == tuple(documented)
+    scopes = {s.name: s.scope for s in error_model.SOURCES}
+    assert scopes == {"target_gps": "acquisition", "camera_gps": "camera", "ahrs_bias": "session",
+                      "ahrs_noise": "acquisition", "declination": "session", "pixel": "image",
+                      "intrinsics": "camera", "antenna_offset": "camera", "phase_centre": "session"}
+    common = {k for k, v in scopes.items() if v in ("camera", "session")}
+    assert {s.name for s in error_model.common_sources()} == common
+    assert len({s.label for s in error_model.SOURCES}) == len(scopes)        # labels name them apart
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        error_model.SOURCES[0].step = 1.0
+
+
+def test_ahrs_in_window_noise_follows_wahbas_linearisation():
+    # a level aircraft facing north: heading, pitch, roll noise of window i rotates its body-frame line of
+    # sight about body z, y, x, independently per window (unlike the bias, it averages down)
+    noise_deg = (0.05, 0.02, 0.03)                               # heading, pitch, roll
+    obs, M = make_obs(n_az=5, n_el=4, noise_deg=noise_deg)
+    cov, parts = analytic_covariance(obs, M)
+    D = np.diag(np.radians(noise_deg[::-1]) ** 2)                 # (x, y, z) = (roll, pitch, heading)
+    cov_db = [_cross(b) @ D @ _cross(b).T for b in obs.b_cam]     # db = -dtheta x b = [b x] dtheta
+    np.testing.assert_allclose(parts["ahrs_noise"], _wahba_ypr_covariance(obs.b_cam, cov_db), rtol=2e-3,
+                               atol=1e-6 * D.max())
+    assert np.sqrt(parts["ahrs_noise"][0, 0]) < np.radians(noise_deg[0]) / np.sqrt(obs.n) * 1.2
+    # each point's residual: the rotation's part across its line of sight, E [b x] D [b x]^T E^T
+    E = error_model.tangent_basis(obs.b_cam)
+    expected = np.einsum("nai,nij,nbj->nab", E, np.stack(cov_db), E)
+    np.testing.assert_allclose(error_model.point_covariances(obs, M), expected, rtol=2e-3, atol=1e-6 * D.max())
+
+
+def test_pixel_noise_follows_the_pinhole_and_wahbas_linearisation():
+    # b = (1, x, y) / rho with x = (u - cx) / fx, y = (v - cy) / fy (no distortion): a pixel error du, dv moves
+    # b by (I - b b^T) (0, du / fx, dv / fy) / rho
+    sigma_px = 0.3
+    obs, M = make_obs(n_az=5, n_el=3, half_fov_deg=(12, 9))
+    obs = dataclasses.replace(obs, pixel_sigma_px=sigma_px)
+    fx, fy = obs.intrinsics.K[0, 0], obs.intrinsics.K[1, 1]
+    K = np.array([[0, 0], [1 / fx, 0], [0, 1 / fy]])
+    rho2 = 1 / obs.b_cam[:, 0] ** 2                                # |(1, x, y)|^2
+    cov_db = [sigma_px ** 2 / r2 * (np.eye(3) - np.outer(b, b)) @ K @ K.T @ (np.eye(3) - np.outer(b, b))
+              for b, r2 in zip(obs.b_cam, rho2)]
+    cov, parts = analytic_covariance(obs, M)
+    scale = (sigma_px / fx) ** 2
+    np.testing.assert_allclose(parts["pixel"], _wahba_ypr_covariance(obs.b_cam, cov_db), rtol=5e-3, atol=1e-6 * scale)
+    E = error_model.tangent_basis(obs.b_cam)
+    expected = np.einsum("nai,nij,nbj->nab", E, np.stack(cov_db), E)
+    np.testing.assert_allclose(error_model.point_covariances(obs, M), expected, rtol=5e-3, atol=1e-6 * scale)
+
+
+def test_declination_error_is_a_heading_error_common_to_every_point():
+    obs, M = make_obs(n_az=3, n_el=3)
+    obs = dataclasses.replace(obs, declination_sigma_deg=0.2)
+    _, parts = analytic_covariance(obs, M)
+    assert np.degrees(np.sqrt(parts["declination"][0, 0])) == pytest.approx(0.2, rel=1e-6)
+    assert np.sqrt(parts["declination"][1, 1]) + np.sqrt(parts["declination"][2, 2]) < 1e-6 * np.radians(0.2)
+
+
+def test_target_gps_point_covariance_is_the_position_error_over_the_range():
+    # an isotropic target error s at range d is s / d (rad) in azimuth and in elevation at every point
+    obs, M = make_obs(target_sigma_m=0.01, distance_m=4.0)
+    C = error_model.point_covariances(obs, M)
+    np.testing.assert_allclose(C, np.broadcast_to(np.eye(2) * (0.01 / 4.0) ** 2, C.shape), rtol=2e-3,
+                               atol=1e-4 * (0.01 / 4.0) ** 2)
+
+
+def _level_north(**kw):
+    """make_obs's forward camera on a level aircraft facing north, with M_ecef_body set (body = NED here)."""
+    obs, M = make_obs(**kw)
+    return dataclasses.replace(obs, M_ecef_body=M_ned_ecef(obs.lat_rad, obs.lon_rad).T), M
+
+
+def test_antenna_offset_error_shifts_the_camera_along_body_axes():
+    # a camera shifted by e along body y (right) or z (down) turns every line of sight to a target d away by
+    # e / d in azimuth or elevation: yaw and pitch; along x (the optical axis here) it changes nothing
+    obs, M = _level_north(half_fov_deg=(2, 1.5))
+    obs = dataclasses.replace(obs, antenna_offset_sigma_m=(0.01, 0.02, 0.03))
+    _, parts = analytic_covariance(obs, M)
+    s = np.sqrt(np.diag(parts["antenna_offset"]))
+    assert s[0] == pytest.approx(0.02 / 4.0, rel=0.01)
+    assert s[1] == pytest.approx(0.03 / 4.0, rel=0.01)
+
+
+def test_phase_centre_error_moves_every_target_vertically():
+    # the visual centre h below the phase centre: every target h higher or lower, at d = 4 m an elevation
+    # (pitch) error h / d common to all points, no yaw
+    obs, M = _level_north(half_fov_deg=(2, 1.5))
+    obs = dataclasses.replace(obs, phase_centre_sigma_m=0.02)
+    _, parts = analytic_covariance(obs, M)
+    s = np.sqrt(np.diag(parts["phase_centre"]))
+    assert s[1] == pytest.approx(0.02 / 4.0, rel=0.01)
+    assert s[0] < 1e-3 * s[1]
+
+
+def _one_source(name):
+    """Observations where only source ``name`` has a non-zero size."""
+    kw = {"target_gps": dict(target_sigma_m=0.01), "camera_gps": dict(camera_sigma_m=0.01),
+          "ahrs_noise": dict(noise_deg=(0.05, 0.02, 0.03))}.get(name, {})
+    obs, M = _level_north(ypr_body_deg=(0.0, 0.0, 0.0), **kw)
+    extra = {"ahrs_bias": dict(ahrs_bias_sigma_deg=(0.1, 0.05, 0.05)), "declination": dict(declination_sigma_deg=0.2),
+             "pixel": dict(pixel_sigma_px=0.3), "antenna_offset": dict(antenna_offset_sigma_m=(0.01, 0.02, 0.03)),
+             "phase_centre": dict(phase_centre_sigma_m=0.02),
+             "intrinsics": dict(intrinsics_sigma=np.array([3.0, 3.0, 2.0, 1.0, 0.01, 0, 0, 0, 0]))}.get(name, {})
+    return dataclasses.replace(obs, **extra), M
+
+
+@pytest.mark.parametrize("name", error_model.source_names())
+def test_each_sources_draws_match_its_analytic_contribution(name):
+    # the Monte Carlo of one source alone against that source's linearised contribution: 6000 draws give a
+    # sigma to 0.9 % (1 sd); 4 % is > 4 sd, and a draw of the wrong size or a missing draw fails it
+    obs, M = _one_source(name)
+    cov, parts = analytic_covariance(obs, M)
+    others = sum(np.abs(p).max() for k, p in parts.items() if k != name)
+    assert np.abs(parts[name]).max() > 0 and others == 0
+    sd = monte_carlo(obs, M, 6000, seed=11).std(axis=0)
+    big = np.sqrt(np.diag(cov)) > 1e-2 * np.sqrt(np.diag(cov)).max()
+    np.testing.assert_allclose(sd[big], np.sqrt(np.diag(cov))[big], rtol=0.04)
