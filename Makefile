@@ -50,6 +50,8 @@ mutate_src_error_model := boresight/estimate/error_model.py
 mutate_tests_error_model := tests/test_error_model.py tests/test_uncertainty.py
 mutate_src_windows := boresight/estimate/windows.py
 mutate_tests_windows := tests/test_windows.py
+mutate_src_align := boresight/estimate/align.py
+mutate_tests_align := tests/test_align.py
 mutate_src_pipeline := boresight/estimate/windows.py,boresight/estimate/align.py,boresight/estimate/identify.py
 mutate_tests_pipeline := tests/test_mountings.py tests/test_faults.py
 

@@ -90,6 +90,8 @@ def test_the_source_table_is_the_documented_vocabulary():
     assert len({s.label for s in error_model.SOURCES}) == len(scopes)        # labels name them apart
     with pytest.raises(dataclasses.FrozenInstanceError):
         error_model.SOURCES[0].step = 1.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        error_model.ChainInputs(np.zeros((1, 1, 3)), np.zeros((1, 3)), np.zeros((1, 1, 3))).uv_px = np.zeros(2)
 
 
 def test_ahrs_in_window_noise_follows_wahbas_linearisation():

@@ -1,0 +1,176 @@
+"""One camera's alignment (``boresight.estimate.align``) on simulated sessions whose target pixels are
+picked (pixels.csv: no image processing), against independent authorities: scipy's
+``Rotation.align_vectors`` (Wahba's problem) for the equal-weight estimate and its leave-one-out
+influence, the azimuth/elevation of the measured and predicted lines of sight computed here, and the
+quality rules as docs/session-format.md states them (outliers worst first, refusals below ``min_points``,
+for bunched or collinear points and far from ``nominal_ypr_deg``)."""
+
+import re
+import shutil
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from boresight.errors import SolveError
+from boresight.estimate.pipeline import solve_session
+from boresight.geometry.attitude import ANGLES
+from boresight.geometry.camera import pixel_to_cam
+from boresight.simulate import simulate_session
+
+CAM = "pan"
+
+
+@pytest.fixture(scope="module")
+def sim(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("a") / "s"
+    truth = simulate_session(folder, preset="paper", seed=3, camera_ids=(CAM,), blank_images=True)
+    return folder, truth
+
+
+def write_pixels(folder, truth, shift=None, keep=None):
+    """pixels.csv with the true pixels (``shift``: {acquisition: (du, dv)} added; ``keep``: only these)."""
+    rows = ["acquisition,camera,u_px,v_px"]
+    for acq in truth["acquisitions"]:
+        img = acq["images"].get(CAM)
+        if img and (keep is None or acq["id"] in keep):
+            du, dv = (shift or {}).get(acq["id"], (0.0, 0.0))
+            rows.append(f"{acq['id']},{CAM},{img['u_px'] + du:.6f},{img['v_px'] + dv:.6f}")
+    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+
+
+@pytest.fixture
+def session(sim, tmp_path):
+    """A copy of the simulated session to edit: equal weights (the paper's q-method) unless changed."""
+    folder, truth = sim
+    dst = shutil.copytree(folder, tmp_path / "s")
+    write_pixels(dst, truth)
+    set_toml(dst, "[solve]", 'weights = "equal"')
+    return dst, truth
+
+
+def set_toml(folder, section, line):
+    toml = folder / "session.toml"
+    text = toml.read_text()
+    text = text.replace(f"{section}\n", f"{section}\n{line}\n", 1) if f"{section}\n" in text else \
+        text + f"\n{section}\n{line}\n"
+    toml.write_text(text)
+
+
+def solve(folder):
+    return solve_session(folder, uncertainty=False).cameras[CAM].alignment
+
+
+def vectors(a):
+    """(b_cam, r_body) of the used points, b_cam from the pixels as the camera model gives them."""
+    p = a.points[a.points["used"].astype(bool)]
+    b = pixel_to_cam(p[["u_px", "v_px"]].to_numpy(float), a.observations.intrinsics)
+    return b, np.stack(p["r_body"].to_numpy())
+
+
+def ypr_deg(M_cam_body):
+    """The 3-2-1 angles of the paper's Eq. (2): M_cam_body = R_x(roll) R_y(pitch) R_z(yaw) maps body vectors
+    into the camera frame, so it is the transpose of the active rotation of body axes into camera axes,
+    whose intrinsic Z-Y'-X'' angles scipy gives."""
+    return Rotation.from_matrix(np.asarray(M_cam_body).T).as_euler("ZYX", degrees=True)
+
+
+def test_the_equal_weight_estimate_is_wahbas_solution(session):
+    a = solve(session[0])
+    b, r = vectors(a)
+    R, _ = Rotation.align_vectors(b, r)               # R maps r_body onto b_cam: M_cam_body
+    np.testing.assert_allclose(a.M_cam_body, R.as_matrix(), atol=1e-9)
+    np.testing.assert_allclose(a.ypr_deg, ypr_deg(R.as_matrix()), atol=1e-7)
+
+
+def test_residuals_are_measured_minus_predicted_in_azimuth_and_elevation(session):
+    a = solve(session[0])
+    b, r = vectors(a)
+    pred = r @ a.M_cam_body.T
+    az = lambda v: np.arctan2(v[:, 1], v[:, 0])                                        # noqa: E731
+    el = lambda v: np.arctan2(-v[:, 2], np.hypot(v[:, 0], v[:, 1]))                    # noqa: E731
+    p = a.points[a.points["used"].astype(bool)]
+    np.testing.assert_allclose(p["d_azimuth_deg"], np.degrees(az(b) - az(pred)), atol=1e-9)
+    np.testing.assert_allclose(p["d_elevation_deg"], np.degrees(el(b) - el(pred)), atol=1e-9)
+    angle = np.degrees(np.arccos(np.clip(np.sum(b * pred, axis=1), -1, 1)))
+    np.testing.assert_allclose(p["residual_deg"], angle, atol=1e-6)
+    assert a.rms_deg == pytest.approx(np.sqrt(np.mean(angle ** 2)), rel=1e-6)
+    assert a.rms_deg > 0                                    # the simulator's GPS/AHRS noise is in the data
+
+
+def test_influence_is_the_leave_one_out_change_of_wahbas_solution(session):
+    a = solve(session[0])
+    b, r = vectors(a)
+    full = ypr_deg(Rotation.align_vectors(b, r)[0].as_matrix())
+    p = a.points[a.points["used"].astype(bool)]
+    for k, infl in enumerate(p["influence_deg"]):
+        keep = np.arange(len(b)) != k
+        loo = ypr_deg(Rotation.align_vectors(b[keep], r[keep])[0].as_matrix())
+        np.testing.assert_allclose(infl, loo - full, atol=1e-7)
+    assert np.abs(np.stack(p["influence_deg"])).max() > 1e-4
+
+
+def test_a_gross_point_is_rejected_first_and_the_rest_solved_without_it(session):
+    folder, truth = session
+    ids = [x["id"] for x in truth["acquisitions"] if x["images"].get(CAM)]
+    bad = ids[len(ids) // 2]
+    write_pixels(folder, truth, shift={bad: (25.0, -10.0)})
+    a = solve(folder)
+    p = a.points.set_index("acquisition")
+    assert not p.loc[bad, "used"] and p.loc[bad, "reasons"][0].code == "outlier"
+    assert p.loc[bad, "reasons"][0].get("value") > p.loc[bad, "reasons"][0].get("limit") == 4.0
+    assert "outlier" in p.loc[bad, "reason"]
+    assert p.drop(index=bad)["used"].all()                  # one bad point does not take good ones with it
+    b, r = vectors(a)
+    np.testing.assert_allclose(a.M_cam_body, Rotation.align_vectors(b, r)[0].as_matrix(), atol=1e-9)
+    assert np.isnan(p.loc[bad, "normalised_residual"]) and p.loc[bad, "residual_deg"] > 0.5
+
+
+def test_the_outlier_threshold_is_the_stated_one(session):
+    # with the threshold at the largest normalised residual of the clean solve nothing goes; just below it,
+    # the worst point goes
+    folder, _ = session
+    z = solve(folder).points["normalised_residual"].dropna()
+    set_toml(folder, "[quality]", f"outlier_sigma = {z.max():.12g}")
+    assert solve(folder).points["used"].all()
+    (folder / "session.toml").write_text((folder / "session.toml").read_text().replace(
+        f"outlier_sigma = {z.max():.12g}", f"outlier_sigma = {z.max() * 0.999:.12g}"))
+    assert (~solve(folder).points["used"].astype(bool)).sum() >= 1
+
+
+def test_too_few_points_refuse_the_camera(session):
+    folder, truth = session
+    n = sum(1 for x in truth["acquisitions"] if x["images"].get(CAM))
+    set_toml(folder, "[quality]", f"min_points = {n + 1}")
+    with pytest.raises(SolveError, match=rf"only {n} usable points \(need {n + 1}"):
+        solve(folder)
+
+
+def test_bunched_and_collinear_points_refuse_the_camera(session):
+    folder, truth = session
+    acq = [x for x in truth["acquisitions"] if x["images"].get(CAM)]
+    uv = np.array([[x["images"][CAM]["u_px"], x["images"][CAM]["v_px"]] for x in acq])
+    # the three points nearest the image centre row: nearly on one line (the targets lie on a grid)
+    row = np.argsort(np.abs(uv[:, 1] - np.median(uv[:, 1])))[:3]
+    write_pixels(folder, truth, keep={acq[i]["id"] for i in row})
+    with pytest.raises(SolveError, match="line"):
+        solve(folder)
+    set_toml(folder, "[quality]", "min_point_spread_deg = 80")
+    write_pixels(folder, truth)
+    with pytest.raises(SolveError, match="bunched|spread"):
+        solve(folder)
+
+
+def test_a_solution_far_from_the_stated_nominal_is_refused(session):
+    folder, truth = session
+    t = truth["cameras"][CAM]
+    toml = folder / "session.toml"
+    text = toml.read_text()
+    nominal = re.search(r"nominal_ypr_deg = \[[^\]]*\]", text).group(0)
+    far = f"nominal_ypr_deg = [{t['yaw_deg'] + 12:.3f}, {t['pitch_deg']:.3f}, {t['roll_deg']:.3f}]"
+    toml.write_text(text.replace(nominal, far))
+    with pytest.raises(SolveError, match="nominal"):
+        solve(folder)
+    set_toml(folder, "[quality]", "max_nominal_deviation_deg = 12.5")
+    a = solve(folder)
+    assert dict(zip(ANGLES, a.ypr_deg))["yaw"] == pytest.approx(t["yaw_deg"], abs=0.5)
