@@ -27,20 +27,29 @@ storage), or a bare ``.db3`` / ``.mcap`` file. What is taken from the bag:
 
 Times are the messages' ``header.stamp`` (Unix time = UTC); the session's ``time_scale`` is ``"UTC"``.
 Windows come from a CSV ``id,start,end`` (UTC, ISO 8601) or are found from the target fix's still
-periods (:func:`find_still_windows`). Every failure (a missing topic, a topic of the wrong type, a
-window without a frame, no RTK sigma, a non-empty output folder without ``force``) is one-line
-``InputError``; everything is read and checked before anything is written.
+periods (:func:`~boresight.formats.bag_windows.find_still_windows`). Every failure (a missing topic, a
+topic of the wrong type, a window without a frame, no RTK sigma, a non-empty output folder without
+``force``) is one-line ``InputError``; everything is read and checked before anything is written.
 """
 
 from __future__ import annotations
 
-import re
 import shutil
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from .bag_windows import (
+    ID_PATTERN,
+    STILL_HALF_WIDTH_S,
+    STILL_MAX_GAP_S,
+    STILL_MAX_SPREAD_M,
+    STILL_MIN_DURATION_S,
+    find_still_windows,
+    format_windows,
+    read_windows_csv,
+)
 
 # OpenCV, scipy, pyproj, pandas and rosbags are imported where used: registering the CLI sub-command
 # (add_parser) must not slow down every other command.
@@ -56,15 +65,9 @@ IMU_TYPE = "sensor_msgs/msg/Imu"
 FIX_TYPE = "sensor_msgs/msg/NavSatFix"
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 #: still-period rule (see find_still_windows)
-STILL_MIN_DURATION_S = 10.0
-STILL_MAX_SPREAD_M = 0.02
-STILL_HALF_WIDTH_S = 1.0
-STILL_MAX_GAP_S = 2.0
 _ENCODINGS = {"mono8": (np.uint8, 1), "8UC1": (np.uint8, 1), "mono16": (np.uint16, 1), "16UC1": (np.uint16, 1),
               "bgr8": (np.uint8, 3), "rgb8": (np.uint8, 3)}
 _COV_TYPES = {0: "unknown", 1: "approximated", 2: "diagonal known", 3: "known"}
-_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-_ISO = re.compile(r"(\d{4}-\d{2}-\d{2})[T ](\d{2}:\d{2}:\d{2}(\.\d{1,9})?)Z?")
 _OURS = ("session.toml", "acquisitions.csv", "ahrs.csv", "gnss", "intrinsics", "images")
 _MS = 10**6
 
@@ -88,94 +91,6 @@ def imu_to_ypr_deg(q_xyzw, frame: str = "enu-flu") -> np.ndarray:
 
 def _iso(t_ns, unit="ns"):
     return [str(s) for s in np.datetime_as_string(np.asarray(t_ns, dtype=np.int64).astype("datetime64[ns]"), unit=unit)]
-
-
-# ----------------------------------------------------------------------------------------- windows
-
-def find_still_windows(t_ns, xyz_m, *, min_duration_s=STILL_MIN_DURATION_S, max_spread_m=STILL_MAX_SPREAD_M,
-                       half_width_s=STILL_HALF_WIDTH_S, max_gap_s=STILL_MAX_GAP_S):
-    """Still periods of a GNSS track (fixed epochs only, sorted): ``(windows, rejected)``.
-
-    Rule: an epoch is *still* when the epochs within +-``half_width_s`` of it have an rms distance from
-    their median position of at most ``max_spread_m``. A window is a run of consecutive still epochs
-    with no gap longer than ``max_gap_s``, lasting at least ``min_duration_s``; its start and end are
-    its first and last epochs. A run whose own rms spread about its mean exceeds ``max_spread_m`` (a slow
-    drift) is not a window: it is returned in ``rejected``. Each window is a dict ``start_ns, end_ns,
-    n_epochs, spread_m``; each rejected run has the same keys plus ``reason``.
-    """
-    t_ns = np.asarray(t_ns, dtype=np.int64)
-    xyz = np.asarray(xyz_m, dtype=float).reshape(-1, 3)
-    if len(t_ns) == 0:
-        return [], []
-    t = (t_ns - t_ns[0]) / 1e9
-    lo = np.searchsorted(t, t - half_width_s, side="left")
-    hi = np.searchsorted(t, t + half_width_s, side="right")
-    still = np.empty(len(t), bool)
-    for k in range(len(t)):
-        nb = xyz[lo[k]:hi[k]]
-        still[k] = np.sqrt(np.mean(np.sum((nb - np.median(nb, axis=0)) ** 2, axis=1))) <= max_spread_m
-    windows, rejected = [], []
-    k = 0
-    while k < len(t):
-        if not still[k]:
-            k += 1
-            continue
-        j = k
-        while j + 1 < len(t) and still[j + 1] and t[j + 1] - t[j] <= max_gap_s:
-            j += 1
-        if t[j] - t[k] >= min_duration_s:
-            p = xyz[k:j + 1]
-            spread = float(np.sqrt(np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))))
-            w = {"start_ns": int(t_ns[k]), "end_ns": int(t_ns[j]), "n_epochs": j - k + 1, "spread_m": spread}
-            if spread <= max_spread_m:
-                windows.append(w)
-            else:
-                rejected.append({**w, "reason": f"rms spread {100 * spread:.1f} cm > {100 * max_spread_m:.1f} cm "
-                                                "(the target drifted)"})
-        k = j + 1
-    return windows, rejected
-
-
-def read_windows_csv(path) -> list[dict]:
-    """A windows CSV ``id,start,end`` (UTC, ISO 8601, naive or with ``Z``) -> dicts ``id, start_ns,
-    end_ns, line``. Ids are letters, digits, ``_ . -`` and unique; start < end."""
-    import csv
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as e:
-        raise InputError(f"cannot read the windows file ({e.strerror})", file=path) from None
-    except UnicodeDecodeError:
-        raise InputError("not UTF-8 text", file=path) from None
-    rows = [(n, [f.strip() for f in r]) for n, r in enumerate(csv.reader(text.splitlines()), 1)
-            if any(f.strip() for f in r)]
-    if not rows or rows[0][1] != ["id", "start", "end"]:
-        raise InputError("header must be exactly id,start,end", file=path, line=rows[0][0] if rows else None)
-    out, seen = [], {}
-    for n, r in rows[1:]:
-        if len(r) != 3:
-            raise InputError(f"{len(r)} fields, expected 3 (id,start,end)", file=path, line=n)
-        if not _ID.fullmatch(r[0]):
-            raise InputError(f"{r[0]!r}: a window id is letters, digits, '_', '.', '-'", file=path, line=n, field="id")
-        if r[0] in seen:
-            raise InputError(f"window id {r[0]!r} already used on line {seen[r[0]]}", file=path, line=n, field="id")
-        seen[r[0]] = n
-        t = []
-        for value, field in ((r[1], "start"), (r[2], "end")):
-            m = _ISO.fullmatch(value)
-            try:
-                t.append(int(np.datetime64(f"{m[1]}T{m[2]}", "ns").astype(np.int64)) if m else None)
-            except ValueError:
-                t.append(None)
-            if t[-1] is None:
-                raise InputError(f"{value!r} is not an ISO 8601 UTC time yyyy-mm-ddThh:mm:ss[.fff]", file=path,
-                                 line=n, field=field)
-        if t[0] >= t[1]:
-            raise InputError("start is not before end", file=path, line=n, field="end")
-        out.append({"id": r[0], "start_ns": t[0], "end_ns": t[1], "line": n})
-    if not out:
-        raise InputError("no window", file=path)
-    return out
 
 
 # ----------------------------------------------------------------------------------------- bag reading
@@ -359,7 +274,7 @@ def _check_options(out, cameras, imu_frame, heading_reference, declination_deg, 
         if len(cam) != 4:
             raise InputError(f"{cam!r}: expected (id, fix topic, image topic, intrinsics yaml)", field="--camera")
         cid = cam[0]
-        if not _ID.fullmatch(cid) or cid in ("id", "start", "end", "target") or cid in ids:
+        if not ID_PATTERN.fullmatch(cid) or cid in ("id", "start", "end", "target") or cid in ids:
             raise InputError(f"{cid!r}: a camera id is letters, digits, '_', '.', '-', unique, not "
                              "id/start/end/target", field="--camera")
         ids.append(cid)
@@ -485,22 +400,6 @@ def import_rosbag(bag, out, *, imu_topic, target_fix_topic, cameras, imu_frame="
                                   "reason": r["reason"]} for r in rejected],
             "counts": {"imu": len(ahrs[0]), **{k: len(f["t_ns"]) for k, f in fixes.items()}},
             "warnings": notes}
-
-
-def format_windows(summary: dict) -> str:
-    """The chosen windows (and the rejected still periods, and the warnings) as a printable table."""
-    source = summary["windows"][0]["source"] if summary["windows"] else "-"
-    lines = [f"{len(summary['windows'])} acquisition windows ({source}); target epochs and rms spread in each:",
-             f"{'window':<8} {'start (UTC)':<23} {'end (UTC)':<23} {'length':>8} {'epochs':>6} {'spread':>8}"]
-    for w in summary["windows"]:
-        length = (np.datetime64(w["end"]) - np.datetime64(w["start"])) / np.timedelta64(1, "s")
-        spread = "-" if w["spread_m"] is None else f"{100 * w['spread_m']:.2f} cm"
-        lines.append(f"{w['id']:<8} {w['start'][:23]:<23} {w['end'][:23]:<23} {length:>6.1f} s {w['n_epochs']:>6} "
-                     f"{spread:>8}")
-    for r in summary.get("rejected_windows", []):
-        lines.append(f"not a window: {r['start'][:23]} .. {r['end'][:23]}: {r['reason']}")
-    lines += [f"warning: {n}" for n in summary.get("warnings", [])]
-    return "\n".join(lines)
 
 
 def add_parser(subparsers):
