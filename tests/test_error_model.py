@@ -159,8 +159,8 @@ def test_antenna_offset_error_shifts_the_camera_along_body_axes():
     obs = dataclasses.replace(obs, antenna_offset_sigma_m=(0.01, 0.02, 0.03))
     _, parts = analytic_covariance(obs, M)
     s = np.sqrt(np.diag(parts["antenna_offset"]))
-    assert s[0] == pytest.approx(0.02 / 4.0, rel=0.01)
-    assert s[1] == pytest.approx(0.03 / 4.0, rel=0.01)
+    assert s[0] == pytest.approx(0.02 / 4.0, rel=2e-3)          # measured 8e-5 (a 1 m step: 2 %)
+    assert s[1] == pytest.approx(0.03 / 4.0, rel=2e-3)
 
 
 def test_phase_centre_error_moves_every_target_vertically():
@@ -170,7 +170,7 @@ def test_phase_centre_error_moves_every_target_vertically():
     obs = dataclasses.replace(obs, phase_centre_sigma_m=0.02)
     _, parts = analytic_covariance(obs, M)
     s = np.sqrt(np.diag(parts["phase_centre"]))
-    assert s[1] == pytest.approx(0.02 / 4.0, rel=0.01)
+    assert s[1] == pytest.approx(0.02 / 4.0, rel=2e-3)          # measured 8e-5
     assert s[0] < 1e-3 * s[1]
 
 
