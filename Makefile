@@ -52,6 +52,8 @@ mutate_src_windows := boresight/estimate/windows.py
 mutate_tests_windows := tests/test_windows.py
 mutate_src_align := boresight/estimate/align.py
 mutate_tests_align := tests/test_align.py
+mutate_src_consensus := boresight/estimate/consensus.py
+mutate_tests_consensus := tests/test_consensus.py
 mutate_src_pipeline := boresight/estimate/windows.py,boresight/estimate/align.py,boresight/estimate/identify.py
 mutate_tests_pipeline := tests/test_mountings.py tests/test_faults.py
 
