@@ -88,6 +88,9 @@ def test_the_source_table_is_the_documented_vocabulary():
     common = {k for k, v in scopes.items() if v in ("camera", "session")}
     assert {s.name for s in error_model.common_sources()} == common
     assert len({s.label for s in error_model.SOURCES}) == len(scopes)        # labels name them apart
+    assert [error_model.source(k).name for k in scopes] == list(scopes)
+    with pytest.raises(KeyError, match="unknown error source 'gps'.*known: target_gps, camera_gps, ahrs_bias"):
+        error_model.source("gps")
     with pytest.raises(dataclasses.FrozenInstanceError):
         error_model.SOURCES[0].step = 1.0
     with pytest.raises(dataclasses.FrozenInstanceError):
