@@ -200,3 +200,72 @@ def test_each_sources_draws_match_its_analytic_contribution(name):
     sd = monte_carlo(obs, M, 6000, seed=11).std(axis=0)
     big = np.sqrt(np.diag(cov)) > 1e-2 * np.sqrt(np.diag(cov)).max()
     np.testing.assert_allclose(sd[big], np.sqrt(np.diag(cov))[big], rtol=0.04)
+
+
+def test_tangent_basis_is_the_unit_azimuth_and_elevation_directions():
+    # v(az, el) = (cos el cos az, cos el sin az, -sin el): e_az = (dv/daz) / cos el, e_el = dv/del
+    rng = np.random.default_rng(1)
+    az, el = rng.uniform(-np.pi, np.pi, 50), rng.uniform(-1.4, 1.4, 50)
+    v = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), -np.sin(el)], -1)
+    e_az = np.stack([-np.sin(az), np.cos(az), np.zeros_like(az)], -1)
+    e_el = np.stack([-np.sin(el) * np.cos(az), -np.sin(el) * np.sin(az), -np.cos(el)], -1)
+    E = error_model.tangent_basis(v * rng.uniform(0.5, 2.0, (50, 1)))      # any length
+    np.testing.assert_allclose(E[:, 0], e_az, atol=1e-12)
+    np.testing.assert_allclose(E[:, 1], e_el, atol=1e-12)
+
+
+def test_the_error_model_weighted_estimate_has_the_gauss_markov_covariance():
+    # unequal, anisotropic per-point errors (targets 3 to 9 m away, RTK sd larger in height): the generalised
+    # least-squares estimate's covariance is (sum_i H_i^T C_i^-1 H_i)^-1, H_i = E_i [b_i x] the residual's
+    # derivative by the rotation, C_i each point's residual covariance; the equal-weight one is larger
+    from boresight.estimate.align import error_model_weighting
+
+    obs, M = make_obs(n_az=5, n_el=4)
+    rng = np.random.default_rng(2)
+    scale = rng.uniform(0.75, 2.25, obs.n)
+    cam = obs.camera_ecef_m
+    R = M_ned_ecef(obs.lat_rad, obs.lon_rad).T
+    cov = np.stack([R @ np.diag([0.004, 0.004, 0.012]) ** 2 @ R.T * s for s in rng.uniform(0.5, 2.0, obs.n)])
+    obs = dataclasses.replace(obs, target_ecef_m=cam + (obs.target_ecef_m - cam) * scale[:, None],
+                              target_cov_ecef_m2=cov)
+    gls = error_model_weighting(obs, M)
+    C = error_model.point_covariances(obs, M)
+    E = error_model.tangent_basis(obs.b_cam)
+    H = np.einsum("nai,nij->naj", E, np.stack([_cross(b) for b in obs.b_cam]))
+    expected = np.linalg.inv(np.einsum("nai,nab,nbj->ij", H, np.linalg.inv(C), H))[::-1, ::-1]
+    got, _ = analytic_covariance(gls, M)
+    np.testing.assert_allclose(got, expected, rtol=2e-3, atol=1e-4 * np.abs(expected).max())
+    equal, _ = analytic_covariance(obs, M)
+    assert np.all(np.diag(equal) > np.diag(got) * 1.01)
+    draws = monte_carlo(gls, M, 4000, seed=4)
+    np.testing.assert_allclose(draws.std(axis=0), np.sqrt(np.diag(got)), rtol=0.05)
+
+
+def test_the_monte_carlo_errors_are_centred_and_chunked_alike():
+    obs, M = make_obs(ypr_cam_deg=(40.0, -20.0, 10.0), target_sigma_m=0.01)
+    M = np.asarray(M)
+    one = monte_carlo(obs, M, 3000, seed=5)
+    sd = one.std(axis=0)
+    assert np.all(np.abs(one.mean(axis=0)) < 4 * sd / np.sqrt(3000))      # errors of the angles, not angles
+    chunked = monte_carlo(obs, M, 3000, seed=5, chunk=700)
+    assert chunked.shape == (3000, 3) and np.all(np.isfinite(chunked))
+    assert np.all(np.abs(chunked.mean(axis=0)) < 4 * sd / np.sqrt(3000))
+    np.testing.assert_allclose(chunked.std(axis=0), sd, rtol=0.08)
+
+
+def test_the_camera_position_follows_its_survey_as_the_prior_tightens():
+    # 6-DoF (targets at 2 and 8 m): with a survey far tighter than the images can tell, the estimated
+    # position moves with the survey (d c / d survey = I); with a loose survey it follows the images (~0)
+    from boresight.estimate.align import error_model_weighting
+
+    obs, M = make_obs(n_az=5, n_el=4, target_sigma_m=0.002)
+    cam = obs.camera_ecef_m
+    scale = np.where(np.arange(obs.n) % 2 == 0, 0.5, 2.0)
+    obs = dataclasses.replace(obs, target_ecef_m=cam + (obs.target_ecef_m - cam) * scale[:, None])
+    for sigma_m, expected in ((1e-5, np.eye(3)), (10.0, np.zeros((3, 3)))):
+        o = dataclasses.replace(error_model_weighting(obs, M), camera_cov_ecef_m2=np.eye(3) * sigma_m ** 2,
+                                estimate_position=True)
+        _, _, J_pos = error_model.jacobians_with_axes(o, M, position=True)
+        np.testing.assert_allclose(J_pos["camera_gps"], expected, atol=0.02)
+    _, _, none = error_model.jacobians_with_axes(error_model_weighting(obs, M), M, position=True)
+    assert none is None                                                     # not estimated: no position
