@@ -254,6 +254,12 @@ def test_gls_refinement_is_the_minimum_scipy_finds():
     got = refine_gls(q_method(b, r), b, r, E, W)
     np.testing.assert_allclose(got, expected, atol=1e-10)
     assert np.abs(got - q_method(b, r)).max() > 1e-5                   # the weighting moved the estimate
-    # batched: the same for a stack of problems
+    # batched: the same for a stack of problems, each its own (here the second's lines of sight re-drawn)
     many = refine_gls(np.stack([q_method(b, r)] * 3), np.stack([b] * 3), np.stack([r] * 3), E, W)
     np.testing.assert_allclose(many, np.stack([got] * 3), atol=1e-14)
+    b2 = b + 2e-3 * rng.normal(size=(n, 3))
+    b2 /= np.linalg.norm(b2, axis=1, keepdims=True)
+    two = refine_gls(np.stack([q_method(b, r), q_method(b2, r)]), np.stack([b, b2]), np.stack([r, r]), E, W)
+    np.testing.assert_allclose(two[0], got, atol=1e-12)
+    np.testing.assert_allclose(two[1], refine_gls(q_method(b2, r), b2, r, E, W), atol=1e-12)
+    assert np.abs(two[1] - two[0]).max() > 1e-5
