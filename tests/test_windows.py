@@ -11,8 +11,9 @@ import pandas as pd
 import pytest
 from test_session import T0, make_session, utc
 
+from boresight.errors import InputError
 from boresight.estimate.reasons import has
-from boresight.estimate.windows import acquisition_table, camera_position, mean_attitude_rad
+from boresight.estimate.windows import ACQUISITION_COLUMNS, acquisition_table, camera_position, mean_attitude_rad
 from boresight.formats.rtklib import write_pos
 from boresight.formats.session import load_session
 from boresight.geometry.geodesy import M_ned_ecef, ecef_to_geodetic
@@ -133,7 +134,7 @@ def test_rtk_covariance_is_the_error_of_the_mean_and_float_epochs_are_left_out(r
                                np.broadcast_to(np.diag([1e-4, 4e-4, 9e-4]), (3, 3, 3)), rtol=1e-3, atol=1e-12)
     assert acq["target_sd_max_m"].to_numpy() == pytest.approx(0.03, rel=1e-3)
     np.testing.assert_allclose(acq.loc["p1", ["target_x_m", "target_y_m", "target_z_m"]].to_numpy(float), TARGET,
-                               atol=1e-3)
+                               rtol=0, atol=1e-3)
     assert acq["target_spread_m"].to_numpy() == pytest.approx(0.0, abs=1e-3)
     assert acq["used"].all()
 
@@ -173,7 +174,7 @@ def test_the_phase_centre_offset_lowers_the_target_along_the_local_up(root):
     lat, lon, _ = ecef_to_geodetic(TARGET)
     down = M_ned_ecef(float(lat), float(lon))[2]
     np.testing.assert_allclose(acq.loc["p1", ["target_x_m", "target_y_m", "target_z_m"]].to_numpy(float),
-                               TARGET + 0.05 * down, atol=1e-4)
+                               TARGET + 0.05 * down, rtol=0, atol=1e-4)
 
 
 def test_camera_position_is_its_fixed_mean_plus_the_offset_in_the_parked_attitude(root):
@@ -181,10 +182,120 @@ def test_camera_position_is_its_fixed_mean_plus_the_offset_in_the_parked_attitud
     toml.write_text(toml.read_text().replace('id = "vis"\n', 'id = "vis"\nantenna_offset_body_m = [0.1, -0.2, 0.3]\n'))
     session = load_session(root)
     xyz0, cov = camera_position(session, "vis")                              # no attitude: the survey
-    np.testing.assert_allclose(xyz0, [1113150.0, -4842800.0, 3985300.0], atol=1e-3)
+    np.testing.assert_allclose(xyz0, [1113150.0, -4842800.0, 3985300.0], rtol=0, atol=1e-3)   # ECEF: no rtol
     np.testing.assert_allclose(cov, np.eye(3) * 1e-4, rtol=1e-3)
     M = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])      # body x -> ECEF y, body y -> -x
     xyz, _ = camera_position(session, "vis", M)
-    np.testing.assert_allclose(xyz - xyz0, [0.2, 0.1, 0.3], atol=1e-9)
+    np.testing.assert_allclose(xyz - xyz0, [0.2, 0.1, 0.3], rtol=0, atol=1e-9)
     ir, _ = camera_position(session, "ir", M)                                 # no offset stated
-    np.testing.assert_allclose(ir, [1113151.0, -4842800.0, 3985300.0], atol=1e-3)
+    np.testing.assert_allclose(ir, [1113151.0, -4842800.0, 3985300.0], rtol=0, atol=1e-3)
+
+
+def test_every_column_is_filled_from_its_window(root):
+    write_ahrs(root, 123.4, 1.5, -0.7)
+    acq = table(root).reset_index()
+    assert list(acq.columns) == list(ACQUISITION_COLUMNS)
+    for col in ACQUISITION_COLUMNS:
+        if col != "reason":
+            assert acq[col].notna().all(), col
+    starts = T0 + np.array([5, 25, 45]) * np.timedelta64(1, "s")            # GPST (the CSV is in UTC)
+    assert list(acq["start"]) == list(starts) and list(acq["end"]) == list(starts + np.timedelta64(10, "s"))
+    assert acq["pitch_deg"].to_numpy() == pytest.approx(1.5) and acq["roll_deg"].to_numpy() == pytest.approx(-0.7)
+    for angle in ("heading", "pitch", "roll"):
+        assert acq[f"{angle}_std_deg"].to_numpy() == pytest.approx(0, abs=1e-9)
+        assert acq[f"{angle}_drift_deg"].to_numpy() == pytest.approx(0, abs=1e-9)
+    # tiny's target.pos is RTKLIB's llh layout with sd 1 cm per axis: the file's own (sdn, sde, sdu)
+    np.testing.assert_allclose(np.stack(acq["target_sd_file_m"]), 0.01, rtol=1e-3)
+
+
+def test_the_file_sd_is_reported_in_the_files_own_axes(root):
+    write_target(root, sd_m=(0.01, 0.02, 0.03))                  # xyz layout: sdx, sdy, sdz
+    np.testing.assert_allclose(table(root).loc["p1", "target_sd_file_m"], (0.01, 0.02, 0.03), rtol=1e-3)
+    lat, lon, _ = ecef_to_geodetic(TARGET)
+    R = M_ned_ecef(float(lat), float(lon)).T                     # NED -> ECEF
+    enu_to_ned = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]])
+    cov = R @ enu_to_ned @ np.diag([0.02, 0.01, 0.04]) ** 2 @ enu_to_ned.T @ R.T   # sd east 2, north 1, up 4 cm
+    write_pos(root / "gnss" / "target.pos", T_RTK, np.tile(TARGET, (len(T_RTK), 1)), 1, 12, cov)   # llh layout
+    np.testing.assert_allclose(table(root).loc["p1", "target_sd_file_m"], (0.01, 0.02, 0.04), rtol=1e-3)
+
+
+def test_target_sigma_m_replaces_the_files_covariance_but_not_its_gate(root):
+    write_target(root, sd_m=(0.01, 0.02, 0.03))
+    toml = root / "session.toml"
+    toml.write_text(toml.read_text().replace("[errors]\n", "[errors]\ntarget_sigma_m = 0.004\n"))
+    acq = table(root)
+    np.testing.assert_allclose(acq.loc["p1", "target_cov_ecef_m2"], np.eye(3) * 0.004 ** 2, rtol=1e-12)
+    assert acq.loc["p1", "target_sd_max_m"] == pytest.approx(0.03, rel=1e-3)     # the file's, for the gate
+
+
+def test_sparse_windows_have_the_documented_std_and_drift(root):
+    # p1 keeps 2 AHRS samples (t = 5, 10 s), p2 one (t = 30 s), p3 three (t = 45, 50, 55 s) of a pitch ramp
+    # 0.01 deg/s and a heading ramp 0.03 deg/s about 90 deg: drift needs 3 samples (the fitted slope x 10 s),
+    # the std 2 (one sample: 0)
+    keep = (T_AHRS < T0 + np.timedelta64(5, "s")) | (T_AHRS > T0 + np.timedelta64(55, "s"))
+    for t in (5, 10, 30, 45, 50, 55):
+        keep |= T_AHRS == T0 + np.timedelta64(t, "s")
+    keep &= ~((T_AHRS > T0 + np.timedelta64(15, "s")) & (T_AHRS < T0 + np.timedelta64(25, "s")))
+    t_s = (T_AHRS - T0) / np.timedelta64(1, "s")
+    pd.DataFrame({"time": utc(T_AHRS[keep]), "heading_deg": 90.0 + 0.03 * t_s[keep], "pitch_deg": 0.01 * t_s[keep],
+                  "roll_deg": 0.0}).to_csv(root / "ahrs.csv", index=False)
+    set_quality(root, "min_ahrs_samples = 1")
+    acq = table(root)
+    assert list(acq["n_ahrs"]) == [2, 1, 3]
+    assert acq.loc["p1", "pitch_drift_deg"] == 0.0 and acq.loc["p1", "heading_drift_deg"] == 0.0
+    assert acq.loc["p1", "pitch_std_deg"] == pytest.approx(np.std([0.05, 0.10], ddof=1), rel=1e-9)
+    assert acq.loc["p2", "pitch_std_deg"] == 0.0 and acq.loc["p2", "pitch_drift_deg"] == 0.0
+    assert acq.loc["p3", "pitch_drift_deg"] == pytest.approx(0.1, rel=1e-9)
+    assert acq.loc["p3", "heading_drift_deg"] == pytest.approx(0.3, rel=1e-9)
+    assert acq.loc["p3", "heading_true_deg"] == pytest.approx(90.0 + 0.03 * 50 + DECLINATION_DEG, abs=1e-9)
+    assert has(acq.loc["p3", "reasons"], "ahrs_drift", angle="heading")
+    assert list(acq["used"]) == [True, True, False]
+
+
+def test_the_most_basic_reason_comes_first(root):
+    # p1: too few AHRS samples and a noisy roll; p2: a pitch drift and no fixed epoch -- the missing data
+    # (samples, fix) heads the list, before the gates it makes moot
+    t_s = (T_AHRS - T0) / np.timedelta64(1, "s")
+    keep = ~((t_s > 5.0) & (t_s < 15.0) & (np.arange(600) % 15 != 0))          # p1: 8 samples
+    roll = 0.5 * (-1.0) ** (np.arange(600) // 15)                             # alternating between them
+    pitch = np.where((t_s > 20) & (t_s < 40), 0.02 * t_s, 0.0)
+    pd.DataFrame({"time": utc(T_AHRS[keep]), "heading_deg": 90.0, "pitch_deg": pitch[keep],
+                  "roll_deg": np.where(t_s[keep] < 20, roll[keep], 0.0)}).to_csv(root / "ahrs.csv", index=False)
+    Q = np.ones(len(T_RTK), int)
+    Q[25:36] = 2
+    write_target(root, Q=Q)
+    acq = table(root)
+    assert acq.loc["p1", "reasons"][0].code == "ahrs_samples" and has(acq.loc["p1", "reasons"], "ahrs_std")
+    assert acq.loc["p2", "reasons"][0].code == "no_fixed_epoch" and has(acq.loc["p2", "reasons"], "ahrs_drift")
+    assert np.stack(acq.loc["p2", "target_cov_ecef_m2"]).shape == (3, 3)
+    assert np.isnan(acq.loc["p2", "target_cov_ecef_m2"]).all() and len(acq.loc["p2", "target_sd_file_m"]) == 3
+    assert acq.loc["p2", "reason"].startswith("no fixed")
+
+
+def test_one_fixed_epoch_has_no_spread(root):
+    Q = np.full(len(T_RTK), 2)
+    Q[10] = 1
+    Q[25:36] = 1
+    Q[45:56] = 1
+    write_target(root, Q=Q)
+    acq = table(root)
+    assert acq.loc["p1", "n_fixed"] == 1 and acq.loc["p1", "target_spread_m"] == 0.0
+    assert has(acq.loc["p1", "reasons"], "fixed_epochs", n=1, limit=5)
+
+
+@pytest.mark.parametrize("what", ["ahrs", "rtk"])
+def test_a_window_with_no_sample_is_an_error_naming_its_line(root, what):
+    t_s = (T_AHRS - T0) / np.timedelta64(1, "s")
+    if what == "ahrs":
+        keep = ~((t_s >= 24.0) & (t_s <= 36.0))
+        pd.DataFrame({"time": utc(T_AHRS[keep]), "heading_deg": 1.0, "pitch_deg": 0.0, "roll_deg": 0.0}).to_csv(
+            root / "ahrs.csv", index=False)
+    else:
+        keep = ~((T_RTK >= T0 + np.timedelta64(24, "s")) & (T_RTK <= T0 + np.timedelta64(36, "s")))
+        write_pos(root / "gnss" / "target.pos", T_RTK[keep], np.tile(TARGET, (keep.sum(), 1)), 1, 12,
+                  np.eye(3) * 1e-4, layout="xyz")
+    # (the RTK case is caught by the session loader already, with its own words)
+    with pytest.raises(InputError, match=("no AHRS sample" if what == "ahrs" else "no target RTK epoch")
+                       + r" in window .*the files or time scales do not match") as e:
+        table(root)
+    assert "acquisitions.csv" in str(e.value) and ":3:" in str(e.value)          # p2 is on line 3
