@@ -62,7 +62,7 @@ def test_windows_are_inclusive_and_their_means_are_the_samples_means(root):
     for a, start in zip(("p1", "p2", "p3"), (5, 25, 45)):
         assert acq.loc[a, "pitch_deg"] == pytest.approx(1.5 + 0.001 * (start + 5), abs=1e-12)
     assert acq["heading_true_deg"].to_numpy() == pytest.approx(123.4 + DECLINATION_DEG, abs=1e-9)
-    assert acq["used"].all() and acq["reason"].isna().all()
+    assert acq["used"].all() and all(r is None for r in acq["reason"])      # None, not NaN, in result.json
 
 
 def test_heading_is_averaged_on_the_circle_and_declination_added(root):
@@ -147,7 +147,8 @@ def test_a_window_without_enough_fixed_epochs_or_too_large_an_sd_is_rejected(roo
     acq = table(root)
     assert acq.loc["p2", "reasons"][0].code == "no_fixed_epoch" and np.isnan(acq.loc["p2", "target_x_m"])
     assert has(acq.loc["p3", "reasons"], "fixed_epochs", n=4, limit=5)
-    assert has(acq.loc["p1", "reasons"], "rtk_sd")
+    rtk = next(r for r in acq.loc["p1", "reasons"] if r.code == "rtk_sd")
+    assert rtk.get("value_cm") == pytest.approx(6.0, rel=1e-3) and rtk.get("limit_cm") == pytest.approx(5.0)
     assert not acq["used"].any()
 
 
@@ -163,7 +164,9 @@ def test_a_target_that_moves_in_its_window_is_rejected(root):
     write_target(root, xyz)
     acq = table(root)
     assert acq.loc["p2", "target_spread_m"] == pytest.approx(np.std(step[25:36], ddof=1), rel=1e-3)
-    assert has(acq.loc["p2", "reasons"], "target_moved")
+    moved = next(r for r in acq.loc["p2", "reasons"] if r.code == "target_moved")
+    assert moved.get("value_cm") == pytest.approx(100 * np.std(step[25:36], ddof=1), rel=1e-3)
+    assert moved.get("limit_cm") == pytest.approx(5.0)
     assert acq.loc["p1", "used"] and acq.loc["p3", "used"] and not acq.loc["p2", "used"]
 
 
