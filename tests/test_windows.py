@@ -100,6 +100,10 @@ def test_a_drifting_or_noisy_window_is_rejected_with_the_angle_and_its_value(roo
     assert acq.loc["p1", "pitch_drift_deg"] == pytest.approx(0.1, rel=1e-9)
     assert acq.loc["p2", "pitch_drift_deg"] == pytest.approx(0.0, abs=1e-12)
     assert has(acq.loc["p1", "reasons"], "ahrs_drift", angle="pitch")
+    drift = next(r for r in acq.loc["p1", "reasons"] if r.code == "ahrs_drift")
+    assert drift.get("value") == pytest.approx(0.1, rel=1e-9) and drift.get("limit") == 0.05
+    std = next(r for r in acq.loc["p3", "reasons"] if r.code == "ahrs_std")
+    assert std.get("value") == pytest.approx(acq.loc["p3", "roll_std_deg"]) and std.get("limit") == 0.05
     assert not has(acq.loc["p1", "reasons"], "ahrs_std", angle="pitch")   # std of the ramp 0.029 < 0.05
     assert acq.loc["p1", "pitch_std_deg"] == pytest.approx(0.01 * np.std(np.arange(101) / 10, ddof=1), rel=1e-9)
     assert has(acq.loc["p3", "reasons"], "ahrs_std", angle="roll")
