@@ -121,3 +121,49 @@ def test_static_candidates_need_enough_images_and_motion():
     assert not static_candidates(uv, valid, r, min_motion=np.radians(12)).any()   # 11.5 deg at most
     valid[1, 0] = False
     assert not static_candidates(uv, valid, r)[:, 0].any()             # two images left
+
+
+def _with_alternative(n_exact, half=False, n=12, seed=5):
+    """A noise-free scene of n images (3 candidates each) plus a second rotation 6 deg off that sees a
+    lookalike exactly in ``n_exact`` images and, with ``half``, one more at gain 1/2 (d = gate / sqrt 2):
+    its score is n_exact (+ 0.5) against the truth's n."""
+    b, valid, r, M, target = scene(n=n, k=3, seed=seed, noise=0.0)
+    M_alt = M321(*np.radians([6.0, 0.0, 0.0])) @ M
+    other = (target + 1) % 3
+    alt = r @ M_alt.T
+    b[np.arange(n_exact), other[:n_exact]] = alt[:n_exact]
+    if half:
+        k = n_exact
+        tilt = np.cross(alt[k], [0.0, 0.0, 1.0])
+        tilt /= np.linalg.norm(tilt)
+        d = GATE / np.sqrt(2)
+        b[k, other[k]] = np.cos(d) * alt[k] + np.sin(d) * tilt
+    return b, valid, r, target, other
+
+
+def test_ambiguity_is_a_runner_up_within_one_image_and_the_search_stops_three_images_below():
+    # runner-up 11.5 of 12: ambiguous; 10.5: a runner-up, not ambiguous; 8: not even searched (< 12 - 3)
+    b, valid, r, target, other = _with_alternative(11, half=True)
+    res = consensus(b, valid, r, np.full(12, GATE))
+    assert res.ambiguous and res.runner_up.score == pytest.approx(11.5, abs=0.1)   # refined: 11.58
+    b, valid, r, target, other = _with_alternative(10, half=True)
+    res = consensus(b, valid, r, np.full(12, GATE))
+    np.testing.assert_array_equal(res.best.assignment, target)
+    assert not res.ambiguous and res.runner_up.score == pytest.approx(10.5, abs=0.1)
+    np.testing.assert_array_equal(res.runner_up.assignment[:10], other[:10])
+    b, valid, r, target, other = _with_alternative(8)
+    res = consensus(b, valid, r, np.full(12, GATE))
+    assert not res.ambiguous and res.runner_up is None
+    assert res.best.score == pytest.approx(12.0, abs=1e-9)
+
+
+def test_one_candidate_per_image_and_many_images():
+    # a clean scene (the target alone in every image), and 40 images (780 image pairs: a sample of 400 tried)
+    b, valid, r, M, target = scene(n=8, k=1, seed=2)
+    res = consensus(b, valid, r, np.full(8, GATE))
+    assert res.best is not None and (res.best.assignment == 0).all() and not res.ambiguous
+    b, valid, r, M, target = scene(n=40, k=3, seed=6)
+    res = consensus(b, valid, r, np.full(40, GATE))
+    np.testing.assert_array_equal(res.best.assignment, target)
+    again = consensus(b, valid, r, np.full(40, GATE))                   # seeded: the same sample
+    np.testing.assert_array_equal(again.best.M_cam_body, res.best.M_cam_body)
