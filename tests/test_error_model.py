@@ -12,6 +12,7 @@ from test_uncertainty import make_obs
 
 from boresight.estimate import error_model
 from boresight.estimate.error_model import Source, analytic_covariance, monte_carlo
+from boresight.estimate.qmethod import q_method
 from boresight.geometry.geodesy import M_ned_ecef
 from boresight.planning import predict_sigma
 
@@ -269,3 +270,40 @@ def test_the_camera_position_follows_its_survey_as_the_prior_tightens():
         np.testing.assert_allclose(J_pos["camera_gps"], expected, atol=0.02)
     _, _, none = error_model.jacobians_with_axes(error_model_weighting(obs, M), M, position=True)
     assert none is None                                                     # not estimated: no position
+
+
+def test_the_chi_square_has_2n_minus_3_dof_and_scipys_p_value():
+    # one target moved 3 sigma across its line of sight, the rest exact, isotropic target noise s at d:
+    # each residual's covariance is (s / d)^2 I, so chi2 = sum |e|^2 / (s / d)^2
+    from scipy import stats
+
+    s, d = 0.01, 4.0
+    obs, M_true = make_obs(target_sigma_m=s, distance_m=d)
+    east = M_ned_ecef(obs.lat_rad, obs.lon_rad)[1]
+    moved = obs.target_ecef_m.copy()
+    moved[7] += 3 * s * east
+    obs = dataclasses.replace(obs, target_ecef_m=moved)
+    M = q_method(obs.b_cam, obs.r_body())
+    e = error_model.residual_vectors(obs, M)
+    pred = obs.r_body() @ M.T
+    E = error_model.tangent_basis(obs.b_cam)
+    np.testing.assert_allclose(e, np.einsum("nai,ni->na", E, obs.b_cam - pred), atol=1e-15)
+    assert e[7, 0] < -2 * s / d                    # the target moved right (east, the camera faces north):
+    chi = error_model.chi_square(obs, M)           # measured minus predicted azimuth is negative
+    expected = np.sum(e ** 2) / (s / d) ** 2
+    assert chi["chi2"] == pytest.approx(expected, rel=1e-3)
+    assert chi["dof"] == 2 * obs.n - 3
+    assert chi["variance_factor"] == pytest.approx(chi["chi2"] / (2 * obs.n - 3), rel=1e-12)
+    assert chi["p_value"] == pytest.approx(stats.chi2.sf(chi["chi2"], 2 * obs.n - 3), rel=1e-9)
+    one, M1 = make_obs(n_az=1, n_el=1, target_sigma_m=s)                    # one point: no dof left
+    chi1 = error_model.chi_square(one, M1)
+    assert chi1["dof"] == -1 and chi1["variance_factor"] is None and chi1["p_value"] is None
+    pair, M2 = make_obs(n_az=2, n_el=1, target_sigma_m=s)                   # two points: 1 dof
+    chi2 = error_model.chi_square(pair, M2)
+    assert chi2["dof"] == 1 and chi2["variance_factor"] is not None and chi2["p_value"] is not None
+
+
+def test_a_single_monte_carlo_trial_and_a_partial_last_chunk_are_solved():
+    obs, M = make_obs(target_sigma_m=0.01)
+    assert np.isfinite(monte_carlo(obs, M, 1, seed=1)).all()
+    assert np.isfinite(monte_carlo(obs, M, 25, seed=1, chunk=7)).all()

@@ -357,7 +357,7 @@ def monte_carlo(obs: CameraObservations, M_ref: np.ndarray, n_trials: int, *, se
                 chunk: int = 20_000, progress: bool = False) -> np.ndarray:
     """Euler-angle errors (n_trials, 3), rad, of the whole procedure re-solved with re-drawn inputs."""
     rng = np.random.default_rng(seed)
-    out = np.empty((n_trials, 3))
+    out = np.full((n_trials, 3), np.nan)           # a trial not solved stays NaN, never uninitialised memory
     with progress_bar(progress, total=n_trials, desc=f"Monte Carlo {obs.camera_id}", unit="trial") as bar:
         for start in range(0, n_trials, chunk):
             m = min(chunk, n_trials - start)
