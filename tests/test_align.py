@@ -5,6 +5,7 @@ influence, the azimuth/elevation of the measured and predicted lines of sight co
 quality rules as docs/session-format.md states them (outliers worst first, refusals below ``min_points``,
 for bunched or collinear points and far from ``nominal_ypr_deg``)."""
 
+import dataclasses
 import re
 import shutil
 
@@ -174,3 +175,32 @@ def test_a_solution_far_from_the_stated_nominal_is_refused(session):
     set_toml(folder, "[quality]", "max_nominal_deviation_deg = 12.5")
     a = solve(folder)
     assert dict(zip(ANGLES, a.ypr_deg))["yaw"] == pytest.approx(t["yaw_deg"], abs=0.5)
+
+
+def test_the_error_model_estimate_minimises_the_weighted_residuals(sim, tmp_path):
+    # the default estimator: the generalised least squares with each point's residual covariance C_i (the
+    # error model's per-point sources at the equal-weight start) -- checked against scipy's least_squares
+    # of sum_i e_i^T C_i^-1 e_i, e_i = E_i (b_i - M r_i)
+    from scipy.optimize import least_squares
+
+    from boresight.estimate.error_model import point_covariances, tangent_basis
+    from boresight.estimate.qmethod import q_method
+
+    folder, truth = sim
+    dst = shutil.copytree(folder, tmp_path / "s")
+    write_pixels(dst, truth)
+    a = solve(dst)                                                      # the session's default weights
+    obs = a.observations
+    assert obs.information is not None and obs.weights is not None
+    b, r = obs.b_cam, obs.r_body()
+    M0 = q_method(b, r)
+    L = np.linalg.cholesky(np.linalg.inv(point_covariances(dataclasses.replace(obs, information=None), M0)))
+    E = tangent_basis(b)
+
+    def whitened(phi):
+        e = np.einsum("nai,ni->na", E, b - r @ (Rotation.from_rotvec(phi).as_matrix() @ M0).T)
+        return np.einsum("nba,nb->na", L, e).ravel()
+    phi = least_squares(whitened, np.zeros(3), xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+    np.testing.assert_allclose(a.M_cam_body, Rotation.from_rotvec(phi).as_matrix() @ M0, atol=1e-9)
+    equal = solve_session(dst, uncertainty=False, weights="equal").cameras[CAM].alignment
+    assert np.abs(np.array(a.ypr_deg) - equal.ypr_deg).max() > 1e-5      # deg: the weighting matters
