@@ -259,7 +259,9 @@ CASES = [
                  ["camera pan", "from session.toml nominal_ypr_deg", "unit, declination or frame mistake"],
                  id="nominal-far-from-estimate"),
     # ahrs.csv
-    pytest.param(_radians, "ahrs.csv", ["heading_deg", "values all lie in 2.08 .. 2.09", "radians instead of degrees", "nominal_ypr_deg"], id="ahrs-heading-in-radians"),
+    pytest.param(_radians, "ahrs.csv",
+                 ["heading_deg", "values all lie in 2.08 .. 2.09", "radians instead of degrees", "nominal_ypr_deg"],
+                 id="ahrs-heading-in-radians"),
     pytest.param(_swap_heading_pitch_values, "ahrs.csv", ["pitch_deg", "outside [-90, 90]"],
                  id="ahrs-swapped-columns"),
     pytest.param(lambda s: edit(s / "ahrs.csv", "time,heading_deg,pitch_deg,roll_deg",

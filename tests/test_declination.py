@@ -11,7 +11,8 @@ from boresight.geometry.declination import decimal_year, wmm_declination_deg
 ROWS = list(csv.DictReader(open(Path(__file__).parent / "data" / "wmm2025-test-values.csv")))
 
 
-@pytest.mark.parametrize("row", ROWS, ids=lambda r: f"{r['decimal_year']}-{r['height_km']}km-{r['lat_deg']},{r['lon_deg']}")
+@pytest.mark.parametrize("row", ROWS,
+                         ids=lambda r: f"{r['decimal_year']}-{r['height_km']}km-{r['lat_deg']},{r['lon_deg']}")
 def test_wmm2025_against_noaa_test_values(row):
     decl, sigma = wmm_declination_deg(float(row["lat_deg"]), float(row["lon_deg"]),
                                       1000.0 * float(row["height_km"]), float(row["decimal_year"]))

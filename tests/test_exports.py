@@ -221,5 +221,5 @@ def test_cli_exports_a_result_file_and_a_session_folder(result, tmp_path, capsys
     angle = np.degrees(Rotation.from_matrix(R.T @ CV_FROM_CAM @ np.array(truth["M_cam_body"])).magnitude())
     assert angle < 0.5
     assert np.all(np.diag(chain["cam0"]["T_cam_imu_covariance_deg2"]) > 0)
-    assert chain["cam0"]["intrinsics"] == pytest.approx([truth["intrinsics"]["K"][0][0], truth["intrinsics"]["K"][1][1],
-                                                         truth["intrinsics"]["K"][0][2], truth["intrinsics"]["K"][1][2]])
+    K = truth["intrinsics"]["K"]
+    assert chain["cam0"]["intrinsics"] == pytest.approx([K[0][0], K[1][1], K[0][2], K[1][2]])

@@ -58,7 +58,8 @@ def test_stated_offsets_recover_the_truth(folder, stated):
 
 
 def test_ignoring_the_phase_centre_biases_by_the_predicted_amount(folder, stated, tmp_path):
-    ignored = solve_session(edit(folder[0], tmp_path, drop_target=("phase_centre_offset_m", "phase_centre_offset_sigma_m")))
+    ignored = solve_session(edit(folder[0], tmp_path,
+                                 drop_target=("phase_centre_offset_m", "phase_centre_offset_sigma_m")))
     bias = angles(ignored) - angles(stated)
     J = stated.cameras["pan"].uncertainty.J_euler["phase_centre"][:, 0]        # rad per m (down)
     predicted = np.degrees(J * -PHASE_M)                                         # the target taken 5 cm too high

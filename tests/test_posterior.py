@@ -101,7 +101,8 @@ def test_posterior_intervals_hold_the_truth_at_their_rate():
         x = perturb(obs0, draw_errors(obs0, 1, rng), 1)
         uv = x.uv_px[0]
         noisy = dataclasses.replace(obs0, target_ecef_m=x.target_ecef_m[0], camera_ecef_m=x.camera_ecef_m[0],
-                                    ypr_body_ned_rad=x.ypr_body_ned_rad[0], uv_px=uv, b_cam=pixel_to_cam(uv, obs0.intrinsics))
+                                    ypr_body_ned_rad=x.ypr_body_ned_rad[0], uv_px=uv,
+                                    b_cam=pixel_to_cam(uv, obs0.intrinsics))
         w = error_model_weighting(noisy, q_method(noisy.b_cam, noisy.r_body()))
         M = refine_gls(q_method(w.b_cam, w.r_body(), w.weights), w.b_cam, w.r_body(), tangent_basis(w.b_cam),
                        w.information)

@@ -174,10 +174,12 @@ def session_messages(folder, ts, *, frame="enu-flu", heading="magnetic", pan_png
                                ahrs["roll_deg"]):
         if t_first - 5 * 10**9 <= stamp <= t_last + 5 * 10**9:  # the recording starts and ends near the windows
             msgs.append(("/ahrs/imu", "sensor_msgs/msg/Imu", stamp, imu_msg(ts, stamp, make_q(hh, p, r))))
-    for topic, pos in [("/target/fix", "target.pos")] + [(f"/{c['id']}/fix", f"{c['id']}.pos") for c in toml["cameras"]]:
+    fixes = [("/target/fix", "target.pos")] + [(f"/{c['id']}/fix", f"{c['id']}.pos") for c in toml["cameras"]]
+    for topic, pos in fixes:
         e = read_pos(folder / "gnss" / pos).epochs
         stamps = _utc_ns(e["time"].to_numpy())
-        carried = np.where(stamps < t_first, (t_first - stamps) / 1e9, np.where(stamps > t_last, (stamps - t_last) / 1e9, 0))
+        carried = np.where(stamps < t_first, (t_first - stamps) / 1e9,
+                           np.where(stamps > t_last, (stamps - t_last) / 1e9, 0))
         lon = e["lon_deg"] + (np.degrees(0.05 * carried / (6378137.0 * np.cos(np.radians(e["lat_deg"]))))
                               if topic == "/target/fix" else 0.0)
         for k, (stamp, c) in enumerate(zip(stamps, _enu_cov(e))):
@@ -359,10 +361,10 @@ def _import(bag, out, intr, **kw):
 
 
 @pytest.mark.parametrize("bag_kw, import_kw, text, field", [
-    ({}, {"imu_topic": "/nope"}, "topic '/nope' is not in the bag (its topics: /cam/fix, /cam/image, /imu, /target/fix)",
-     "--imu"),
-    ({"imu_type": "sensor_msgs/msg/NavSatFix"}, {}, "topic '/imu' is sensor_msgs/msg/NavSatFix, expected sensor_msgs/msg/Imu",
-     "--imu"),
+    ({}, {"imu_topic": "/nope"},
+     "topic '/nope' is not in the bag (its topics: /cam/fix, /cam/image, /imu, /target/fix)", "--imu"),
+    ({"imu_type": "sensor_msgs/msg/NavSatFix"}, {},
+     "topic '/imu' is sensor_msgs/msg/NavSatFix, expected sensor_msgs/msg/Imu", "--imu"),
     ({}, {"target_fix_topic": "/cam/image"}, "is sensor_msgs/msg/Image, expected", "--target-fix"),
     ({"image_at": (40.0,)}, {}, "no frame on '/cam/image' in window W01", "--camera cam"),
     ({"cov_type": 0}, {}, "position_covariance_type 0 (unknown) at 2026-06-15T08:30:00.000 UTC: no RTK sigma",

@@ -106,7 +106,8 @@ def test_visible_distortion_like_paper_figure4():
     for cam in make_config().cameras[:2]:
         intr = cam.intrinsics()
         K, d = intr.K, intr.dist
-        corners = np.array([[-0.5, K[1, 2]], [intr.width - 0.5, K[1, 2]], [-0.5, -0.5], [intr.width - 0.5, intr.height - 0.5]])
+        corners = np.array([[-0.5, K[1, 2]], [intr.width - 0.5, K[1, 2]], [-0.5, -0.5],
+                            [intr.width - 0.5, intr.height - 0.5]])
         xy = (corners - K[:2, 2]) / np.diag(K)[:2]
         uv, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3), np.zeros(3), K, d)
         shift = np.hypot(*(uv.reshape(-1, 2) - corners).T)

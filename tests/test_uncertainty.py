@@ -91,8 +91,8 @@ def test_residuals_normalise_to_unit_variance_under_the_model():
     rng = np.random.default_rng(5)
     chi = []
     for _ in range(40):
-        noisy = CameraObservations(**{**obs.__dict__,
-                                      "target_ecef_m": obs.target_ecef_m + rng.normal(scale=s, size=obs.target_ecef_m.shape)})
+        shifted = obs.target_ecef_m + rng.normal(scale=s, size=obs.target_ecef_m.shape)
+        noisy = CameraObservations(**{**obs.__dict__, "target_ecef_m": shifted})
         from boresight.estimate.observations import line_of_sight_body
         r = line_of_sight_body(noisy.target_ecef_m, noisy.camera_ecef_m, noisy.ypr_body_ned_rad, LAT, LON)
         M = q_method(noisy.b_cam, r)
