@@ -64,7 +64,6 @@ IMU_FRAMES = ("enu-flu", "ned-frd")
 IMU_TYPE = "sensor_msgs/msg/Imu"
 FIX_TYPE = "sensor_msgs/msg/NavSatFix"
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
-#: still-period rule (see find_still_windows)
 _ENCODINGS = {"mono8": (np.uint8, 1), "8UC1": (np.uint8, 1), "mono16": (np.uint16, 1), "16UC1": (np.uint16, 1),
               "bgr8": (np.uint8, 3), "rgb8": (np.uint8, 3)}
 _COV_TYPES = {0: "unknown", 1: "approximated", 2: "diagonal known", 3: "known"}
