@@ -132,10 +132,10 @@ def test_the_outlier_threshold_is_the_stated_one(session):
     # the worst point goes
     folder, _ = session
     z = solve(folder).points["normalised_residual"].dropna()
-    set_toml(folder, "[quality]", f"outlier_sigma = {z.max():.12g}")
+    set_toml(folder, "[quality]", f"outlier_sigma = {float(z.max())!r}")       # exactly the largest: kept
     assert solve(folder).points["used"].all()
     (folder / "session.toml").write_text((folder / "session.toml").read_text().replace(
-        f"outlier_sigma = {z.max():.12g}", f"outlier_sigma = {z.max() * 0.999:.12g}"))
+        f"outlier_sigma = {float(z.max())!r}", f"outlier_sigma = {z.max() * 0.999:.12g}"))
     assert (~solve(folder).points["used"].astype(bool)).sum() >= 1
 
 
@@ -204,3 +204,44 @@ def test_the_error_model_estimate_minimises_the_weighted_residuals(sim, tmp_path
     np.testing.assert_allclose(a.M_cam_body, Rotation.from_rotvec(phi).as_matrix() @ M0, atol=1e-9)
     equal = solve_session(dst, uncertainty=False, weights="equal").cameras[CAM].alignment
     assert np.abs(np.array(a.ypr_deg) - equal.ypr_deg).max() > 1e-5      # deg: the weighting matters
+
+
+def _reject_noisiest_window(folder):
+    """[quality] ahrs_max_std_deg set between the largest and second-largest heading std of the windows that
+    have an image of the camera: exactly one is rejected by the gate. Returns its id."""
+    from boresight.estimate.windows import acquisition_table
+    from boresight.formats.session import load_session
+
+    session = load_session(folder)
+    acq = acquisition_table(session)
+    acq = acq[session.acquisitions[CAM].astype(str).to_numpy() != ""]
+    std = acq["heading_std_deg"].to_numpy()
+    order = np.argsort(std)
+    limit = float((std[order[-1]] + std[order[-2]]) / 2)
+    set_toml(folder, "[quality]", f"ahrs_max_std_deg = [{limit!r}, 90.0, 90.0]")
+    return acq["id"].iloc[order[-1]]
+
+
+def test_a_window_rejected_by_its_gates_stays_out_with_its_reason(session):
+    folder, _ = session
+    bad = _reject_noisiest_window(folder)
+    a = solve(folder)
+    p = a.points.set_index("acquisition")
+    assert not p.loc[bad, "used"] and p.loc[bad, "reasons"][0].code == "ahrs_std"
+    assert p.drop(index=bad)["used"].all() and a.n_used == len(p) - 1
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.rms_deg = 0.0
+    # and a refusal lists it: one point fewer than min_points
+    set_toml(folder, "[quality]", f"min_points = {len(p)}")
+    with pytest.raises(SolveError, match=rf"only {len(p) - 1} usable points .*rejected 1.*{bad}.*std"):
+        solve(folder)
+
+
+def test_the_camera_position_estimated_with_the_survey_as_its_prior(session):
+    # one target distance: the images hardly see the position, so the estimate stays near the survey
+    folder, _ = session
+    a = solve_session(folder, uncertainty=False, estimate_position=True).cameras[CAM].alignment
+    obs = a.observations
+    assert obs.estimate_position and obs.camera_estimate_ecef_m is not None
+    sigma = np.sqrt(np.diag(obs.camera_cov_ecef_m2))
+    assert np.all(np.abs(obs.camera_estimate_ecef_m - obs.camera_ecef_m) < 4 * sigma)
