@@ -245,3 +245,13 @@ def test_the_camera_position_estimated_with_the_survey_as_its_prior(session):
     assert obs.estimate_position and obs.camera_estimate_ecef_m is not None
     sigma = np.sqrt(np.diag(obs.camera_cov_ecef_m2))
     assert np.all(np.abs(obs.camera_estimate_ecef_m - obs.camera_ecef_m) < 4 * sigma)
+
+
+def test_outliers_removed_before_a_refusal_are_listed_with_their_reason(session):
+    folder, truth = session
+    ids = [x["id"] for x in truth["acquisitions"] if x["images"].get(CAM)]
+    write_pixels(folder, truth, shift={ids[2]: (30.0, 0.0), ids[-3]: (-30.0, 0.0)})   # azimuth: RTK sd is 2x in height
+    set_toml(folder, "[quality]", f"min_points = {len(ids) - 1}")
+    with pytest.raises(SolveError, match=rf"only {len(ids) - 2} usable points .*rejected 2.*outlier") as e:
+        solve(folder)
+    assert ids[2] in str(e.value) and ids[-3] in str(e.value)
