@@ -255,3 +255,81 @@ def test_outliers_removed_before_a_refusal_are_listed_with_their_reason(session)
     with pytest.raises(SolveError, match=rf"only {len(ids) - 2} usable points .*rejected 2.*outlier") as e:
         solve(folder)
     assert ids[2] in str(e.value) and ids[-3] in str(e.value)
+
+
+def test_a_pixel_without_a_line_of_sight_has_no_residual(session):
+    # the target's epochs of one window all float: that point has a pixel but no GPS line of sight; its
+    # residuals are NaN (not computed from a placeholder) and it is not used
+    from boresight.formats.rtklib import read_pos, write_pos
+
+    folder, truth = session
+    acq = next(x for x in truth["acquisitions"] if x["images"].get(CAM))
+    pos = read_pos(folder / "gnss" / "target.pos").epochs
+    t = pos["time"].to_numpy()
+    inside = (t >= np.datetime64(acq["start"])) & (t <= np.datetime64(acq["end"]))
+    assert inside.any()
+    Q = pos["Q"].to_numpy().copy()
+    Q[inside] = 2
+    cov = read_pos(folder / "gnss" / "target.pos").cov_ecef_m2
+    write_pos(folder / "gnss" / "target.pos", t, pos[["x_m", "y_m", "z_m"]].to_numpy(), Q, 12, cov, layout="xyz")
+    a = solve(folder)
+    p = a.points.set_index("acquisition")
+    assert not p.loc[acq["id"], "used"] and p.loc[acq["id"], "reasons"][0].code == "no_fixed_epoch"
+    assert np.isnan(p.loc[acq["id"], ["residual_deg", "d_azimuth_deg", "d_elevation_deg"]].to_numpy(float)).all()
+    assert np.isfinite(p.drop(index=acq["id"])["residual_deg"]).all()
+
+
+@pytest.mark.parametrize("n, has_influence", [(4, True), (3, False)])
+def test_influence_needs_more_than_three_points(session, n, has_influence):
+    folder, truth = session
+    acq = [x for x in truth["acquisitions"] if x["images"].get(CAM)]
+    uv = np.array([[x["images"][CAM]["u_px"], x["images"][CAM]["v_px"]] for x in acq])
+    corners = [int(np.argmin(s @ uv.T)) for s in ([1, 1], [-1, 1], [1, -1], [-1, -1])][:n]   # spread out
+    write_pixels(folder, truth, keep={acq[i]["id"] for i in corners})
+    set_toml(folder, "[quality]", "min_points = 3")
+    pts = solve(folder).points
+    infl = np.stack(pts["influence_deg"])
+    used = pts["used"].to_numpy(bool)
+    assert used.sum() == n and np.isnan(infl[~used]).all()
+    assert np.isfinite(infl[used]).all() if has_influence else np.isnan(infl[used]).all()
+
+
+def test_the_error_model_influence_is_the_leave_one_out_of_the_weighted_estimate(sim, tmp_path):
+    from boresight.estimate.error_model import tangent_basis
+    from boresight.estimate.qmethod import q_method, refine_gls
+
+    folder, truth = sim
+    dst = shutil.copytree(folder, tmp_path / "s")
+    write_pixels(dst, truth)
+    a = solve(dst)
+    obs = a.observations
+    b, r = obs.b_cam, obs.r_body()
+    full = ypr_deg(a.M_cam_body)
+    p = a.points[a.points["used"].astype(bool)]
+    for k, infl in enumerate(p["influence_deg"]):
+        keep = np.arange(obs.n) != k
+        M_k = refine_gls(q_method(b[keep], r[keep], obs.weights[keep]), b[keep], r[keep], tangent_basis(b[keep]),
+                         obs.information[keep])
+        np.testing.assert_allclose(infl, ypr_deg(M_k) - full, atol=1e-7)
+
+
+def test_auto_estimates_the_position_only_with_targets_at_two_distances(session, tmp_path):
+    folder, _ = session
+    one = solve_session(folder, uncertainty=False, estimate_position="auto").cameras[CAM].alignment
+    assert not one.observations.estimate_position                        # one distance: survey kept
+    two = tmp_path / "two"
+    simulate_session(two, preset="two-distance", seed=2, camera_ids=(CAM,), blank_images=True)
+    truth = __import__("json").loads((two / "truth.json").read_text())
+    write_pixels(two, truth)
+    a = solve_session(two, uncertainty=False, estimate_position="auto").cameras[CAM].alignment
+    assert a.observations.estimate_position and a.observations.camera_estimate_ecef_m is not None
+    assert np.isfinite(a.points["residual_deg"]).all()                    # from the estimated centre
+
+
+def test_estimating_the_position_needs_the_surveys_covariance(session):
+    folder, _ = session
+    set_toml(folder, "[errors]", "camera_sigma_m = 0.0")
+    from boresight.errors import InputError
+    with pytest.raises(InputError, match="estimating the camera position needs the survey's covariance") as e:
+        solve_session(folder, uncertainty=False, estimate_position=True)
+    assert e.value.field == "estimate_position"
