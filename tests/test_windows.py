@@ -306,3 +306,23 @@ def test_a_window_with_no_sample_is_an_error_naming_its_line(root, what):
                        + r" in window .*the files or time scales do not match") as e:
         table(root)
     assert "acquisitions.csv" in str(e.value) and ":3:" in str(e.value)          # p2 is on line 3
+
+
+def test_a_heading_near_90_deg_is_unwrapped_about_its_own_mean(root):
+    # 89.9 and 90.1 alternate: a std of ~0.1 deg (deviations taken about the circular mean, wrapped)
+    write_ahrs(root, np.where(np.arange(600) % 2 == 0, 89.9, 90.1), 0.0, 0.0)
+    acq = table(root)
+    assert acq["heading_std_deg"].to_numpy() == pytest.approx(0.1, rel=0.01)
+    assert acq["heading_true_deg"].to_numpy() == pytest.approx(90.0 - 0.1 / 101 + DECLINATION_DEG, abs=1e-8)
+
+
+def test_two_fixed_epochs_apart_have_the_spread_of_two_points(root):
+    # two fixed epochs d apart: the sample covariance along their line is d^2 / 2, the spread d / sqrt 2
+    Q = np.full(len(T_RTK), 2)
+    Q[[7, 8]] = 1
+    Q[25:36] = 1
+    Q[45:56] = 1
+    xyz = np.tile(TARGET, (len(T_RTK), 1))
+    xyz[8] += [0.06, 0.0, 0.08]                                   # 10 cm from epoch 7
+    write_target(root, xyz, Q)
+    assert table(root).loc["p1", "target_spread_m"] == pytest.approx(0.1 / np.sqrt(2), rel=1e-6)
