@@ -170,11 +170,17 @@ def test_a_solution_far_from_the_stated_nominal_is_refused(session):
     nominal = re.search(r"nominal_ypr_deg = \[[^\]]*\]", text).group(0)
     far = f"nominal_ypr_deg = [{t['yaw_deg'] + 12:.3f}, {t['pitch_deg']:.3f}, {t['roll_deg']:.3f}]"
     toml.write_text(text.replace(nominal, far))
-    with pytest.raises(SolveError, match="nominal"):
+    with pytest.raises(SolveError, match="nominal") as e:
         solve(folder)
     set_toml(folder, "[quality]", "max_nominal_deviation_deg = 12.5")
     a = solve(folder)
     assert dict(zip(ANGLES, a.ypr_deg))["yaw"] == pytest.approx(t["yaw_deg"], abs=0.5)
+    # the refusal names the estimate it refused, angle by angle, and how far it is
+    y, p, r = a.ypr_deg
+    stated = [round(t["yaw_deg"] + 12, 3), round(t["pitch_deg"], 3), round(t["roll_deg"], 3)]      # as written
+    M_nom = Rotation.from_euler("ZYX", stated, degrees=True).as_matrix().T
+    dev = np.degrees(Rotation.from_matrix(a.M_cam_body @ M_nom.T).magnitude())
+    assert f"yaw {y:.2f}, pitch {p:.2f}, roll {r:.2f} deg" in str(e.value) and f"{dev:.1f} deg from" in str(e.value)
 
 
 def test_the_error_model_estimate_minimises_the_weighted_residuals(sim, tmp_path):
@@ -333,3 +339,49 @@ def test_estimating_the_position_needs_the_surveys_covariance(session):
     with pytest.raises(InputError, match="estimating the camera position needs the survey's covariance") as e:
         solve_session(folder, uncertainty=False, estimate_position=True)
     assert e.value.field == "estimate_position"
+
+
+def test_headings_logged_in_radians_are_named_in_the_refusal(session):
+    import pandas as pd
+
+    folder, _ = session
+    ahrs = pd.read_csv(folder / "ahrs.csv")
+    ahrs["heading_deg"] = np.radians(ahrs["heading_deg"])
+    ahrs.to_csv(folder / "ahrs.csv", index=False)
+    with pytest.raises(SolveError, match=r"ahrs.csv heading_deg values all lie in \d\.\d\d \.\. \d\.\d\d: "
+                                         r"heading given in radians instead of degrees\?"):
+        solve(folder)
+
+
+def test_the_point_spread_in_the_gnomonic_plane():
+    # symmetric points at +-30 deg of azimuth about the x axis: along = atan(rms tan 30) = 30 deg, across 0;
+    # the grid's elevation rows at +-10 deg give across = atan(tan 10 / cos 30) (the gnomonic plane)
+    from boresight.estimate.align import point_spread_deg
+
+    az, el = np.radians([-30.0, 30.0]), np.radians([-10.0, 10.0])
+    A, E = np.meshgrid(az, el)
+    g = np.stack([np.ones(4), np.tan(A).ravel(), np.tan(E).ravel() / np.cos(A).ravel()], -1)
+    b = g / np.linalg.norm(g, axis=1, keepdims=True)          # gnomonic coordinates (tan az, tan el / cos az)
+    along, across = point_spread_deg(b)
+    assert along == pytest.approx(30.0, abs=1e-9)
+    assert across == pytest.approx(np.degrees(np.arctan(np.tan(np.radians(10.0)) / np.cos(np.radians(30.0)))),
+                                   abs=1e-9)
+    # shifted off the axis: the same spread about the points' own mean direction (a set of 3 at 20, 25, 40)
+    one = np.radians(np.array([20.0, 25.0, 40.0]))
+    c = np.stack([np.cos(one), np.sin(one), np.zeros(3)], -1)
+    along, across = point_spread_deg(c)
+    assert across == pytest.approx(0.0, abs=1e-9) and 5.0 < along < 15.0
+
+
+def test_the_radians_hint_needs_every_heading_within_two_pi():
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from boresight.estimate.align import heading_radians_hint
+
+    def hint(h):
+        return heading_radians_hint(SimpleNamespace(ahrs=pd.DataFrame({"heading_deg": h}), ahrs_file="log/imu.csv"))
+    assert "imu.csv heading_deg values all lie in 0.10 .. 6.28" in hint([0.1, 2 * np.pi])
+    assert hint([0.1, 6.4]) is None and hint([7.0, 9.0]) is None          # degrees near north: no hint
+    assert hint([]) is None
