@@ -366,6 +366,9 @@ def test_the_point_spread_in_the_gnomonic_plane():
     assert along == pytest.approx(30.0, abs=1e-9)
     assert across == pytest.approx(np.degrees(np.arctan(np.tan(np.radians(10.0)) / np.cos(np.radians(30.0)))),
                                    abs=1e-9)
+    # the same set about a direction 50 deg below the horizon (an oblique camera): the spread is the set's own
+    R = Rotation.from_euler("y", 50, degrees=True).as_matrix()
+    np.testing.assert_allclose(point_spread_deg(b @ R.T), (along, across), atol=1e-9)
     # shifted off the axis: the same spread about the points' own mean direction (a set of 3 at 20, 25, 40)
     one = np.radians(np.array([20.0, 25.0, 40.0]))
     c = np.stack([np.cos(one), np.sin(one), np.zeros(3)], -1)
