@@ -326,3 +326,21 @@ def test_two_fixed_epochs_apart_have_the_spread_of_two_points(root):
     xyz[8] += [0.06, 0.0, 0.08]                                   # 10 cm from epoch 7
     write_target(root, xyz, Q)
     assert table(root).loc["p1", "target_spread_m"] == pytest.approx(0.1 / np.sqrt(2), rel=1e-6)
+
+
+def test_camera_sigma_m_replaces_the_survey_covariance(root):
+    toml = root / "session.toml"
+    toml.write_text(toml.read_text().replace("[errors]\n", "[errors]\ncamera_sigma_m = 0.004\n"))
+    _, cov = camera_position(load_session(root), "vis")
+    np.testing.assert_allclose(cov, np.eye(3) * 0.004 ** 2, rtol=1e-12)
+
+
+def test_a_camera_survey_without_a_fixed_epoch_is_refused(root):
+    from boresight.errors import SolveError
+
+    te = T0 + np.arange(10) * np.timedelta64(1, "s")
+    write_pos(root / "gnss" / "vis.pos", te, np.tile([1113150.0, -4842800.0, 3985300.0], (10, 1)), 2, 12,
+              np.eye(3) * 1e-4, layout="xyz", time_format="week", time_scale="UTC")
+    with pytest.raises(SolveError, match="vis.*fix") as e:
+        camera_position(load_session(root), "vis")
+    assert getattr(e.value, "code", None) == "no_survey_fix"
