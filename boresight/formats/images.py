@@ -45,13 +45,19 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import InputError
-from .image_headers import ACCEPTED_FORMATS, MAX_IMAGE_FILE_BYTES, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE_PX, ImageHeader
-from .image_headers import HeaderError as _Bad
-from .image_headers import bmp_header as _bmp_header
-from .image_headers import check_size as _check_size
-from .image_headers import jpeg_header as _jpeg_header
-from .image_headers import pnm_header as _pnm_header
-from .image_headers import tiff_header as _tiff_header
+from .image_headers import (
+    ACCEPTED_FORMATS,
+    MAX_IMAGE_FILE_BYTES,
+    MAX_IMAGE_PIXELS,
+    MAX_IMAGE_SIDE_PX,
+    HeaderError,
+    ImageHeader,
+    bmp_header,
+    check_size,
+    jpeg_header,
+    pnm_header,
+    tiff_header,
+)
 
 __all__ = ["ImageHeader", "image_header", "decode_image", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE_PX",
            "MAX_IMAGE_FILE_BYTES", "ACCEPTED_FORMATS"]
@@ -78,54 +84,54 @@ def _png_chunks(data: bytes):
     chunks, pos = [], 8
     while pos < len(data):
         if pos + 12 > len(data):
-            raise _Bad("truncated PNG (a chunk is cut off)")
+            raise HeaderError("truncated PNG (a chunk is cut off)")
         length, ctype = struct.unpack_from(">I4s", data, pos)
         if length > 0x7FFFFFFF or pos + 12 + length > len(data):
-            raise _Bad(f"truncated or corrupt PNG (chunk {ctype!r} of {length} bytes does not fit)")
+            raise HeaderError(f"truncated or corrupt PNG (chunk {ctype!r} of {length} bytes does not fit)")
         if not ctype.isalpha() or not ctype.isascii():
-            raise _Bad(f"corrupt PNG (chunk type {ctype!r})")
+            raise HeaderError(f"corrupt PNG (chunk type {ctype!r})")
         (crc,) = struct.unpack_from(">I", data, pos + 8 + length)
         if zlib.crc32(data[pos + 4:pos + 8 + length]) != crc:
-            raise _Bad(f"corrupt PNG (CRC error in chunk {ctype.decode()})")
+            raise HeaderError(f"corrupt PNG (CRC error in chunk {ctype.decode()})")
         chunks.append((ctype, pos + 8, length))
         pos += 12 + length
         if ctype == b"IEND":
             break
     if not chunks or chunks[-1][0] != b"IEND":
-        raise _Bad("corrupt or truncated PNG (no IEND chunk)")
+        raise HeaderError("corrupt or truncated PNG (no IEND chunk)")
     if pos != len(data):
-        raise _Bad(f"corrupt PNG ({len(data) - pos} bytes after IEND)")
+        raise HeaderError(f"corrupt PNG ({len(data) - pos} bytes after IEND)")
     return chunks
 
 
 def _png_header(data: bytes) -> tuple[ImageHeader, list]:
     chunks = _png_chunks(data)
     if chunks[0][0] != b"IHDR" or chunks[0][2] != 13:
-        raise _Bad("corrupt PNG (IHDR is not the first chunk)")
+        raise HeaderError("corrupt PNG (IHDR is not the first chunk)")
     width, height, depth, ctype, comp, filt, interlace = struct.unpack_from(">IIBBBBB", data, chunks[0][1])
     if ctype not in _PNG_CHANNELS or comp != 0 or filt != 0 or interlace not in (0, 1):
-        raise _Bad(f"corrupt PNG (IHDR colour type {ctype}, methods {comp}/{filt}/{interlace})")
+        raise HeaderError(f"corrupt PNG (IHDR colour type {ctype}, methods {comp}/{filt}/{interlace})")
     if depth not in (8, 16) or (ctype == 3 and depth != 8):
-        raise _Bad(f"PNG bit depth {depth}: expected 8-bit visible or 16-bit infrared")
+        raise HeaderError(f"PNG bit depth {depth}: expected 8-bit visible or 16-bit infrared")
     kinds = [c[0] for c in chunks]
     idat = [i for i, k in enumerate(kinds) if k == b"IDAT"]
     if not idat or idat != list(range(idat[0], idat[-1] + 1)):
-        raise _Bad("corrupt PNG (IDAT chunks missing or not consecutive)")
+        raise HeaderError("corrupt PNG (IDAT chunks missing or not consecutive)")
     for i, (kind, _, length) in enumerate(chunks):
         if kind[:1].isupper() and kind not in _PNG_KEEP:
-            raise _Bad(f"unsupported PNG (unknown critical chunk {kind.decode()})")
+            raise HeaderError(f"unsupported PNG (unknown critical chunk {kind.decode()})")
         if kind in (b"IHDR", b"IEND") and kinds.count(kind) != 1:
-            raise _Bad(f"corrupt PNG (several {kind.decode()} chunks)")
+            raise HeaderError(f"corrupt PNG (several {kind.decode()} chunks)")
         if kind == b"PLTE" and (i > idat[0] or kinds.count(kind) != 1 or ctype in (0, 4) or length % 3
                                 or not 3 <= length <= 768):
-            raise _Bad("corrupt PNG (invalid PLTE chunk)")
+            raise HeaderError("corrupt PNG (invalid PLTE chunk)")
         if kind == b"tRNS":
             n_palette = next((c[2] // 3 for c in chunks if c[0] == b"PLTE"), 0)
             ok = {0: length == 2, 2: length == 6, 3: 0 < length <= n_palette}.get(ctype, False)
             if not ok or i > idat[0] or kinds.count(kind) != 1 or (ctype == 3 and kinds.index(b"PLTE") > i):
-                raise _Bad("corrupt PNG (invalid tRNS chunk)")
+                raise HeaderError("corrupt PNG (invalid tRNS chunk)")
     if ctype == 3 and b"PLTE" not in kinds:
-        raise _Bad("corrupt PNG (palette image without PLTE)")
+        raise HeaderError("corrupt PNG (palette image without PLTE)")
     header = ImageHeader("png", width, height, _PNG_CHANNELS[ctype], depth)
     return header, _PngLayout(chunks, interlace, _PNG_SAMPLES[ctype] * depth)
 
@@ -154,13 +160,13 @@ def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> N
     def check(out: bytes):
         nonlocal produced
         if produced + len(out) > expected:
-            raise _Bad("corrupt PNG (more image data than the header announces)")
+            raise HeaderError("corrupt PNG (more image data than the header announces)")
         arr = np.frombuffer(out, np.uint8)
         for seg_start, rows, stride in segments:
             lo = max(0, -(-(produced - seg_start) // stride))
             hi = min(rows, -(-(produced + len(out) - seg_start) // stride))
             if hi > lo and np.any(arr[seg_start + stride * np.arange(lo, hi) - produced] > 4):
-                raise _Bad("corrupt PNG (invalid row filter type)")
+                raise HeaderError("corrupt PNG (invalid row filter type)")
         produced += len(out)
 
     try:
@@ -170,7 +176,7 @@ def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> N
             piece = data[pos:pos + length]
             while piece:
                 if inflater.eof:
-                    raise _Bad("corrupt PNG (data after the end of the compressed stream)")
+                    raise HeaderError("corrupt PNG (data after the end of the compressed stream)")
                 check(inflater.decompress(piece, _INFLATE_STEP))
                 piece = inflater.unconsumed_tail
         while not inflater.eof:
@@ -179,11 +185,11 @@ def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> N
                 break
             check(out)
     except zlib.error as e:
-        raise _Bad(f"corrupt PNG (compressed image data: {e})") from None
+        raise HeaderError(f"corrupt PNG (compressed image data: {e})") from None
     if not inflater.eof or inflater.unused_data:
-        raise _Bad("corrupt or truncated PNG (compressed image data incomplete)")
+        raise HeaderError("corrupt or truncated PNG (compressed image data incomplete)")
     if produced != expected:
-        raise _Bad(f"corrupt PNG ({produced} bytes of image data, the header announces {expected})")
+        raise HeaderError(f"corrupt PNG ({produced} bytes of image data, the header announces {expected})")
 
 
 def _png_critical(data: bytes, layout: _PngLayout) -> bytes:
@@ -207,11 +213,11 @@ def _sniff(data: bytes) -> str:
     if data[:2] in (b"P5", b"P6") and data[2:3].isspace():
         return "pnm"
     if data[:2] in (b"P1", b"P2", b"P3", b"P4", b"P7"):
-        raise _Bad(f"not a readable image: netpbm {data[:2].decode()} is not accepted ({ACCEPTED_FORMATS})")
+        raise HeaderError(f"not a readable image: netpbm {data[:2].decode()} is not accepted ({ACCEPTED_FORMATS})")
     sample = data[:512]
     if sample and all(32 <= b < 127 or b in b"\t\r\n" for b in sample):
-        raise _Bad(f"not a readable image: it is a text file (accepted formats: {ACCEPTED_FORMATS})")
-    raise _Bad(f"not a readable image: unknown or unsupported format (accepted: {ACCEPTED_FORMATS})")
+        raise HeaderError(f"not a readable image: it is a text file (accepted formats: {ACCEPTED_FORMATS})")
+    raise HeaderError(f"not a readable image: unknown or unsupported format (accepted: {ACCEPTED_FORMATS})")
 
 
 def image_header(data: bytes, path, *, expected_size: tuple[int, int] | None = None) -> ImageHeader:
@@ -223,19 +229,19 @@ def image_header(data: bytes, path, *, expected_size: tuple[int, int] | None = N
 def _header(data, path, expected_size):
     try:
         if not data:
-            raise _Bad("empty image file (0 bytes)")
+            raise HeaderError("empty image file (0 bytes)")
         fmt = _sniff(data)
         extra = None
         if fmt == "png":
             header, extra = _png_header(data)
         else:
-            header = {"bmp": _bmp_header, "jpeg": _jpeg_header, "tiff": _tiff_header, "pnm": _pnm_header}[fmt](data)
+            header = {"bmp": bmp_header, "jpeg": jpeg_header, "tiff": tiff_header, "pnm": pnm_header}[fmt](data)
         if header.width == 0 or header.height == 0:
-            raise _Bad(f"image of {header.width}x{header.height} px")
-        _check_size(header.width, header.height)
+            raise HeaderError(f"image of {header.width}x{header.height} px")
+        check_size(header.width, header.height)
         if header.bit_depth not in (8, 16):
-            raise _Bad(f"{header.bit_depth}-bit samples: expected 8-bit visible or 16-bit infrared")
-    except _Bad as e:
+            raise HeaderError(f"{header.bit_depth}-bit samples: expected 8-bit visible or 16-bit infrared")
+    except HeaderError as e:
         raise InputError(str(e), file=path) from None
     if expected_size is not None and (header.width, header.height) != tuple(expected_size):
         raise InputError(f"image is {header.width}x{header.height} px, expected {expected_size[0]}x"
@@ -294,7 +300,7 @@ def decode_image(data: bytes, path, expected_size: tuple[int, int] | None = None
     if header.format == "png" and (said or img is None):
         try:  # libpng complained: say what is wrong with the compressed rows
             _check_png_stream(data, header, extra)
-        except _Bad as e:
+        except HeaderError as e:
             raise InputError(str(e), file=path) from None
     name = header.format.upper()
     if said:
