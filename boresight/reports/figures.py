@@ -36,8 +36,7 @@ from ..estimate.align import point_vectors
 from ..estimate.qmethod import azimuth_elevation
 from ..geometry.attitude import ANGLES
 from .camera_figures import plot_distortion
-from .layout import new_figure as _figure
-from .layout import panel_grid as _grid
+from .layout import new_figure, panel_grid
 from .thumbnails import CANDIDATE_LABELS, candidate_label, plot_thumbnails, rejected_candidates
 from .uncertainty_figures import (
     plot_error_budget,
@@ -79,7 +78,7 @@ def plot_angular_positions(cam) -> Figure:
     GPS/AHRS with the estimated rotation (red crosses); rejected points in grey (paper Figures 9-11)."""
     a = camera_angles(cam)
     u = a["used"]
-    fig = _figure(6.4, 4.6)
+    fig = new_figure(6.4, 4.6)
     ax = fig.subplots()
     ax.plot(a["az_meas"][u], a["el_meas"][u], **MEASURED)
     ax.plot(a["az_pred"][u], a["el_pred"][u], **PREDICTED)
@@ -101,7 +100,7 @@ def plot_angular_errors(sol) -> Figure:
     """Per camera, the angle (deg) between the measured and the predicted line of sight of each used point,
     with the rms as a red line (paper Figure 12); rejected points as grey crosses."""
     cams = list(sol.cameras.values())
-    fig, axes = _grid(len(cams), 3, 4.2, 3.4, sharey=True)
+    fig, axes = panel_grid(len(cams), 3, 4.2, 3.4, sharey=True)
     for ax, cam in zip(axes, cams):
         p = cam.points
         used = p["used"].to_numpy(bool)
@@ -132,7 +131,7 @@ def plot_residual_quivers(sol, arrow_fraction: float = 0.12) -> Figure:
                                     initial=0.0)) for p in used.values()] + [0.0])
     largest = largest if np.isfinite(largest) and largest > 0 else 0.1
     key_deg = _nice(largest)
-    fig, axes = _grid(len(cams), 3, 4.4, 3.9)
+    fig, axes = panel_grid(len(cams), 3, 4.4, 3.9)
     for ax, cam in zip(axes, cams):
         p, intr = used[cam.id], cam.observations.intrinsics
         px_per_deg = arrow_fraction * intr.width / largest          # this panel's pixels per degree of residual
@@ -199,7 +198,7 @@ def plot_ahrs_stability(sol) -> Figure:
     acq = sol.acquisitions
     t = _dt64(ahrs["time"])
     t0 = _dt64(acq["start"].min())
-    fig = _figure(10, 7.2)
+    fig = new_figure(10, 7.2)
     axes = fig.subplots(3, 1, sharex=True)
     every = max(1, int(np.ceil(len(acq) / 20)))          # at most about 20 window labels
     for k, a in enumerate(acq.itertuples(index=False)):
@@ -242,7 +241,7 @@ def plot_rtk_uncertainty(sol) -> Figure:
     t0 = _dt64(acq["start"].min())
     x = _minutes(t, t0)
     fixed = ep["Q"].to_numpy() == 1
-    fig = _figure(10, 3.9)
+    fig = new_figure(10, 3.9)
     ax = fig.subplots()
     columns, axes_names = rtk_sd_axes(tgt)
     groups = []        # columns equal at every epoch share one series (else one hides the other)
@@ -283,7 +282,7 @@ def plot_distortions(sol) -> Figure:
     colour bar of the shift (px)."""
 
     ids = list(sol.cameras)
-    fig, axes = _grid(len(ids), 2, 6.0, 4.9)
+    fig, axes = panel_grid(len(ids), 2, 6.0, 4.9)
     for ax, cid in zip(axes, ids):
         plot_distortion(sol.session.intrinsics[cid], ax=ax, colorbar=True)
         ax.set_title(f"{cid}: {ax.get_title().splitlines()[-1]}" if ax.get_title() else cid, fontsize=9)
@@ -306,7 +305,7 @@ def plot_parallax(sol, lever_arm_m=1.0, bubble_m: float = 160.0) -> Figure:
     (dotted) shows below which range the parallax exceeds one pixel; the calibration ranges and the 160 m
     "bubble" are marked."""
     ranges = np.geomspace(1.0, 10_000.0, 400)
-    fig = _figure(8.2, 4.8)
+    fig = new_figure(8.2, 4.8)
     ax = fig.subplots()
     cams = list(sol.cameras.values())
     arms = {c.id: float(lever_arm_m.get(c.id, 1.0) if isinstance(lever_arm_m, dict) else lever_arm_m) for c in cams}
@@ -354,7 +353,7 @@ def plot_batch_angles(rows: list[dict]) -> Figure:
             if c["id"] not in cam_ids:
                 cam_ids.append(c["id"])
     names = [r["name"] for r in rows]
-    fig = _figure(max(4.0, 3.2 * len(cam_ids)), 7.5)
+    fig = new_figure(max(4.0, 3.2 * len(cam_ids)), 7.5)
     axes = np.atleast_2d(fig.subplots(3, max(1, len(cam_ids)), squeeze=False))
     x = np.arange(len(rows))
     for j, cid in enumerate(cam_ids):

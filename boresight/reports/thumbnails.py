@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..image.target import thumbnail
-from .layout import new_figure as _figure
+from .layout import new_figure
 
 __all__ = ["CANDIDATE_LABELS", "candidate_label", "rejected_candidates", "plot_thumbnails"]
 
@@ -90,7 +90,7 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 12, display_px
     gap, label = 2, 14  # px between crops, px for the label above each crop
     cell_w, cell_h = max(shown, 52) + gap, shown + gap + label
     mosaic = np.full((nrows * cell_h, ncols * cell_w, 3), 255, np.uint8)
-    fig = _figure(max(3.0, ncols * cell_w / 100), max(1.2, nrows * cell_h / 100 + 0.6))
+    fig = new_figure(max(3.0, ncols * cell_w / 100), max(1.2, nrows * cell_h / 100 + 0.6))
     ax = fig.subplots()
     marks, labels_shown = [], []
     for k, (acq, (det, crop, (u0, v0))) in enumerate(dets.items()):

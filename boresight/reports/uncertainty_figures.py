@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..geometry.attitude import ANGLES
-from .layout import panel_grid as _grid
+from .layout import panel_grid
 
 __all__ = ["plot_influence", "plot_error_budget", "plot_monte_carlo", "plot_posterior", "plot_posterior_intervals"]
 
@@ -18,7 +18,7 @@ def plot_influence(sol) -> Figure:
     point (points table, the leave-one-out change of the same estimator), bars per angle; the point that
     moves each angle most is named above its bar."""
     cams = list(sol.cameras.values())
-    fig, axes = _grid(max(len(cams), 1), 3, 4.4, 3.5)
+    fig, axes = panel_grid(max(len(cams), 1), 3, 4.4, 3.5)
     for ax, cam in zip(axes, cams):
         p = cam.points[cam.points["used"].astype(bool)]
         infl = np.array([np.asarray(v, float) for v in p["influence_deg"]]).reshape(-1, 3) \
@@ -60,7 +60,7 @@ def plot_error_budget(sol) -> Figure:
     """Per camera, the 1-sigma contribution (deg) of each error source to yaw, pitch and roll (bars),
     from ``CameraResult.uncertainty.error_budget_deg``; the total analytic 1-sigma as a black tick."""
     cams = [c for c in sol.cameras.values() if c.uncertainty is not None]
-    fig, axes = _grid(max(len(cams), 1), 3, 4.4, 3.6, sharey=True)
+    fig, axes = panel_grid(max(len(cams), 1), 3, 4.4, 3.6, sharey=True)
     for ax, cam in zip(axes, cams):
         budget = cam.uncertainty.error_budget_deg
         sources = list(budget)
@@ -83,7 +83,7 @@ def plot_monte_carlo(cam) -> Figure:
     Gaussian drawn over them: the two propagations of the same error model, side by side."""
     draws = np.degrees(cam.mc_draws_rad)
     sigma = cam.uncertainty.sigma_deg
-    fig, axes = _grid(3, 3, 3.6, 2.9)
+    fig, axes = panel_grid(3, 3, 3.6, 2.9)
     for ax, j, angle in zip(axes, range(3), ANGLES):
         x = draws[:, j]
         ax.hist(x, bins=60, density=True, color=f"C{j}", alpha=0.55, label=f"Monte Carlo ({len(x)} trials)")
@@ -126,7 +126,7 @@ def plot_posterior_intervals(sol) -> Figure:
     95 % intervals) against the analytic first-order Gaussian (+-1 and +-1.96 sigma), both as deviations from
     the estimate (deg), one panel per camera."""
     cams = [c for c in sol.cameras.values() if c.posterior is not None]
-    fig, axes = _grid(max(len(cams), 1), 3, 4.4, 2.9)
+    fig, axes = panel_grid(max(len(cams), 1), 3, 4.4, 2.9)
     for ax, cam in zip(axes, cams):
         post, sigma = cam.posterior, cam.uncertainty.sigma_deg if cam.uncertainty else {}
         for j, (angle, est) in enumerate(zip(ANGLES, cam.ypr_deg)):
