@@ -1,0 +1,62 @@
+"""``boresight batch``: many sessions reported, compared in index.html."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+from .common import guard, output_argument
+from .exit_codes import EXIT_ZERO_HELP
+from .requirements import add_requirement_options, requirement_overrides
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub):
+    p = sub.add_parser("batch", help="report many sessions in parallel and compare them in index.html",
+                       description="Reports every session into OUT/<name>/ and writes OUT/index.html: sessions "
+                                   "in date order, 'N sessions: P pass, F fail, E not reported', each camera's "
+                                   "verdict against the requirements (PASS, FAIL with the failing checks, or no "
+                                   "requirement) and its change from the previous session tested as boresight "
+                                   "compare does (the pod, family-wise p < 0.01). Exit codes: 0 every session "
+                                   "reported and no stated requirement failed; 3 a stated requirement failed in "
+                                   "some session; 1 some sessions could not be reported (each is one row of "
+                                   "index.html with its reason, and one line on stderr; takes precedence over "
+                                   "3); 2 bad input (e.g. an unwritable OUT). --exit-zero keeps 0 for 3.")
+    p.add_argument("sessions", nargs="+", help="session folders")
+    output_argument(p, "--out", kind="folder", required=True,
+                    help="output folder: one sub-folder per session and index.html")
+    p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: CPUs)")
+    p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--exit-zero", action="store_true", help=EXIT_ZERO_HELP + "; a session not reported still exits 1")
+    add_requirement_options(p)
+
+    def run(args):
+        guard(args, inputs=args.sessions, outputs={"--out": args.out})   # before any work
+        if args.jobs is not None and not 1 <= args.jobs <= 256:
+            raise InputError(f"{args.jobs}: expected 1 to 256 processes", field="--jobs")
+        if not 0 <= args.mc <= 1_000_000:
+            raise InputError(f"{args.mc}: expected 0 to 1000000 trials", field="--mc")
+        from ..estimate.verdict import override_requirements
+        from ..formats.paths import check_folder_output
+        from ..formats.session_spec import RequirementsSpec
+        from ..reports.batch import run_batch, summary, summary_text
+        from .exit_codes import FAILED_RUN, verdict_exit
+        overrides = requirement_overrides(args)
+        override_requirements(RequirementsSpec(), **overrides)   # bad values fail before any report
+        check_folder_output(args.out, command="batch", force=True, option="--out", force_flag=None)
+        rows = run_batch(args.sessions, args.out, jobs=args.jobs, mc_trials=args.mc, progress=not args.quiet,
+                         requirements=overrides or None)
+        from ..formats.paths import write_marker
+        write_marker(args.out, command="batch")
+        failed = [r for r in rows if not r["ok"]]
+        for r in failed:
+            print(f"boresight batch: {r['name']}: {r['error']}", file=sys.stderr)
+        counts = summary(rows)
+        print(f"wrote {Path(args.out) / 'index.html'}: {summary_text(counts)}")
+        if failed:
+            raise SystemExit(FAILED_RUN)
+        verdict_exit(False if counts["fail"] else None, args)
+    p.set_defaults(func=run)

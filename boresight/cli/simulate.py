@@ -1,0 +1,78 @@
+"""``boresight simulate``: a simulated session folder with a known truth."""
+
+from __future__ import annotations
+
+from ..errors import InputError
+from .common import guard, output_argument
+
+__all__ = ["add_parser", "parse_move", "PRESET_HELP"]
+
+
+def parse_move(values) -> dict:
+    """``--move ID:DYAW,DPITCH,DROLL`` values (deg) -> {camera id: (d_yaw, d_pitch, d_roll)}; bad text raises
+    ``InputError`` naming ``--move``."""
+    out = {}
+    for text in values or ():
+        cam, sep, rest = text.partition(":")
+        parts = rest.split(",")
+        try:
+            angles = tuple(float(x) for x in parts)
+        except ValueError:
+            angles = ()
+        if not sep or not cam or len(angles) != 3:
+            raise InputError(f"{text!r}: expected ID:DYAW,DPITCH,DROLL (deg), e.g. colour:0.5,0,0", field="--move")
+        if cam in out:
+            raise InputError(f"camera {cam!r} moved twice", field="--move")
+        out[cam] = angles
+    return out
+
+
+#: ``boresight.simulate.config.PRESET_HELP`` written out, so that the parser does not import numpy and scipy
+#: (a test checks that the two agree)
+PRESET_HELP = {
+    "paper": "the paper's set-up (default)",
+    "two-distance": "targets at about 3 m and 8 m (the camera positions become estimable)",
+    "cluttered": ("a hangar scene: target-like distractors (static and moving), a lamp, a pole, vignetting, "
+                  "IR hot spots"),
+    "hard": "low contrast, blur, clutter, distractors, saturation",
+    "faults": "the paper's session with bad acquisitions (AHRS disturbed, RTK float, wrong target, hidden target)",
+}
+
+
+def add_parser(sub):
+    p = sub.add_parser("simulate", help="write a simulated session folder with a known truth")
+    output_argument(p, "out", kind="folder", metavar="OUT", help="output session folder")
+    p.add_argument("--preset", default="paper",
+                   help="simulation preset (boresight.simulate.PRESETS): "
+                        + "; ".join(f"{k} = {v}" for k, v in PRESET_HELP.items()))
+    p.add_argument("--seed", type=int, default=0, help="random seed of every error drawn (default 0)")
+    p.add_argument("--move", action="append", metavar="ID:DYAW,DPITCH,DROLL", default=[],
+                   help="add these angles (deg, 3-2-1) to camera ID's true mounting: a re-mounted camera, the same "
+                        "seed drawing the same errors (repeatable, one per camera)")
+    p.add_argument("--force", action="store_true",
+                   help="replace a session folder that boresight simulate wrote (atomically; never another folder)")
+    p.add_argument("--live", action="store_true",
+                   help="write the session as a test day does: the files grow in time order (for boresight watch)")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R",
+                   help="with --live: R times faster than real time (default 1)")
+
+    def run(args):
+        guard(args, inputs=[], outputs={"OUT": args.out})
+        if args.live:
+            import sys
+
+            from ..simulate.live import simulate_live
+            simulate_live(args.out, rate=args.rate, preset=args.preset, seed=args.seed, overwrite=args.force,
+                          echo=sys.stdout, move=parse_move(args.move))
+            print(f"wrote simulated session {args.out} live")
+            return
+        from ..simulate import simulate_session
+        move = parse_move(args.move)
+        try:
+            simulate_session(args.out, preset=args.preset, seed=args.seed, overwrite=args.force, move=move)
+        except InputError as err:
+            if err.field == "move":
+                raise InputError(err.message, field="--move") from None
+            raise
+        print(f"wrote simulated session {args.out}")
+    p.set_defaults(func=run)
