@@ -18,11 +18,11 @@ from scipy.spatial.transform import Rotation
 
 from boresight.errors import InputError
 from boresight.formats import rosbag
+from boresight.formats.bag_images import decode_frame
+from boresight.formats.bag_windows import find_still_windows, format_windows, read_windows_csv
 from boresight.formats.rosbag import (
-    find_still_windows,
     import_rosbag,
     imu_to_ypr_deg,
-    read_windows_csv,
 )
 from boresight.formats.rtklib import read_pos
 from boresight.geometry.timescales import gpst_to_utc
@@ -241,6 +241,7 @@ def sqlite_import(session, ros2_messages, tmp_path_factory):
     return tmp / "imported", summary
 
 
+@pytest.mark.slow
 def test_sqlite3_bag_imports_and_solves_like_the_original(session, original, sqlite_import):
     from boresight.estimate.pipeline import solve_session
     out, summary = sqlite_import
@@ -257,7 +258,8 @@ def test_sqlite3_bag_imports_and_solves_like_the_original(session, original, sql
             np.testing.assert_array_equal(a, b)
     solved = solve_session(out, uncertainty=False)
     for cid, cam in original.cameras.items():
-        np.testing.assert_allclose(solved.cameras[cid].ypr_deg, cam.ypr_deg, atol=0.005)
+        # measured (22 Dec 2026): 7.6e-4 deg at worst (sqlite3, ir), 3.5e-4 (MCAP, windows found); 2e-3 = 2.6x that
+        np.testing.assert_allclose(solved.cameras[cid].ypr_deg, cam.ypr_deg, atol=0.002)
         assert solved.cameras[cid].n_used == cam.n_used
     # the AHRS angles are the session's to the written precision
     a = pd.read_csv(session / "ahrs.csv")
@@ -271,6 +273,7 @@ def test_sqlite3_bag_imports_and_solves_like_the_original(session, original, sql
     np.testing.assert_allclose(((m["heading_deg_b"] - m["heading_deg_a"] + 180) % 360) - 180, 0, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_ros1_bag_ned_frd_true_heading_png_images(session, sqlite_import, tmp_path):
     toml = tomllib.loads((session / "session.toml").read_text())
     decl = toml["ahrs"]["declination_deg"]
@@ -293,12 +296,14 @@ def test_ros1_bag_ned_frd_true_heading_png_images(session, sqlite_import, tmp_pa
                                       cv2.imread(str(out / p.relative_to(ref)), cv2.IMREAD_UNCHANGED))
 
 
+@pytest.mark.slow
 def test_mcap_bag_with_windows_from_still_periods(session, ros2_messages, original, tmp_path, capsys):
     from boresight.estimate.pipeline import solve_session
     bag = write_bag(tmp_path / "still", ros2_messages, "mcap")
     decl = tomllib.loads((session / "session.toml").read_text())["ahrs"]["declination_deg"]
     parser = argparse.ArgumentParser()
-    rosbag.add_parser(parser.add_subparsers(dest="command"))
+    from boresight.cli import import_rosbag
+    import_rosbag.add_parser(parser.add_subparsers(dest="command"))
     cams = [a for c in _cameras(session) for a in ("--camera", *c)]
     args = parser.parse_args(["import-rosbag", str(bag), str(tmp_path / "imported"), "--imu", "/ahrs/imu",
                               "--target-fix", "/target/fix", *cams, "--declination-deg", str(decl)])
@@ -317,7 +322,8 @@ def test_mcap_bag_with_windows_from_still_periods(session, ros2_messages, origin
     assert ((end - start) / (true_end - true_start) > 0.85).all()
     solved = solve_session(tmp_path / "imported", uncertainty=False)
     for cid, cam in original.cameras.items():
-        np.testing.assert_allclose(solved.cameras[cid].ypr_deg, cam.ypr_deg, atol=0.005)
+        # measured (22 Dec 2026): 7.6e-4 deg at worst (sqlite3, ir), 3.5e-4 (MCAP, windows found); 2e-3 = 2.6x that
+        np.testing.assert_allclose(solved.cameras[cid].ypr_deg, cam.ypr_deg, atol=0.002)
 
 
 # ------------------------------------------------------------------ one-line errors on small bags
@@ -366,7 +372,8 @@ def _import(bag, out, intr, **kw):
     ({"imu_type": "sensor_msgs/msg/NavSatFix"}, {},
      "topic '/imu' is sensor_msgs/msg/NavSatFix, expected sensor_msgs/msg/Imu", "--imu"),
     ({}, {"target_fix_topic": "/cam/image"}, "is sensor_msgs/msg/Image, expected", "--target-fix"),
-    ({"image_at": (40.0,)}, {}, "no frame on '/cam/image' in window W01", "--camera cam"),
+    ({"image_at": (40.0,)}, {}, "no frame on '/cam/image' in any of the 1 windows (1 frames on the topic)",
+     "--camera cam"),
     ({"cov_type": 0}, {}, "position_covariance_type 0 (unknown) at 2026-06-15T08:30:00.000 UTC: no RTK sigma",
      "/target/fix"),
     ({"cov_type": 1}, {}, "position_covariance_type 1 (approximated)", "/target/fix"),
@@ -390,7 +397,7 @@ def test_windows_out_folder_and_summary(tmp_path, tiny_intrinsics):
     # the frame nearest the middle (08:30:15): 14.9 s
     assert summary["windows"][0]["frames"]["cam"] == "2026-06-15T08:30:14.900000000"
     assert summary["windows"][0]["n_epochs"] == 201 and summary["windows"][0]["spread_m"] == pytest.approx(0, abs=1e-6)
-    assert "A" in rosbag.format_windows(summary)
+    assert "A" in format_windows(summary)
     with pytest.raises(InputError, match="exists and is not empty"):
         _import(bag, tmp_path / "out", tiny_intrinsics, windows=w)
     (tmp_path / "out" / "notes.txt").write_text("mine")
@@ -434,19 +441,19 @@ def _image(ts, img, encoding, bigendian=False, pad=0):
 def test_image_encodings_decode_to_opencv_order():
     rng = np.random.default_rng(0)
     rgb = rng.integers(0, 256, (5, 7, 3), dtype=np.uint8)
-    got, _ = rosbag._decode("sensor_msgs/msg/Image", _image(TS2, rgb, "rgb8", pad=3), "f", "b")
+    got, _ = decode_frame("sensor_msgs/msg/Image", _image(TS2, rgb, "rgb8", pad=3), "f", "b")
     np.testing.assert_array_equal(got, rgb[..., ::-1])  # BGR
-    got, _ = rosbag._decode("sensor_msgs/msg/Image", _image(TS2, rgb, "bgr8"), "f", "b")
+    got, _ = decode_frame("sensor_msgs/msg/Image", _image(TS2, rgb, "bgr8"), "f", "b")
     np.testing.assert_array_equal(got, rgb)
     m16 = rng.integers(0, 65536, (5, 7), dtype=np.uint16)
     for big in (False, True):
-        got, _ = rosbag._decode("sensor_msgs/msg/Image", _image(TS2, m16, "mono16", bigendian=big, pad=2), "f", "b")
+        got, _ = decode_frame("sensor_msgs/msg/Image", _image(TS2, m16, "mono16", bigendian=big, pad=2), "f", "b")
         assert got.dtype == np.uint16
         np.testing.assert_array_equal(got, m16)
     _, jpg = cv2.imencode(".jpg", rgb)
     msg = TS2.types["sensor_msgs/msg/CompressedImage"](header=_header(TS2, T0), format="jpeg",
                                                       data=np.frombuffer(jpg.tobytes(), np.uint8))
-    got, note = rosbag._decode("sensor_msgs/msg/CompressedImage", msg, "--camera x", "b")
+    got, note = decode_frame("sensor_msgs/msg/CompressedImage", msg, "--camera x", "b")
     assert got.shape == rgb.shape and "JPEG" in note and "moves the target centre" in note
     with pytest.raises(InputError, match="encoding 'yuv422'"):
-        rosbag._decode("sensor_msgs/msg/Image", _image(TS2, m16, "yuv422"), "f", "b")
+        decode_frame("sensor_msgs/msg/Image", _image(TS2, m16, "yuv422"), "f", "b")

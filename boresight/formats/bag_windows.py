@@ -69,7 +69,7 @@ def find_still_windows(t_ns, xyz_m, *, min_duration_s=STILL_MIN_DURATION_S, max_
 
 def read_windows_csv(path) -> list[dict]:
     """A windows CSV ``id,start,end`` (UTC, ISO 8601, naive or with ``Z``) -> dicts ``id, start_ns,
-    end_ns, line``. Ids are letters, digits, ``_ . -`` and unique; start < end."""
+    end_ns, line``. Ids are letters, digits, ``_ . -`` and unique; start < end; windows do not overlap."""
     import csv
     path = Path(path)
     try:
@@ -106,6 +106,13 @@ def read_windows_csv(path) -> list[dict]:
         out.append({"id": r[0], "start_ns": t[0], "end_ns": t[1], "line": n})
     if not out:
         raise InputError("no window", file=path)
+    ordered = sorted(out, key=lambda w: w["start_ns"])
+    for prev, w in zip(ordered, ordered[1:]):
+        if w["start_ns"] <= prev["end_ns"]:
+            later = max(prev, w, key=lambda x: x["line"])
+            other = prev if later is w else w
+            raise InputError(f"window {later['id']!r} overlaps window {other['id']!r} (line {other['line']}): a frame "
+                             "or an epoch would belong to both", file=path, line=later["line"], field="start")
     return out
 
 
@@ -113,12 +120,13 @@ def format_windows(summary: dict) -> str:
     """The chosen windows (and the rejected still periods, and the warnings) as a printable table."""
     source = summary["windows"][0]["source"] if summary["windows"] else "-"
     lines = [f"{len(summary['windows'])} acquisition windows ({source}); target epochs and rms spread in each:",
-             f"{'window':<8} {'start (UTC)':<23} {'end (UTC)':<23} {'length':>8} {'epochs':>6} {'spread':>8}"]
+             f"{'window':<8} {'start (UTC)':<23} {'end (UTC)':<23} {'length':>8} {'epochs':>6} {'spread':>8}  frames"]
     for w in summary["windows"]:
         length = (np.datetime64(w["end"]) - np.datetime64(w["start"])) / np.timedelta64(1, "s")
         spread = "-" if w["spread_m"] is None else f"{100 * w['spread_m']:.2f} cm"
+        seen = ",".join(c for c, stamp in w.get("frames", {}).items() if stamp is not None) or "-"
         lines.append(f"{w['id']:<8} {w['start'][:23]:<23} {w['end'][:23]:<23} {length:>6.1f} s {w['n_epochs']:>6} "
-                     f"{spread:>8}")
+                     f"{spread:>8}  {seen}")
     for r in summary.get("rejected_windows", []):
         lines.append(f"not a window: {r['start'][:23]} .. {r['end'][:23]}: {r['reason']}")
     lines += [f"warning: {n}" for n in summary.get("warnings", [])]

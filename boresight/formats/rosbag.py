@@ -13,7 +13,12 @@ storage), or a bare ``.db3`` / ``.mcap`` file. What is taken from the bag:
   the body attitude of the session is ``M_body_ned = M_FRD_FLU @ R.T @ M_NED_ENU.T`` (enu-flu) or
   ``R.T`` (ned-frd), and ``heading, pitch, roll = euler321(M_body_ned)`` (``M_body_ned = M321(...)``,
   the paper's Eq. 1), heading written in [0, 360). An ENU yaw of 0 (nose East) is a heading of 90 deg.
-  The heading is the IMU's own: ``heading_reference`` says whether it is magnetic or true.
+  The heading is the IMU's own: ``heading_reference`` says whether it is magnetic or true. The IMU's
+  frame is its messages' ``header.frame_id``; when ``/tf_static`` (or ``/tf``) holds a transform from
+  ``body_frame`` (``--body-frame``, default ``base_link``) to it, the attitude is rotated into the body
+  frame first (:mod:`~boresight.formats.bag_frames`); the summary says which transform, or that none was
+  found. ``orientation_covariance`` (rad^2), when given, is reported (the solve measures the in-window
+  noise from the samples themselves).
 * **GNSS** (``sensor_msgs/msg/NavSatFix``): latitude, longitude, ellipsoidal altitude (WGS-84);
   ``position_covariance`` (ENU, m^2, row-major) with ``position_covariance_type`` 3 (known) or 2
   (diagonal known: the diagonal is used); 0 (unknown) or 1 (approximated) is an ``InputError``: there is
@@ -23,40 +28,37 @@ storage), or a bare ``.db3`` / ``.mcap`` file. What is taken from the bag:
 * **Images** (``sensor_msgs/msg/Image`` mono8, mono16, bgr8, rgb8; or ``CompressedImage`` PNG, or JPEG
   with a warning: lossy compression moves the target centre): per acquisition window the frame whose
   ``header.stamp`` is nearest the window's middle, written losslessly as ``images/<camera>/<window>.png``
-  (rgb8 converted to OpenCV's BGR order).
+  (rgb8 converted to OpenCV's BGR order); a window without a frame of a camera leaves its cell empty, said
+  once per camera (:mod:`~boresight.formats.bag_images`). Every frame's size is checked against the
+  intrinsics from its header, before decoding.
 
 Times are the messages' ``header.stamp`` (Unix time = UTC); the session's ``time_scale`` is ``"UTC"``.
 Windows come from a CSV ``id,start,end`` (UTC, ISO 8601) or are found from the target fix's still
 periods (:func:`~boresight.formats.bag_windows.find_still_windows`). Every failure (a missing topic, a
-topic of the wrong type, a window without a frame, no RTK sigma, a non-empty output folder without
-``force``) is one-line ``InputError``; everything is read and checked before anything is written.
+topic of the wrong type, a camera without a frame in any window, no RTK sigma, a height the session
+loader would refuse, a message the reader cannot decode (unless ``skip_corrupt``: counted and reported),
+an exception inside the bag library, a non-empty output folder without ``force``) is one-line
+``InputError``; everything is read and checked before anything is written. The session is written
+into a temporary sibling of ``out`` and swapped in (``formats.paths.replacing_folder``): ``force`` replaces
+only a folder ``import-rosbag`` wrote (its marker), and a failure leaves it untouched. The session's
+``[errors]`` and ``[ros]`` tables are written by :mod:`~boresight.formats.bag_session`.
 """
 
 from __future__ import annotations
 
-import shutil
+import re
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from .bag_windows import (
-    ID_PATTERN,
-    STILL_HALF_WIDTH_S,
-    STILL_MAX_GAP_S,
-    STILL_MAX_SPREAD_M,
-    STILL_MIN_DURATION_S,
-    find_still_windows,
-    format_windows,
-    read_windows_csv,
-)
+from .bag_images import select_frames
+from .bag_windows import ID_PATTERN, STILL_MAX_SPREAD_M, STILL_MIN_DURATION_S, find_still_windows, read_windows_csv
 
 # OpenCV, scipy, pyproj, pandas and rosbags are imported where used: registering the CLI sub-command
 # (add_parser) must not slow down every other command.
 
-__all__ = ["IMAGE_TYPES", "IMU_FRAMES", "M_FRD_FLU", "M_NED_ENU", "STILL_HALF_WIDTH_S", "STILL_MAX_GAP_S",
-           "STILL_MAX_SPREAD_M", "STILL_MIN_DURATION_S", "add_parser", "find_still_windows", "format_windows",
-           "import_rosbag", "imu_to_ypr_deg", "read_windows_csv"]
+__all__ = ["IMAGE_TYPES", "IMU_FRAMES", "M_FRD_FLU", "M_NED_ENU", "import_rosbag", "imu_to_ypr_deg"]
 
 M_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 M_FRD_FLU = np.diag([1.0, -1.0, -1.0])
@@ -64,11 +66,10 @@ IMU_FRAMES = ("enu-flu", "ned-frd")
 IMU_TYPE = "sensor_msgs/msg/Imu"
 FIX_TYPE = "sensor_msgs/msg/NavSatFix"
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
-_ENCODINGS = {"mono8": (np.uint8, 1), "8UC1": (np.uint8, 1), "mono16": (np.uint16, 1), "16UC1": (np.uint16, 1),
-              "bgr8": (np.uint8, 3), "rgb8": (np.uint8, 3)}
 _COV_TYPES = {0: "unknown", 1: "approximated", 2: "diagonal known", 3: "known"}
-_OURS = ("session.toml", "acquisitions.csv", "ahrs.csv", "gnss", "intrinsics", "images")
+_FRAME_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
 _MS = 10**6
+_WRITES = ("session.toml", "acquisitions.csv", "ahrs.csv", "gnss", "intrinsics", "images")  # what an import writes
 
 
 def imu_to_ypr_deg(q_xyzw, frame: str = "enu-flu") -> np.ndarray:
@@ -95,14 +96,14 @@ def _iso(t_ns, unit="ns"):
 # ----------------------------------------------------------------------------------------- bag reading
 
 def _open(bag: Path):
-    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
     if not bag.exists():
         raise InputError("bag not found", file=bag)
     try:
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.LATEST))
         reader.open()
-    except (AnyReaderError, OSError, ValueError, KeyError) as e:
+    except Exception as e:  # noqa: BLE001 - anything the bag library raises on a bad bag is one line
         raise InputError(f"not a readable ROS bag ({' '.join(str(e).split()) or type(e).__name__})", file=bag) from None
     return reader
 
@@ -119,19 +120,61 @@ def _connections(reader, topic, types, option, bag):
     return conns
 
 
-def _messages(reader, conns, bag, topic):
-    """(msgtype, header.stamp in ns, message) of every message on ``conns``."""
-    for conn, _, raw in reader.messages(connections=conns):
+class _Counter:
+    """Messages the bag library could not read or decode, skipped with ``--skip-corrupt``: {topic: count}."""
+
+    def __init__(self, skip: bool):
+        self.skip, self.skipped = skip, {}
+
+    def corrupt(self, bag, topic, what, n=1):
+        if not self.skip:
+            raise InputError(f"{what} (--skip-corrupt skips and counts such messages)", file=bag, field=topic)
+        self.skipped[topic] = self.skipped.get(topic, 0) + n
+
+
+def _decoded(reader, conns, bag, topic, counter=None):
+    """(msgtype, message) of every message on ``conns``, deserialised. A message the reader cannot decode
+    refuses the import naming the topic, its number on the topic and its log time; an exception inside the
+    bag library (a corrupt chunk) is one line naming the messages read before it; fewer messages than the
+    bag's index counts (a chunk silently skipped) likewise. With ``counter.skip`` each is counted instead
+    (a broken chunk ends the topic: the reader cannot resume after it)."""
+    counter = counter or _Counter(False)
+    expected = sum(int(getattr(c, "msgcount", 0) or 0) for c in conns)
+    it, k, last = iter(reader.messages(connections=conns)), 0, None
+    after = lambda: f"after message {k}" + (f" (log time {_iso([last], 'ms')[0]} UTC)" if last else "")  # noqa: E731
+    while True:
         try:
-            msg = reader.deserialize(raw, conn.msgtype)
-            stamp = int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+            conn, logtime, raw = next(it)
+        except StopIteration:
+            if k < expected:
+                counter.corrupt(bag, topic, f"{expected - k} of the {expected} messages the bag's index lists could "
+                                f"not be read, {after()}: a corrupt chunk", expected - k)
+            return
+        except Exception as e:  # noqa: BLE001 - the bag library failed: a corrupt chunk or index
+            said = " ".join(str(e).split())[:200]
+            counter.corrupt(bag, topic, f"the bag library failed {after()} ({type(e).__name__}: {said}): a corrupt "
+                            "chunk", max(1, expected - k))
+            return
+        k, last = k + 1, logtime
+        try:
+            yield conn.msgtype, reader.deserialize(raw, conn.msgtype)
         except Exception as e:  # noqa: BLE001 - any decoding failure is bad input
-            raise InputError(f"cannot decode a {conn.msgtype} message ({type(e).__name__}: {e})", file=bag,
-                             field=topic) from None
+            said = " ".join(str(e).split())[:120]
+            counter.corrupt(bag, topic, f"cannot decode message {k} (log time {_iso([logtime], 'ms')[0]} UTC, "
+                            f"{len(raw)} bytes) as {conn.msgtype} ({type(e).__name__}: {said})")
+
+
+def _messages(reader, conns, bag, topic, counter=None):
+    """(msgtype, header.stamp in ns, message) of every message on ``conns`` (see :func:`_decoded`)."""
+    for msgtype, msg in _decoded(reader, conns, bag, topic, counter):
+        try:
+            stamp = int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+        except (AttributeError, TypeError, ValueError) as e:
+            raise InputError(f"a {msgtype} message without a header.stamp ({e})", file=bag, field=topic) from None
         if stamp <= 0:
             raise InputError("a message has header.stamp 0 (unset): the import needs the sensor times", file=bag,
                              field=topic)
-        yield conn.msgtype, stamp, msg
+        yield msgtype, stamp, msg
 
 
 def _sorted_unique(t_ns, *arrays):
@@ -142,30 +185,63 @@ def _sorted_unique(t_ns, *arrays):
     return (t[keep], *(a[order][keep] for a in arrays), int((~keep).sum()))
 
 
-def _read_imu(reader, conns, bag, topic, frame):
-    t, q = [], []
-    for _, stamp, m in _messages(reader, conns, bag, topic):
-        if float(m.orientation_covariance[0]) == -1.0:
+def _read_imu(reader, conns, bag, topic, counter):
+    """Imu messages -> (t_ns, quaternions xyzw, frame_id, orientation sigma (3,) rad or None, duplicates)."""
+    t, q, frames, var = [], [], set(), []
+    for _, stamp, m in _messages(reader, conns, bag, topic, counter):
+        c = np.asarray(m.orientation_covariance, dtype=float)
+        if float(c[0]) == -1.0:
             raise InputError("orientation_covariance[0] = -1: the IMU publishes no orientation", file=bag, field=topic)
         o = m.orientation
         t.append(stamp)
         q.append((o.x, o.y, o.z, o.w))
+        frames.add(str(m.header.frame_id).lstrip("/"))
+        var.append(c[[0, 4, 8]])
     if not t:
         raise InputError("no IMU message", file=bag, field=topic)
+    if len(frames) > 1:
+        raise InputError(f"the IMU messages name several frames ({', '.join(sorted(frames))})", file=bag, field=topic)
     q = np.array(q, dtype=float)
     norm = np.linalg.norm(q, axis=1)
     bad = np.flatnonzero(~(np.abs(norm - 1.0) <= 0.01))
     if bad.size:
         raise InputError(f"orientation quaternion of norm {norm[bad[0]]:.4g} at {_iso([t[bad[0]]], 'ms')[0]} UTC is "
                          "not a unit quaternion", file=bag, field=topic)
+    var = np.array(var)
+    sigma = np.sqrt(np.median(var, axis=0)) if np.isfinite(var).all() and (var > 0).all() else None
     t, q, dropped = _sorted_unique(np.array(t, dtype=np.int64), q)
-    return t, imu_to_ypr_deg(q, frame), dropped
+    return t, q, frames.pop(), sigma, dropped
 
 
-def _read_fix(reader, conns, bag, topic):
-    """NavSatFix messages -> dict of arrays t_ns, lat, lon, alt, cov_enu (N, 3, 3), Q; ``no_fix`` count."""
+def _read_tf(reader, bag, counter):
+    """The transforms of /tf_static and /tf (bag_frames.collect_transforms); {} when the bag has neither."""
+    from .bag_frames import TF_TOPICS, TF_TYPES, collect_transforms
+    msgs = []
+    for topic in TF_TOPICS:
+        conns = [c for c in reader.connections if c.topic == topic and c.msgtype in TF_TYPES]
+        if conns:
+            msgs += [(topic, m) for _, m in _decoded(reader, conns, bag, topic, counter)]
+    return collect_transforms(msgs, bag)
+
+
+def _body_attitude(q, imu_frame, frame_id, edges, body_frame, bag=None):
+    """IMU quaternions -> body (heading, pitch, roll) deg and the one-line account of the transform."""
+    from scipy.spatial.transform import Rotation
+
+    from .bag_frames import body_rotation
+    R_bi, note = body_rotation(edges, body_frame, frame_id, bag)
+    if R_bi is not None:
+        q = (Rotation.from_quat(q) * R_bi.inv()).as_quat()
+    return imu_to_ypr_deg(q, imu_frame), note
+
+
+def _read_fix(reader, conns, bag, topic, counter):
+    """NavSatFix messages -> dict of arrays t_ns, lat, lon, alt, cov_enu (N, 3, 3), Q; ``no_fix`` count.
+    Positions and sigmas the session loader would refuse (height outside HEIGHT_RANGE_M, sd >= MAX_SD_M)
+    are refused here, before anything is written."""
+    from .rtklib import HEIGHT_RANGE_M, MAX_SD_M
     rows, no_fix = [], 0
-    for _, stamp, m in _messages(reader, conns, bag, topic):
+    for _, stamp, m in _messages(reader, conns, bag, topic, counter):
         lat, lon, alt = float(m.latitude), float(m.longitude), float(m.altitude)
         if int(m.status.status) < 0 or not np.isfinite([lat, lon, alt]).all():
             no_fix += 1
@@ -182,6 +258,12 @@ def _read_fix(reader, conns, bag, topic):
         if np.linalg.eigvalsh(c).min() < -1e-10 * max(1.0, float(np.trace(c))):
             raise InputError(f"position_covariance at {_iso([stamp], 'ms')[0]} UTC is not a covariance (not positive "
                              "semi-definite)", file=bag, field=topic)
+        if not HEIGHT_RANGE_M[0] <= alt <= HEIGHT_RANGE_M[1]:
+            raise InputError(f"altitude {alt:g} m at {_iso([stamp], 'ms')[0]} UTC is outside [{HEIGHT_RANGE_M[0]:g}, "
+                             f"{HEIGHT_RANGE_M[1]:g}] m (ellipsoidal)", file=bag, field=topic)
+        if np.diag(c).max() >= MAX_SD_M ** 2:
+            raise InputError(f"position_covariance at {_iso([stamp], 'ms')[0]} UTC has a sd >= {MAX_SD_M:g} m",
+                             file=bag, field=topic)
         rows.append((stamp, lat, lon, alt, c, 1 if int(m.status.status) >= 2 else 2))
     if not rows:
         raise InputError(f"no NavSatFix message with a fix ({no_fix} without)", file=bag, field=topic)
@@ -197,62 +279,12 @@ def _fix_ecef(fix):
     return geodetic_to_ecef(lat, lon, fix["alt"]), enu_cov_to_ecef(fix["cov_enu"], lat, lon)
 
 
-def _decode(msgtype, m, field, bag):
-    """An Image / CompressedImage message -> (pixels in OpenCV order, warning or None)."""
-    import cv2
-    if msgtype.endswith("CompressedImage"):
-        data = np.asarray(m.data, dtype=np.uint8)
-        magic = data[:8].tobytes()
-        kind = "png" if magic == b"\x89PNG\r\n\x1a\n" else "jpeg" if magic[:2] == b"\xff\xd8" else None
-        img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if kind else None
-        if img is None or (img.ndim == 3 and img.shape[2] != 3):
-            raise InputError(f"CompressedImage format {m.format!r}: not a decodable PNG or JPEG (grey or BGR)",
-                             file=bag, field=field)
-        note = (f"{field}: JPEG frames: lossy compression moves the target centre (record raw or PNG-compressed "
-                "images)") if kind == "jpeg" else None
-        return img, note
-    if m.encoding not in _ENCODINGS:
-        raise InputError(f"image encoding {m.encoding!r} is not one of {', '.join(_ENCODINGS)}", file=bag, field=field)
-    dtype, ch = _ENCODINGS[m.encoding]
-    h, w, step = int(m.height), int(m.width), int(m.step)
-    row = w * ch * np.dtype(dtype).itemsize
-    buf = np.asarray(m.data, dtype=np.uint8)
-    if h == 0 or w == 0 or step < row or buf.size < step * h:
-        raise InputError(f"image {w}x{h} {m.encoding} with step {step} holds {buf.size} bytes: inconsistent",
-                         file=bag, field=field)
-    pix = np.ascontiguousarray(buf[:step * h].reshape(h, step)[:, :row])
-    pix = pix.view(np.dtype(dtype).newbyteorder(">" if m.is_bigendian else "<")).astype(dtype)
-    pix = pix.reshape((h, w, 3) if ch == 3 else (h, w))
-    if m.encoding == "rgb8":
-        pix = pix[..., ::-1]
-    return np.ascontiguousarray(pix), None
-
-
-def _select_frames(reader, conns, windows, bag, topic, field):
-    """Per window, the frame whose stamp is nearest the window's middle -> [(stamp, pixels)], warnings."""
-    starts = np.array([w["start_ns"] for w in windows], dtype=np.int64)
-    ends = np.array([w["end_ns"] for w in windows], dtype=np.int64)
-    mids = starts + (ends - starts) // 2
-    best = [None] * len(windows)
-    for msgtype, stamp, m in _messages(reader, conns, bag, topic):
-        for k in np.flatnonzero((starts <= stamp) & (stamp <= ends)):
-            if best[k] is None or abs(stamp - mids[k]) < best[k][0]:
-                best[k] = (abs(stamp - mids[k]), stamp, msgtype, m)
-    frames, notes = [], set()
-    for w, b in zip(windows, best):
-        if b is None:
-            span = " .. ".join(_iso([w["start_ns"], w["end_ns"]], "ms"))
-            raise InputError(f"no frame on {topic!r} in window {w['id']} ({span} UTC)", file=bag, field=field)
-        pix, note = _decode(b[2], b[3], field, bag)
-        frames.append((b[1], pix))
-        notes.add(note)
-    return frames, sorted(n for n in notes if n)
-
-
 # ----------------------------------------------------------------------------------------- import
 
-def _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force):
+def _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force, body_frame="base_link"):
     from .intrinsics import read_intrinsics
+    if not isinstance(body_frame, str) or not _FRAME_ID.fullmatch(body_frame):
+        raise InputError(f"{body_frame!r} is not a tf frame name", field="--body-frame")
     if imu_frame not in IMU_FRAMES:
         raise InputError(f"{imu_frame!r} is not one of {', '.join(IMU_FRAMES)}", field="--imu-frame")
     if heading_reference not in ("magnetic", "true"):
@@ -277,10 +309,8 @@ def _check_options(out, cameras, imu_frame, heading_reference, declination_deg, 
             raise InputError(f"{cid!r}: a camera id is letters, digits, '_', '.', '-', unique, not "
                              "id/start/end/target", field="--camera")
         ids.append(cid)
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a folder", file=out)
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise InputError("exists and is not empty (use --force to replace it)", file=out)
+    from .paths import check_folder_output
+    check_folder_output(out, command="import-rosbag", force=force, option="OUT", names=_WRITES)  # ours only, --force
     return {cam[0]: read_intrinsics(cam[3]) for cam in cameras}
 
 
@@ -307,129 +337,96 @@ def _windows(windows, target, bag, topic):
     return wins, rejected
 
 
-def _write_session(out, name, heading_reference, declination_deg, cameras, ahrs, fixes, wins, frames):
-    import cv2
-    import tomli_w
-
-    from ..geometry import timescales
-    from .rtklib import write_pos
-    out.mkdir(parents=True, exist_ok=True)
-    for entry in _OURS:  # only what an import writes; anything else in the folder is left alone
-        p = out / entry
-        if p.is_dir():
-            shutil.rmtree(p)
-        elif p.exists():
-            p.unlink()
-    t, ypr, _ = ahrs
-    lines = ["time,heading_deg,pitch_deg,roll_deg"]
-    lines += [f"{s},{h:.6f},{p:.6f},{r:.6f}" for s, (h, p, r) in zip(_iso(t), ypr)]
-    (out / "ahrs.csv").write_text("\n".join(lines) + "\n")
-    for key, fix in fixes.items():
-        xyz, cov = _fix_ecef(fix)
-        write_pos(out / "gnss" / f"{key}.pos", timescales.utc_to_gpst(fix["t_ns"].astype("datetime64[ns]")), xyz,
-                  fix["Q"], 0, cov, time_scale="UTC", program="boresight import-rosbag")
-    for cam in cameras:
-        (out / "intrinsics").mkdir(exist_ok=True)
-        shutil.copyfile(cam[3], out / "intrinsics" / f"{cam[0]}.yaml")
-        (out / "images" / cam[0]).mkdir(parents=True, exist_ok=True)
-        for w, (_, pix) in zip(wins, frames[cam[0]]):
-            if not cv2.imwrite(str(out / "images" / cam[0] / f"{w['id']}.png"), pix):
-                raise OSError(f"cannot write {out / 'images' / cam[0] / (w['id'] + '.png')}")
-    rows = [",".join(["id", "start", "end"] + [c[0] for c in cameras])]
+def _check_window_data(wins, imu_t, fix_t, windows, bag, imu_topic, fix_topic):
+    """Every window holds IMU samples and target epochs (the session loader refuses it otherwise)."""
     for w in wins:
-        rows.append(",".join([w["id"], *_iso([w["start_ns"], w["end_ns"]])] + [f"images/{c[0]}/{w['id']}.png"
-                                                                                 for c in cameras]))
-    (out / "acquisitions.csv").write_text("\n".join(rows) + "\n")
-    ahrs_t = {"file": "ahrs.csv", "heading_reference": heading_reference}
-    if heading_reference == "magnetic":
-        ahrs_t["declination_deg"] = declination_deg if declination_deg == "wmm" else float(declination_deg)
-    toml = {"name": name, "time_scale": "UTC", "ahrs": ahrs_t, "target": {"file": "gnss/target.pos"},
-            "cameras": [{"id": c[0], "intrinsics": f"intrinsics/{c[0]}.yaml", "position": f"gnss/{c[0]}.pos"}
-                        for c in cameras]}
-    (out / "session.toml").write_bytes(tomli_w.dumps(toml).encode())
+        for t, what, topic in ((imu_t, "IMU message", imu_topic), (fix_t, "target fix", fix_topic)):
+            if not ((t >= w["start_ns"]) & (t <= w["end_ns"])).any():
+                span = " .. ".join(_iso([w["start_ns"], w["end_ns"]], "ms"))
+                raise InputError(f"window {w['id']} ({span} UTC) holds no {what} on {topic!r}: the windows and the "
+                                 "bag do not match", file=windows or bag, line=w.get("line"), field="--windows")
+
+
+def _read_bag(bag, reader, imu_topic, target_fix_topic, cameras, intrinsics, windows, counter):
+    """Everything the session needs, read and checked: (imu, fixes, windows, rejected, frames, edges, notes)."""
+    imu_c = _connections(reader, imu_topic, (IMU_TYPE,), "--imu", bag)
+    fix_c = _connections(reader, target_fix_topic, (FIX_TYPE,), "--target-fix", bag)
+    cam_c = {c[0]: (_connections(reader, c[1], (FIX_TYPE,), f"--camera {c[0]}", bag),
+                    _connections(reader, c[2], IMAGE_TYPES, f"--camera {c[0]}", bag)) for c in cameras}
+    imu = _read_imu(reader, imu_c, bag, imu_topic, counter)
+    fixes = {"target": _read_fix(reader, fix_c, bag, target_fix_topic, counter)}
+    fixes.update({c[0]: _read_fix(reader, cam_c[c[0]][0], bag, c[1], counter) for c in cameras})
+    wins, rejected = _windows(windows, fixes["target"], bag, target_fix_topic)
+    _check_window_data(wins, imu[0], fixes["target"]["t_ns"], windows, bag, imu_topic, target_fix_topic)
+    edges = _read_tf(reader, bag, counter)
+    frames, notes = {}, []
+    for c in cameras:
+        intr, field = intrinsics[c[0]], f"--camera {c[0]}"
+        frames[c[0]], n = select_frames(_messages(reader, cam_c[c[0]][1], bag, c[2], counter), wins, bag, c[2], field,
+                                        size=(intr.width, intr.height), intrinsics_file=c[3])
+        notes += n
+    return imu, fixes, wins, rejected, frames, edges, notes
 
 
 def import_rosbag(bag, out, *, imu_topic, target_fix_topic, cameras, imu_frame="enu-flu",
-                  heading_reference="magnetic", declination_deg=None, windows=None, force=False) -> dict:
+                  heading_reference="magnetic", declination_deg=None, windows=None, force=False,
+                  body_frame="base_link", ahrs_bias_sigma_deg=None, pixel_sigma_px=None, errors_file=None,
+                  skip_corrupt=False) -> dict:
     """Convert a ROS bag into a session folder ``out`` (format v1, ``time_scale = "UTC"``).
 
     ``cameras``: ``[(camera_id, fix_topic, image_topic, intrinsics_yaml_path), ...]``; ``imu_frame``
     ``"enu-flu"`` or ``"ned-frd"``; ``heading_reference`` ``"magnetic"`` (then ``declination_deg``, deg
     east positive, or ``"wmm"``, is required) or ``"true"``; ``windows`` the path of a CSV ``id,start,end``
-    (UTC) or None to find the target's still periods. Returns a summary dict: ``windows`` (id, start,
-    end (UTC ISO), n_epochs, spread_m, frames {camera: stamp}), ``rejected_windows``, ``counts``,
-    ``warnings``, ``out``; :func:`format_windows` prints it. Raises ``InputError``.
+    (UTC) or None to find the target's still periods. ``body_frame``: the tf frame of the body; the IMU
+    attitude is rotated into it when /tf_static or /tf hold a transform (:mod:`.bag_frames`).
+    ``ahrs_bias_sigma_deg`` (1 or 3 numbers), ``pixel_sigma_px``, ``errors_file`` (a TOML file with an
+    ``[errors]`` table): the error sizes written into ``[errors]`` (:func:`.bag_session.resolve_errors`).
+    ``skip_corrupt``: count and skip messages the reader cannot decode instead of refusing the import.
+    Returns a summary dict: ``windows`` (id, start, end (UTC ISO), n_epochs, spread_m, frames {camera:
+    stamp or None}), ``rejected_windows``, ``counts``, ``skipped_corrupt``, ``errors``, ``ros``,
+    ``warnings``, ``notes``, ``out``; :func:`format_windows` prints it. Raises ``InputError``.
     """
+    from .bag_session import resolve_errors, write_session
     bag, out = Path(bag), Path(out)
-    intrinsics = _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force)
+    intrinsics = _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force, body_frame)
+    errors, error_notes = resolve_errors(errors_file, ahrs_bias_sigma_deg, pixel_sigma_px)
+    counter = _Counter(skip_corrupt)
     reader = _open(bag)
     try:
-        imu_c = _connections(reader, imu_topic, (IMU_TYPE,), "--imu", bag)
-        fix_c = _connections(reader, target_fix_topic, (FIX_TYPE,), "--target-fix", bag)
-        cam_c = {c[0]: (_connections(reader, c[1], (FIX_TYPE,), f"--camera {c[0]}", bag),
-                        _connections(reader, c[2], IMAGE_TYPES, f"--camera {c[0]}", bag)) for c in cameras}
-        ahrs = _read_imu(reader, imu_c, bag, imu_topic, imu_frame)
-        fixes = {"target": _read_fix(reader, fix_c, bag, target_fix_topic)}
-        fixes.update({c[0]: _read_fix(reader, cam_c[c[0]][0], bag, c[1]) for c in cameras})
-        wins, rejected = _windows(windows, fixes["target"], bag, target_fix_topic)
-        frames, notes = {}, []
-        for c in cameras:
-            frames[c[0]], n = _select_frames(reader, cam_c[c[0]][1], wins, bag, c[2], f"--camera {c[0]}")
-            notes += n
+        imu, fixes, wins, rejected, frames, edges, notes = _read_bag(bag, reader, imu_topic, target_fix_topic,
+                                                                    cameras, intrinsics, windows, counter)
     finally:
         reader.close()
-    for c in cameras:
-        intr, (_, pix) = intrinsics[c[0]], frames[c[0]][0]
-        if (pix.shape[1], pix.shape[0]) != (intr.width, intr.height):
-            raise InputError(f"frames on {c[2]!r} are {pix.shape[1]}x{pix.shape[0]} px but the intrinsics are for "
-                             f"{intr.width}x{intr.height}", file=c[3], field=f"--camera {c[0]}")
+    t, q, frame_id, imu_sigma, dup = imu
+    ypr, transform = _body_attitude(q, imu_frame, frame_id, edges, body_frame, bag)
     name = bag.stem if bag.is_file() else bag.resolve().name
-    _write_session(out, name, heading_reference, declination_deg, cameras, ahrs, fixes, wins, frames)
-    if ahrs[2]:
-        notes.append(f"{imu_topic}: {ahrs[2]} IMU messages with a repeated header.stamp dropped")
+    ros = {"bag": bag.name, "body_frame": body_frame, "imu_frame": frame_id, "imu_transform": transform,
+           "image_topics": {c[0]: c[2] for c in cameras}}
+    from .paths import replacing_folder
+    with replacing_folder(out, command="import-rosbag", force=force, option="OUT", names=_WRITES) as tmp:  # all or none
+        write_session(tmp, name=name, heading_reference=heading_reference, declination_deg=declination_deg,
+                      cameras=cameras, ahrs=(t, ypr), fixes=fixes, fix_ecef=_fix_ecef, wins=wins, frames=frames,
+                      errors=errors, ros=ros)
+    info = [transform] + [f"[errors] {n}" for n in error_notes]
+    if imu_sigma is not None:
+        info.append(f"{imu_topic}: orientation_covariance gives 1-sigma x {np.degrees(imu_sigma[0]):.3g}, y "
+                    f"{np.degrees(imu_sigma[1]):.3g}, z {np.degrees(imu_sigma[2]):.3g} deg per sample (the solve "
+                    "measures the in-window AHRS noise from the samples)")
+    if dup:
+        notes.append(f"{imu_topic}: {dup} IMU messages with a repeated header.stamp dropped")
     for key, fix in fixes.items():
         if fix["no_fix"] or fix["duplicates"]:
             notes.append(f"{key} fix: {fix['no_fix']} messages without a fix and {fix['duplicates']} with a repeated "
                          "header.stamp skipped")
+    notes += [f"{topic}: {n} corrupt messages skipped (--skip-corrupt)" for topic, n in counter.skipped.items()]
+    stamp = lambda f: None if f is None else _iso([f[0]])[0]  # noqa: E731
     return {"bag": str(bag), "out": str(out), "name": name, "time_scale": "UTC",
             "windows": [{"id": w["id"], "start": _iso([w["start_ns"]])[0], "end": _iso([w["end_ns"]])[0],
                          "source": w["source"], "n_epochs": w["n_epochs"], "spread_m": w["spread_m"],
-                         "frames": {c[0]: _iso([frames[c[0]][k][0]])[0] for c in cameras}} for k, w in enumerate(wins)],
+                         "frames": {c[0]: stamp(frames[c[0]][k]) for c in cameras}} for k, w in enumerate(wins)],
             "rejected_windows": [{"start": _iso([r["start_ns"]])[0], "end": _iso([r["end_ns"]])[0],
                                   "reason": r["reason"]} for r in rejected],
-            "counts": {"imu": len(ahrs[0]), **{k: len(f["t_ns"]) for k, f in fixes.items()}},
-            "warnings": notes}
-
-
-def add_parser(subparsers):
-    """Register ``boresight import-rosbag`` on an argparse sub-parsers object (sets ``func``)."""
-    p = subparsers.add_parser("import-rosbag", help="convert a ROS bag (IMU, NavSatFix, images) into a session folder")
-    p.add_argument("bag", metavar="BAG", help="ROS 1 .bag, ROS 2 bag folder, .db3 or .mcap")
-    p.add_argument("out", metavar="OUT", help="output session folder")
-    p.add_argument("--imu", required=True, metavar="TOPIC", help="sensor_msgs/Imu topic (the AHRS)")
-    p.add_argument("--target-fix", required=True, metavar="TOPIC", help="NavSatFix topic of the target antenna")
-    p.add_argument("--camera", action="append", nargs=4, required=True,
-                   metavar=("ID", "FIX_TOPIC", "IMAGE_TOPIC", "INTRINSICS_YAML"),
-                   help="a camera: id, NavSatFix topic of its projection centre survey, image topic, intrinsics")
-    p.add_argument("--imu-frame", choices=IMU_FRAMES, default="enu-flu",
-                   help="what the IMU quaternion rotates: body FLU into ENU (ROS, default) or FRD into NED")
-    p.add_argument("--heading-reference", choices=("magnetic", "true"), default="magnetic")
-    p.add_argument("--declination-deg", metavar="X|wmm", help="magnetic declination (deg, east +) or 'wmm'")
-    p.add_argument("--windows", metavar="FILE", help="CSV id,start,end (UTC); default: the target's still periods")
-    p.add_argument("--force", action="store_true", help="replace an existing session in OUT")
-
-    def run(args):
-        d = args.declination_deg
-        if d is not None and d != "wmm":
-            try:
-                d = float(d)
-            except ValueError:
-                raise InputError(f"{d!r} is not a number or 'wmm'", field="--declination-deg") from None
-        summary = import_rosbag(args.bag, args.out, imu_topic=args.imu, target_fix_topic=args.target_fix,
-                                cameras=[tuple(c) for c in args.camera], imu_frame=args.imu_frame,
-                                heading_reference=args.heading_reference, declination_deg=d, windows=args.windows,
-                                force=args.force)
-        print(format_windows(summary))
-        print(f"wrote session {args.out}")
-    p.set_defaults(func=run)
-    return p
+            "counts": {"imu": len(t), **{k: len(f["t_ns"]) for k, f in fixes.items()}},
+            "skipped_corrupt": dict(counter.skipped), "errors": errors, "ros": ros,
+            "imu_orientation_sigma_deg": None if imu_sigma is None else [float(v) for v in np.degrees(imu_sigma)],
+            "notes": info, "warnings": notes}
