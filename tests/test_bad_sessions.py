@@ -25,16 +25,15 @@ import numpy as np
 import pytest
 
 from boresight.cli import main
-from boresight.simulate import simulate_session
 
 # ------------------------------------------------------------------------------------------ fixtures
 
 
 @pytest.fixture(scope="module")
-def good(tmp_path_factory):
+def good(tmp_path_factory, simulated):
     """Simulated once per module: paper preset, seed 1, camera pan, 3 x 2 grid (T01..T06), true pixels."""
-    out = tmp_path_factory.mktemp("good") / "session"
-    truth = simulate_session(out, preset="paper", seed=1, grid=(3, 2), camera_ids=("pan",))
+    src, truth = simulated(preset="paper", seed=1, grid=(3, 2), camera_ids=("pan",))   # shared: copied
+    out = Path(shutil.copytree(src, tmp_path_factory.mktemp("good") / "session"))
     rows = ["acquisition,camera,u_px,v_px"]
     for a in truth["acquisitions"]:
         im = a["images"]["pan"]
@@ -352,14 +351,14 @@ CASES = [
 def test_bad_session_exits_2_with_one_clear_line(sess, capsys, mutate, where, words):
     mutate(sess)
     before = hashes(sess)
-    rc, out, err = solve(sess, capsys, "--json", str(sess / "result.json"))
+    rc, out, err = solve(sess, capsys, "--json", str(sess.parent / "result.json"))   # (inside the session: refused)
     assert rc == 2, (out, err)
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert err.startswith("boresight solve: error: ")
     assert where in err, err
     for w in words:
         assert w.lower() in err.lower(), (w, err)
-    assert not (sess / "result.json").exists()
+    assert not (sess.parent / "result.json").exists()
     assert hashes(sess) == before  # inputs never modified, nothing written into the session
 
 
@@ -368,6 +367,7 @@ def test_bad_session_exits_2_with_one_clear_line(sess, capsys, mutate, where, wo
     (_pos_line(30, lambda ln: ln[:60] + "\n"), ["target.pos:30"]),
     (_toml('name = "sim', 'name = "sim\n[ahrs'), ["session.toml:1", "TOML syntax error"]),
 ], ids=["radians", "pos-truncated", "toml-syntax"])
+@pytest.mark.slow
 def test_real_cli_process_prints_one_line_and_exits_2(sess, mutate, words):
     mutate(sess)
     p = subprocess.run([sys.executable, "-m", "boresight", "solve", str(sess)], capture_output=True, text=True)
@@ -505,7 +505,7 @@ def test_write_result_is_atomic_when_interrupted(tmp_path, monkeypatch):
 
 
 def test_point_spread_along_and_across_the_best_fit_line():
-    from boresight.estimate.pipeline import point_spread_deg
+    from boresight.estimate.align import point_spread_deg
 
     def unit(az_el_deg):
         az, el = np.radians(np.asarray(az_el_deg, float)).T

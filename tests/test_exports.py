@@ -14,7 +14,6 @@ import yourdfpy
 from scipy.spatial.transform import Rotation
 
 from boresight.errors import InputError
-from boresight.formats import exports
 from boresight.formats.exports import ExportWarning, export
 from boresight.geometry.camera import Intrinsics, cam_to_pixel
 
@@ -96,7 +95,8 @@ def test_urdf_round_trip(result, tmp_path):
 def test_ros_tf_yaml_and_script(result, tmp_path):
     ypath, shpath = export(result, "ros-tf", tmp_path, parent="airframe", positions=_positions())
     entries = yaml.safe_load(ypath.read_text())
-    lines = [ln for ln in shpath.read_text().splitlines() if ln.startswith("ros2 run")]
+    lines = [ln.strip() for ln in shpath.read_text().splitlines()
+             if ln.strip().startswith("ros2 run") and "--frame-id" in ln]  # the Humble-on form
     assert len(entries) == len(lines) == 2
     for e, line in zip(entries, lines):
         cid = e["child"].removesuffix("_optical")
@@ -202,7 +202,8 @@ def test_kalibr_warns_about_k3(result, tmp_path):
 def test_cli_exports_a_result_file_and_a_session_folder(result, tmp_path, capsys):
     from boresight.simulate import simulate_session
     parser = argparse.ArgumentParser()
-    exports.add_parser(parser.add_subparsers(dest="command"))
+    from boresight.cli import export as export_cli
+    export_cli.add_parser(parser.add_subparsers(dest="command"))
     (tmp_path / "result.json").write_text(json.dumps(result))
     args = parser.parse_args(["export", str(tmp_path / "result.json"), "--format", "urdf", "--out",
                               str(tmp_path / "u"), "--parent", "base_link"])

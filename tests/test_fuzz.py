@@ -115,18 +115,29 @@ def test_utc_gpst_round_trip(t):
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(lat=st.floats(-89.5, 89.5), lon=lon_deg, h=height_m, n=st.integers(1, 5),
        layout=st.sampled_from(["llh", "xyz"]), fmt=st.sampled_from(["date", "week"]),
-       scale=st.sampled_from(["GPST", "UTC", "JST"]), sd=st.floats(0.0, 9.0))
-def test_pos_write_read_round_trip(tmp_path, lat, lon, h, n, layout, fmt, scale, sd):
+       scale=st.sampled_from(["GPST", "UTC", "JST"]), sd=st.tuples(*[st.floats(0.0, 9.0)] * 3),
+       rho=st.floats(-0.9, 0.9))
+def test_pos_write_read_round_trip(tmp_path, lat, lon, h, n, layout, fmt, scale, sd, rho):
     t = np.datetime64("2026-06-15T08:00:00.000", "ns") + np.arange(n) * np.timedelta64(200, "ms")
     xyz = np.tile(geodetic_to_ecef(np.radians(lat), np.radians(lon), h), (n, 1)) + np.arange(n)[:, None] * 0.01
-    cov = np.eye(3) * sd ** 2
+    # an anisotropic ENU covariance (sde, sdn, sdu and an EN correlation) rotated to ECEF by the textbook
+    # East/North/Up rows written out here: swapped or rotated axes change it (a trace would not see them)
+    la, lo = np.radians(lat), np.radians(lon)
+    R = np.array([[-np.sin(lo), np.cos(lo), 0.0], [-np.sin(la) * np.cos(lo), -np.sin(la) * np.sin(lo), np.cos(la)],
+                  [np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)]])
+    e, nn, u = sd
+    cov_enu = np.array([[e * e, rho * e * nn, 0.0], [rho * e * nn, nn * nn, 0.0], [0.0, 0.0, u * u]])
+    cov = R.T @ cov_enu @ R
     write_pos(tmp_path / "x.pos", t, xyz, 1, 12, cov, layout=layout, time_format=fmt, time_scale=scale)
     sol = read_pos(tmp_path / "x.pos")
     assert (sol.epochs["time"].to_numpy() == t).all()
     tol = 2e-4 if layout == "llh" else 1e-4  # %14.9f deg (~0.1 mm) and %10.4f m
     np.testing.assert_allclose(sol.epochs[["x_m", "y_m", "z_m"]].to_numpy(), xyz, atol=tol)
-    np.testing.assert_allclose(np.sqrt(np.trace(sol.cov_ecef_m2, axis1=1, axis2=2)),
-                               np.sqrt(3) * sd, atol=2e-4)
+    # the sd columns are printed %8.4f: |d(s^2)| <= 2 |s| 5e-5 + 2.5e-9 per element (|s| <= 9 m), at most 3x
+    # that per element after the reader's rotation (Frobenius norm); the llh layout's ENU axes are those of
+    # the epoch's own position (the 1 cm steps between epochs turn them by < 2e-9 rad)
+    bound = 3 * (2 * max(sd) * 5e-5 + 2.5e-9) + 1e-9 * max(sd) ** 2
+    np.testing.assert_allclose(sol.cov_ecef_m2, np.tile(cov, (n, 1, 1)), rtol=0, atol=bound)
 
 
 # ------------------------------------------------------------------------------------------ parsers
@@ -186,6 +197,7 @@ def _fuzz_file(work, tiny, name, data):
         shutil.copyfile(tiny / name, path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["session.toml", "acquisitions.csv", "ahrs.csv", "pixels.csv", "gnss/target.pos",
                                   "gnss/ir.pos", "intrinsics/vis.yaml"])
 def test_mutated_input_file_gives_a_session_or_an_input_error(tiny, work, name):
@@ -198,6 +210,7 @@ def test_mutated_input_file_gives_a_session_or_an_input_error(tiny, work, name):
     run()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["session.toml", "acquisitions.csv", "ahrs.csv", "pixels.csv", "gnss/target.pos"])
 def test_arbitrary_bytes_give_an_input_error(tiny, work, name):
     @settings(max_examples=30, deadline=None)
@@ -207,6 +220,7 @@ def test_arbitrary_bytes_give_an_input_error(tiny, work, name):
     run()
 
 
+@pytest.mark.slow
 def test_pos_reader_on_mutated_files(tmp_path):
     t = np.datetime64("2026-06-15T08:00:00", "ns") + np.arange(4) * np.timedelta64(1, "s")
     xyz = np.tile(geodetic_to_ecef(np.radians(41.1), np.radians(14.2), 70.0), (4, 1))
@@ -224,6 +238,7 @@ def test_pos_reader_on_mutated_files(tmp_path):
         run()
 
 
+@pytest.mark.slow
 def test_intrinsics_reader_on_mutated_and_arbitrary_bytes(tmp_path):
     K = np.array([[1316.0, 0.0, 642.7], [0.0, 1317.0, 477.4], [0.0, 0.0, 1.0]])
     write_intrinsics(tmp_path / "cam.yaml", Intrinsics(1280, 960, K, np.array([-0.32, 0.62, 2e-4, -1.5e-4, 0.0])))

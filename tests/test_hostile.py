@@ -27,9 +27,9 @@ BAD = Path(__file__).parent / "data" / "bad"
 
 
 @pytest.fixture(scope="module")
-def good(tmp_path_factory):
-    out = tmp_path_factory.mktemp("hostile") / "session"
-    truth = simulate_session(out, preset="paper", seed=1, grid=(3, 2), camera_ids=("pan",))
+def good(tmp_path_factory, simulated):
+    src, truth = simulated(preset="paper", seed=1, grid=(3, 2), camera_ids=("pan",))   # shared: copied
+    out = Path(shutil.copytree(src, tmp_path_factory.mktemp("hostile") / "session"))
     rows = ["acquisition,camera,u_px,v_px"]
     for a in truth["acquisitions"]:
         im = a["images"]["pan"]
@@ -124,6 +124,7 @@ def test_paths_out_of_the_session_are_refused_without_opening_them(sess, capsys,
     assert "root:" not in line                                    # nothing of /etc/passwd is quoted
 
 
+@pytest.mark.slow
 def test_a_solve_opens_nothing_outside_the_session_the_venv_and_the_system(good, tmp_path):
     # audit every open() of a whole solve in a fresh process
     script = f"""
@@ -180,6 +181,7 @@ def peak_kib():
             return int(line.split()[1])
 """
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sample", ["image-bomb-20000x20000.bmp", "image-huge-ihdr-100000x100000.png",
                                     "image-truncated.png", "image-corrupt-zlib-valid-crc.png", "image-text.png"])
 def test_bomb_and_corrupt_images_are_one_line_with_bounded_memory(good, tmp_path, sample):
@@ -195,6 +197,7 @@ sys.exit(rc)"""], capture_output=True, text=True)
     assert int(p.stdout.strip()) < 400_000, p.stdout        # KiB: the imports alone are ~200 MB; no image decoded
 
 
+@pytest.mark.slow
 def test_peak_memory_of_a_paper_sized_solve_is_bounded(tmp_path):
     # the stated bound (docs/session-format.md): a solve holds one decoded image at a time (plus those awaiting
     # a second look); a paper-sized session (45 images, 1280 x 960 and 320 x 240) stays under 400 MB
@@ -264,6 +267,7 @@ def test_utf16_pos_is_named_and_a_bom_in_session_toml_is_accepted(sess, capsys):
     assert "column-header" not in line
 
 
+@pytest.mark.slow
 def test_no_numerical_warning_reaches_the_terminal(good, tmp_path):
     p = subprocess.run([sys.executable, "-W", "default", "-m", "boresight", "solve", str(good), "--no-progress"],
                        capture_output=True, text=True)

@@ -83,7 +83,8 @@ def test_checksum_helper_matches_a_published_sentence():
     assert checksum("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,") == "47"
 
 
-@pytest.mark.parametrize("decimals", [5, 6, 7, 8])
+@pytest.mark.parametrize("decimals", [5, pytest.param(6, marks=pytest.mark.slow),
+                                      pytest.param(7, marks=pytest.mark.slow), 8])
 def test_read_nmea_agrees_with_read_pos(session, tmp_path, decimals):
     path = tmp_path / "target.nmea"
     ref = pos_to_nmea(session / "gnss" / "target.pos", path, decimals=decimals, talkers=("GP", "GN", "GL"),
@@ -106,7 +107,8 @@ def test_read_nmea_agrees_with_read_pos(session, tmp_path, decimals):
     assert set(b["Q"]) == {1, 2}  # the simulation's float epochs became quality 5 and back
     for c in ("sdn_m", "sde_m", "sdu_m"):
         np.testing.assert_allclose(a[c], b[c], atol=0.5e-4)
-    np.testing.assert_allclose(sol.cov_ecef_m2, ref.cov_ecef_m2, atol=2e-6)
+    # GST carries the .pos sd columns digit for digit (both 0.1 mm): only the rounded lat/lon of the rotation differ
+    np.testing.assert_allclose(sol.cov_ecef_m2, ref.cov_ecef_m2, rtol=0, atol=1e-10)
     assert sol.rejected == ()
     # 5 decimals = a 1.85 cm step, coarser than the simulated 1 cm RTK sigma: warned; 8 decimals not
     precision = [w for w in caught if issubclass(w.category, NmeaPrecisionWarning)]
@@ -198,6 +200,7 @@ def _loader_reads_nmea() -> bool:
     return "read_gnss" in inspect.getsource(boresight.formats.session)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not _loader_reads_nmea(), reason="the session loader does not route through read_gnss yet")
 def test_session_with_nmea_files_solves_like_the_original(session, tmp_path):
     from boresight.estimate.pipeline import solve_session

@@ -19,7 +19,9 @@ from .textfile import decode_text
 __all__ = ["read_csv", "parse_times", "parse_numbers", "check_increasing"]
 
 _ISO = re.compile(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(\.\d{1,9})?")
+_ISO_ALL = re.compile(rf"(?:{_ISO.pattern}\x00)*{_ISO.pattern}", re.ASCII)   # NUL-joined column (text has no NUL)
 _NUMBER = r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"
+_NUMBERS = re.compile(rf"(?:{_NUMBER}\x00)*{_NUMBER}", re.ASCII)   # a NUL-joined column, checked in one pass
 
 
 def read_csv(path: Path, columns, what: str, data: bytes | None = None):
@@ -56,16 +58,34 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
     return header, rows
 
 
+def _iso_fields_fixed(values) -> np.ndarray | None:
+    """The (n, 7) fields (y, mo, d, h, mi, s, ns) of ISO times that all have one length and the pattern
+    (a logger's column), read as digit columns in one pass; None otherwise (then each is parsed alone)."""
+    n = len(values)
+    width = len(values[0]) if n else 0
+    if width < 19 or any(len(v) != width for v in values) or not _ISO_ALL.fullmatch("\x00".join(values)):
+        return None
+    digits = np.frombuffer("".join(values).encode("ascii"), np.uint8).reshape(n, width).astype(np.int64) - 48
+    fields = np.zeros((n, 7), dtype=np.int64)
+    for j, (a, b) in enumerate(((0, 4), (5, 7), (8, 10), (11, 13), (14, 16), (17, 19), (20, width))):
+        fields[:, j] = digits[:, a:b] @ (10 ** np.arange(b - a - 1, -1, -1, dtype=np.int64))
+    if width > 20:
+        fields[:, 6] *= 10 ** (29 - width)     # the fraction's digits -> ns
+    return fields
+
+
 def parse_times(values, lines, path, column, scale):
     """ISO 8601 naive strings -> datetime64[ns] GPST; UTC 23:59:60[.f] only for the leap second itself."""
     what = "is not a naive ISO 8601 time (yyyy-mm-ddThh:mm:ss[.fff], no time zone)"
-    fields = np.zeros((len(values), 7), dtype=np.int64)
-    for k, s in enumerate(values):
-        m = _ISO.fullmatch(s)
-        if not m:
-            raise InputError(f"{s!r} {what}", file=path, line=lines[k], field=column)
-        fields[k, :6] = [int(g) for g in m.groups()[:6]]
-        fields[k, 6] = int((m[7] or ".")[1:].ljust(9, "0"))
+    fields = _iso_fields_fixed(values)
+    if fields is None:
+        fields = np.zeros((len(values), 7), dtype=np.int64)
+        for k, s in enumerate(values):
+            m = _ISO.fullmatch(s)
+            if not m:
+                raise InputError(f"{s!r} {what}", file=path, line=lines[k], field=column)
+            fields[k, :6] = [int(g) for g in m.groups()[:6]]
+            fields[k, 6] = int((m[7] or ".")[1:].ljust(9, "0"))
     try:
         return timescales.fields_to_gpst(*fields[:, :6].T, scale, ns=fields[:, 6])
     except timescales.TimeFieldError as e:
@@ -74,7 +94,8 @@ def parse_times(values, lines, path, column, scale):
 
 
 def parse_numbers(values, lines, path, column, lo, hi, lo_open=False):
-    ok = pd.Series(values, dtype=object).str.fullmatch(_NUMBER).to_numpy(dtype=bool)
+    ok = (np.ones(len(values), bool) if len(values) and _NUMBERS.fullmatch("\x00".join(values))
+          else pd.Series(values, dtype=object).str.fullmatch(_NUMBER).to_numpy(dtype=bool))
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
         raise InputError(f"{values[k]!r} is not a number", file=path, line=lines[k], field=column)

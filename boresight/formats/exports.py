@@ -6,7 +6,7 @@ Frames (docs/formats.md writes them out):
 * ``body`` = the AHRS frame of the session, FRD (x nose, y right wing, z down); ``M_cam_body`` from the
   result maps body vectors into the paper's ``cam`` frame (x optical axis, y right, z down in the image).
 * ``cv`` = the optical frame of ROS (REP-103 ``*_optical``), OpenCV and Kalibr: x right, y down, z forward.
-  ``M_CV_CAM = [[0, 1, 0], [0, 0, 1], [1, 0, 0]]`` and ``R_cv_body = M_CV_CAM @ M_cam_body``.
+  ``R_cv_body = M_cv_cam @ M_cam_body`` with the one ``boresight.geometry.camera.M_cv_cam``.
 * ROS ``base_link`` (the ``parent``) = the same body, FLU (x forward, y left, z up): ``M_FLU_FRD = diag(1, -1, -1)``.
 
 Per format:
@@ -17,13 +17,18 @@ Per format:
   the camera's position in the body frame is unknown.
 * ``ros-tf`` -> ``static_transforms.yaml`` (``parent, child, translation {x, y, z}, rotation {x, y, z, w}``:
   the same transform as the URDF) and ``static_transforms.sh`` (``ros2 run tf2_ros
-  static_transform_publisher ...`` per camera).
+  static_transform_publisher ...`` per camera: the ``--x .. --qw --frame-id --child-frame-id`` flags, which
+  exist from ROS 2 Humble on, or, when ``$ROS_DISTRO`` is dashing, eloquent, foxy or galactic, the
+  positional form ``x y z qx qy qz qw frame_id child_frame_id``).
 * ``kalibr`` -> ``camchain.yaml``: ``cam0, cam1, ...`` (result order; nothing else at the top level, as
   Kalibr counts cameras by its keys) with pinhole ``intrinsics [fu, fv, pu, pv]``, radtan
   ``distortion_coeffs [k1, k2, p1, p2]`` (a non-zero k3 cannot be represented: warned), ``resolution``,
   ``T_cam_imu`` (4x4: imu = the body FRD frame, cam = the optical frame; ``p_cam = T_cam_imu @ p_imu``,
   as Kalibr's ``T_cam_imu``), ``T_cn_cnm1`` for cam1 on, ``T_cam_imu_covariance_deg2`` (the yaw/pitch/roll
-  covariance of ``M_cam_body``, deg^2) and ``camera_id``.
+  covariance of ``M_cam_body``, deg^2), ``camera_id``, ``cam_overlaps`` (indices of the cameras that saw
+  the target at an acquisition this one saw, from the result's points; kalibr_camera_validator, maplab),
+  ``timeshift_cam_imu: 0.0`` (the static method has no time offset; msf), and ``rostopic`` (the bag's
+  image topic when the session was imported from one, else ``/<id>/image_raw``).
 * ``opencv`` -> ``<id>.yaml`` (cv2.FileStorage): ``R_cv_body``, its Rodrigues ``rvec``, ``tvec = -R_cv_body @
   position_body`` (m; zeros when unknown), ``covariance_ypr_deg2``, ``camera_matrix``,
   ``distortion_coefficients``, image size, so that ``cv2.projectPoints(points_body, rvec, tvec, K, dist)``
@@ -36,7 +41,6 @@ distortion_coefficients``) or the ``intrinsics={id: Intrinsics}`` override; posi
 
 from __future__ import annotations
 
-import json
 import re
 import warnings
 from dataclasses import dataclass
@@ -51,12 +55,12 @@ from .output import atomic_write_text
 
 if TYPE_CHECKING:
     from ..geometry.camera import Intrinsics
-# OpenCV and scipy are imported where used: registering the CLI sub-command must stay cheap.
+# OpenCV (also under geometry.camera) and scipy are imported where used: registering the CLI sub-command
+# must stay cheap.
 
-__all__ = ["FORMATS", "M_CV_CAM", "M_FLU_FRD", "ExportWarning", "add_parser", "export", "load_result"]
+__all__ = ["FORMATS", "M_FLU_FRD", "ExportWarning", "cam_overlaps", "export", "session_ros"]
 
 FORMATS = ("urdf", "ros-tf", "kalibr", "opencv")
-M_CV_CAM = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 M_FLU_FRD = np.diag([1.0, -1.0, -1.0])
 _FRAME = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
 
@@ -118,6 +122,7 @@ def _intrinsics_of(entry, where, k):
 
 
 def _cameras(result, intrinsics, positions, where) -> list[_Camera]:
+    from ..geometry.camera import M_cv_cam
     cams = result.get("cameras") if isinstance(result, dict) else None
     if not isinstance(cams, list) or not cams:
         raise InputError("not a result: no 'cameras' list", file=where, field="cameras")
@@ -135,7 +140,7 @@ def _cameras(result, intrinsics, positions, where) -> list[_Camera]:
         cov = e.get("covariance_deg2")
         cov = None if cov is None else _matrix(cov, (3, 3), where, f"cameras[{k}].covariance_deg2")
         intr = (intrinsics or {}).get(cid) or _intrinsics_of(e, where, k)
-        out.append(_Camera(cid, M_CV_CAM @ M, pos, intr, cov))
+        out.append(_Camera(cid, M_cv_cam @ M, pos, intr, cov))
     return out
 
 
@@ -143,7 +148,7 @@ def _num(x) -> str:
     return repr(float(x))
 
 
-def _urdf(cams, out_dir, parent):
+def _urdf(cams, out_dir, parent, **_):
     from scipy.spatial.transform import Rotation
     lines = ['<?xml version="1.0"?>',
              "<!-- boresight export: camera mountings. Parent = the AHRS body frame in ROS axes (FLU: x forward,",
@@ -165,9 +170,9 @@ def _urdf(cams, out_dir, parent):
     return [path]
 
 
-def _ros_tf(cams, out_dir, parent):
+def _ros_tf(cams, out_dir, parent, **_):
     from scipy.spatial.transform import Rotation
-    entries, cmds = [], []
+    entries, flags, positional = [], [], []
     for c in cams:
         q = Rotation.from_matrix(c.R_flu_cv).as_quat()  # x, y, z, w
         q = q if q[3] >= 0 else -q
@@ -175,9 +180,10 @@ def _ros_tf(cams, out_dir, parent):
         child = f"{c.id}_optical"
         entries.append({"parent": parent, "child": child, "translation": dict(zip("xyz", map(float, t))),
                         "rotation": dict(zip("xyzw", map(float, q)))})
-        cmds.append("ros2 run tf2_ros static_transform_publisher " + " ".join(
-            f"--{k} {_num(v)}" for k, v in zip(("x", "y", "z", "qx", "qy", "qz", "qw"), (*t, *q)))
-            + f" --frame-id {parent} --child-frame-id {child} &")
+        cmd = "ros2 run tf2_ros static_transform_publisher "
+        named = " ".join(f"--{k} {_num(v)}" for k, v in zip(("x", "y", "z", "qx", "qy", "qz", "qw"), (*t, *q)))
+        flags.append(cmd + named + f" --frame-id {parent} --child-frame-id {child} &")
+        positional.append(cmd + " ".join(map(_num, (*t, *q))) + f" {parent} {child} &")
     head = ("# boresight export: static transforms parent (AHRS body, FLU) -> child (optical frame, x right,\n"
             "# y down, z forward); rotation maps child vectors into the parent, translation = the child origin\n"
             "# in the parent.\n")
@@ -186,7 +192,14 @@ def _ros_tf(cams, out_dir, parent):
     y = Path(out_dir) / "static_transforms.yaml"
     atomic_write_text(y, head + yaml.safe_dump(entries, sort_keys=False))
     sh = Path(out_dir) / "static_transforms.sh"
-    atomic_write_text(sh, "#!/usr/bin/env bash\n" + head + "\n".join(cmds) + "\nwait\n")
+    script = ("#!/usr/bin/env bash\n" + head +
+              "# The --x ... --frame-id ... --child-frame-id flags exist from ROS 2 Humble on; older distributions\n"
+              "# (Dashing .. Galactic) take the positional form x y z qx qy qz qw frame_id child_frame_id, chosen\n"
+              "# here from $ROS_DISTRO.\n"
+              'case "${ROS_DISTRO:-}" in\n  dashing|eloquent|foxy|galactic)\n'
+              + "".join(f"    {ln}\n" for ln in positional) + "    ;;\n  *)\n"
+              + "".join(f"    {ln}\n" for ln in flags) + "    ;;\nesac\nwait\n")
+    atomic_write_text(sh, script)
     sh.chmod(sh.stat().st_mode | 0o111)
     return [y, sh]
 
@@ -198,8 +211,21 @@ def _need_intrinsics(c, fmt):
     return c.intrinsics
 
 
-def _kalibr(cams, out_dir, parent):
+def cam_overlaps(result, ids) -> dict:
+    """``{camera id: [index of each other camera that saw an acquisition it saw]}`` (Kalibr's
+    ``cam_overlaps``, indices in ``ids`` order), from the result's ``cameras[].points`` (a point with a
+    pixel = the camera saw the target at that acquisition); ``[]`` for a camera without points."""
+    seen = {cid: set() for cid in ids}
+    for e in result.get("cameras", []) if isinstance(result, dict) else []:
+        if isinstance(e, dict) and e.get("id") in seen and isinstance(e.get("points"), list):
+            seen[e["id"]] = {p.get("acquisition") for p in e["points"]
+                             if isinstance(p, dict) and p.get("u_px") is not None and p.get("acquisition") is not None}
+    return {a: [n for n, b in enumerate(ids) if b != a and seen[a] & seen[b]] for a in ids}
+
+
+def _kalibr(cams, out_dir, parent, overlaps=None, image_topics=None):
     chain = {}
+    overlaps, image_topics = overlaps or {}, image_topics or {}
     for n, c in enumerate(cams):
         intr = _need_intrinsics(c, "kalibr")
         K, d = intr.K, intr.dist
@@ -209,18 +235,20 @@ def _kalibr(cams, out_dir, parent):
         if K[0, 1] != 0:
             warnings.warn(f"camera {c.id}: camera matrix skew {K[0, 1]:g} dropped: Kalibr's pinhole has none",
                           ExportWarning, stacklevel=3)
-        cam = {"camera_id": c.id, "rostopic": f"/{c.id}/image_raw", "camera_model": "pinhole",
+        cam = {"camera_id": c.id, "rostopic": image_topics.get(c.id, f"/{c.id}/image_raw"), "camera_model": "pinhole",
                "intrinsics": [float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])],
                "distortion_model": "radtan", "distortion_coeffs": [float(v) for v in d[:4]],
                "resolution": [int(intr.width), int(intr.height)], "T_cam_imu": c.T_cam_imu.tolist(),
-               "T_cam_imu_covariance_deg2": None if c.covariance_deg2 is None else c.covariance_deg2.tolist()}
+               "T_cam_imu_covariance_deg2": None if c.covariance_deg2 is None else c.covariance_deg2.tolist(),
+               "cam_overlaps": list(overlaps.get(c.id, [])), "timeshift_cam_imu": 0.0}
         if n:
             cam["T_cn_cnm1"] = (c.T_cam_imu @ np.linalg.inv(cams[n - 1].T_cam_imu)).tolist()
         chain[f"cam{n}"] = cam
     head = ("# boresight export: Kalibr camera chain. imu = the AHRS body frame of the session (FRD: x nose,\n"
             "# y right wing, z down); cam = the optical frame (x right, y down, z forward);\n"
             "# p_cam = T_cam_imu @ p_imu. T_cam_imu_covariance_deg2: yaw/pitch/roll covariance (deg^2) of the\n"
-            "# rotation M_cam_body = M321(y, p, r).\n")
+            "# rotation M_cam_body = M321(y, p, r). cam_overlaps: the cameras that saw the target at an acquisition\n"
+            "# this one saw; timeshift_cam_imu = 0.0: a static boresight has no camera-IMU time offset.\n")
     for c in cams:
         if c.position_body_m is None:
             head += f"# {c.id}: projection centre not known in the body frame: T_cam_imu translation = 0.\n"
@@ -229,7 +257,7 @@ def _kalibr(cams, out_dir, parent):
     return [path]
 
 
-def _opencv(cams, out_dir, parent):
+def _opencv(cams, out_dir, parent, **_):
     import cv2
     paths = []
     for c in cams:
@@ -260,54 +288,34 @@ _WRITERS = {"urdf": _urdf, "ros-tf": _ros_tf, "kalibr": _kalibr, "opencv": _open
 
 
 def export(result: dict, fmt: str, out_dir, *, parent: str = "base_link", intrinsics: dict | None = None,
-           positions: dict | None = None) -> list[Path]:
+           positions: dict | None = None, image_topics: dict | None = None) -> list[Path]:
     """Write ``result`` (the result.json dict) in format ``fmt`` (urdf, ros-tf, kalibr, opencv) into
     ``out_dir``; returns the files written. ``intrinsics={id: Intrinsics}`` and ``positions={id: (x, y, z)}``
-    (body frame, m) override or complete the result's camera entries. Raises ``InputError``; issues
-    ``ExportWarning`` for what the format cannot represent."""
+    (body frame, m) override or complete the result's camera entries; ``image_topics={id: topic}`` gives
+    Kalibr's ``rostopic`` (default ``/<id>/image_raw``; a session imported from a bag records its topics in
+    ``[ros] image_topics``, :func:`session_ros`). Raises ``InputError``; issues ``ExportWarning`` for what
+    the format cannot represent."""
     if fmt not in _WRITERS:
         raise InputError(f"{fmt!r} is not one of {', '.join(FORMATS)}", field="--format")
     if not _FRAME.fullmatch(parent or ""):
         raise InputError(f"{parent!r} is not a ROS frame name", field="--parent")
     cams = _cameras(result, intrinsics, positions, None)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
+    if fmt == "kalibr":
+        return _kalibr(cams, out_dir, parent, cam_overlaps(result, [c.id for c in cams]), image_topics)
     return _WRITERS[fmt](cams, out_dir, parent)
 
 
-def load_result(path) -> tuple[dict, dict]:
-    """A result.json file, or a session folder (solved with ``solve_session`` + ``result_dict``) ->
-    ``(result dict, {camera id: Intrinsics})``; the intrinsics are the session's (empty for a file)."""
-    path = Path(path)
-    if path.is_dir():
-        from ..estimate.pipeline import result_dict, solve_session
-        sol = solve_session(path)
-        return result_dict(sol), dict(sol.session.intrinsics)
+def session_ros(path) -> dict:
+    """The ``[ros]`` table (docs/session-format.md) of a session folder's session.toml (``{}`` for a
+    result file or a session without one): ``body_frame``, ``image_topics``, ... of the bag it came from."""
+    import tomllib
+    p = Path(path) / "session.toml"
+    if not Path(path).is_dir() or not p.is_file():
+        return {}
     try:
-        return json.loads(path.read_text()), {}
-    except FileNotFoundError:
-        raise InputError("result file or session folder not found", file=path) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f"not a readable result.json ({e})", file=path) from None
+        ros = tomllib.loads(p.read_text(encoding="utf-8-sig")).get("ros", {})
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return {}  # the solve that came first has already refused a bad session.toml
+    return ros if isinstance(ros, dict) else {}
 
-
-def add_parser(subparsers):
-    """Register ``boresight export`` on an argparse sub-parsers object (sets ``func``)."""
-    p = subparsers.add_parser("export", help="export the camera mountings: URDF, ROS static tf, Kalibr, OpenCV")
-    p.add_argument("result", metavar="RESULT", help="result.json, or a session folder (solved first)")
-    p.add_argument("--format", required=True, choices=FORMATS)
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--parent", default="base_link", help="ROS parent frame (the AHRS body, FLU; default base_link)")
-
-    def run(args):
-        result, intr = load_result(args.result)
-        missing = {c.get("id"): intr[c.get("id")] for c in result.get("cameras", [])
-                   if isinstance(c, dict) and "intrinsics" not in c and c.get("id") in intr}
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ExportWarning)
-            paths = export(result, args.format, args.out, parent=args.parent, intrinsics=missing)
-        for w in caught:
-            print(f"warning: {w.message}")
-        for path in paths:
-            print(f"wrote {path}")
-    p.set_defaults(func=run)
-    return p

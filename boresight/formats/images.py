@@ -81,7 +81,7 @@ class _PngLayout(NamedTuple):
 
 def _png_chunks(data: bytes):
     """[(type, start of data, length)] after validating lengths, CRCs and the chunk order."""
-    chunks, pos = [], 8
+    chunks, pos, view = [], 8, memoryview(data)   # CRCs over views: no copy of the pixel data
     while pos < len(data):
         if pos + 12 > len(data):
             raise HeaderError("truncated PNG (a chunk is cut off)")
@@ -91,7 +91,7 @@ def _png_chunks(data: bytes):
         if not ctype.isalpha() or not ctype.isascii():
             raise HeaderError(f"corrupt PNG (chunk type {ctype!r})")
         (crc,) = struct.unpack_from(">I", data, pos + 8 + length)
-        if zlib.crc32(data[pos + 4:pos + 8 + length]) != crc:
+        if zlib.crc32(view[pos + 4:pos + 8 + length]) != crc:
             raise HeaderError(f"corrupt PNG (CRC error in chunk {ctype.decode()})")
         chunks.append((ctype, pos + 8, length))
         pos += 12 + length

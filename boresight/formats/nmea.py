@@ -10,11 +10,16 @@ Sentences are framed and checksum-verified with ``pynmeagps``; any talker (``GP`
   reckoning, ...) rejects that epoch, and the line and reason are kept in ``NmeaSolution.rejected``.
 * ``GST``: standard deviations of the latitude, longitude and altitude errors (m) -> ``sdn, sde, sdu``.
   The covariance is the ENU diagonal ``diag(sde^2, sdn^2, sdu^2)`` rotated to ECEF (``enu_cov_to_ecef``);
-  the error-ellipse fields (semi-major/minor, orientation) are not used. An accepted epoch without a GST
-  sentence is an ``InputError``: there would be no RTK sigma, and the error budget needs it.
+  the error-ellipse fields (semi-major/minor, orientation) are not used. An epoch without a usable sigma
+  (its GST has empty sigma fields, as receivers print before they have a fix, e.g.
+  ``$GPGST,232712.000,,,,,,,*4E``; or it has no GST while other epochs have one) is rejected with its reason
+  and kept in ``rejected``; a file without any GST sentence is an ``InputError`` (there would be no RTK
+  sigma, and the error budget needs it), and so is a file where no RTK epoch remains.
 * ``ZDA`` (day, month, year) or ``RMC`` (ddmmyy) give the date; GGA has only the time of day.
 
-Epochs are the runs of consecutive GGA/GST/ZDA/RMC sentences with the same time field. An epoch without
+Lines starting with ``#`` (the comments gpsd, gpspipe and other loggers write) are skipped and counted
+(``NmeaSolution.comments``); blank lines are skipped. Epochs are the runs of consecutive GGA/GST/ZDA/RMC
+sentences with the same time field. An epoch without
 a date sentence takes the date of the previous dated epoch, plus one day when its time of day went back
 (midnight rollover; gaps without any date sentence must be shorter than 24 h); epochs before the first
 date sentence are dated backwards from it the same way. A file without any date is an ``InputError``.
@@ -77,9 +82,11 @@ class NmeaPrecisionWarning(UserWarning):
 class NmeaSolution(PosSolution):
     """A ``PosSolution`` (layout ``"nmea"``, time scale ``"UTC"``) with what the reader had to say.
 
-    ``rejected``: (line, reason) of every GGA epoch not used (fix quality other than RTK fixed/float).
+    ``rejected``: (line, reason) of every GGA epoch not used (fix quality other than RTK fixed/float, or
+    no usable GST sigma).
     ``warnings``: the precision warnings also issued through :mod:`warnings`.
     ``minute_decimals``: the fewest decimals of arc minutes of any used latitude/longitude.
+    ``comments``: the number of ``#`` comment lines skipped (gpsd and other loggers write them).
     The ``epochs`` columns are those of an llh ``.pos`` (``sdne_m, sdeu_m, sdun_m`` are 0; ``ratio`` is NaN,
     NMEA has none; ``age_s`` is GGA's age of differential corrections, 0 when empty).
     """
@@ -87,6 +94,7 @@ class NmeaSolution(PosSolution):
     rejected: tuple[tuple[int, str], ...] = ()
     warnings: tuple[str, ...] = ()
     minute_decimals: int | None = None
+    comments: int = 0
 
 
 def nmea_checksum(body: str) -> str:
@@ -175,9 +183,13 @@ def _gga(msg, path, n) -> dict:
     return out
 
 
-def _gst(msg, path, n) -> tuple[float, float, float]:
+def _gst(msg, path, n) -> tuple[float, float, float] | None:
+    """The GST's (sdn, sde, sdu) m; None when the receiver left a sigma field empty (before a fix)."""
     sig = []
-    for name in ("stdLat", "stdLong", "stdAlt"):
+    names = ("stdLat", "stdLong", "stdAlt")
+    if any(getattr(msg, name) in ("", None) for name in names):
+        return None
+    for name in names:
         v = getattr(msg, name)
         if not isinstance(v, float) or not np.isfinite(v) or v < 0:
             raise InputError(f"{v!r} is not a standard deviation in metres (no RTK sigma for this epoch)",
@@ -199,13 +211,17 @@ def _date_of(msgid, msg, path, n):
     return msg.date if isinstance(msg.date, _date) else None
 
 
-def _group(path: Path, lines) -> list[dict]:
-    """Consecutive used sentences with the same time field -> epochs {tod_ns, gga, gst, date, line}."""
-    epochs, cur = [], None
+def _group(path: Path, lines) -> tuple[list[dict], int]:
+    """Consecutive used sentences with the same time field -> (epochs {tod_ns, gga, gst, date, line},
+    number of ``#`` comment lines skipped)."""
+    epochs, cur, comments = [], None, 0
     for i, text in enumerate(lines):
         text = text.strip()
         n = i + 1
         if not text:
+            continue
+        if text.startswith("#"):  # gpsd, gpspipe and other loggers' comment lines
+            comments += 1
             continue
         msgid, msg = _parse_line(text, path, n)
         if msg is None:
@@ -229,7 +245,7 @@ def _group(path: Path, lines) -> list[dict]:
             d = _date_of(msgid, msg, path, n)
             if d is not None:
                 cur["date"] = d
-    return epochs
+    return epochs, comments
 
 
 def _date_epochs(path: Path, epochs: list[dict]) -> None:
@@ -290,7 +306,8 @@ def read_nmea(path: str | Path) -> NmeaSolution:
         text = path.read_bytes().decode("ascii", errors="replace")
     except OSError as e:
         raise InputError(f"cannot read ({e.strerror})", file=path) from None
-    epochs = _group(path, text.splitlines())
+    epochs, comments = _group(path, text.splitlines())
+    any_gst = any(e["gst"] is not None for e in epochs)
     if not any(e["gga"] for e in epochs):
         raise InputError("no GGA sentence (positions)", file=path)
     _date_epochs(path, epochs)
@@ -304,9 +321,13 @@ def read_nmea(path: str | Path) -> NmeaSolution:
             reason = f"GGA fix quality {q} ({_QUALITY_NAMES.get(q, 'unknown')}) is not RTK fixed (4) or float (5)"
             rejected.append((g["line"], reason))
             continue
-        if e["gst"] is None:
+        if e["gst"] is None and not any_gst:
             raise InputError(f"the epoch {e['stamp']} has a GGA but no GST sentence: no position sigma (set the "
                              "receiver to output GST)", file=path, line=g["line"], field="GST")
+        if e["gst"] is None or e["gst"]["sigma"] is None:
+            rejected.append((g["line"], "no GST sentence for this epoch: no position sigma" if e["gst"] is None else
+                             f"GST on line {e['gst']['line']} has empty sigma fields: no position sigma"))
+            continue
         used.append({**g, "sigma": e["gst"]["sigma"], "t_ns": e["t_ns"]})
     if not used:
         raise InputError(f"no RTK fixed or float epoch ({len(rejected)} GGA epochs rejected, first: "
@@ -335,4 +356,4 @@ def read_nmea(path: str | Path) -> NmeaSolution:
     for note in notes:
         warnings.warn(note, NmeaPrecisionWarning, stacklevel=2)
     return NmeaSolution(str(path), "nmea", "UTC", (), frame, cov, rejected=tuple(rejected), warnings=tuple(notes),
-                        minute_decimals=min(e["minute_decimals"] for e in used))
+                        minute_decimals=min(e["minute_decimals"] for e in used), comments=comments)

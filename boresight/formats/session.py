@@ -1,9 +1,9 @@
 """Session folder format v1 (docs/session-format.md): load and validate every input into a ``Session``.
 
 ``load_session(folder)`` is a short orchestrator over per-file readers: ``session.toml`` (:func:`_config`),
-``ahrs.csv`` (:func:`_read_ahrs`), the RTKLIB ``.pos`` files, the intrinsics YAML files,
-``acquisitions.csv`` with every image's header (:func:`_read_acquisitions`), the optional ``pixels.csv``
-(:func:`_read_pixels`), then the cross-checks (every window holds AHRS samples and target epochs) and the
+``ahrs.csv`` (:func:`read_ahrs`), the RTKLIB ``.pos`` files, the intrinsics YAML files,
+``acquisitions.csv`` with every image's header (:func:`read_acquisitions`), the optional ``pixels.csv``
+(:func:`read_pixels`), then the cross-checks (every window holds AHRS samples and target epochs) and the
 declination policy (:func:`_declination`: WMM2025 for ``"wmm"``, a stated value checked against it).
 Times are converted to GPST. Anything wrong raises ``InputError`` naming the file, the line and the key
 or column. Inputs are only read, never modified.
@@ -11,8 +11,6 @@ or column. Inputs are only read, never modified.
 
 from __future__ import annotations
 
-import hashlib
-import math
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -21,26 +19,35 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..geometry import timescales
 from ..geometry.camera import Intrinsics
 from ..geometry.declination import decimal_year, wmm_declination_deg
 from ..geometry.geodesy import ecef_to_geodetic
-from .csvfile import check_increasing, parse_numbers, parse_times, read_csv
+from .bag_session import RosSource, parse_ros_table
 from .gnss import read_gnss
-from .images import MAX_IMAGE_FILE_BYTES, image_header
 from .intrinsics import read_intrinsics
 from .paths import resolve_inside
 from .rtklib import PosSolution
+from .session_files import (
+    AHRS_COLUMNS,
+    MAX_TEXT_BYTES,
+    FileReader,
+    check_windows,
+    read_acquisitions,
+    read_ahrs,
+    read_pixels,
+)
 from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
 from .textfile import read_regular_file
 from .toml import TomlDoc, parse_toml
 
 __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec",
-           "RequirementsSpec", "load_session"]
+           "RequirementsSpec", "SessionSetup", "load_session", "load_session_setup", "session_config",
+           "session_declination"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-#: the largest text input read (session.toml, the CSV files, .pos, intrinsics YAML), bytes
-MAX_TEXT_BYTES = 200_000_000
+#: the top-level keys and tables of session.toml (read by :func:`load_session` and :func:`load_session_setup`)
+SESSION_TABLES = ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
+                  "requirements", "solve", "ros")
 
 
 @dataclass(frozen=True)
@@ -49,7 +56,7 @@ class CameraSpec:
 
     id: str
     intrinsics_file: Path
-    position_file: Path
+    position_file: Path | None
     nominal_ypr_deg: tuple[float, float, float] | None = None
     nominal_sigma_deg: float = 3.0
     antenna_offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -94,7 +101,9 @@ class Session:
 
     ``ahrs`` columns: ``time, heading_deg`` (as logged: magnetic or true, see ``heading_reference``),
     ``pitch_deg, roll_deg, line``. ``declination`` is resolved (WMM2025 computed, a stated value checked);
-    ``declination_setting`` is what session.toml says (a number or ``"wmm"``)."""
+    ``declination_setting`` is what session.toml says (a number or ``"wmm"``). ``image_bytes``: each image
+    file's bytes as the loader read and hashed them (keys as ``files``), decoded by the identification: every
+    image is read once."""
 
     root: Path
     name: str
@@ -117,24 +126,8 @@ class Session:
     files: dict[str, str] = field(default_factory=dict)
     acquisitions_file: Path | None = None
     ahrs_file: Path | None = None
-
-
-class _Reader:
-    """Reads the session's files once each, recording every file's SHA-256 (provenance)."""
-
-    def __init__(self, root: Path):
-        self.root, self.files = root, {}
-
-    def rel(self, p: Path) -> str:
-        try:
-            return p.relative_to(self.root).as_posix()
-        except ValueError:
-            return str(p)
-
-    def read(self, p: Path, max_bytes: int = MAX_TEXT_BYTES, what: str = "file") -> bytes:
-        data = read_regular_file(p, max_bytes=max_bytes, what=what)   # regular files only (no FIFO), bounded
-        self.files[self.rel(p)] = hashlib.sha256(data).hexdigest()
-        return data
+    ros: RosSource | None = None  # [ros]: the bag the session was imported from (formats.bag_session)
+    image_bytes: dict[str, bytes] = field(default_factory=dict, repr=False, compare=False)
 
 
 # ------------------------------------------------------------------------------------- session.toml
@@ -173,7 +166,6 @@ def _ahrs_table(T: TomlDoc, root: Path, doc) -> dict:
 
 
 #: the ahrs.csv columns of format v1, and the roles a [ahrs] columns table can map
-AHRS_COLUMNS = {"time": "time", "heading": "heading_deg", "pitch": "pitch_deg", "roll": "roll_deg"}
 _AHRS_TIME_FORMATS = {"iso": ("time",), "unix_s": ("time",), "gps_week_tow": ("week", "tow")}
 
 
@@ -203,15 +195,17 @@ def _sigma3(T: TomlDoc, d, key, table, index=None) -> tuple[float, float, float]
     return T.triple(d, key, table, ((0, 1, False),) * 3, (0.0, 0.0, 0.0), index)
 
 
-def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
-    cams_t = doc["cameras"]
+def _cameras(T: TomlDoc, root: Path, doc, need_data: bool = True) -> tuple[CameraSpec, ...]:
+    """The ``[[cameras]]`` tables; ``need_data`` False (planning before the test): ``position`` may be
+    omitted or name a file not yet recorded (``position_file`` None), the intrinsics file must exist."""
+    cams_t = doc.get("cameras")
     if not isinstance(cams_t, list) or not cams_t or not all(isinstance(c, dict) for c in cams_t):
         raise T.error("must be one or more [[cameras]] tables", None, "cameras")
     cameras = []
     for i, c in enumerate(cams_t):
         T.check_keys(c, ("id", "intrinsics", "position", "nominal_ypr_deg", "nominal_sigma_deg",
                          "antenna_offset_body_m", "antenna_offset_sigma_m"),
-                     ("id", "intrinsics", "position"), "cameras", i)
+                     ("id", "intrinsics", "position") if need_data else ("id", "intrinsics"), "cameras", i)
         cid = T.string(c, "id", "cameras", index=i)
         if not _ID.fullmatch(cid) or cid in ("id", "start", "end"):
             raise T.error(f"{cid!r}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)",
@@ -223,16 +217,22 @@ def _cameras(T: TomlDoc, root: Path, doc) -> tuple[CameraSpec, ...]:
         nominal_sigma = T.number(c, "nominal_sigma_deg", "cameras", 0.0, 90.0, 3.0, lo_open=True, index=i)
         offset = T.triple(c, "antenna_offset_body_m", "cameras", ((-10, 10, False),) * 3, (0.0, 0.0, 0.0), i)
         sigma = _sigma3(T, c, "antenna_offset_sigma_m", "cameras", i)
+        if need_data:
+            position = _file_key(T, root, c, "position", "cameras", i)
+        elif "position" in c:        # planning: inside the folder, None until recorded
+            position = resolve_inside(root, T.string(c, "position", "cameras", index=i), file=T.path,
+                                      line=T.line_of("cameras", "position", i), field=f"cameras[{i}].position")
+            position = position if position.is_file() else None
+        else:
+            position = None
         cameras.append(CameraSpec(cid, _file_key(T, root, c, "intrinsics", "cameras", i),
-                                  _file_key(T, root, c, "position", "cameras", i), ypr, nominal_sigma, offset, sigma))
+                                  position, ypr, nominal_sigma, offset, sigma))
     return tuple(cameras)
 
 
-def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
+def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     """Every key of session.toml, validated (files checked to exist), as keyword arguments."""
-    T.check_keys(doc, ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
-                       "requirements", "solve"),
-                 ("name", "time_scale", "ahrs", "target", "cameras"), None)
+    T.check_keys(doc, SESSION_TABLES, ("name", "time_scale", "ahrs", "target", "cameras"), None)
     cfg = dict(name=T.string(doc, "name", None), time_scale=T.string(doc, "time_scale", None, choices=("GPST", "UTC")))
     cfg.update(_ahrs_table(T, root, doc))
     target_t = T.table(doc, "target", True)
@@ -250,6 +250,7 @@ def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg["errors"] = errors
     cfg["quality"] = parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality")
     cfg["requirements"] = parse_table(T, T.table(doc, "requirements", False), RequirementsSpec, "requirements")
+    cfg["ros"] = parse_ros_table(T, doc)
     solve_t = T.table(doc, "solve", False)
     T.check_keys(solve_t, ("weights", "estimate_position"), (), "solve")
     position = solve_t.get("estimate_position", SolveOptions.estimate_position)
@@ -260,165 +261,13 @@ def _config(T: TomlDoc, root: Path, doc: dict) -> dict:
     return cfg
 
 
-# ---------------------------------------------------------------------------------------- CSV files
-
-def _decimal_ns(values) -> np.ndarray:
-    """Non-negative decimal strings of seconds -> int64 nanoseconds, exactly (no float rounding of 1e18 ns)."""
-    out = np.empty(len(values), dtype=np.int64)
-    for k, v in enumerate(values):
-        if "e" in v.lower():
-            out[k] = int(round(float(v) * 1e9))
-            continue
-        whole, _, frac = v.lstrip("+").partition(".")
-        out[k] = int(whole or 0) * 10**9 + int((frac + "000000000")[:9])
-    return out
-
-
-def _read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = None) -> pd.DataFrame:
-    """ahrs.csv (format v1: exactly ``time,heading_deg,pitch_deg,roll_deg``, ISO times in the session's
-    time scale, degrees) or a logger's own CSV described by ``layout`` (:func:`_ahrs_layout`): any columns
-    (the mapped ones are read), angles in deg or rad, times ISO (session time scale), Unix seconds (UTC) or
-    GPS week + time of week (GPST). -> columns ``time`` (GPST), ``heading_deg, pitch_deg, roll_deg, line``."""
-    if layout is None:
-        names, unit, time_format = dict(AHRS_COLUMNS), "deg", "iso"
-        header_rule = tuple(AHRS_COLUMNS.values())
-    else:
-        names, unit, time_format = layout["columns"], layout["angle_unit"], layout["time_format"]
-
-        def header_rule(header):
-            missing = [n for n in names.values() if n not in header]
-            if missing:
-                raise InputError(f"no column {missing[0]!r} ([ahrs] columns) in the header ({','.join(header)})",
-                                 file=path, line=1, field=missing[0])
-            if len(set(header)) != len(header):
-                raise InputError("a column appears twice in the header", file=path, line=1)
-    header, rows = read_csv(path, header_rule, "AHRS", data)
-    lines = [n for n, _ in rows]
-    col = dict(zip(header, zip(*(r for _, r in rows))))
-    if time_format == "iso":
-        t = parse_times(col[names["time"]], lines, path, names["time"], time_scale)
-    elif time_format == "unix_s":
-        parse_numbers(col[names["time"]], lines, path, names["time"], 0.0, 1e10)
-        t = timescales.utc_to_gpst(_decimal_ns(col[names["time"]]).astype("datetime64[ns]"))
-    else:
-        week = parse_numbers(col[names["week"]], lines, path, names["week"], 0, 10000)
-        parse_numbers(col[names["tow"]], lines, path, names["tow"], 0.0, 604800.0)
-        t = (timescales.GPS_EPOCH + (week.astype(np.int64) * timescales.SECONDS_PER_WEEK * 10**9
-                                     + _decimal_ns(col[names["tow"]])).astype("timedelta64[ns]"))
-    check_increasing(t, lines, path, names.get("time", names.get("tow")))
-    k = 1.0 if unit == "deg" else 180.0 / np.pi
-    bounds = {"heading": (-180.0, 360.0, True), "pitch": (-90.0, 90.0, False), "roll": (-180.0, 180.0, False)}
-    out = {"time": t}
-    for role, (lo, hi, lo_open) in bounds.items():
-        v = parse_numbers(col[names[role]], lines, path, names[role], lo / k, hi / k, lo_open=lo_open)
-        out[f"{role}_deg"] = v * k if unit == "rad" else v
-    return pd.DataFrame({**out, "line": np.array(lines, dtype=int)})
-
-
-def _read_acquisitions(R: _Reader, path: Path, time_scale: str, cameras, intrinsics) -> pd.DataFrame:
-    """acquisitions.csv: ids, windows (GPST) and one image column per camera; every image's header is
-    checked against its camera's intrinsics."""
-    cam_ids = [c.id for c in cameras]
-
-    def check_header(header):
-        if header[:3] != ["id", "start", "end"]:
-            raise InputError(f"header must start with id,start,end (found {','.join(header[:3])})", file=path, line=1)
-        for h in header[3:]:
-            if h not in cam_ids:
-                raise InputError(f"column {h!r} is not a camera id of session.toml ({', '.join(cam_ids)})",
-                                 file=path, line=1, field=h)
-        if len(set(header)) != len(header):
-            raise InputError("a column appears twice in the header", file=path, line=1)
-        for cid in cam_ids:
-            if cid not in header:
-                raise InputError(f"camera {cid!r} has no column", file=path, line=1, field=cid)
-
-    header, rows = read_csv(path, check_header, "acquisitions", R.read(path))
-    lines = [n for n, _ in rows]
-    col = dict(zip(header, zip(*(r for _, r in rows))))
-    seen = {}
-    for n, a in zip(lines, col["id"]):
-        if not a:
-            raise InputError("empty acquisition id", file=path, line=n, field="id")
-        if a in seen:
-            raise InputError(f"acquisition id {a!r} already used on line {seen[a]}", file=path, line=n, field="id")
-        seen[a] = n
-    start = parse_times(col["start"], lines, path, "start", time_scale)
-    end = parse_times(col["end"], lines, path, "end", time_scale)
-    bad = np.flatnonzero(start >= end)
-    if bad.size:
-        raise InputError("start is not before end", file=path, line=lines[bad[0]], field="end")
-    acquisitions = pd.DataFrame({"id": list(col["id"]), "start": start, "end": end, "line": np.array(lines, dtype=int)})
-    for c in cameras:
-        images = list(col[c.id])
-        if not any(images):
-            raise InputError(f"camera {c.id!r} has no image in any acquisition", file=path, field=c.id)
-        intr = intrinsics[c.id]
-        for n, image in zip(lines, images):
-            if not image:
-                continue
-            p = resolve_inside(R.root, image, file=path, line=n, field=c.id)   # before any access to it
-            if not p.is_file():
-                raise InputError(f"image {image!r} not found in the session folder", file=path, line=n, field=c.id)
-            ih = image_header(R.read(p, MAX_IMAGE_FILE_BYTES, "image"), p)    # the header only: no pixel decoded
-            if (ih.width, ih.height) != (intr.width, intr.height):
-                raise InputError(f"image is {ih.width}x{ih.height} px but the intrinsics ({R.rel(c.intrinsics_file)}) "
-                                 f"are for {intr.width}x{intr.height}", file=p, field=c.id)
-        acquisitions[c.id] = images
-    return acquisitions
-
-
-def _check_windows(R: _Reader, acq_file: Path, acquisitions, ahrs, ahrs_file, target, target_file) -> None:
-    """Every window must hold AHRS samples and target epochs (else the files or time scales disagree)."""
-    start, end, lines = (acquisitions[k].to_numpy() for k in ("start", "end", "line"))
-    for name_, times, f in (("AHRS sample", ahrs["time"].to_numpy(), ahrs_file),
-                            ("target RTK epoch", target.epochs["time"].to_numpy(), target_file)):
-        lo = np.searchsorted(times, start, side="left")
-        hi = np.searchsorted(times, end, side="right")
-        empty = np.flatnonzero(hi == lo)
-        if empty.size:
-            k = empty[0]
-            span = " .. ".join(np.datetime_as_string(np.array([start[k], end[k]]), unit="ms"))
-            raise InputError(f"no {name_} in window {span} GPST ({R.rel(f)}): the files or time "
-                             "scales do not match", file=acq_file, line=int(lines[k]), field="start")
-
-
-def _read_pixels(R: _Reader, path: Path, acquisitions, cam_ids, intrinsics) -> pd.DataFrame:
-    """pixels.csv: target centres picked by hand (acquisition, camera, u_px, v_px)."""
-    _, rows = read_csv(path, ("acquisition", "camera", "u_px", "v_px"), "pixels", R.read(path))
-    lines = [n for n, _ in rows]
-    col = list(zip(*(r for _, r in rows)))
-    u = parse_numbers(col[2], lines, path, "u_px", -math.inf, math.inf)
-    v = parse_numbers(col[3], lines, path, "v_px", -math.inf, math.inf)
-    images = acquisitions.set_index("id")
-    done = {}
-    for k, (n, a, c) in enumerate(zip(lines, col[0], col[1])):
-        if a not in images.index:
-            raise InputError(f"{a!r} is not an acquisition id", file=path, line=n, field="acquisition")
-        if c not in cam_ids:
-            raise InputError(f"{c!r} is not a camera id", file=path, line=n, field="camera")
-        if not images.at[a, c]:
-            raise InputError(f"camera {c!r} has no image in acquisition {a!r}", file=path, line=n, field="camera")
-        if (a, c) in done:
-            raise InputError(f"pixel for ({a}, {c}) already given on line {done[a, c]}", file=path, line=n)
-        done[a, c] = n
-        intr = intrinsics[c]
-        for value, size, fname in ((u[k], intr.width, "u_px"), (v[k], intr.height, "v_px")):
-            if not -0.5 <= value <= size - 0.5:
-                raise InputError(f"{value} is outside the image [-0.5, {size - 0.5}]", file=path, line=n, field=fname)
-    return pd.DataFrame({"acquisition": list(col[0]), "camera": list(col[1]), "u_px": u, "v_px": v,
-                         "line": np.array(lines, dtype=int)})
-
-
-# -------------------------------------------------------------------------------------- declination
-
 def _site_and_date(camera_positions: dict, acquisitions: pd.DataFrame):
     cam = next(iter(camera_positions.values())).epochs
     lat, lon, h = ecef_to_geodetic(cam[["x_m", "y_m", "z_m"]].to_numpy().mean(axis=0))
     return float(lat), float(lon), float(h), acquisitions["start"].min()
 
 
-def _declination(T: TomlDoc, cfg: dict, camera_positions: dict, acquisitions: pd.DataFrame) -> Declination:
+def session_declination(T: TomlDoc, cfg: dict, camera_positions: dict, acquisitions: pd.DataFrame) -> Declination:
     """The declination applied to the heading: none with a true heading; WMM2025 (with WMM's own sigma,
     unless ``[errors] declination_sigma_deg`` says otherwise) for ``"wmm"``; a stated number, refused when
     it is further than ``[quality] max_declination_deviation_deg`` from WMM2025 (a sign error -- east is
@@ -450,6 +299,66 @@ def _declination(T: TomlDoc, cfg: dict, camera_positions: dict, acquisitions: pd
 
 # ------------------------------------------------------------------------------------------- load
 
+@dataclass(frozen=True)
+class SessionSetup:
+    """What a session states before (or without) its data: session.toml's cameras (``position_file`` None
+    when not given or not recorded yet), each camera's intrinsics, ``[errors]`` (``declination_sigma_deg`` 0
+    unless stated or the declination is ``"wmm"``), ``[quality]``, ``[solve]``, ``[target]``'s phase centre
+    and its ``file`` (None when not recorded yet), the line of each ``[[cameras]]`` table; ``recorded``: the
+    acquisitions file, the target's and every camera's GNSS file exist (the session can be loaded).
+    :func:`load_session_setup` reads it; the planner uses it."""
+
+    root: Path
+    cameras: tuple[CameraSpec, ...]
+    intrinsics: dict[str, Intrinsics]
+    errors: ErrorSpec
+    quality: QualitySpec
+    solve: SolveOptions
+    phase_centre: PhaseCentre
+    target_file: Path | None
+    declination_setting: float | str | None
+    camera_lines: tuple[int | None, ...] = ()
+    recorded: bool = False
+
+
+def load_session_setup(path: str | Path) -> SessionSetup:
+    """session.toml of a session folder (or the file itself) with the intrinsics files: the keys of
+    :func:`load_session` that exist before the test (the same key tables and checks), without requiring
+    the AHRS log, the acquisitions, the images or the GNSS files. Raises ``InputError``."""
+    p = Path(path)
+    toml_path = p / "session.toml" if p.is_dir() else p
+    if not toml_path.is_file():
+        raise InputError("neither a session folder (with session.toml) nor a session.toml", file=p)
+    doc, T = parse_toml(toml_path, read_regular_file(toml_path, max_bytes=MAX_TEXT_BYTES, what="session.toml"))
+    root = toml_path.parent
+    T.check_keys(doc, SESSION_TABLES, ("cameras",), None)
+    cameras = _cameras(T, root, doc, need_data=False)
+    ahrs_t, target_t = T.table(doc, "ahrs", False), T.table(doc, "target", False)
+    setting = ahrs_t.get("declination_deg", None if ahrs_t.get("heading_reference") == "magnetic" else 0.0)
+    errors = parse_table(T, T.table(doc, "errors", False), ErrorSpec, "errors")
+    if errors.declination_sigma_deg is None and setting != "wmm":
+        errors = replace(errors, declination_sigma_deg=0.0)
+    target = None
+    if isinstance(target_t.get("file"), str):
+        target = resolve_inside(root, target_t["file"], file=toml_path, line=T.line_of("target", "file"),
+                                field="target.file")
+    acq_t = T.table(doc, "acquisitions", False)
+    acq = resolve_inside(root, T.string(acq_t, "file", "acquisitions", default="acquisitions.csv"), file=toml_path,
+                         line=T.line_of("acquisitions", "file"), field="acquisitions.file")
+    recorded = (acq.is_file() and target is not None and target.is_file()
+                and all(c.position_file is not None for c in cameras))
+    solve_t = T.table(doc, "solve", False)
+    solve = SolveOptions(T.string(solve_t, "weights", "solve", choices=("equal", "error-model"),
+                                  default=SolveOptions.weights))
+    return SessionSetup(root, cameras, {c.id: read_intrinsics(c.intrinsics_file) for c in cameras}, errors,
+                        parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality"), solve,
+                        PhaseCentre(T.number(target_t, "phase_centre_offset_m", "target", -1.0, 1.0, 0.0),
+                                    T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0)),
+                        target if target is not None and target.is_file() else None,
+                        setting if isinstance(setting, (int, float, str)) else None,
+                        tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded)
+
+
 def load_session(path: str | Path) -> Session:
     """Load and validate a session folder (or its ``session.toml``). Raises ``InputError``."""
     root = Path(path)
@@ -457,13 +366,13 @@ def load_session(path: str | Path) -> Session:
         root = root.parent
     if not root.is_dir():
         raise InputError("session folder not found", file=root)
-    R = _Reader(root)
+    R = FileReader(root)
     toml_path = root / "session.toml"
     if not toml_path.is_file():
         raise InputError("session.toml not found in the session folder", file=root)
     doc, T = parse_toml(toml_path, R.read(toml_path))
-    cfg = _config(T, root, doc)
-    ahrs = _read_ahrs(cfg["ahrs_file"], R.read(cfg["ahrs_file"]), cfg["time_scale"], cfg["ahrs_layout"])
+    cfg = session_config(T, root, doc)
+    ahrs = read_ahrs(cfg["ahrs_file"], R.read(cfg["ahrs_file"]), cfg["time_scale"], cfg["ahrs_layout"])
     R.read(cfg["target_file"])
     target = read_gnss(cfg["target_file"])
     camera_positions, intrinsics = {}, {}
@@ -472,16 +381,17 @@ def load_session(path: str | Path) -> Session:
         camera_positions[c.id] = read_gnss(c.position_file)
         R.read(c.intrinsics_file)
         intrinsics[c.id] = read_intrinsics(c.intrinsics_file)
-    acquisitions = _read_acquisitions(R, cfg["acquisitions_file"], cfg["time_scale"], cfg["cameras"], intrinsics)
-    _check_windows(R, cfg["acquisitions_file"], acquisitions, ahrs, cfg["ahrs_file"], target, cfg["target_file"])
+    acquisitions = read_acquisitions(R, cfg["acquisitions_file"], cfg["time_scale"], cfg["cameras"], intrinsics)
+    check_windows(R, cfg["acquisitions_file"], acquisitions, ahrs, cfg["ahrs_file"], target, cfg["target_file"])
     pixels = None
     if (root / "pixels.csv").is_file():
-        pixels = _read_pixels(R, root / "pixels.csv", acquisitions, [c.id for c in cfg["cameras"]], intrinsics)
-    declination = _declination(T, cfg, camera_positions, acquisitions)
+        pixels = read_pixels(R, root / "pixels.csv", acquisitions, [c.id for c in cfg["cameras"]], intrinsics)
+    declination = session_declination(T, cfg, camera_positions, acquisitions)
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],
                    heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
                    declination=declination, cameras=cfg["cameras"], errors=cfg["errors"], quality=cfg["quality"],
                    requirements=cfg["requirements"], solve=cfg["solve"], phase_centre=cfg["phase_centre"],
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
                    intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
-                   ahrs_file=cfg["ahrs_file"])
+                   ahrs_file=cfg["ahrs_file"], ros=cfg["ros"],
+                   image_bytes=R.images)
