@@ -18,16 +18,15 @@ from boresight.formats.intrinsics import write_intrinsics
 from boresight.geometry.attitude import M321
 from boresight.geometry.camera import cam_to_pixel, pixel_to_cam
 from boresight.geometry.geodesy import M_ned_ecef, geodetic_to_ecef
-from boresight.planning import planning_inputs
-from boresight.planning_pod import (
+from boresight.planning.cameras import camera_from_fov, cameras_from_session
+from boresight.planning.pod import (
     MARGIN_PX,
     PlanCamera,
-    camera_from_fov,
-    cameras_from_session,
     headings_to_reach,
     plan_pod,
     pod_layout,
 )
+from boresight.planning.single import planning_inputs
 from boresight.simulate import PAPER_CAMERAS
 
 ANG = ("yaw", "pitch", "roll")
@@ -37,7 +36,7 @@ PAPER_POD = tuple(PlanCamera(c.id, c.intrinsics(), tuple(float(round(a)) for a i
 
 def model(**kw):
     base = dict(hfov_deg=48.6, vfov_deg=37.6, ifov_deg=0.041, gps_sigma_mm=[3.0, 4.8], gps_ppm=0.0,
-                ahrs_sigma_deg=[0.1, 0.05, 0.05], declination_sigma_deg=0.05, pixel_sigma_px=0.2,
+                ahrs_bias_sigma_deg=[0.1, 0.05, 0.05], declination_sigma_deg=0.05, pixel_sigma_px=0.2,
                 camera_sigma_mm=[4.0, 4.0], ahrs_noise_sigma_deg=[0.0025, 0.0005, 0.0005])
     return planning_inputs(**{**base, **kw})["model"]
 
@@ -133,12 +132,12 @@ def hand_built_pod(cams, lay, m, *, lat_deg=41.1, lon_deg=14.2, heading_deg=123.
             camera_id=cam.id, acquisition_ids=tuple(f"T{i}" for i in idx), uv_px=uv,
             b_cam=pixel_to_cam(uv, cam.intrinsics),
             target_ecef_m=origin + xyz[idx] @ M_ecef_body.T,
-            target_cov_ecef_m2=np.broadcast_to(enu_covariance_ecef(*m["gps_sigma_m"], lat, lon), (n, 3, 3)),
+            target_cov_ecef_m2=np.broadcast_to(enu_covariance_ecef(*m["target_sigma_m"], lat, lon), (n, 3, 3)),
             camera_ecef_m=origin, camera_cov_ecef_m2=enu_covariance_ecef(*m["camera_sigma_m"], lat, lon),
             ypr_body_ned_rad=np.tile([np.radians(heading_deg), 0.0, 0.0], (n, 1)),
             ypr_noise_sigma_rad=np.tile(np.radians(m["ahrs_noise_sigma_deg"]), (n, 1)), lat_rad=lat, lon_rad=lon,
             intrinsics=cam.intrinsics, declination_sigma_deg=m["declination_sigma_deg"],
-            ahrs_bias_sigma_deg=m["ahrs_sigma_deg"], pixel_sigma_px=m["pixel_sigma_px"])
+            ahrs_bias_sigma_deg=m["ahrs_bias_sigma_deg"], pixel_sigma_px=m["pixel_sigma_px"])
         obs = error_model_weighting(obs, M)
         out.append(PodCamera(cam.id, obs, M, *jacobians_with_axes(obs, M)))
     return pod_uncertainty(out)
@@ -164,7 +163,7 @@ def test_a_position_is_one_acquisition_for_every_camera_that_sees_it():
     # two identical cameras, only per-acquisition errors (target GPS, AHRS window noise): they see the same
     # errors, so the relative rotation is exact; drawn independently it would be sqrt(2) x each camera's
     cams = [camera_from_fov("a", 40, 30, 0.05), camera_from_fov("b", 40, 30, 0.05)]
-    m = model(camera_sigma_mm=0.0, pixel_sigma_px=0.0, ahrs_sigma_deg=0.0, declination_sigma_deg=0.0)
+    m = model(camera_sigma_mm=0.0, pixel_sigma_px=0.0, ahrs_bias_sigma_deg=0.0, declination_sigma_deg=0.0)
     pod = plan_pod(cams, m, distance_m=4.0, points=12)
     each = min(c["sigma_deg"]["pitch"] for c in pod["cameras"])
     assert each > 0.01
@@ -173,7 +172,7 @@ def test_a_position_is_one_acquisition_for_every_camera_that_sees_it():
 
 def test_headings_reach_the_target_like_the_closed_form():
     # level camera: the heading bias passes 1:1 into yaw; k headings give sqrt(b^2 / k + rest^2)
-    m = model(ahrs_sigma_deg=[0.2, 0.0, 0.0])
+    m = model(ahrs_bias_sigma_deg=[0.2, 0.0, 0.0])
     pod = plan_pod(PAPER_POD[:1], m, distance_m=4.0, points=15, target_sigma_deg=0.1)
     h = pod["cameras"][0]["headings"]
     sigma, rest = h["sigma_yaw_deg"], np.sqrt(h["sigma_yaw_deg"] ** 2 - 0.2 ** 2)
@@ -183,7 +182,7 @@ def test_headings_reach_the_target_like_the_closed_form():
     k = int(np.ceil(0.2 ** 2 / (0.1 ** 2 - rest ** 2)))
     assert h["headings"] == k and np.sqrt(0.04 / k + rest ** 2) <= 0.1 < np.sqrt(0.04 / (k - 1) + rest ** 2)
     np.testing.assert_allclose(h["sigma_yaw_by_headings_deg"][:3], np.sqrt(0.04 / np.arange(1, 4) + rest ** 2))
-    from boresight.planning_pod import pod_cameras
+    from boresight.planning.pod import pod_cameras
     pc = pod_cameras(PAPER_POD[:1], pod, m)[0]
     assert headings_to_reach(pc.observations, pc.J_euler, 0.9 * rest)["headings"] is None     # below the floor
     assert headings_to_reach(pc.observations, pc.J_euler, 2 * sigma)["headings"] == 1
@@ -213,8 +212,8 @@ def test_cameras_and_errors_from_a_session_toml(tmp_path):
     assert [c.id for c in cams] == ["pan", "ir"] and [c.min_points for c in cams] == [4, 4]
     assert cams[1].nominal_ypr_deg == (1.0, 0.0, -1.0)
     np.testing.assert_allclose(cams[1].intrinsics.K, PAPER_POD[2].intrinsics.K, rtol=1e-12)
-    assert errors["pixel_sigma_px"] == 0.3 and errors["ahrs_sigma_deg"] == (0.1, 0.05, 0.05)
-    assert errors["declination_sigma_deg"] is None
+    assert errors["pixel_sigma_px"] == 0.3 and errors["ahrs_bias_sigma_deg"] == (0.1, 0.05, 0.05)
+    assert errors["declination_sigma_deg"] == 0.0          # a true heading: no declination applied
     with pytest.raises(InputError, match=r"session.toml:\d+: cameras\[1\]\.intrinsics: .*not found"):
         cameras_from_session(planning_session(tmp_path / "m", missing_intrinsics=True))
     toml = tmp_path / "s" / "session.toml"                    # a nominal is optional to a solve, not to a plan
@@ -229,7 +228,8 @@ def test_cli_plan_for_the_pod_of_a_session(tmp_path, capsys):
     base = ["plan", "--session", str(folder), "--gps-sigma-mm", "3", "4.8", "--target-sigma-deg", "0.08"]
     assert main(base + ["--json", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "target positions for the pod" in text and "ir from pan" in text
+    assert "target positions to mark" in text and "ir from pan" in text
+    assert text.index("pod plan:") < text.index("IFOV length [m]")      # the pod's answer first
     assert "session(s) on different headings" in text
     result = json.loads(out.read_text())
     pod = result["pod"]
@@ -243,7 +243,7 @@ def test_cli_plan_for_the_pod_of_a_session(tmp_path, capsys):
     ref = plan_pod([PlanCamera("pan", pan.intrinsics, (-4.0, 0.0, -1.0), 4), PlanCamera(
         "ir", PAPER_POD[2].intrinsics, (1.0, 0.0, -1.0), 4)], planning_inputs(
         hfov_deg=48.6, vfov_deg=37.6, ifov_deg=0.041, gps_sigma_mm=[3, 4.8], gps_ppm=0, pixel_sigma_px=0.3,
-        ahrs_sigma_deg=[0.1, 0.05, 0.05])["model"], distance_m=pod["distance_m"], points=15)
+        ahrs_bias_sigma_deg=[0.1, 0.05, 0.05])["model"], distance_m=pod["distance_m"], points=15)
     assert pod["cameras"][1]["sigma_deg"]["roll"] == pytest.approx(ref["cameras"][1]["sigma_deg"]["roll"], rel=1e-9)
     assert main(base + ["--pixel-sigma-px", "1.0", "--json", str(out)]) == 0
     roll = json.loads(out.read_text())["pod"]["cameras"][1]["sigma_deg"]["roll"]
@@ -281,7 +281,7 @@ def test_gps_sigma_is_required_unless_the_session_gives_it(tmp_path, capsys):
     toml.write_text(toml.read_text().replace("[errors]\n", "[errors]\ntarget_sigma_m = 0.004\n"))
     out = tmp_path / "p.json"
     assert main(["plan", "--session", str(folder), "--json", str(out)]) == 0
-    assert json.loads(out.read_text())["gps_sigma_hv_m"] == pytest.approx([0.004, 0.004])
+    assert json.loads(out.read_text())["target_sigma_hv_m"] == pytest.approx([0.004, 0.004])
 
 
 def test_report_tables_and_figures_of_the_pod(layout):

@@ -7,14 +7,13 @@ import pytest
 
 from boresight.cli import main
 from boresight.errors import InputError
-from boresight.planning import (
+from boresight.planning.layout import grid_directions, grid_shape
+from boresight.planning.single import (
     fov_table,
-    gps_sigma_m,
-    grid_directions,
-    grid_shape,
     plan,
     predict_sigma,
     recommended_distance_m,
+    rtk_sigma_m,
 )
 
 DISTANCES = [2, 4, 5, 10, 20]
@@ -53,7 +52,7 @@ def test_table2_to_its_printed_digits(camera, column):
 
 
 def test_recommended_distance_is_about_4_m_for_the_visible_cameras():
-    sigma = gps_sigma_m(3.0, 1.0, baseline_m=10.0)
+    sigma = rtk_sigma_m(3.0, 1.0, baseline_m=10.0)
     assert sigma == pytest.approx(3.01e-3)
     assert recommended_distance_m(sigma, 0.041) == pytest.approx(4.2, abs=0.05)
     assert recommended_distance_m(3e-3, 0.041) == pytest.approx(3e-3 / np.radians(0.041))
@@ -93,8 +92,8 @@ def test_error_model_matches_the_closed_form_for_a_symmetric_grid(n):
     # the planner propagates through the session's error model (finite differences of the whole chain);
     # for a camera aligned with the level body frame it must equal Shuster's closed form
     b = grid_directions(n, 48.6, 37.6)
-    rows = predict_sigma(distances_m=[4.0, 10.0], points=[n], gps_sigma_m=3e-3, camera_sigma_m=3e-3,
-                         pixel_sigma_px=0.0, ahrs_sigma_deg=0.0, weights="equal", **KW)
+    rows = predict_sigma(distances_m=[4.0, 10.0], points=[n], target_sigma_m=3e-3, camera_sigma_m=3e-3,
+                         pixel_sigma_px=0.0, ahrs_bias_sigma_deg=0.0, weights="equal", **KW)
     for row, d in zip(rows, [4.0, 10.0]):
         per_point, common = closed_form_symmetric_grid(b, d, 3e-3, 3e-3)
         np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], np.degrees(per_point[::-1]), rtol=1e-4)
@@ -114,11 +113,11 @@ def test_anisotropic_rtk_sigma_matches_the_closed_form():
     F_inv = np.linalg.inv(sum(np.eye(3) - np.outer(u, u) for u in b))
     inner = sum(c @ np.diag([h * h, h * h, v * v]) @ c.T / r ** 2 for c, r in zip(cross, rho))
     expected = np.degrees(np.sqrt(np.diag(F_inv @ inner @ F_inv)))[::-1]      # (yaw, pitch, roll)
-    row = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
-                        ahrs_sigma_deg=0.0, weights="equal", **KW)[0]
+    row = predict_sigma(distances_m=[d], points=[15], target_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                        ahrs_bias_sigma_deg=0.0, weights="equal", **KW)[0]
     np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], expected, rtol=1e-4)
-    iso = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=h, camera_sigma_m=0.0, pixel_sigma_px=0.0,
-                        ahrs_sigma_deg=0.0, weights="equal", **KW)[0]["sigma_by_source_deg"]["target_gps"]
+    iso = predict_sigma(distances_m=[d], points=[15], target_sigma_m=h, camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                        ahrs_bias_sigma_deg=0.0, weights="equal", **KW)[0]["sigma_by_source_deg"]["target_gps"]
     assert row["sigma_by_source_deg"]["target_gps"][1] > 1.8 * iso[1]          # the vertical part drives pitch
 
 
@@ -127,7 +126,7 @@ def sigmas(rows, source):
 
 
 def test_per_point_part_scales_like_1_over_d_and_1_over_sqrt_n_common_mode_does_not():
-    kw = dict(gps_sigma_m=3e-3, spread=0.8, weights="equal", **KW)
+    kw = dict(target_sigma_m=3e-3, spread=0.8, weights="equal", **KW)
     rows = predict_sigma(distances_m=[4.0, 8.0], points=[15, 60, 240], **kw)
     by = {(r["distance_m"], r["points"]): i for i, r in enumerate(rows)}
     gps, cam = sigmas(rows, "target_gps"), sigmas(rows, "camera_gps")
@@ -140,7 +139,7 @@ def test_per_point_part_scales_like_1_over_d_and_1_over_sqrt_n_common_mode_does_
     np.testing.assert_allclose(cam[by[4.0, 240], :2], cam[by[4.0, 15], :2], rtol=0.1)
     assert cam[by[4.0, 15], 0] == pytest.approx(np.degrees(3e-3 / 4.0), rel=0.15)
     # AHRS bias adds directly (level aircraft, camera along the body axes), declination to yaw only
-    rows = predict_sigma(distances_m=[4.0], points=[15], ahrs_sigma_deg=(0.2, 0.1, 0.05),
+    rows = predict_sigma(distances_m=[4.0], points=[15], ahrs_bias_sigma_deg=(0.2, 0.1, 0.05),
                          declination_sigma_deg=0.3, **kw)
     np.testing.assert_allclose(rows[0]["sigma_by_source_deg"]["ahrs_bias"], [0.2, 0.1, 0.05], rtol=1e-6)
     np.testing.assert_allclose(rows[0]["sigma_by_source_deg"]["declination"], [0.3, 0, 0], rtol=1e-6, atol=1e-9)
@@ -154,8 +153,8 @@ def test_per_point_part_scales_like_1_over_d_and_1_over_sqrt_n_common_mode_does_
 def test_heading_error_passes_into_the_camera_yaw_at_any_mounting(nominal):
     # a heading error d of the aircraft (body rotated about the NED down axis) gives, for ANY mounting,
     # M_cam_body' = M321(yaw, pitch, roll) R3(d) = M321(yaw + d, pitch, roll): exactly a yaw error.
-    rows = predict_sigma(distances_m=[4.0, 8.0], points=[15], gps_sigma_m=1e-6, camera_sigma_m=0.0,
-                         pixel_sigma_px=0.0, ahrs_sigma_deg=(0.2, 0.0, 0.0), nominal_ypr_deg=nominal, **KW)
+    rows = predict_sigma(distances_m=[4.0, 8.0], points=[15], target_sigma_m=1e-6, camera_sigma_m=0.0,
+                         pixel_sigma_px=0.0, ahrs_bias_sigma_deg=(0.2, 0.0, 0.0), nominal_ypr_deg=nominal, **KW)
     for r in rows:
         np.testing.assert_allclose(r["sigma_by_source_deg"]["ahrs_bias"], [0.2, 0.0, 0.0], rtol=1e-6, atol=1e-8)
 
@@ -225,9 +224,9 @@ def planner_inputs_of(cfg):
     samples = int(round(cfg.window_s * cfg.ahrs_rate_hz)) + 1
     return dict(hfov_deg=cam.fov_deg[0], vfov_deg=cam.fov_deg[1], ifov_deg=float(np.degrees(1 / intr.K[0, 0])),
                 distance_m=cfg.distance_m, points=cam.grid[0] * cam.grid[1],
-                gps_sigma_m=(cfg.target_sigma_enu_m[0], cfg.target_sigma_enu_m[2]),
+                target_sigma_m=(cfg.target_sigma_enu_m[0], cfg.target_sigma_enu_m[2]),
                 camera_sigma_m=(cfg.camera_survey_sigma_m, cfg.camera_survey_sigma_m),
-                pixel_sigma_px=cfg.pixel_sigma_px, ahrs_sigma_deg=cfg.ahrs_bias_sigma_deg,
+                pixel_sigma_px=cfg.pixel_sigma_px, ahrs_bias_sigma_deg=cfg.ahrs_bias_sigma_deg,
                 ahrs_noise_sigma_deg=np.array(cfg.ahrs_noise_sigma_deg) / np.sqrt(samples),
                 declination_sigma_deg=cfg.declination_sigma_deg, spread=spread)
 
@@ -244,6 +243,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_planner_predicts_the_sigma_a_solved_session_gives(tmp_path, case):
     cam_id, overrides = CASES[case]
@@ -253,8 +253,9 @@ def test_planner_predicts_the_sigma_a_solved_session_gives(tmp_path, case):
     row = predict_sigma(**{k: v for k, v in kw.items() if k not in ("distance_m", "points")},
                         distances_m=[kw["distance_m"]], points=[kw["points"]])[0]
     planned = np.array([row[f"sigma_{a}_deg"] for a in ("yaw", "pitch", "roll")])
-    # measured: within 1 % per angle on these cases (grid jitter, distortion, attitude, window means)
-    np.testing.assert_allclose(planned, solved, rtol=0.15)
+    # measured (22 Dec 2026): within 0.68 % per angle on these cases (ir-paper; the others 0.01-0.31 %: grid
+    # jitter, distortion, attitude, window means); 2 % is 3x the worst
+    np.testing.assert_allclose(planned, solved, rtol=0.02)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -264,10 +265,10 @@ def test_planner_predicts_the_sigma_a_solved_session_gives(tmp_path, case):
 @pytest.mark.parametrize("nominal", [(0.0, 0.0, 0.0), (55.0, -20.0, 3.0), (10.0, -80.0, 5.0)])
 def test_linear_jacobians_equal_the_error_models_re_solved_ones(weights, nominal):
     from boresight.estimate.error_model import jacobians_with_axes
-    from boresight.planning import layout_observations
-    from boresight.planning_model import linear_jacobians
+    from boresight.planning.model import linear_jacobians
+    from boresight.planning.single import layout_observations
 
-    obs, M, _ = layout_observations(distance_m=4.0, points=15, gps_sigma_m=(3e-3, 5e-3), pixel_sigma_px=0.3,
+    obs, M, _ = layout_observations(distance_m=4.0, points=15, target_sigma_m=(3e-3, 5e-3), pixel_sigma_px=0.3,
                                     ahrs_noise_sigma_deg=(0.01, 0.002, 0.002), nominal_ypr_deg=nominal,
                                     weights=weights, **KW)
     J, Ja = linear_jacobians(obs, M)
@@ -293,16 +294,16 @@ def test_error_model_weighting_matches_the_generalised_least_squares_closed_form
         G = E @ np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
         info += G.T @ np.linalg.inv(E @ C @ E.T / r ** 2) @ G
     expected = np.degrees(np.sqrt(np.diag(np.linalg.inv(info))))[::-1]      # (yaw, pitch, roll)
-    row = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
-                        ahrs_sigma_deg=0.0, **KW)[0]
+    row = predict_sigma(distances_m=[d], points=[15], target_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                        ahrs_bias_sigma_deg=0.0, **KW)[0]
     np.testing.assert_allclose(row["sigma_by_source_deg"]["target_gps"], expected, rtol=1e-4)
-    equal = predict_sigma(distances_m=[d], points=[15], gps_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
-                          ahrs_sigma_deg=0.0, weights="equal", **KW)[0]["sigma_by_source_deg"]["target_gps"]
+    equal = predict_sigma(distances_m=[d], points=[15], target_sigma_m=(h, v), camera_sigma_m=0.0, pixel_sigma_px=0.0,
+                          ahrs_bias_sigma_deg=0.0, weights="equal", **KW)[0]["sigma_by_source_deg"]["target_gps"]
     assert np.all(np.array(row["sigma_by_source_deg"]["target_gps"]) <= np.array(equal) * (1 + 1e-9))
 
 
 def test_ahrs_window_noise_and_weights_are_planning_inputs(tmp_path, capsys):
-    from boresight.planning import planning_inputs
+    from boresight.planning.single import planning_inputs
 
     inp = planning_inputs(gps_sigma_mm=3, gps_ppm=1, ahrs_noise_sigma_deg=[0.003, 0.001, 0.001], weights="equal",
                           **KW)
@@ -337,7 +338,7 @@ def test_cli_plan_says_how_many_headings_reach_a_target_sigma(tmp_path, capsys):
 # The Monte Carlo and emcee checks of the sweeps
 
 def test_standard_error_of_the_sd_is_calibrated():
-    from boresight.planning_checks import sd_standard_error
+    from boresight.planning.checks import sd_standard_error
 
     rng = np.random.default_rng(0)
     x = np.stack([rng.standard_normal((300, 500)), rng.laplace(size=(300, 500))], -1)   # normal, kurtosis 6
@@ -347,12 +348,13 @@ def test_standard_error_of_the_sd_is_calibrated():
     assert se[:, 1].mean() > 1.5 * se[:, 0].mean()                                      # heavier tail, wider
 
 
+@pytest.mark.slow
 def test_monte_carlo_agrees_with_the_analytic_sigma_and_parts_where_the_model_is_not_linear():
-    from boresight.planning import planning_inputs
-    from boresight.planning_checks import monte_carlo_sweep, parted
+    from boresight.planning.checks import monte_carlo_sweep, parted
+    from boresight.planning.single import planning_inputs
 
-    m = planning_inputs(gps_sigma_mm=3, gps_ppm=0, ahrs_sigma_deg=0.0, camera_sigma_mm=0, **KW)["model"]
-    mc = monte_carlo_sweep(m, "gps_sigma_m", [0.003, 0.6], distance_m=1.0, points=15, n_trials=2000, seed=3)
+    m = planning_inputs(gps_sigma_mm=3, gps_ppm=0, ahrs_bias_sigma_deg=0.0, camera_sigma_mm=0, **KW)["model"]
+    mc = monte_carlo_sweep(m, "target_sigma_m", [0.003, 0.6], distance_m=1.0, points=15, n_trials=2000, seed=3)
     # 3 mm at 1 m: linear; 0.6 m at 1 m (30 deg per point): the first-order sigma is far off
     assert not mc["parted"][0].any() and np.abs(mc["z"][0]).max() < 3
     assert mc["parted"][1].all() and np.all(mc["mc_sd_deg"][1] > mc["analytic_deg"][1])
@@ -360,34 +362,36 @@ def test_monte_carlo_agrees_with_the_analytic_sigma_and_parts_where_the_model_is
     assert len(parted(mc, label="RTK", unit="m")) == 3 and "roll at RTK 0.6 m" in parted(mc, label="RTK", unit="m")[2]
 
 
+@pytest.mark.slow
 def test_posterior_width_of_one_simulated_session_is_the_analytic_sigma():
-    from boresight.planning import planning_inputs
-    from boresight.planning_checks import posterior_widths
+    from boresight.planning.checks import posterior_widths
+    from boresight.planning.single import planning_inputs
 
-    m = planning_inputs(gps_sigma_mm=3, gps_ppm=1, ahrs_sigma_deg=[0.1, 0.05, 0.05], declination_sigma_deg=0.05,
+    m = planning_inputs(gps_sigma_mm=3, gps_ppm=1, ahrs_bias_sigma_deg=[0.1, 0.05, 0.05], declination_sigma_deg=0.05,
                         **KW)["model"]
     post = posterior_widths(m, [2.0, 8.0], points=15, n_steps=600, seed=2)
     assert not post["parted"].any()
     np.testing.assert_allclose(post["posterior_sd_deg"], post["analytic_deg"], rtol=0.15)
 
 
+@pytest.mark.slow
 def test_report_says_where_the_monte_carlo_parts_from_the_analytic_curve():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from boresight.planning import planning_inputs, sweep
-    from boresight.planning_checks import monte_carlo_sweep
+    from boresight.planning.checks import monte_carlo_sweep
+    from boresight.planning.single import planning_inputs, sweep
     from boresight.reports import planning_report as R
 
-    m = planning_inputs(gps_sigma_mm=3, gps_ppm=0, ahrs_sigma_deg=0.0, camera_sigma_mm=0, **KW)["model"]
+    m = planning_inputs(gps_sigma_mm=3, gps_ppm=0, ahrs_bias_sigma_deg=0.0, camera_sigma_mm=0, **KW)["model"]
     kw = dict(distance_m=1.0, points=15, n_trials=1000, seed=3)
-    good, bad = (monte_carlo_sweep(m, "gps_sigma_m", v, **kw) for v in ([0.003, 0.01], [0.003, 0.6]))
+    good, bad = (monte_carlo_sweep(m, "target_sigma_m", v, **kw) for v in ([0.003, 0.01], [0.003, 0.6]))
     assert "agree with the analytic curve within 3 standard errors everywhere" in R.checks_html(good, label="RTK")
     text = R.checks_html(bad, label="RTK", unit="mm", scale=1e3)
     assert "part" in text and "roll at RTK 600 mm" in text and "RTK 3 mm" not in text
-    fig = R.plot_sweep(sweep(m, "gps_sigma_m", np.geomspace(0.003, 0.6, 5), distance_m=1.0, points=15),
+    fig = R.plot_sweep(sweep(m, "target_sigma_m", np.geomspace(0.003, 0.6, 5), distance_m=1.0, points=15),
                        xlabel="RTK (m)")
     R.overlay_checks(fig, bad)
     labels = fig.axes[-1].get_legend_handles_labels()[1]

@@ -13,7 +13,7 @@ import pytest
 
 from boresight.cli import main
 from boresight.errors import InputError
-from boresight.planning import fov_table, gps_sigma_m, recommended_distance_m
+from boresight.planning.single import fov_table, recommended_distance_m, rtk_sigma_m
 from boresight.reports.planning_report import (
     PLANNING_NOTEBOOK,
     TABLE2_FORMATS,
@@ -21,12 +21,14 @@ from boresight.reports.planning_report import (
 )
 from boresight.reports.runner import notebook_path
 
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
+
 IR = dict(hfov=24.0, vfov=18.0, ifov=0.075)
 DISTANCES = [2.0, 4.0, 5.0, 10.0, 20.0]
 POINTS = [8, 15]
 SECTIONS = ["Inputs", "Table 2: field of view and IFOV at the target distances", "Recommended target distance",
             "Predicted accuracy at the listed distances and point counts", "Predicted accuracy vs distance",
-            "Predicted accuracy vs GPS noise", "Predicted accuracy vs AHRS noise",
+            "Predicted accuracy vs GPS noise", "Predicted accuracy vs AHRS absolute error (bias)",
             "Predicted accuracy vs number of points",
             "Predicted accuracy vs spread of the points in the field of view", "Which error source dominates",
             "Common-mode errors do not average out", "Recommended target layout", "Model"]
@@ -81,7 +83,7 @@ def cells(html, table_id):
 
 def test_outputs_are_written_and_nothing_is_left_behind(report):
     out, _ = report
-    assert sorted(p.name for p in out.iterdir()) == ["planning.html", "planning.ipynb"]
+    assert sorted(p.name for p in out.iterdir()) == [".boresight-output", "planning.html", "planning.ipynb"]
     assert not [p for p in out.parent.iterdir() if p.name.endswith(".tmp")]
     nb = nbformat.read(out / "planning.ipynb", as_version=4)
     injected = [c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", [])]
@@ -117,7 +119,7 @@ def test_table2_in_the_html_equals_fov_table(report):
 
 def test_recommended_distance_and_layout(report):
     _, html = report
-    d = recommended_distance_m(gps_sigma_m(3, 1, 10), IR["ifov"])
+    d = recommended_distance_m(rtk_sigma_m(3, 1, 10), IR["ifov"])
     assert f"{d:.2f} m</b>" in html
     layout = cells(html, "layout")
     assert list(layout) == [str(k) for k in range(1, POINTS[0] + 1)]      # 8 points, in carrying order

@@ -7,21 +7,20 @@ import numpy as np
 
 from ..estimate import error_model
 from ..geometry.attitude import ANGLES
-from ..planning import common_mode_names, planning_inputs, predict_sigma
+from ..planning.single import common_mode_names, planning_inputs
 from .html import escape, table
 from .runner import run_notebook
 
 __all__ = ["PLANNING_NOTEBOOK", "PLANNING_OUTPUTS", "SOURCE_COLOURS", "plot_sweep",
            "plot_dominance_map", "plot_variance_shares", "plot_layout", "html_table", "table2_html",
            "predicted_html", "budget_html", "layout_html", "run_planning_report", "overlay_checks", "checks_html",
-           "plot_camera_views", "pod_layout_html", "pod_sigma_html", "headings_html"]
+           "plot_camera_views", "pod_layout_html", "pod_sigma_html", "headings_html", "sweep_legend",
+           "plot_log_ticks"]
 
 PLANNING_NOTEBOOK = "planning.ipynb"
 PLANNING_OUTPUTS = (PLANNING_NOTEBOOK, "planning.html")    # planning.html last: it is what a reader opens
-#: colour of each error source in the planning figures (a source without one is drawn in olive)
-SOURCE_COLOURS = {"target_gps": "tab:blue", "camera_gps": "tab:green", "ahrs_bias": "tab:red",
-                  "ahrs_noise": "tab:brown", "declination": "tab:purple", "pixel": "tab:orange",
-                  "intrinsics": "tab:gray"}
+#: colour of each error source in the planning figures: the source table's (``Source.colour``)
+SOURCE_COLOURS = {s.name: s.colour for s in error_model.SOURCES}
 
 
 def _label(name: str) -> str:
@@ -29,7 +28,7 @@ def _label(name: str) -> str:
 
 
 def _colour(name: str) -> str:
-    return SOURCE_COLOURS.get(name, "tab:olive")
+    return error_model.source(name).colour
 
 
 # ---------------------------------------------------------------------------------------- figures
@@ -56,14 +55,32 @@ def plot_sweep(sw: dict, *, xlabel: str, logx: bool = True, logy: bool = True, m
         ax.set_xlabel(xlabel)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("predicted 1-sigma (deg)")
+    sweep_legend(fig, axes)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def sweep_legend(fig, axes) -> None:
+    """One legend for the three panels of a sweep, below them (outside every axes: it covers no curve and no
+    Monte Carlo marker): every label drawn in any panel, once; it replaces the one drawn before."""
     legend = {}
     for ax in axes:                                   # every source plotted in any panel, once
         for h, lab in zip(*ax.get_legend_handles_labels()):
             legend.setdefault(lab, h)
-    axes[-1].legend(legend.values(), legend.keys(), fontsize=8, loc="best")
-    if title:
-        fig.suptitle(title, fontsize=11)
-    return fig
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    for old in list(fig.legends):
+        old.remove()
+    fig.legend(legend.values(), legend.keys(), fontsize=8, loc="outside lower center", ncol=min(4, len(legend)))
+
+
+def plot_log_ticks(axis) -> None:
+    """A log axis ticked at 1, 2 and 5 x 10^k, labelled as plain numbers (not only 10^0 and 10^1)."""
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FormatStrFormatter("%g"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def plot_dominance_map(dm: dict, *, recommended_distance_m=None):
@@ -89,6 +106,7 @@ def plot_dominance_map(dm: dict, *, recommended_distance_m=None):
     if recommended_distance_m is not None:
         ax.axvline(recommended_distance_m, color="k", ls="--", lw=1)
     ax.set_xscale("log")
+    plot_log_ticks(ax.xaxis)
     ax.set_yticks(np.arange(len(p)), [str(n) for n in p])
     ax.set_xlabel("target distance (m)")
     ax.set_ylabel("number of target points")
@@ -122,13 +140,16 @@ def plot_variance_shares(shares: dict, distances_m):
     return fig
 
 
-def plot_layout(layout: list[dict], hfov_deg, vfov_deg, ifov_deg, distance_m):
+def plot_layout(layout: list[dict], hfov_deg, vfov_deg, ifov_deg, distance_m, frame_px=None):
     """The target grid in the image frame (pixels from the principal point, pinhole with focal length
-    1 / IFOV_rad), numbered and joined in the carrying order; the frame is the full FOV."""
+    1 / IFOV_rad), numbered and joined in the carrying order; the frame is the full FOV, or the camera's
+    real frame ``frame_px`` = (width, height) px when given (a session's camera)."""
     import matplotlib.pyplot as plt
 
     f_px = 1.0 / np.radians(ifov_deg)
     hw, hh = f_px * np.tan(np.radians(hfov_deg) / 2), f_px * np.tan(np.radians(vfov_deg) / 2)
+    if frame_px is not None:
+        hw, hh = frame_px[0] / 2, frame_px[1] / 2
     u = np.array([r["u_px"] for r in layout])
     v = np.array([r["v_px"] for r in layout])
     fig, ax = plt.subplots(figsize=(7, 7 * hh / hw + 0.6), constrained_layout=True)
@@ -186,9 +207,10 @@ def predicted_html(rows) -> str:
                        row_key="row")
 
 
-def budget_html(model: dict, distance_m: float, points: int) -> str:
-    """Error budget per source (1-sigma deg, yaw pitch roll) at one distance and point count."""
-    r = predict_sigma(**model, distances_m=[distance_m], points=(int(points),))[0]
+def budget_html(r: dict) -> str:
+    """Error budget per source (1-sigma deg, yaw pitch roll) of one row of
+    :func:`boresight.planning.single.predict_sigma` (one distance and point count)."""
+    distance_m, points = r["distance_m"], r["points"]
     rows = [{"source": _label(k), "kind": "common-mode" if k in common_mode_names() else "per point",
              **{a: r["sigma_by_source_deg"][k][j] for j, a in enumerate(ANGLES)}} for k in error_model.source_names()]
     rows.append({"source": "total", "kind": "", **{a: r[f"sigma_{a}_deg"] for a in ANGLES}})
@@ -209,23 +231,23 @@ def layout_html(layout) -> str:
 
 def run_planning_report(out, parameters: dict, *, timeout_s: float | None = 600):
     """Execute planning.ipynb with papermill (``parameters`` = the notebook's parameters, see
-    :func:`boresight.planning.planning_inputs`) and write ``out/planning.html`` (code hidden, figures
+    :func:`boresight.planning.single.planning_inputs`) and write ``out/planning.html`` (code hidden, figures
     embedded) and the executed ``out/planning.ipynb`` (staging folder, atomic moves). Returns the path of
     planning.html. A failing cell raises ``InputError`` (bad parameter) or ``ReportError``."""
     planning_inputs(**parameters)                                       # fail fast, before a kernel starts
-    title = (f"Boresight test plan: FOV {parameters['hfov_deg']:g} x {parameters['vfov_deg']:g} deg, "
-             f"IFOV {parameters['ifov_deg']:g} deg")
+    title = (f"Boresight test plan: FOV {parameters['hfov_deg']:.1f} x {parameters['vfov_deg']:.1f} deg, "
+             f"IFOV {parameters['ifov_deg']:.3g} deg")
     return run_notebook(PLANNING_NOTEBOOK, parameters, out, "planning.html", PLANNING_OUTPUTS,
                         timeout_s=timeout_s, title=title)
 
 
 # ----------------------------------------------------------- simulation checks, the pod, the headings
-# (the numbers come from boresight.planning_checks and boresight.planning_pod)
+# (the numbers come from boresight.planning.checks and boresight.planning.pod)
 
 def overlay_checks(fig, mc: dict | None = None, posterior: dict | None = None, *, scale: float = 1.0):
     """Draw on :func:`plot_sweep`'s figure (panels yaw, pitch, roll) the Monte Carlo sd at each checked value
     with +-1 standard error of that sd (open circles, red where it parts from the analytic curve by more
-    than :data:`boresight.planning_checks.PART_SD` of them) and the emcee posterior 1-sigma of one simulated
+    than :data:`boresight.planning.checks.PART_SD` of them) and the emcee posterior 1-sigma of one simulated
     session (diamonds, same convention); ``scale`` multiplies the checked values (the sweep's x unit)."""
     axes = fig.axes[:3]
     for check, key, marker, name in ((mc, "mc_sd", "o", "Monte Carlo sd"), (posterior, "posterior_sd", "D",
@@ -241,20 +263,16 @@ def overlay_checks(fig, mc: dict | None = None, posterior: dict | None = None, *
             if bad.any():
                 ax.errorbar(x[bad], y[bad], yerr=e[bad], fmt=marker, ms=6, mfc="w", mec="tab:red", ecolor="tab:red",
                             capsize=2, zorder=6, label=f"{name}: parts from the analytic curve")
-    legend = {}
-    for ax in axes:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            legend.setdefault(lab, h)
-    axes[-1].legend(legend.values(), legend.keys(), fontsize=8, loc="best")
+    sweep_legend(fig, axes)
     return fig
 
 
 def checks_html(mc: dict | None, posterior: dict | None = None, *, label: str, unit: str = "",
                 scale: float = 1.0) -> str:
     """One paragraph under a sweep: what the Monte Carlo (and posterior) points are and whether they agree
-    with the analytic curve within :data:`~boresight.planning_checks.PART_SD` of their standard errors, or
+    with the analytic curve within :data:`~boresight.planning.checks.PART_SD` of their standard errors, or
     where they part."""
-    from ..planning_checks import PART_SD, parted
+    from ..planning.checks import PART_SD, parted
 
     if mc is None and posterior is None:
         return "<p>Monte Carlo and posterior checks are off (--mc-trials 0, --posterior-steps 0).</p>"
@@ -279,7 +297,7 @@ def checks_html(mc: dict | None, posterior: dict | None = None, *, label: str, u
 
 
 def plot_camera_views(pod: dict):
-    """Each pod camera's view of the planned positions (:func:`boresight.planning_pod.plan_pod`): its frame
+    """Each pod camera's view of the planned positions (:func:`boresight.planning.pod.plan_pod`): its frame
     in pixels (u right, v down), the positions it sees numbered, coloured by the camera they were laid out
     for."""
     import matplotlib.pyplot as plt
@@ -338,7 +356,7 @@ def pod_sigma_html(pod: dict) -> str:
 
 def headings_html(headings: list[dict]) -> str:
     """How many sessions on different headings reach the target yaw 1-sigma, per camera
-    (:func:`boresight.planning_pod.headings_to_reach`), with the caveat."""
+    (:func:`boresight.planning.pod.headings_to_reach`), with the caveat."""
     items = []
     for c in headings:
         h = c["headings"]

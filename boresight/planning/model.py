@@ -1,5 +1,5 @@
 """The observations of a planned layout and their Jacobians: what the planner (:mod:`boresight.planning`,
-:mod:`boresight.planning_pod`) propagates through the session's error model.
+:mod:`boresight.planning.pod`) propagates through the session's error model.
 
 * :func:`site_observations`: error-free :class:`~boresight.estimate.observations.CameraObservations` of targets
   at body-frame positions, the aircraft parked at the planner's site (level, heading north, mid-latitude:
@@ -21,11 +21,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from .estimate.align import WEIGHTS, error_model_weighting
-from .estimate.observations import CameraObservations
-from .geometry.attitude import M321
-from .geometry.camera import Intrinsics, pixel_to_cam
-from .geometry.geodesy import M_ned_ecef, enu_cov_to_ecef, geodetic_to_ecef
+from ..estimate.align import WEIGHTS, error_model_weighting
+from ..estimate.observations import CameraObservations
+from ..formats.session_spec import ErrorSpec
+from ..geometry.attitude import M321
+from ..geometry.camera import Intrinsics, pixel_to_cam
+from ..geometry.geodesy import M_ned_ecef, enu_cov_to_ecef, geodetic_to_ecef
 
 __all__ = ["SITE", "hv_pair", "three", "planned_intrinsics", "site_observations", "with_errors", "weighted",
            "linear_jacobians"]
@@ -79,19 +80,20 @@ def site_observations(camera_id, acquisition_ids, uv_px, intr, target_body_m, *,
         ypr_noise_sigma_rad=np.zeros((n, 3)), lat_rad=lat, lon_rad=lon, intrinsics=intr, M_ecef_body=M_ecef_body)
 
 
-def with_errors(obs: CameraObservations, *, gps_sigma_m, camera_sigma_m=None, pixel_sigma_px=0.5,
-                ahrs_sigma_deg=(0.1, 0.1, 0.1), ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
+def with_errors(obs: CameraObservations, *, target_sigma_m, camera_sigma_m=None,
+                pixel_sigma_px=ErrorSpec.pixel_sigma_px, ahrs_bias_sigma_deg=ErrorSpec.ahrs_bias_sigma_deg,
+                ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
                 declination_sigma_deg=0.0) -> CameraObservations:
-    """``obs`` with the planner's error sizes: ``gps_sigma_m`` and ``camera_sigma_m`` a scalar or (horizontal,
-    vertical) 1-sigma per axis (m; ``camera_sigma_m`` None = ``gps_sigma_m``), ``ahrs_sigma_deg`` (the AHRS
+    """``obs`` with the planner's error sizes: ``target_sigma_m`` and ``camera_sigma_m`` a scalar or (horizontal,
+    vertical) 1-sigma per axis (m; ``camera_sigma_m`` None = ``target_sigma_m``), ``ahrs_bias_sigma_deg`` (the AHRS
     bias) and ``ahrs_noise_sigma_deg`` (the window-mean noise) a scalar or (heading, pitch, roll), deg."""
     n = obs.n
-    cam = gps_sigma_m if camera_sigma_m is None else camera_sigma_m
-    return replace(obs, target_cov_ecef_m2=np.broadcast_to(_cov_enu_to_ecef(gps_sigma_m, obs.lat_rad, obs.lon_rad),
+    cam = target_sigma_m if camera_sigma_m is None else camera_sigma_m
+    return replace(obs, target_cov_ecef_m2=np.broadcast_to(_cov_enu_to_ecef(target_sigma_m, obs.lat_rad, obs.lon_rad),
                                                            (n, 3, 3)),
                    camera_cov_ecef_m2=_cov_enu_to_ecef(cam, obs.lat_rad, obs.lon_rad),
                    ypr_noise_sigma_rad=np.tile(np.radians(three(ahrs_noise_sigma_deg)), (n, 1)),
-                   ahrs_bias_sigma_deg=tuple(three(ahrs_sigma_deg).tolist()),
+                   ahrs_bias_sigma_deg=tuple(three(ahrs_bias_sigma_deg).tolist()),
                    declination_sigma_deg=float(declination_sigma_deg), pixel_sigma_px=float(pixel_sigma_px))
 
 
@@ -120,8 +122,8 @@ def linear_jacobians(obs: CameraObservations, M: np.ndarray) -> tuple[dict, dict
     G_i^T W_i de_i``, ``G_i = E_i [M r_i x]``, ``H = sum G_i^T W_i G_i``. Equal to
     :func:`~boresight.estimate.error_model.jacobians_with_axes` (which re-solves every perturbation) to first
     order (tests/test_planning.py), at a small fraction of its cost."""
-    from .estimate.error_model import SOURCES, lines_of_sight, perturb, tangent_basis, zero_deltas
-    from .estimate.pod import euler_from_axes_jacobian
+    from ..estimate.error_model import SOURCES, lines_of_sight, perturb, tangent_basis, zero_deltas
+    from ..estimate.pod import euler_from_axes_jacobian
 
     n = obs.n
     # columns perturbed: a common source's parameters one by one, a per-point source's k-th parameter at all points

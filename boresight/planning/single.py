@@ -15,31 +15,33 @@ line of sight, ``sqrt((H^2 + V^2) / 2)``.
 of the image, on the plane at ``d`` along the optical axis of a camera at its nominal mounting, the
 aircraft level at a mid-latitude site) and propagated through the same error model as a solved session
 (:mod:`boresight.estimate.error_model`: one vocabulary of sources, the same chain) and the same estimator
-(``weights``: "error-model", a solve's default, or "equal", the paper's q-method; :mod:`boresight.planning_model`),
+(``weights``: "error-model", a solve's default, or "equal", the paper's q-method; :mod:`boresight.planning.model`),
 so the prediction holds for any mounting (nadir included) and anisotropic RTK errors, and matches the analytic
 sigma of a solved session of the same set-up (tests/test_planning.py: within 1 % per angle). The per-point
 sources shrink like 1/sqrt(N) (target GPS also like 1/d); the common-mode ones (camera survey ~ 1/d, AHRS
 bias, declination) do not. Angles in the output are degrees; the weighting and the Jacobians of each layout
 are computed once per per-point error sizes and reused for every common-mode size.
 
-The pod (several cameras, one layout) and the headings: :mod:`boresight.planning_pod`; the Monte Carlo and
-posterior checks of the sweeps: :mod:`boresight.planning_checks`.
+The pod (several cameras, one layout) and the headings: :mod:`boresight.planning.pod`; the Monte Carlo and
+posterior checks of the sweeps: :mod:`boresight.planning.checks`.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 from functools import lru_cache
 
 import numpy as np
 
-from .errors import InputError
-from .estimate.align import WEIGHTS
-from .estimate.error_model import common_sources, source_covariances, source_names
-from .formats.session_spec import QualitySpec
-from .geometry.attitude import ANGLES, M321
-from .geometry.camera import cam_to_pixel, pixel_to_cam
-from .planning_model import (
+from ..errors import InputError
+from ..estimate.align import WEIGHTS
+from ..estimate.error_model import common_sources, source_covariances, source_names
+from ..formats.session_spec import ErrorSpec, QualitySpec
+from ..geometry.attitude import ANGLES, M321
+from ..geometry.camera import cam_to_pixel, pixel_to_cam
+from .cameras import cameras_from_dicts
+from .layout import grid_directions
+from .model import (
     hv_pair,
     linear_jacobians,
     planned_intrinsics,
@@ -48,12 +50,15 @@ from .planning_model import (
     weighted,
     with_errors,
 )
+from .pod import headings_to_reach, plan_pod
 
-__all__ = ["common_mode_names", "SWEEP_POINTS", "SWEEPS", "LIMITS", "fov_table", "gps_sigma_m",
-           "recommended_distance_m", "grid_shape", "grid_directions", "layout_observations", "predict_sigma",
-           "plan", "format_plan", "planning_inputs", "varied", "sweep", "variance_shares", "dominance_map",
-           "common_mode_split", "target_layout"]
+__all__ = ["common_mode_names", "SWEEP_POINTS", "SWEEPS", "LIMITS", "fov_table", "rtk_sigma_m",
+           "recommended_distance_m", "layout_observations", "predict_sigma",
+           "plan", "planning_inputs", "OPTIONS", "varied", "sweep", "variance_shares", "dominance_map",
+           "common_mode_split"]
 
+#: the session's error sizes (``[errors]``): their defaults and bounds are the planner's
+_E = ErrorSpec()
 #: point counts of the sweeps and the dominance map (counts with a near-rectangular grid)
 SWEEP_POINTS = (4, 6, 8, 9, 12, 15, 20, 24, 30, 40, 60, 100)
 
@@ -73,32 +78,14 @@ def fov_table(hfov_deg, vfov_deg, ifov_deg, distances_m) -> list[dict]:
             for a, b, c, e in zip(d, width, height, ifov)]
 
 
-def gps_sigma_m(gps_sigma_mm, gps_ppm, baseline_m=10.0) -> float:
+def rtk_sigma_m(gps_sigma_mm, gps_ppm, baseline_m=10.0) -> float:
     """RTK rms (m) of a position ``baseline_m`` from the base: ``A mm + B ppm * baseline``."""
     return gps_sigma_mm * 1e-3 + gps_ppm * 1e-6 * baseline_m
 
 
-def recommended_distance_m(gps_sigma_m_, ifov_deg) -> float:
+def recommended_distance_m(rtk_sigma_m_, ifov_deg) -> float:
     """Distance (m) where the GPS rms equals the linear size of one IFOV: ``sigma / IFOV_rad``."""
-    return gps_sigma_m_ / np.radians(ifov_deg)
-
-
-def grid_shape(n_points, hfov_deg, vfov_deg) -> tuple[int, int]:
-    """(nx, ny) with nx * ny = n_points and nx / ny closest to the image aspect ratio (15 -> 5 x 3)."""
-    aspect = np.tan(np.radians(hfov_deg) / 2) / np.tan(np.radians(vfov_deg) / 2)
-    pairs = [(n_points // ny, ny) for ny in range(1, n_points + 1) if n_points % ny == 0]
-    return min(pairs, key=lambda p: abs(np.log(p[0] / p[1] / aspect)))
-
-
-def grid_directions(n_points, hfov_deg, vfov_deg, spread=0.8) -> np.ndarray:
-    """Unit vectors (N, 3) in the cam frame (x optical axis, y right, z down) on a regular grid covering
-    the fraction ``spread`` of the image plane (pinhole: equal steps in tan(angle))."""
-    nx, ny = grid_shape(n_points, hfov_deg, vfov_deg)
-    ty = spread * np.tan(np.radians(hfov_deg) / 2) * np.linspace(-1, 1, nx) if nx > 1 else np.zeros(1)
-    tz = spread * np.tan(np.radians(vfov_deg) / 2) * np.linspace(-1, 1, ny) if ny > 1 else np.zeros(1)
-    Y, Z = np.meshgrid(ty, tz, indexing="ij")
-    v = np.stack([np.ones(Y.size), Y.ravel(), Z.ravel()], -1)
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return rtk_sigma_m_ / np.radians(ifov_deg)
 
 
 @lru_cache(maxsize=64)
@@ -118,32 +105,34 @@ def _layout(geometry, gps_hv, noise3, pixel, weights, sources):
     planned layout (cached: the weighting and the Jacobians depend on the geometry and the per-point error
     sizes only; ``sources``, the names of the error model's sources, is part of the key)."""
     obs, M = _geometry(*geometry)
-    obs = weighted(with_errors(obs, gps_sigma_m=gps_hv, camera_sigma_m=0.0, pixel_sigma_px=pixel,
+    obs = weighted(with_errors(obs, target_sigma_m=gps_hv, camera_sigma_m=0.0, pixel_sigma_px=pixel,
                                ahrs_noise_sigma_deg=noise3), M, weights)
     return obs, M, linear_jacobians(obs, M)[0]
 
 
-def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, gps_sigma_m, pixel_sigma_px=0.5,
-                        camera_sigma_m=None, ahrs_sigma_deg=(0.1, 0.1, 0.1), ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
+def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, target_sigma_m,
+                        pixel_sigma_px=_E.pixel_sigma_px, camera_sigma_m=None,
+                        ahrs_bias_sigma_deg=_E.ahrs_bias_sigma_deg, ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
                         declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0),
                         weights="error-model"):
     """(CameraObservations, M_cam_body, Jacobians) of a planned layout with the given error sizes (see
-    :func:`boresight.planning_model.with_errors`), weighted as a session solved with ``weights`` is
-    (:func:`boresight.planning_model.weighted`; the Jacobians are that estimator's,
-    :func:`boresight.planning_model.linear_jacobians`)."""
+    :func:`boresight.planning.model.with_errors`), weighted as a session solved with ``weights`` is
+    (:func:`boresight.planning.model.weighted`; the Jacobians are that estimator's,
+    :func:`boresight.planning.model.linear_jacobians`)."""
     geometry = (float(hfov_deg), float(vfov_deg), float(ifov_deg), float(distance_m), int(points), float(spread),
                 tuple(float(a) for a in nominal_ypr_deg))
     noise3 = tuple(three(ahrs_noise_sigma_deg).tolist())
-    obs, M, J = _layout(geometry, hv_pair(gps_sigma_m), noise3, float(pixel_sigma_px), weights, source_names())
-    obs = replace(obs, **{k: getattr(with_errors(obs, gps_sigma_m=gps_sigma_m, camera_sigma_m=camera_sigma_m,
-                                                 ahrs_sigma_deg=ahrs_sigma_deg,
+    obs, M, J = _layout(geometry, hv_pair(target_sigma_m), noise3, float(pixel_sigma_px), weights, source_names())
+    obs = replace(obs, **{k: getattr(with_errors(obs, target_sigma_m=target_sigma_m, camera_sigma_m=camera_sigma_m,
+                                                 ahrs_bias_sigma_deg=ahrs_bias_sigma_deg,
                                                  declination_sigma_deg=declination_sigma_deg), k)
                           for k in ("camera_cov_ecef_m2", "ahrs_bias_sigma_deg", "declination_sigma_deg")})
     return obs, M, J
 
 
-def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gps_sigma_m, pixel_sigma_px=0.5,
-                  camera_sigma_m=None, ahrs_sigma_deg=(0.1, 0.1, 0.1), ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
+def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), target_sigma_m,
+                  pixel_sigma_px=_E.pixel_sigma_px, camera_sigma_m=None,
+                  ahrs_bias_sigma_deg=_E.ahrs_bias_sigma_deg, ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
                   declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0),
                   weights="error-model") -> list[dict]:
     """Predicted 1-sigma (deg) of yaw, pitch, roll for every (points, distance), points-major, with the
@@ -155,8 +144,8 @@ def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gp
         for dist in np.atleast_1d(distances_m):
             obs, _, J = layout_observations(
                 hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, distance_m=dist, points=int(n),
-                gps_sigma_m=gps_sigma_m, pixel_sigma_px=pixel_sigma_px, camera_sigma_m=camera_sigma_m,
-                ahrs_sigma_deg=ahrs_sigma_deg, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
+                target_sigma_m=target_sigma_m, pixel_sigma_px=pixel_sigma_px, camera_sigma_m=camera_sigma_m,
+                ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
                 declination_sigma_deg=declination_sigma_deg, spread=spread, nominal_ypr_deg=nominal_ypr_deg,
                 weights=weights)
             C = source_covariances(obs)
@@ -173,20 +162,22 @@ def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), gp
 
 def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0, distances_m=(2, 4, 5, 10, 20),
          points=(15,), option_names: bool = False, **inputs) -> dict:
-    """Everything ``boresight plan`` prints: ``{"rows", "recommended_distance_m", "gps_sigma_m",
-    "gps_sigma_hv_m", "weights", "predicted", "pod", "headings"}``. The inputs are checked by
+    """Everything ``boresight plan`` prints: ``{"hfov_deg", "vfov_deg", "ifov_deg", "rows",
+    "recommended_distance_m", "target_sigma_m" (the RTK rms across a level line of sight), "target_sigma_hv_m",
+    "weights", "predicted", "pod", "headings"}``. The inputs are checked by
     :func:`planning_inputs` (``gps_sigma_mm`` and ``camera_sigma_mm`` a scalar or (horizontal, vertical); the
-    other keywords are its own). ``pod``: with ``cameras``, :func:`boresight.planning_pod.plan_pod` at
+    other keywords are its own). ``pod``: with ``cameras``, :func:`boresight.planning.pod.plan_pod` at
     ``layout_distance_m`` (default the recommended distance) with the first of ``points``, else None;
     ``headings``: with ``target_sigma_deg``, the sessions on different headings that reach it in yaw
-    (:func:`boresight.planning_pod.headings_to_reach`; per pod camera, or of this camera's layout), else None."""
+    (:func:`boresight.planning.pod.headings_to_reach`; per pod camera, or of this camera's layout), else None."""
     inp = planning_inputs(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm,
                           gps_ppm=gps_ppm, baseline_m=baseline_m, distances_m=distances_m, points=points,
                           option_names=option_names, **inputs)
     out = {
+        "hfov_deg": float(hfov_deg), "vfov_deg": float(vfov_deg), "ifov_deg": float(ifov_deg),
         "rows": fov_table(hfov_deg, vfov_deg, ifov_deg, inp["distances_m"]),
         "recommended_distance_m": inp["recommended_distance_m"],
-        "gps_sigma_m": inp["gps_sigma_m"], "gps_sigma_hv_m": list(inp["gps_sigma_hv_m"]),
+        "target_sigma_m": inp["target_sigma_m"], "target_sigma_hv_m": list(inp["target_sigma_hv_m"]),
         "weights": inp["model"]["weights"],
         "predicted": predict_sigma(**inp["model"], distances_m=inp["distances_m"], points=inp["points"]),
         "pod": None, "headings": None,
@@ -194,7 +185,6 @@ def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0
     d, n, target = inp["layout_distance_m"] or inp["recommended_distance_m"], inp["points"][0], inp["target_sigma_deg"]
     if inp["cameras"] is None and target is None:
         return out
-    from .planning_pod import headings_to_reach, plan_pod
     if inp["cameras"] is not None:
         out["pod"] = plan_pod(inp["cameras"], inp["model"], distance_m=d, points=n, target_sigma_deg=target)
         if target is not None:
@@ -206,49 +196,40 @@ def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0
     return out
 
 
-def format_plan(result) -> str:
-    """Human-readable tables of :func:`plan`'s result."""
-    lines = ["distance [m]   FOV width [m]  FOV height [m]  IFOV length [m]"]
-    for r in result["rows"]:
-        lines.append(f"{r['distance_m']:12.3g}   {r['width_m']:13.3g}  {r['height_m']:14.3g}  {r['ifov_m']:15.2e}")
-    lines.append(f"GPS rms {result['gps_sigma_m'] * 1e3:.2f} mm = IFOV length at "
-                 f"{result['recommended_distance_m']:.2f} m (recommended target distance)")
-    lines.append("")
-    lines.append("distance [m]  points  sigma yaw [deg]  sigma pitch [deg]  sigma roll [deg]  dominant")
-    for p in result["predicted"]:
-        lines.append(f"{p['distance_m']:12.3g}  {p['points']:6d}  {p['sigma_yaw_deg']:15.3f}  "
-                     f"{p['sigma_pitch_deg']:17.3f}  {p['sigma_roll_deg']:16.3f}  {p['dominant_source']}")
-    if result.get("pod") or result.get("headings"):
-        from .planning_pod import format_headings, format_pod
-        if result.get("pod"):
-            lines += ["", format_pod(result["pod"])]
-        if result.get("headings"):
-            lines += ["", format_headings(result["headings"])]
-    return "\n".join(lines)
-
-
 # ------------------------------------------------------------------------------------------ inputs
+
+#: the command-line option of a planning input whose name differs from the option's (users type the options)
+OPTIONS = {"ahrs_bias_sigma_deg": "--ahrs-sigma-deg", "hfov_deg": "--fov-deg", "vfov_deg": "--fov-deg",
+           "distances_m": "--distances"}   # as typed
+
+
+def _spec_bounds(key: str, count: int) -> tuple:
+    m = next(f for f in fields(ErrorSpec) if f.name == key).metadata
+    return (float(m["lo"]), float(m["hi"]), bool(m["lo_open"]), m["unit"], count)
+
 
 #: bounds of every planning input: name -> (lo, hi, lo_open, unit, max count of values)
 LIMITS = {
     "hfov_deg": (0.0, 180.0, True, "deg", 1), "vfov_deg": (0.0, 180.0, True, "deg", 1),
     "ifov_deg": (0.0, 10.0, True, "deg", 1), "gps_sigma_mm": (0.0, 1000.0, False, "mm", 2),
     "gps_ppm": (0.0, 1000.0, False, "ppm", 1), "baseline_m": (0.0, 100_000.0, False, "m", 1),
-    "ahrs_sigma_deg": (0.0, 10.0, False, "deg", 3), "pixel_sigma_px": (0.0, 100.0, False, "px", 1),
-    "declination_sigma_deg": (0.0, 30.0, False, "deg", 1), "camera_sigma_mm": (0.0, 1000.0, False, "mm", 2),
+    **{key: _spec_bounds(key, count) for key, count in (("ahrs_bias_sigma_deg", 3), ("pixel_sigma_px", 1),
+                                                         ("declination_sigma_deg", 1))},
+    "camera_sigma_mm": (0.0, 1000.0, False, "mm", 2),
     "distances_m": (0.0, 1000.0, True, "m", 100), "points": (QualitySpec().min_points, 1000, False, "", 50),
     "spread": (0.0, 1.0, True, "", 1), "ahrs_noise_sigma_deg": (0.0, 10.0, False, "deg", 3),
     "target_sigma_deg": (0.0, 90.0, True, "deg", 1), "layout_distance_m": (0.0, 1000.0, True, "m", 1),
     "mc_trials": (0, 1_000_000, False, "", 1), "posterior_steps": (0, 1_000_000, False, "", 1),
 }
 _WHOLE = ("points", "mc_trials", "posterior_steps")       # whole numbers
-_TRIPLES = ("ahrs_sigma_deg", "ahrs_noise_sigma_deg")      # one value (every axis) or heading, pitch, roll
+_TRIPLES = ("ahrs_bias_sigma_deg", "ahrs_noise_sigma_deg")      # one value (every axis) or heading, pitch, roll
+_HI_OPEN = ("hfov_deg", "vfov_deg")                         # a FOV of 180 deg has no finite width
 
 
 def _checked(name, value, option_names) -> np.ndarray:
     """``value`` as a flat float array, checked against ``LIMITS[name]`` (``InputError`` naming the field)."""
     lo, hi, lo_open, unit, count = LIMITS[name]
-    field = "--" + name.replace("_", "-") if option_names else name
+    field = OPTIONS.get(name, "--" + name.replace("_", "-")) if option_names else name
     try:
         v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
     except (TypeError, ValueError):
@@ -257,32 +238,35 @@ def _checked(name, value, option_names) -> np.ndarray:
     if v.size not in allowed:
         want = "1 or 3" if name in _TRIPLES else f"1 to {count}"
         raise InputError(f"expected {want} values, got {v.size}", field=field)
-    bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False)
+    bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False) | (
+        (v == hi) if name in _HI_OPEN else False)
     if name in _WHOLE:
         bad |= v != np.round(v)
     if bad.any():
         what = "whole numbers" if name in _WHOLE else "numbers"
-        raise InputError(f"{value!r}: expected {what} in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        raise InputError(f"{value!r}: expected {what} in {'(' if lo_open else '['}{lo:g}, {hi:g}"
+                         f"{')' if name in _HI_OPEN else ']'}"
                          + (f" {unit}" if unit else ""), field=field)
     return v
 
 
 def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0,
-                    ahrs_sigma_deg=0.1, pixel_sigma_px=0.5, declination_sigma_deg=0.0, camera_sigma_mm=None,
+                    ahrs_bias_sigma_deg=_E.ahrs_bias_sigma_deg, pixel_sigma_px=_E.pixel_sigma_px,
+                    declination_sigma_deg=0.0, camera_sigma_mm=None,
                     distances_m=(2, 4, 5, 10, 20), points=(15,), spread=0.8, ahrs_noise_sigma_deg=0.0,
                     weights="error-model", cameras=None, layout_distance_m=None, target_sigma_deg=None,
                     mc_trials=2000, posterior_steps=1000, option_names: bool = False) -> dict:
     """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter, or the
     command-line option when ``option_names``) and turned into ``{"model": predict_sigma keywords without
-    distances/points, "distances_m", "points", "gps_sigma_m", "gps_sigma_hv_m", "recommended_distance_m",
-    "ahrs_sigma_deg", "cameras", "layout_distance_m", "target_sigma_deg", "mc_trials", "posterior_steps"}``.
-    ``ahrs_sigma_deg`` is the AHRS bias, ``ahrs_noise_sigma_deg`` the noise of a window's mean AHRS angles
+    distances/points, "distances_m", "points", "target_sigma_m", "target_sigma_hv_m", "recommended_distance_m",
+    "ahrs_bias_sigma_deg", "cameras", "layout_distance_m", "target_sigma_deg", "mc_trials", "posterior_steps"}``.
+    ``ahrs_bias_sigma_deg`` is the AHRS bias, ``ahrs_noise_sigma_deg`` the noise of a window's mean AHRS angles
     (per-sample sd / sqrt(samples)); ``weights`` the estimator (``[solve] weights``); ``cameras``: the pod
-    (dicts of :meth:`boresight.planning_pod.PlanCamera.to_dict`, or None); ``layout_distance_m``: the pod
+    (dicts of :meth:`boresight.planning.cameras.PlanCamera.to_dict`, or None); ``layout_distance_m``: the pod
     layout's distance (None: the recommended one); ``target_sigma_deg``: the yaw 1-sigma the headings must
     reach; ``mc_trials``, ``posterior_steps``: the report's Monte Carlo trials and emcee steps (0 = off)."""
     given = dict(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm, gps_ppm=gps_ppm,
-                 baseline_m=baseline_m, ahrs_sigma_deg=ahrs_sigma_deg, pixel_sigma_px=pixel_sigma_px,
+                 baseline_m=baseline_m, ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, pixel_sigma_px=pixel_sigma_px,
                  declination_sigma_deg=declination_sigma_deg, camera_sigma_mm=camera_sigma_mm,
                  distances_m=distances_m, points=points, spread=spread, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
                  layout_distance_m=layout_distance_m, target_sigma_deg=target_sigma_deg, mc_trials=mc_trials,
@@ -292,28 +276,27 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
         raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="--weights" if option_names
                          else "weights")
     h_mm, v_mm = hv_pair(checked["gps_sigma_mm"])
-    hv = (gps_sigma_m(h_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])),
-          gps_sigma_m(v_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])))
+    hv = (rtk_sigma_m(h_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])),
+          rtk_sigma_m(v_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])))
     sigma = float(np.sqrt((hv[0] ** 2 + hv[1] ** 2) / 2))
     if sigma <= 0:
         raise InputError("the GPS rms is zero: give gps_sigma_mm or gps_ppm > 0",
                          field="--gps-sigma-mm" if option_names else "gps_sigma_mm")
     three = {k: tuple(np.broadcast_to(checked[k], (3,)).astype(float).tolist()) for k in _TRIPLES}
     cam = None if checked["camera_sigma_mm"] is None else tuple(1e-3 * x for x in hv_pair(checked["camera_sigma_mm"]))
-    model = dict(hfov_deg=float(hfov_deg), vfov_deg=float(vfov_deg), ifov_deg=float(ifov_deg), gps_sigma_m=hv,
+    model = dict(hfov_deg=float(hfov_deg), vfov_deg=float(vfov_deg), ifov_deg=float(ifov_deg), target_sigma_m=hv,
                  pixel_sigma_px=float(checked["pixel_sigma_px"][0]), camera_sigma_m=cam,
-                 ahrs_sigma_deg=three["ahrs_sigma_deg"], ahrs_noise_sigma_deg=three["ahrs_noise_sigma_deg"],
+                 ahrs_bias_sigma_deg=three["ahrs_bias_sigma_deg"], ahrs_noise_sigma_deg=three["ahrs_noise_sigma_deg"],
                  declination_sigma_deg=float(checked["declination_sigma_deg"][0]), spread=float(checked["spread"][0]),
                  weights=weights)
     if cameras is not None:
-        from .planning_pod import cameras_from_dicts
         cameras = cameras_from_dicts(cameras, field="--camera" if option_names else "cameras")
     scalar = {k: None if checked[k] is None else float(checked[k][0])
               for k in ("layout_distance_m", "target_sigma_deg")}
     return {"model": model, "distances_m": checked["distances_m"].tolist(),
-            "points": [int(p) for p in checked["points"]], "gps_sigma_m": sigma, "gps_sigma_hv_m": hv,
+            "points": [int(p) for p in checked["points"]], "target_sigma_m": sigma, "target_sigma_hv_m": hv,
             "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)),
-            "ahrs_sigma_deg": three["ahrs_sigma_deg"], "cameras": cameras, **scalar,
+            "ahrs_bias_sigma_deg": three["ahrs_bias_sigma_deg"], "cameras": cameras, **scalar,
             "mc_trials": int(checked["mc_trials"][0]), "posterior_steps": int(checked["posterior_steps"][0])}
 
 
@@ -328,22 +311,22 @@ def _collect(rows) -> dict:
             "dominant": [r["dominant_source"] for r in rows]}
 
 
-#: the inputs :func:`sweep` (and the Monte Carlo checks of :mod:`boresight.planning_checks`) can vary
-SWEEPS = ("distance_m", "points", "gps_sigma_m", "ahrs_sigma_deg", "pixel_sigma_px", "spread")
+#: the inputs :func:`sweep` (and the Monte Carlo checks of :mod:`boresight.planning.checks`) can vary
+SWEEPS = ("distance_m", "points", "target_sigma_m", "ahrs_bias_sigma_deg", "pixel_sigma_px", "spread")
 
 
 def varied(model: dict, name: str, value, *, distance_m: float, points: int) -> tuple[dict, float, int]:
     """(model, distance_m, points) with the input ``name`` (one of :data:`SWEEPS`) set to ``value``:
-    ``gps_sigma_m`` is the horizontal RTK sigma (m; the vertical keeps its ratio, the camera survey follows
-    when ``model["camera_sigma_m"]`` is None), ``ahrs_sigma_deg`` the AHRS bias, the same on every axis."""
+    ``target_sigma_m`` is the horizontal RTK sigma (m; the vertical keeps its ratio, the camera survey follows
+    when ``model["camera_sigma_m"]`` is None), ``ahrs_bias_sigma_deg`` the AHRS bias, the same on every axis."""
     if name == "distance_m":
         return model, float(value), int(points)
     if name == "points":
         return model, float(distance_m), int(value)
-    if name == "gps_sigma_m":
-        h, v = hv_pair(model["gps_sigma_m"])
+    if name == "target_sigma_m":
+        h, v = hv_pair(model["target_sigma_m"])
         return {**model, name: (float(value), float(value) * v / h)}, float(distance_m), int(points)
-    if name in ("ahrs_sigma_deg", "pixel_sigma_px", "spread"):
+    if name in ("ahrs_bias_sigma_deg", "pixel_sigma_px", "spread"):
         return {**model, name: float(value)}, float(distance_m), int(points)
     raise ValueError(f"cannot vary {name!r} (one of {', '.join(SWEEPS)})")
 
@@ -398,25 +381,3 @@ def common_mode_split(model: dict, distance_m: float, points) -> list[dict]:
         out.append({"points": int(n), "per_point_deg": per.tolist(), "common_mode_deg": com.tolist(),
                     "total_deg": np.hypot(per, com).tolist()})
     return out
-
-
-def target_layout(n_points, hfov_deg, vfov_deg, ifov_deg, distance_m, spread=0.8) -> list[dict]:
-    """The grid of :func:`grid_directions` as target positions on the plane perpendicular to the optical
-    axis at ``distance_m``, numbered in the order one carries the target: the top image row left to right,
-    the next right to left, ... (a snake). Per point: ``point`` (1..N), ``right_m``, ``down_m`` (offsets
-    from the optical axis, cam frame y and z), ``range_m`` (from the projection centre), ``az_deg``,
-    ``el_deg`` (paper convention: positive right / up) and ``u_px``, ``v_px`` (pinhole image position
-    relative to the principal point, focal length 1 / IFOV_rad pixels)."""
-    nx, ny = grid_shape(int(n_points), hfov_deg, vfov_deg)
-    b = grid_directions(int(n_points), hfov_deg, vfov_deg, spread)           # index ix * ny + iz
-    f_px = 1.0 / np.radians(ifov_deg)
-    order = [ix * ny + iz for iz in range(ny) for ix in (range(nx) if iz % 2 == 0 else range(nx - 1, -1, -1))]
-    rows = []
-    for k, i in enumerate(order, start=1):
-        tx, tz = b[i, 1] / b[i, 0], b[i, 2] / b[i, 0]
-        rows.append({"point": k, "right_m": float(distance_m * tx) + 0.0, "down_m": float(distance_m * tz) + 0.0,
-                     "range_m": float(distance_m / b[i, 0]),
-                     "az_deg": float(np.degrees(np.arctan2(b[i, 1], b[i, 0]))) + 0.0,
-                     "el_deg": float(np.degrees(np.arctan2(-b[i, 2], np.hypot(b[i, 0], b[i, 1])))) + 0.0,
-                     "u_px": float(f_px * tx) + 0.0, "v_px": float(f_px * tz) + 0.0})
-    return rows

@@ -24,10 +24,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from .estimate.error_model import analytic_covariance, draw_errors, lines_of_sight, monte_carlo, perturb, tangent_basis
-from .estimate.qmethod import q_method, refine_gls
-from .geometry.attitude import ANGLES
-from .planning import layout_observations, varied, weighted
+from ..estimate.error_model import analytic_covariance, draw_errors, lines_of_sight, monte_carlo, perturb, tangent_basis
+from ..estimate.qmethod import q_method, refine_gls
+from ..geometry.attitude import ANGLES
+from .single import layout_observations, varied, weighted
 
 __all__ = ["PART_SD", "check_values", "sd_standard_error", "monte_carlo_sweep", "noisy_session",
            "posterior_widths", "parted"]
@@ -108,7 +108,7 @@ def posterior_widths(model: dict, distances_m, *, points: int, n_steps: int = 10
     """emcee posterior 1-sigma of one simulated session of the layout at each distance (module docstring):
     ``{"values" (D,), "n_steps", "analytic_deg" (D, 3), "posterior_sd_deg" (D, 3), "posterior_sd_se_deg"
     (D, 3), "z" (D, 3), "parted" (D, 3)}``, columns yaw, pitch, roll."""
-    from .estimate.posterior import posterior_samples, posterior_summary
+    from ..estimate.posterior import posterior_samples, posterior_summary
 
     dist = np.atleast_1d(np.asarray(distances_m, float))
     out = {k: np.zeros((len(dist), 3)) for k in ("analytic_deg", "posterior_sd_deg", "posterior_sd_se_deg")}
