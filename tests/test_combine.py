@@ -73,6 +73,7 @@ def test_the_mean_is_taken_on_the_rotation_across_yaw_180():
     assert c["chi2"] == pytest.approx((0.2 * np.cos(np.radians(2.0))) ** 2 / (2 * 0.01), rel=0.01)
 
 
+@pytest.mark.slow
 def test_correlated_covariances_and_the_false_alarm_rate():
     # K sessions of one camera drawn around a truth with their own correlated covariances: the combined
     # estimate's normalised error has the combined covariance, and the test flags alpha of consistent draws
@@ -125,6 +126,7 @@ def test_cli_combine_result_files(tmp_path, capsys):
     assert main(["combine", files[0], str(tmp_path / "nothing")]) == 2
 
 
+@pytest.mark.slow
 def test_cli_combine_sessions_on_two_headings(tmp_path, capsys):
     # two simulated sessions of the pan camera parked on different headings (pixels.csv: the true pixel + the
     # declared noise), solved by the CLI: consistent, and the truth within 4 combined sigmas

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from boresight.cli import main
+from boresight.cli.common import load_result
 from boresight.errors import InputError
-from boresight.estimate.compare import SCHEMA, camera_difference, compare_results, format_compare, load_result
+from boresight.estimate.compare import SCHEMA, camera_difference, compare_results, format_compare
 
 ANG = ("yaw", "pitch", "roll")
 
@@ -62,6 +63,7 @@ def test_yaw_wraps_across_180():
     assert camera_difference(old, new)["diff_deg"]["yaw"] == pytest.approx(0.2)
 
 
+@pytest.mark.slow
 def test_false_alarm_rate_and_detection():
     """An unmoved camera measured twice (errors drawn from the two covariances) is flagged at the rate alpha;
     a camera moved by 0.5 deg in yaw (about 3 sigma of the difference in each of many trials) is found."""
@@ -92,7 +94,8 @@ def test_compare_results_schema_and_cameras_in_both():
     out = compare_results(old, new, alpha=0.02)
     assert out["schema"] == SCHEMA and out["old"] == "jan" and out["new"] == "mar" and out["alpha"] == 0.02
     assert [c["id"] for c in out["cameras"]] == ["pan"]
-    assert set(out["cameras"][0]) == {"id", "diff_deg", "sigma_deg", "z", "chi2", "p_value", "moved"}
+    assert set(out["cameras"][0]) == {"id", "diff_deg", "sigma_deg", "z", "chi2", "p_value", "changed", "moved",
+                                      "detectable_deg"}
     json.dumps(out, allow_nan=False)
     text = format_compare(out)
     assert "pan" in text and "not moved" in text

@@ -9,8 +9,12 @@ own axes), with covariance ``C_k = A_k Ceuler_k A_k^T`` (``A_k`` the inverse of 
 ``M_k``, ``Ceuler_k`` result.json ``covariance_deg2``). The inverse-covariance-weighted mean
 ``phi_bar = (sum C_k^-1)^-1 sum C_k^-1 phi_k`` moves the reference, ``M_bar <- exp([phi_bar x]) M_bar``,
 until it stays (a few iterations); then ``cov(phi_bar) = (sum C_k^-1)^-1``, mapped back to yaw, pitch, roll
-at ``M_bar``. Consistency: ``chi2 = sum_k phi_k^T C_k^-1 phi_k`` about the mean, ``3 (K - 1)`` degrees of
-freedom, ``consistent = p >= alpha``.
+at ``M_bar``. ``chi2 = sum_k phi_k^T C_k^-1 phi_k`` about the mean (``3 (K - 1)`` degrees of freedom) and
+its ``p_value`` are given per camera, but consistency is judged by ``boresight compare``'s pod test
+(:func:`boresight.estimate.compare.compare_results`: every camera's absolute change, every pair's relative
+change, the pod jointly, Holm) on every pair of sessions at ``alpha / n_pairs``: ``consistent`` is false for
+a camera any comparison calls moved (a re-mount one camera's absolute angles cannot show, behind the AHRS
+bias, is seen by the relative rotations).
 
 Independent sessions share no common-mode error: each has its own camera survey, target positions, AHRS
 bias draw and declination error, and the combined covariance treats them so. The caveat (:data:`CAVEAT`):
@@ -28,7 +32,7 @@ from ..geometry.attitude import ANGLES, M321, euler321_from_matrix
 from .pod import euler_from_axes_jacobian
 
 __all__ = ["SCHEMA", "DEFAULT_ALPHA", "CAVEAT", "camera_rotation", "combine_camera", "combine_results",
-           "format_combine"]
+           "pairwise_consistency", "format_combine"]
 
 SCHEMA = "boresight.combine/1"
 DEFAULT_ALPHA = 0.01
@@ -83,7 +87,7 @@ def combine_camera(cameras: list[dict], alpha: float = DEFAULT_ALPHA, *, names: 
     D = euler_from_axes_jacobian(M_bar)
     cov = np.degrees(np.degrees(D @ np.linalg.inv(W_sum) @ D.T))
     ypr = np.degrees(np.array(euler321_from_matrix(M_bar)))
-    p_value = float(chi2_dist.sf(chi2, dof))
+    p_value = float(chi2_dist.sf(chi2, dof))   # consistency: combine_results' pod test
     return {"id": cameras[0]["id"], **{f"{a}_deg": float(v) for a, v in zip(ANGLES, ypr)},
             "sigma_deg": dict(zip(ANGLES, np.sqrt(np.diag(cov)).tolist())), "covariance_deg2": cov.tolist(),
             "chi2": chi2, "dof": dof, "p_value": p_value, "consistent": bool(p_value >= alpha),
@@ -102,14 +106,35 @@ def combine_results(results: list[dict], alpha: float = DEFAULT_ALPHA, *, names:
     by_id = [{c["id"]: c for c in r.get("cameras", [])} for r in results]
     ids = [c["id"] for c in results[0].get("cameras", []) if all(c["id"] in b for b in by_id)]
     cameras = [combine_camera([b[i] for b in by_id], alpha, names=names) for i in ids]
-    return {"schema": SCHEMA, "sessions": names, "alpha": alpha, "note": CAVEAT, "cameras": cameras}
+    consistency = pairwise_consistency(results, names, alpha)
+    moved = {i for c in consistency["comparisons"] for i in c["moved"]}
+    cameras = [{**c, "consistent": c["id"] not in moved} for c in cameras]
+    return {"schema": SCHEMA, "sessions": names, "alpha": alpha, "note": CAVEAT, "cameras": cameras,
+            "consistency": consistency}
+
+
+def pairwise_consistency(results: list[dict], names: list[str], alpha: float) -> dict:
+    """``boresight compare``'s test on every pair of sessions at ``alpha / n_pairs``: ``{"test", "level",
+    "comparisons": [{"old", "new", "moved": [camera ids], "finding"}]}``."""
+    from .compare import compare_results
+
+    pairs = [(i, j) for i in range(len(results)) for j in range(i + 1, len(results))]
+    level = alpha / len(pairs)
+    comparisons = []
+    for i, j in pairs:
+        cmp = compare_results(results[i], results[j], level, old_name=names[i], new_name=names[j])
+        comparisons.append({"old": names[i], "new": names[j], "moved": [c["id"] for c in cmp["cameras"] if c["moved"]],
+                            "finding": cmp["finding"]})
+    return {"test": "boresight.compare/2 (per camera, per pair of cameras, the pod; Holm) on every pair of sessions",
+            "level": level, "comparisons": comparisons}
 
 
 def format_combine(cmb: dict) -> str:
     """The combination as the table ``boresight combine`` prints."""
     lines = [f"{len(cmb['sessions'])} sessions combined: {', '.join(cmb['sessions'])}",
              "camera rotation w.r.t. the AHRS body frame (deg, 3-2-1), inverse-covariance-weighted mean in the tangent "
-             f"space of the rotation; chi-square of the sessions' deviations, consistent when p >= {cmb['alpha']:g}",
+             "space of the rotation; chi-square of the sessions' deviations; consistent when boresight compare's pod "
+             f"test calls no pair of sessions moved (family-wise {cmb['alpha']:g})",
              f"{'camera':<10} {'yaw':>9} {'pitch':>9} {'roll':>9}   {'1-sigma yaw/pitch/roll':>23}   {'chi2':>7} "
              f"{'dof':>3} {'p':>8}  verdict"]
     for c in cmb["cameras"]:
@@ -119,5 +144,8 @@ def format_combine(cmb: dict) -> str:
                      f"{c['p_value']:>8.2g}  {'consistent' if c['consistent'] else 'INCONSISTENT'}")
     if not cmb["cameras"]:
         lines.append("(no camera in every session)")
+    for c in cmb.get("consistency", {}).get("comparisons", []):
+        if c["moved"]:
+            lines.append(f"{c['new']} vs {c['old']}: {c['finding']}")
     lines.append("note: " + cmb["note"])
     return "\n".join(lines)

@@ -1,9 +1,12 @@
 """Pass/fail verdicts of a solved session against its requirements (session.toml ``[requirements]``, or the
 CLI's ``--require-*`` options), for result.json ``verdict`` (docs/result-format.md).
 
-Pure functions on the camera dicts of result.json (:func:`boresight.estimate.serialise.result_dict`), a
+Judged on the :class:`~boresight.estimate.result.SessionResult` (:func:`session_result_verdict`: each
+camera's values taken from its :class:`~boresight.estimate.result.CameraResult` by :func:`camera_values`), a
 :class:`~boresight.formats.session_spec.RequirementsSpec` and the cameras' ``nominal_ypr_deg``. Every stated
-requirement becomes one check ``{"name", "value", "limit", "pass"}`` per camera:
+requirement becomes one check ``{"name", "value", "limit", "pass", "advice"}`` per camera (``advice``: what
+would pass a failed check, each action with its predicted value, :mod:`boresight.estimate.advice`; empty for
+a passed check):
 
 - ``sigma_yaw_deg``, ``sigma_pitch_deg``, ``sigma_roll_deg``: the analytic 1-sigma of the angle (deg),
   passes when <= that angle's ``sigma_deg``;
@@ -25,12 +28,13 @@ import math
 from ..errors import InputError
 from ..formats.session_spec import RequirementsSpec, bounds_text
 
-# numpy and geometry.attitude (scipy) are imported where used: the CLI registers the --require-* options from
-# this module (cli_arguments) and must start fast
+# numpy and geometry.attitude (scipy) are imported where used: the CLI names the --require-* options with
+# cli_option at start-up and must start fast
 
 __all__ = ["NO_REQUIREMENT", "requirements_dict", "requirements_stated", "nominal_distance_deg",
-           "camera_verdict", "session_verdict", "with_verdicts", "check_text", "failed_checks_text",
-           "override_requirements", "with_requirements", "cli_option", "cli_arguments", "cli_overrides"]
+           "camera_values", "camera_verdict", "session_verdict", "session_result_verdict", "with_verdicts",
+           "check_text", "failed_checks_text",
+           "override_requirements", "with_requirements", "cli_option"]
 
 NO_REQUIREMENT = "no requirement stated"
 
@@ -72,10 +76,18 @@ def _check(name: str, value, limit, at_most: bool = True) -> dict:
     return {"name": name, "value": value, "limit": limit, "pass": bool(ok)}
 
 
-def camera_verdict(camera: dict, req: RequirementsSpec, nominal_ypr_deg) -> dict:
-    """The verdict of one camera (a result.json camera dict: ``sigma_deg``, ``rms_deg``, ``n_used``,
-    ``M_cam_body``) against ``req``: ``{"pass": bool, "checks": [...]}``, or ``{"pass": None, "reason":
-    NO_REQUIREMENT, "checks": []}`` when nothing is required."""
+def camera_values(cam) -> dict:
+    """The values a verdict judges, from a :class:`~boresight.estimate.result.CameraResult`: ``id``,
+    ``sigma_deg`` ({yaw, pitch, roll}, or None without uncertainty), ``rms_deg``, ``n_used``, ``M_cam_body``."""
+    return {"id": cam.id, "sigma_deg": None if cam.uncertainty is None else dict(cam.uncertainty.sigma_deg),
+            "rms_deg": cam.rms_deg, "n_used": cam.n_used, "M_cam_body": cam.M_cam_body}
+
+
+def camera_verdict(camera: dict, req: RequirementsSpec, nominal_ypr_deg, result=None) -> dict:
+    """The verdict of one camera (its values: ``sigma_deg``, ``rms_deg``, ``n_used``, ``M_cam_body``, e.g.
+    :func:`camera_values`) against ``req``: ``{"pass": bool, "checks": [...]}``, or ``{"pass": None,
+    "reason": NO_REQUIREMENT, "checks": []}`` when nothing is required. With ``result`` (the camera's
+    :class:`~boresight.estimate.result.CameraResult`) each failed check gets its ``advice``."""
     from ..geometry.attitude import ANGLES
 
     if not requirements_stated(req):
@@ -91,6 +103,9 @@ def camera_verdict(camera: dict, req: RequirementsSpec, nominal_ypr_deg) -> dict
     if req.nominal_tolerance_deg is not None:
         checks.append(_check("nominal_distance_deg", nominal_distance_deg(camera["M_cam_body"], nominal_ypr_deg),
                              float(req.nominal_tolerance_deg)))
+    if result is not None:
+        from .advice import check_advice
+        checks = [{**c, "advice": check_advice(c, result)} for c in checks]
     return {"pass": all(c["pass"] for c in checks), "checks": checks}
 
 
@@ -104,13 +119,23 @@ def session_verdict(cameras: list[dict], req: RequirementsSpec) -> dict:
     return {**out, "pass": not failed, "cameras_failed": failed}
 
 
-def with_verdicts(data: dict, session) -> dict:
-    """``data`` (result.json of ``session``) with a ``verdict`` added to each camera and to the session,
-    judged against ``session.requirements`` and each camera's ``nominal_ypr_deg``."""
-    nominal = {c.id: c.nominal_ypr_deg for c in session.cameras}
-    cameras = [{**c, "verdict": camera_verdict(c, session.requirements, nominal.get(c["id"], (0.0, 0.0, 0.0)))}
-               for c in data["cameras"]]
-    return {**data, "cameras": cameras, "verdict": session_verdict(cameras, session.requirements)}
+def session_result_verdict(result, *, advice: bool = True) -> dict:
+    """The verdicts of a :class:`~boresight.estimate.result.SessionResult` against its session's requirements
+    and each camera's ``nominal_ypr_deg``: ``{"cameras": {id: camera verdict (with advice unless not
+    ``advice``)}, **session verdict}`` (:func:`camera_verdict`, :func:`session_verdict`)."""
+    req = result.session.requirements
+    nominal = {c.id: c.nominal_ypr_deg for c in result.session.cameras}
+    cams = {cid: camera_verdict(camera_values(c), req, nominal.get(cid, (0.0, 0.0, 0.0)), c if advice else None)
+            for cid, c in result.cameras.items()}
+    return {**session_verdict([{"id": k, "verdict": v} for k, v in cams.items()], req), "cameras": cams}
+
+
+def with_verdicts(data: dict, result) -> dict:
+    """``data`` (result.json of the :class:`~boresight.estimate.result.SessionResult` ``result``) with a
+    ``verdict`` added to each camera and to the session (:func:`session_result_verdict`)."""
+    v = session_result_verdict(result)
+    cams = v.pop("cameras")
+    return {**data, "cameras": [{**c, "verdict": cams[c["id"]]} for c in data["cameras"]], "verdict": v}
 
 
 _WORDS = {"rms_deg": "rms residual", "n_used": "points used",
@@ -170,26 +195,3 @@ def with_requirements(result, **overrides):
         return result
     req = override_requirements(result.session.requirements, **overrides)
     return dataclasses.replace(result, session=dataclasses.replace(result.session, requirements=req))
-
-
-def cli_arguments() -> list[tuple[str, dict]]:
-    """The ``--require-*`` options of ``boresight solve`` and ``boresight report``, one per requirement key
-    of :class:`RequirementsSpec`: ``(flag, argparse keyword arguments)``, stored as ``require_<key>``."""
-    out = []
-    for f in dataclasses.fields(RequirementsSpec):
-        m = f.metadata
-        kw = {"dest": f"require_{f.name}", "default": None,
-              "help": f"{m['doc']}" + (f" ({m['unit']})" if m["unit"] else "") + "; "
-                      "overrides session.toml [requirements]"}
-        if m["kind"] == "triple":
-            kw.update(nargs=3, type=float, metavar=("Y", "P", "R"))
-        else:
-            kw.update(type=int if m["kind"] == "integer" else float, metavar="N" if m["kind"] == "integer" else "X")
-        out.append((cli_option(f.name), kw))
-    return out
-
-
-def cli_overrides(args) -> dict:
-    """``{key: value}`` of the ``--require-*`` options given on the command line (see :func:`cli_arguments`)."""
-    return {f.name: getattr(args, f"require_{f.name}") for f in dataclasses.fields(RequirementsSpec)
-            if getattr(args, f"require_{f.name}", None) is not None}
