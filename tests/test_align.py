@@ -127,6 +127,7 @@ def test_a_gross_point_is_rejected_first_and_the_rest_solved_without_it(session)
     assert np.isnan(p.loc[bad, "normalised_residual"]) and p.loc[bad, "residual_deg"] > 0.5
 
 
+@pytest.mark.slow
 def test_the_outlier_threshold_is_the_stated_one(session):
     # with the threshold at the largest normalised residual of the clean solve nothing goes; just below it,
     # the worst point goes
@@ -228,6 +229,7 @@ def _reject_noisiest_window(folder):
     return acq["id"].iloc[order[-1]]
 
 
+@pytest.mark.slow
 def test_a_window_rejected_by_its_gates_stays_out_with_its_reason(session):
     folder, _ = session
     bad = _reject_noisiest_window(folder)
@@ -319,6 +321,7 @@ def test_the_error_model_influence_is_the_leave_one_out_of_the_weighted_estimate
         np.testing.assert_allclose(infl, ypr_deg(M_k) - full, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_auto_estimates_the_position_only_with_targets_at_two_distances(session, tmp_path):
     folder, _ = session
     one = solve_session(folder, uncertainty=False, estimate_position="auto").cameras[CAM].alignment

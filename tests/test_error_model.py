@@ -14,7 +14,7 @@ from boresight.estimate import error_model
 from boresight.estimate.error_model import Source, analytic_covariance, monte_carlo
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.geodesy import M_ned_ecef
-from boresight.planning import predict_sigma
+from boresight.planning.single import predict_sigma
 
 SIGMA_M = 0.02   # 1-sigma of the mast's lean at the antenna (m)
 
@@ -46,7 +46,7 @@ def test_a_new_source_reaches_the_analytic_covariance_monte_carlo_and_planner(wi
     draws = monte_carlo(obs, M, 20_000, seed=2)
     np.testing.assert_allclose(draws.std(axis=0), np.sqrt(np.diag(cov)), rtol=0.03)
     row = predict_sigma(hfov_deg=48.6, vfov_deg=37.6, ifov_deg=0.041, distances_m=[4.0], points=[15],
-                        gps_sigma_m=3e-3)[0]
+                        target_sigma_m=3e-3)[0]
     assert row["sigma_by_source_deg"]["mast_lean"][0] > 0.1      # ~0.29 deg at 4 m: the planner sees it
 
 

@@ -15,6 +15,8 @@ from boresight.estimate.pipeline import solve_session
 from boresight.geometry.attitude import M321
 from boresight.simulate import PAPER_CAMERAS, simulate_session
 
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
+
 
 def wrong_identifications(result, truth, tol_px=3.0):
     """(images whose used pixel is more than tol_px from the true centre, images used)."""

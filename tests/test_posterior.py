@@ -13,7 +13,9 @@ from test_uncertainty import errors, make_obs  # noqa: E402
 from boresight.estimate.error_model import analytic_covariance  # noqa: E402
 from boresight.estimate.posterior import posterior_samples, posterior_summary  # noqa: E402
 from boresight.geometry.attitude import ANGLES  # noqa: E402
-from boresight.reports.figures import plot_posterior  # noqa: E402
+from boresight.reports.uncertainty_figures import plot_posterior  # noqa: E402
+
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
 
 
 @pytest.fixture(scope="module")
@@ -81,9 +83,10 @@ def test_needs_per_point_noise_and_enough_walkers():
 
 def test_posterior_intervals_hold_the_truth_at_their_rate():
     # 40 sessions drawn from the error model itself (every source, common terms included), each sampled:
-    # the 95 % intervals must miss the truth in ~5 % of the 120 (session, angle) cases (binomial: 6 +- 2.4;
-    # the bounds below have a false-failure probability < 1e-3), and the 68 % half-widths must be the analytic
-    # sigma of the same estimator to within the model's linearity and the chains' length
+    # the 95 % intervals must miss the truth in ~5 % of the 120 (session, angle) cases: Binomial(120, 0.05),
+    # 6 +- 2.4, two-sided band 1..14 (false failure 3e-3: 0 misses is intervals too wide); a count of 120 cannot
+    # tell 5 % from 10 % (5 % / 95 % quantiles: 12 expected), so the half-widths are checked too: the 68 % ones
+    # against the analytic sigma, the 95 % ones against 1.96 analytic sigma (the posterior is the Gaussian)
     from boresight.estimate.align import error_model_weighting
     from boresight.estimate.error_model import draw_errors, perturb, tangent_basis
     from boresight.estimate.posterior import posterior_result
@@ -96,7 +99,7 @@ def test_posterior_intervals_hold_the_truth_at_their_rate():
     obs0 = errors(dataclasses.replace(obs0, declination_sigma_deg=0.05), bias=(0.1, 0.05, 0.05), pixel=0.2)
     truth = np.degrees(np.array(euler321_from_matrix(M_true)))
     rng = np.random.default_rng(11)
-    misses, ratios = 0, []
+    misses, ratios, ratios95 = 0, [], []
     for k in range(40):
         x = perturb(obs0, draw_errors(obs0, 1, rng), 1)
         uv = x.uv_px[0]
@@ -112,5 +115,7 @@ def test_posterior_intervals_hold_the_truth_at_their_rate():
             lo, hi = post[a]["ci95"]
             misses += not lo <= truth[j] <= hi
             ratios.append((post[a]["ci68"][1] - post[a]["ci68"][0]) / 2 / np.degrees(np.sqrt(cov[j, j])))
-    assert 0 <= misses <= 15, misses
+            ratios95.append((hi - lo) / 2 / (1.959964 * np.degrees(np.sqrt(cov[j, j]))))
+    assert 1 <= misses <= 14, misses
+    assert np.mean(ratios95) == pytest.approx(1.0, abs=0.03), np.mean(ratios95)   # measured 0.997 (6 misses)
     assert np.mean(ratios) == pytest.approx(1.0, abs=0.02), np.mean(ratios)   # measured 0.996, sd of the mean 0.004

@@ -25,6 +25,7 @@ from .reasons import reason, refusal, text, too_few_points
 from .six_dof import MIN_RANGE_RATIO, range_ratio, refine_pose
 
 __all__ = ["WEIGHTS", "error_model_weighting", "influence_deg", "AlignContext", "Alignment", "align", "point_vectors",
+           "point_observations",
            "point_spread_deg", "heading_radians_hint"]
 
 
@@ -94,7 +95,11 @@ def point_vectors(points: pd.DataFrame, intr) -> tuple[np.ndarray, np.ndarray]:
     return b, r
 
 
-def _observations(ctx: AlignContext, points: pd.DataFrame, mask: np.ndarray, b_all: np.ndarray) -> CameraObservations:
+def point_observations(ctx: AlignContext, points: pd.DataFrame, mask: np.ndarray, b_all: np.ndarray
+                       ) -> CameraObservations:
+    """The :class:`CameraObservations` of the points ``mask`` selects (their unit vectors ``b_all``, the
+    windows of ``points["acquisition"]``) with every error size the session states: the one place a source's
+    size is read from a session (the solve and the planner's as-recorded prediction use it)."""
     g, errors = ctx.geometry, ctx.session.errors
     ids = points["acquisition"][mask].tolist()
     sub = ctx.acquisitions.loc[ids]
@@ -129,7 +134,7 @@ def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:
             raise too_few_points(ctx.geometry.camera_id, int(used.sum()), q.min_points, points,
                                  time_scale=ctx.session.time_scale, radians_hint=heading_radians_hint(ctx.session))
         M = q_method(b_all[used], r_all[used])
-        obs = _observations(ctx, points, used, b_all)
+        obs = point_observations(ctx, points, used, b_all)
         if ctx.weights == "error-model" or _wants_position(ctx, obs):
             obs = error_model_weighting(obs, M)
             M = _estimate(obs, b_all[used], r_all[used])

@@ -51,7 +51,7 @@ from .observations import CameraObservations, line_of_sight_body
 from .qmethod import q_method, refine_gls
 
 __all__ = ["Source", "SOURCES", "source_names", "COMMON_SCOPES", "INTRINSICS", "ChainInputs", "source",
-           "common_sources", "per_point_sources", "intrinsics_sigma", "zero_deltas", "perturb",
+           "common_sources", "per_point_sources", "body_rotations", "intrinsics_sigma", "zero_deltas", "perturb",
            "lines_of_sight", "solve_perturbed", "source_covariances", "jacobians", "jacobians_with_axes",
            "analytic_covariance",
            "draw_errors", "monte_carlo", "tangent_basis", "point_covariances", "residual_vectors",
@@ -84,7 +84,8 @@ class Source:
     ``perturb(obs, x, d)``: the chain inputs ``x`` with a batch of deltas ``d`` (B, *shape) added.
     Per-point sources (scope acquisition or image) also give ``point_covariance(obs)``: the (N, p, p)
     covariance of each point's own p parameters, as ``kind`` "full" (N, p, p), "diagonal" (N, p) sigmas or
-    "isotropic" (a scalar sigma)."""
+    "isotropic" (a scalar sigma). ``rotates_body``: it rotates the body frame alike for every camera (cancels in
+    relative rotations); ``colour``: its colour in the figures."""
 
     name: str
     label: str
@@ -95,6 +96,8 @@ class Source:
     draw: Callable[[CameraObservations, int, np.random.Generator], np.ndarray]
     perturb: Callable[[CameraObservations, ChainInputs, np.ndarray], ChainInputs]
     point_covariance: Callable[[CameraObservations], tuple[str, np.ndarray]] | None = None
+    rotates_body: bool = False
+    colour: str = "tab:olive"
 
     @property
     def common(self) -> bool:
@@ -149,51 +152,60 @@ SOURCES: tuple[Source, ...] = (
                                             np.linalg.cholesky(o.target_cov_ecef_m2 + 1e-30 * np.eye(3)),
                                             rng.standard_normal((t, o.n, 3))),
            perturb=lambda o, x, d: replace(x, target_ecef_m=x.target_ecef_m + d),
-           point_covariance=lambda o: ("full", o.target_cov_ecef_m2)),
+           point_covariance=lambda o: ("full", o.target_cov_ecef_m2),
+           colour="tab:blue"),
     Source("camera_gps", "camera survey", "camera", 1e-3,
            shape=lambda o: (3,),
            covariance=lambda o: np.asarray(o.camera_cov_ecef_m2, float),
            draw=lambda o, t, rng: rng.standard_normal((t, 3)) @ np.linalg.cholesky(
                np.asarray(o.camera_cov_ecef_m2, float) + 1e-30 * np.eye(3)).T,
-           perturb=lambda o, x, d: replace(x, camera_ecef_m=x.camera_ecef_m + d)),
+           perturb=lambda o, x, d: replace(x, camera_ecef_m=x.camera_ecef_m + d),
+           colour="tab:green"),
     Source("ahrs_bias", "AHRS bias", "session", 1e-5,
            shape=lambda o: (3,),
            covariance=lambda o: np.diag(np.radians(np.asarray(o.ahrs_bias_sigma_deg, float)) ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, 3)) * np.radians(np.asarray(o.ahrs_bias_sigma_deg, float)),
-           perturb=lambda o, x, d: _add_ypr(x, d[:, None, :])),
+           perturb=lambda o, x, d: _add_ypr(x, d[:, None, :]),
+           rotates_body=True, colour="tab:red"),
     Source("ahrs_noise", "AHRS in-window noise", "acquisition", 1e-5,
            shape=lambda o: (o.n, 3),
            covariance=lambda o: np.diag(o.ypr_noise_sigma_rad.ravel() ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, o.n, 3)) * o.ypr_noise_sigma_rad,
            perturb=lambda o, x, d: _add_ypr(x, d),
-           point_covariance=lambda o: ("diagonal", o.ypr_noise_sigma_rad)),
+           point_covariance=lambda o: ("diagonal", o.ypr_noise_sigma_rad),
+           colour="tab:brown"),
     Source("declination", "declination", "session", 1e-5,
            shape=lambda o: (),
            covariance=lambda o: np.array([[np.radians(o.declination_sigma_deg) ** 2]]),
            draw=lambda o, t, rng: rng.standard_normal(t) * np.radians(o.declination_sigma_deg),
-           perturb=_perturb_declination),
+           perturb=_perturb_declination,
+           rotates_body=True, colour="tab:purple"),
     Source("pixel", "pixel extraction", "image", 1e-2,
            shape=lambda o: (o.n, 2),
            covariance=lambda o: np.eye(2 * o.n) * float(o.pixel_sigma_px) ** 2,
            draw=lambda o, t, rng: rng.standard_normal((t, o.n, 2)) * float(o.pixel_sigma_px),
            perturb=_perturb_pixel,
-           point_covariance=lambda o: ("isotropic", float(o.pixel_sigma_px))),
+           point_covariance=lambda o: ("isotropic", float(o.pixel_sigma_px)),
+           colour="tab:orange"),
     Source("intrinsics", "intrinsics", "camera", 1e-3,
            shape=lambda o: (len(INTRINSICS),),
            covariance=lambda o: np.diag(np.asarray(o.intrinsics_sigma, float) ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, len(INTRINSICS))) * np.asarray(o.intrinsics_sigma, float),
-           perturb=_perturb_intrinsics),
+           perturb=_perturb_intrinsics,
+           colour="tab:gray"),
     Source("antenna_offset", "camera antenna offset", "camera", 1e-3,
            shape=lambda o: (3,),
            covariance=lambda o: np.diag(np.asarray(o.antenna_offset_sigma_m, float) ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, 3)) * np.asarray(o.antenna_offset_sigma_m, float),
-           perturb=lambda o, x, d: replace(x, camera_ecef_m=x.camera_ecef_m + d @ np.asarray(o.M_ecef_body).T)),
+           perturb=lambda o, x, d: replace(x, camera_ecef_m=x.camera_ecef_m + d @ np.asarray(o.M_ecef_body).T),
+           colour="tab:cyan"),
     Source("phase_centre", "target phase centre", "session", 1e-3,
            shape=lambda o: (1,),
            covariance=lambda o: np.array([[float(o.phase_centre_sigma_m) ** 2]]),
            draw=lambda o, t, rng: rng.standard_normal((t, 1)) * float(o.phase_centre_sigma_m),
            perturb=lambda o, x, d: replace(x, target_ecef_m=x.target_ecef_m
-                                           + d[:, None, :1] * M_ned_ecef(o.lat_rad, o.lon_rad)[2])),
+                                           + d[:, None, :1] * M_ned_ecef(o.lat_rad, o.lon_rad)[2]),
+           colour="tab:pink"),
 )
 
 
@@ -208,6 +220,11 @@ def source(name: str) -> Source:
         if s.name == name:
             return s
     raise KeyError(f"unknown error source {name!r} (known: {', '.join(source_names())})")
+
+
+def body_rotations() -> tuple[Source, ...]:
+    """The sources that rotate the body frame alike for every camera (``rotates_body``)."""
+    return tuple(s for s in SOURCES if s.rotates_body)
 
 
 def common_sources() -> tuple[Source, ...]:

@@ -32,12 +32,18 @@ from ..geometry.attitude import M321
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from ..image.candidates import find_candidates
 from ..image.target import Detection, detect_target
+from .cache import SolveCache, candidates_key
 from .consensus import consensus, static_candidates
 from .observations import line_of_sight_body
 from .reasons import reason, text
 
 __all__ = ["NOMINAL_SIGMA_DEG", "MAX_CANDIDATES", "CameraGeometry", "Identification", "POINT_COLUMNS",
-           "identify_targets", "nominal_matrix"]
+           "outside_frame_px", "identify_targets", "nominal_matrix"]
+
+#: the verdict of a candidate the consensus found to be static background; a second look never takes a
+#: detection within STATIC_TOL_PX of one (the tolerance of :func:`~boresight.estimate.consensus.static_candidates`)
+STATIC_VERDICT = "static background"
+STATIC_TOL_PX = 2.0
 
 #: default 1-sigma of the drawing's nominal mounting (deg), ``[[cameras]] nominal_sigma_deg``
 NOMINAL_SIGMA_DEG = 3.0
@@ -138,25 +144,41 @@ class _Identifier:
         return float(np.hypot(s_t / range_m, pixel))
 
     def read(self, rel: str) -> np.ndarray:
-        """The pixels of one image: its bytes read once, checked against the SHA-256 the session recorded when
-        it was loaded (so the provenance is of the pixels used), decoded after a header check."""
+        """The pixels of one image, decoded (after a header check) from the bytes the loader read and hashed
+        (``Session.image_bytes``: the provenance is of the pixels used). The bytes are handed over once (taken
+        out of ``image_bytes``) and the pixels are not kept, so a solve never holds every image at once (peak
+        memory, tests/test_hostile.py); a second look at an image, or a session without its bytes, reads the
+        file again and checks it against the SHA-256 the loader recorded."""
         path = self.session.root / os.path.normpath(rel)     # as the loader resolved it (a/../b = b)
-        data = read_regular_file(path, max_bytes=MAX_IMAGE_FILE_BYTES, what="image")
         key = path.relative_to(self.session.root).as_posix()
-        if hashlib.sha256(data).hexdigest() != self.session.files.get(key):
-            raise InputError("the image changed since the session was loaded", file=path)
+        data = self.session.image_bytes.pop(key, None)
+        if data is None:
+            data = read_regular_file(path, max_bytes=MAX_IMAGE_FILE_BYTES, what="image")
+            if hashlib.sha256(data).hexdigest() != self.session.files.get(key):
+                raise InputError("the image changed since the session was loaded", file=path)
         intr = self.geo.intrinsics
         return decode_image(data, path, expected_size=(intr.width, intr.height))
 
     # ----------------------------------------------------------------------------------- the three steps
 
-    def candidates_pass(self) -> None:
+    def candidates_pass(self, store=None) -> None:
+        """Every extracted image's candidates and their crops; ``store``: the ``candidates`` store of a
+        :class:`~boresight.estimate.cache.SolveCache` (looked in first, filled; None: not cached)."""
         for row in self.rows:
             if row["pixel_source"] != "picked":
-                image = self.read(row["image"])
-                cs = find_candidates(image, max_candidates=MAX_CANDIDATES)
-                self.sets[row["acquisition"]] = cs
-                self.crops[row["acquisition"]] = [_crop(image, c.u_px, c.v_px, c.radius_px) for c in cs.plausible]
+                key = None
+                if store is not None:
+                    rel = (self.session.root / os.path.normpath(row["image"])).relative_to(self.session.root)
+                    key = candidates_key(self.geo.camera_id, self.session.files.get(rel.as_posix()),
+                                         self.geo.intrinsics)
+                hit = store.get(key) if key is not None else None
+                if hit is None:
+                    image = self.read(row["image"])
+                    cs = find_candidates(image, max_candidates=MAX_CANDIDATES)
+                    hit = (cs, [_crop(image, c.u_px, c.v_px, c.radius_px) for c in cs.plausible])
+                    if key is not None:
+                        store[key] = hit
+                self.sets[row["acquisition"]], self.crops[row["acquisition"]] = hit
             self.progress.update(1)
 
     def _arrays(self):
@@ -209,7 +231,7 @@ class _Identifier:
                 if c == chosen:
                     verdicts.append((cand, "chosen"))
                 elif static[i, c]:
-                    verdicts.append((cand, "static background: at the same pixel in several images while the "
+                    verdicts.append((cand, STATIC_VERDICT + ": at the same pixel in several images while the "
                                            "target moved"))
                 else:
                     off = np.degrees(d[i, c]) if np.isfinite(d[i, c]) else float("nan")
@@ -263,12 +285,22 @@ class _Identifier:
             image = self.read(row["image"])
             expected = self.px_m / row["range_m"] if self.px_m and np.isfinite(row["range_m"]) else None
             det = detect_target(image, predicted_uv=pred, predicted_sigma_px=sigma_px, expected_radius_px=expected)
+            if det.ok and self._static_at(row["acquisition"], det.u_px, det.v_px):
+                continue      # the consensus found static background there (a lamp, a fixture): never the target
             if det.ok:
                 self._set(row, det.u_px, det.v_px, det.confidence, det.radius_px, det.contrast, det.snr,
                           det.n_candidates, _crop(image, det.u_px, det.v_px, det.radius_px), ())
                 self.candidates[row["acquisition"]] = [
                     (c, "chosen (second look)" if np.hypot(c.u_px - det.u_px, c.v_px - det.v_px) <= 1.0 else v)
                     for c, v in self.candidates.get(row["acquisition"], [])]
+            elif expected and 0.0 < (outside := outside_frame_px(pred, expected, intr)) < 2.0 * expected:
+                row["detection"] = (reason("cut_by_border", u=float(pred[0]), v=float(pred[1]), radius=expected,
+                                           outside=outside),)
+
+    def _static_at(self, acquisition, u_px: float, v_px: float, tol_px: float = STATIC_TOL_PX) -> bool:
+        """Whether a candidate of this image judged static background lies within ``tol_px`` of (u, v)."""
+        return any(v.startswith(STATIC_VERDICT) and np.hypot(c.u_px - u_px, c.v_px - v_px) <= tol_px
+                   for c, v in self.candidates.get(acquisition, []))
 
     def first_look_alone(self) -> None:
         """Without a consensus (fewer than three usable images): each image judged alone against the
@@ -300,6 +332,15 @@ class _Identifier:
         return pd.DataFrame(out, columns=list(POINT_COLUMNS))
 
 
+def outside_frame_px(uv, radius_px: float, intr) -> float:
+    """How far (px) a disc of ``radius_px`` centred at ``uv`` reaches beyond the image frame (its pixels span
+    -0.5 to width - 0.5 in u, -0.5 to height - 0.5 in v); 0 when it lies inside, at least ``2 radius_px`` when it
+    lies wholly outside."""
+    u, v = float(uv[0]), float(uv[1])
+    return max(0.0, radius_px - 0.5 - u, u + radius_px - (intr.width - 0.5), radius_px - 0.5 - v,
+               v + radius_px - (intr.height - 0.5))
+
+
 def _ambiguity(camera_id, result) -> SolveError:
     b, r = result.best, result.runner_up
     fmt = lambda h: (f"yaw {h.ypr_deg()[0]:.2f}, pitch {h.ypr_deg()[1]:.2f}, roll {h.ypr_deg()[2]:.2f} deg "  # noqa: E731
@@ -309,12 +350,14 @@ def _ambiguity(camera_id, result) -> SolveError:
                       "or pick the pixels in pixels.csv")
 
 
-def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progress) -> Identification:
-    """Find the target in every image of one camera (see the module docstring). Raises ``SolveError`` when
-    two assignments explain the images equally well."""
+def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progress,
+                     cache: SolveCache | None = None) -> Identification:
+    """Find the target in every image of one camera (see the module docstring). ``cache``: its
+    ``candidates`` store keeps each image's candidate search between solves (None: nothing kept). Raises
+    ``SolveError`` when two assignments explain the images equally well."""
     ident = _Identifier(session, acq, geo, progress)
     ident.px_m, ident.result = None, None
-    ident.candidates_pass()
+    ident.candidates_pass(cache.candidates if cache is not None else None)
     result, rows, _, _ = ident.identify()
     warnings = []
     if geo.M_nominal is None:

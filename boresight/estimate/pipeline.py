@@ -19,23 +19,25 @@ from __future__ import annotations
 import os
 from dataclasses import replace
 
+import cv2
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..errors import InputError
 from ..formats.session import CameraSpec, Session, load_session
 from ..geometry.attitude import ANGLES, M321
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from ..progress import progress_bar
-from .align import WEIGHTS, AlignContext, align, point_spread_deg
+from .align import WEIGHTS, AlignContext, align
+from .cache import SolveCache, cached_acquisition_table, cached_camera_uncertainty
 from .identify import CameraGeometry, identify_targets, nominal_matrix
 from .pod import PodCamera, monte_carlo_pod, pod_uncertainty
 from .reasons import refusal
 from .result import CameraResult, SessionResult
-from .serialise import result_dict, write_result
-from .uncertainty import camera_uncertainty
-from .windows import acquisition_table, camera_position, mean_attitude_rad
+from .uncertainty import with_monte_carlo
+from .windows import camera_position, mean_attitude_rad
 
-__all__ = ["solve_session", "solve_camera", "result_dict", "write_result", "point_spread_deg"]
+__all__ = ["solve_session", "solve_camera"]
 
 
 def _geometry(session: Session, cam: CameraSpec, acq) -> CameraGeometry:
@@ -49,27 +51,28 @@ def _geometry(session: Session, cam: CameraSpec, acq) -> CameraGeometry:
 
 
 def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: str = "error-model",
-                 estimate_position: bool | str = False) -> tuple:
-    """(Alignment, detections) of one camera from the acquisition table (see :func:`acquisition_table`)."""
+                 estimate_position: bool | str = False, cache: SolveCache | None = None) -> tuple:
+    """(Alignment, detections) of one camera from the acquisition table (see
+    :func:`~boresight.estimate.windows.acquisition_table`); ``cache``: as :func:`solve_session`'s."""
     geo = _geometry(session, cam, acq)
     ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights, cam.antenna_offset_sigma_m,
                        estimate_position)
 
-    ident = identify_targets(session, acq, geo, progress=progress)
+    ident = identify_targets(session, acq, geo, progress=progress, cache=cache)
     if ident.points.empty:
         raise refusal("no_images", camera=cam.id)
     return align(ctx, ident.points), ident
 
 
 def solve_session(session: Session | str | os.PathLike, *, threads: int | None = 1, **kw) -> SessionResult:
-    """Solve every camera of a session (see :func:`_solve_session` for the keywords). ``threads``: the
+    """Solve every camera of a session (see :func:`_solve_session` for the keywords). ``cache``: a
+    :class:`~boresight.estimate.cache.SolveCache` whose stores keep each image's candidate search, each
+    window's row and each camera's analytic uncertainty between solves of the same (growing) data, as
+    ``boresight watch`` does; default None: nothing kept (the result is the same either way). ``threads``: the
     BLAS/LAPACK and OpenCV threads the solve may use (default 1: its linear algebra is small and many, and a
     thread pool only spins; ``None``: the libraries' defaults)."""
     if threads is None:
         return _solve_session(session, **kw)
-    import cv2
-    from threadpoolctl import threadpool_limits
-
     before = cv2.getNumThreads()
     cv2.setNumThreads(int(threads))
     try:
@@ -81,7 +84,8 @@ def solve_session(session: Session | str | os.PathLike, *, threads: int | None =
 
 def _solve_session(session: Session | str | os.PathLike, *, progress: bool = False, uncertainty: bool = True,
                    mc_trials: int = 0, seed: int = 0, weights: str | None = None,
-                   posterior_steps: int = 0, estimate_position: bool | str | None = None) -> SessionResult:
+                   posterior_steps: int = 0, estimate_position: bool | str | None = None,
+                   cache: SolveCache | None = None) -> SessionResult:
     """Solve every camera of a session. ``weights``: the q-method's, "equal" or "error-model" (default: the
     session's ``[solve] weights``); ``posterior_steps`` > 0 also samples each camera's posterior with emcee
     (:func:`boresight.estimate.posterior.posterior_result`); ``estimate_position`` True / False / "auto"
@@ -92,18 +96,18 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
     weights = weights or session.solve.weights
     if weights not in WEIGHTS:
         raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="weights")
-    acq = acquisition_table(session)
+    acq = cached_acquisition_table(session, cache)
     n_images = sum(int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras)
     aligned = {}
     with progress_bar(progress, total=n_images, desc="targets", unit="image") as bar:
         for cam in session.cameras:
             aligned[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
                                            estimate_position=session.solve.estimate_position
-                                           if estimate_position is None else estimate_position)
+                                           if estimate_position is None else estimate_position, cache=cache)
     if not uncertainty:
-        cameras = {cid: CameraResult(a, None, d.detections, d.warnings, None, d) for cid, (a, d) in aligned.items()}
+        cameras = {cid: CameraResult(a, None, ident, ident.warnings) for cid, (a, ident) in aligned.items()}
         return SessionResult(session, acq, cameras, session.declination)
-    analytic = {cid: camera_uncertainty(a.observations, a.M_cam_body) for cid, (a, _) in aligned.items()}
+    analytic = {cid: cached_camera_uncertainty(a.observations, a.M_cam_body, cache) for cid, (a, _) in aligned.items()}
     pod_cams = [PodCamera(cid, a.observations, a.M_cam_body, analytic[cid].J_euler, analytic[cid].J_axes)
                 for cid, (a, _) in aligned.items()]
     pod = pod_uncertainty(pod_cams)
@@ -116,15 +120,14 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
             for r in pod.relative))
     cameras = {}
     for cid, (alignment, ident) in aligned.items():
-        u = analytic[cid]
-        if cid in draws:
-            u = camera_uncertainty(alignment.observations, alignment.M_cam_body, mc_draws_rad=draws[cid])
+        u = with_monte_carlo(analytic[cid], draws[cid]) if cid in draws else analytic[cid]
         post, warn = None, None
         if posterior_steps:
             from .posterior import posterior_result  # emcee: only when asked for
-            post, warn = posterior_result(alignment.observations, alignment.M_cam_body, n_steps=posterior_steps,
-                                          seed=seed)
+            with progress_bar(progress, total=posterior_steps, desc=f"posterior {cid}", unit="step") as bar:
+                post, warn = posterior_result(alignment.observations, alignment.M_cam_body, n_steps=posterior_steps,
+                                              seed=seed, progress=bar)
         warnings = ident.warnings + tuple(u.warnings) + ((warn,) if warn else ())
-        cameras[cid] = CameraResult(alignment, u, ident.detections, warnings, post, ident)
+        cameras[cid] = CameraResult(alignment, u, ident, warnings, post)
     return SessionResult(session, acq, cameras, session.declination, pod)
 

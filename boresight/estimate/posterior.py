@@ -38,7 +38,7 @@ from ..geometry.attitude import ANGLES, euler321_from_matrix, wrap_pi
 from .error_model import common_sources, lines_of_sight, perturb, point_covariances, tangent_basis
 from .observations import CameraObservations
 
-__all__ = ["posterior_samples", "posterior_summary", "posterior_result"]
+__all__ = ["posterior_samples", "sample_until", "posterior_summary", "posterior_result"]
 
 
 class _Model:
@@ -108,6 +108,21 @@ class _Model:
         return wrap_pi(np.stack(euler321_from_matrix(self.mounting(phi)), -1) - ref)
 
 
+def _sampler(obs: CameraObservations, M_hat, n_walkers: int, seed: int):
+    """(model, emcee sampler, walkers' start from the Laplace approximation)."""
+    import emcee
+
+    model = _Model(obs, M_hat)
+    if n_walkers < 2 * model.ndim:
+        raise ValueError(f"n_walkers must be >= {2 * model.ndim} (2 x the {model.ndim} parameters)")
+    mode, cov = model.laplace()
+    rng = np.random.default_rng(seed)
+    p0 = mode + rng.standard_normal((n_walkers, model.ndim)) @ np.linalg.cholesky(cov).T
+    sampler = emcee.EnsembleSampler(n_walkers, model.ndim, model.log_prob, vectorize=True)
+    sampler.random_state = np.random.RandomState(seed).get_state()
+    return model, sampler, p0
+
+
 def posterior_samples(obs: CameraObservations, M_hat, *, n_walkers: int = 32, n_steps: int = 2000,
                       burn: int = 500, seed: int = 0, progress: bool = False) -> np.ndarray:
     """Posterior samples (n_walkers * (n_steps - burn), 3) of the (yaw, pitch, roll) deviations, rad, of
@@ -115,21 +130,40 @@ def posterior_samples(obs: CameraObservations, M_hat, *, n_walkers: int = 32, n_
 
     Sampled with ``emcee.EnsembleSampler(vectorize=True)``, walkers started from the
     Laplace approximation, the first ``burn`` steps discarded."""
-    import emcee
-
-    model = _Model(obs, M_hat)
-    if n_walkers < 2 * model.ndim:
-        raise ValueError(f"n_walkers must be >= {2 * model.ndim} (2 x the {model.ndim} parameters)")
     if not 0 <= burn < n_steps:
         raise ValueError("need 0 <= burn < n_steps")
-    mode, cov = model.laplace()
-    rng = np.random.default_rng(seed)
-    p0 = mode + rng.standard_normal((n_walkers, model.ndim)) @ np.linalg.cholesky(cov).T
-    sampler = emcee.EnsembleSampler(n_walkers, model.ndim, model.log_prob, vectorize=True)
-    sampler.random_state = np.random.RandomState(seed).get_state()
+    model, sampler, p0 = _sampler(obs, M_hat, n_walkers, seed)
     sampler.run_mcmc(p0, n_steps, progress=progress)
     chain = sampler.get_chain(discard=burn, flat=True)                        # step-major
     return model.angles(chain[:, :3])
+
+
+def sample_until(obs: CameraObservations, M_hat, *, max_steps: int = 20000, n_walkers: int = 32, seed: int = 0,
+                 chunk: int = 500, n_tau: float = 50.0, progress=None) -> tuple[np.ndarray, int, bool]:
+    """Run the sampler in chunks of ``chunk`` steps until the chain, its first quarter discarded, is ``n_tau``
+    integrated autocorrelation times long (the longest of the three angles'), or ``max_steps`` are run.
+    Returns (samples as :func:`posterior_samples`, steps run, converged). ``progress``: a bar
+    (:func:`boresight.progress.progress_bar`) updated by the steps run."""
+    import emcee
+
+    from ..progress import NullProgress
+
+    bar = progress if progress is not None else NullProgress()
+    model, sampler, state = _sampler(obs, M_hat, n_walkers, seed)
+    done, converged = 0, False
+    while done < max_steps and not converged:
+        m = min(chunk, max_steps - done)
+        state = sampler.run_mcmc(state, m, progress=False)
+        done += m
+        bar.update(m)
+        chain = sampler.get_chain(discard=done // 4)                           # (steps, walkers, ndim)
+        if len(chain) < 2:
+            continue
+        x = model.angles(chain[..., :3].reshape(-1, 3)).reshape(chain.shape[:2] + (3,))
+        tau = emcee.autocorr.integrated_time(x, tol=0)
+        converged = bool(np.all(np.isfinite(tau)) and len(chain) >= n_tau * tau.max())
+    chain = sampler.get_chain(discard=done // 4, flat=True)
+    return model.angles(chain[:, :3]), done, converged
 
 
 def posterior_summary(samples, n_walkers: int | None = 32) -> dict:
@@ -158,18 +192,21 @@ def posterior_summary(samples, n_walkers: int | None = 32) -> dict:
     return out
 
 
-def posterior_result(obs: CameraObservations, M_hat, *, n_steps: int = 2000, n_walkers: int = 32,
-                     seed: int = 0) -> tuple[dict, str | None]:
+def posterior_result(obs: CameraObservations, M_hat, *, n_steps: int = 20000, n_walkers: int = 32,
+                     seed: int = 0, chunk: int = 500, progress=None) -> tuple[dict, str | None]:
     """result.json's ``posterior`` of one camera and a warning (or None): per angle the posterior ``mean``
     and the central ``ci68`` / ``ci95`` intervals (deg, the angle itself, not the deviation),
-    ``autocorr_time`` per angle (steps), ``n_steps``, ``n_walkers``, ``acceptance_fraction``. The first
-    quarter of the chain is discarded. Warns when the chain is shorter than 50 autocorrelation times.
+    ``autocorr_time`` per angle (steps), ``n_steps`` (the steps run), ``n_walkers``, ``acceptance_fraction``,
+    ``converged``. The sampler runs in chunks until the chain (its first quarter discarded) is 50
+    autocorrelation times long, at most ``n_steps`` steps (:func:`sample_until`); it warns only when that cap
+    stopped it first. ``progress``: a bar updated by the steps run.
 
     One sampler per camera: the terms shared by the cameras are rotations (AHRS bias, declination) that
     each camera's free mounting absorbs, so the other cameras' data do not inform them and the per-camera
     sampler gives the exact marginal of each mounting. The cameras' joint (relative) uncertainty comes from
     the analytic propagation and the Monte Carlo of :mod:`boresight.estimate.pod`."""
-    samples = posterior_samples(obs, M_hat, n_walkers=n_walkers, n_steps=n_steps, burn=n_steps // 4, seed=seed)
+    samples, done, converged = sample_until(obs, M_hat, max_steps=n_steps, n_walkers=n_walkers, seed=seed,
+                                            chunk=chunk, progress=progress)
     s = posterior_summary(samples, n_walkers)
     ref = np.degrees(np.array(euler321_from_matrix(np.asarray(M_hat, float))))
     x = np.degrees(samples) + ref
@@ -178,12 +215,13 @@ def posterior_result(obs: CameraObservations, M_hat, *, n_steps: int = 2000, n_w
         q = np.percentile(x[:, k], [2.5, 15.865, 84.135, 97.5])
         out[a] = {"mean": float(x[:, k].mean()), "ci68": [float(q[1]), float(q[2])], "ci95": [float(q[0]), float(q[3])]}
     tau = s["autocorr_steps"]
-    out.update(autocorr_time=tau, n_steps=int(n_steps), n_walkers=int(n_walkers),
-               acceptance_fraction=s["acceptance_fraction"])
+    out.update(autocorr_time=tau, n_steps=int(done), n_walkers=int(n_walkers),
+               acceptance_fraction=s["acceptance_fraction"], converged=converged)
     warning = None
-    kept = n_steps - n_steps // 4
-    if tau is None or kept < 50 * max(tau.values()):
+    if not converged:
+        kept = done - done // 4
         longest = "unknown" if tau is None else f"{max(tau.values()):.0f}"
-        warning = (f"posterior chain of {kept} steps is shorter than 50 autocorrelation times (tau {longest} steps): "
-                   "its intervals are rough; give more --posterior-steps")
+        warning = (f"posterior chain stopped at the cap of {done} steps ({kept} kept), shorter than 50 "
+                   f"autocorrelation times (tau {longest} steps): its intervals are rough; give more "
+                   "--posterior-steps")
     return out, warning

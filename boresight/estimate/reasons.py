@@ -33,6 +33,8 @@ TEMPLATES = {
     "not_identified": "target not identified: {detail}",
     "ambiguous": "target not extracted: {detail}",
     "low_confidence": "detection confidence {value:.2f} < {limit:.2f}",
+    "cut_by_border": ("target disc cut by the image border: the session's rotation puts it at ({u:.1f}, {v:.1f}) px, "
+                      "{outside:.1f} px of its {radius:.1f} px radius outside the frame, and no disc was found there"),
     # alignment (estimate.align)
     "outlier": "outlier: normalised residual {value:.1f} > {limit:.1f} sigma of the error model",
 }

@@ -12,6 +12,7 @@ import pandas as pd
 
 from ..formats.session import Declination, Session
 from .align import Alignment
+from .identify import Identification
 from .observations import CameraObservations
 from .pod import PodUncertainty
 from .uncertainty import CameraUncertainty
@@ -22,16 +23,20 @@ __all__ = ["CameraResult", "SessionResult"]
 @dataclass(frozen=True)
 class CameraResult:
     """One camera: ``alignment`` (rotation, residuals, points), ``uncertainty`` (``None`` when not asked
-    for), ``detections`` ({acquisition: (Detection, crop, (u0, v0))}, see
+    for), ``identification`` (the points table, each image's detection and candidates:
     :class:`boresight.estimate.identify.Identification`), ``warnings`` (identification, uncertainty) and, when
     sampled, ``posterior`` (:func:`boresight.estimate.posterior.posterior_result`)."""
 
     alignment: Alignment
     uncertainty: CameraUncertainty | None
-    detections: Mapping
+    identification: Identification
     warnings: tuple[str, ...] = ()
     posterior: dict | None = None
-    identification: object = None
+
+    @property
+    def detections(self) -> Mapping:
+        """{acquisition: (Detection, crop, (u0, v0))} of the extracted images (the identification's)."""
+        return self.identification.detections
 
     @property
     def id(self) -> str:

@@ -103,7 +103,7 @@ def result_dict(result: SessionResult) -> dict:
         "quality": {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(s.quality).items()},
         "cameras": [_camera(c) for c in result.cameras.values()],
         "acquisitions": [_acquisition(a) for a in result.acquisitions.itertuples(index=False)],
-    } | _pod(result.pod), s)   # result.json verdict: estimate.verdict
+    } | _pod(result.pod), result)   # result.json verdict: estimate.verdict, judged on the SessionResult
 
 
 def _pod(pod) -> dict:

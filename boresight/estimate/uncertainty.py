@@ -13,7 +13,7 @@ from .error_model import chi_square, jacobians_with_axes, monte_carlo, source_co
 from .observations import CameraObservations
 from .qmethod import q_method_eigenvalues
 
-__all__ = ["GIMBAL_WARNING_DEG", "CameraUncertainty", "camera_uncertainty", "observability"]
+__all__ = ["GIMBAL_WARNING_DEG", "CameraUncertainty", "camera_uncertainty", "with_monte_carlo", "observability"]
 
 
 @dataclass(frozen=True)
@@ -91,10 +91,21 @@ def _position(obs, M, J_pos, C) -> dict:
             "sigma_deg_without_position": dict(zip(ANGLES, np.sqrt(np.diag(cov0)).tolist()))}
 
 
+def _monte_carlo_fields(mc_draws_rad: np.ndarray) -> dict:
+    return {"mc_draws_rad": mc_draws_rad, "mc_trials": len(mc_draws_rad),
+            "mc_sigma_deg": dict(zip(ANGLES, np.degrees(mc_draws_rad.std(axis=0, ddof=1)).tolist()))}
+
+
+def with_monte_carlo(u: CameraUncertainty, mc_draws_rad: np.ndarray) -> CameraUncertainty:
+    """``u`` with the Monte Carlo draws ``mc_draws_rad`` (trials, 3; rad, yaw/pitch/roll errors, e.g. the
+    pod's) and their 1-sigma added; nothing else is recomputed (the Jacobians stay ``u``'s)."""
+    return replace(u, **_monte_carlo_fields(np.asarray(mc_draws_rad)))
+
+
 def camera_uncertainty(obs: CameraObservations, M: np.ndarray, *, mc_trials: int = 0, seed: int = 0,
-                       progress: bool = False, mc_draws_rad: np.ndarray | None = None) -> CameraUncertainty:
-    """The whole uncertainty of the alignment ``M`` (= ``M_cam_body``) solved from ``obs``. The Monte Carlo
-    is run here with ``mc_trials`` trials, or its draws are given (``mc_draws_rad``, e.g. from the pod's)."""
+                       progress: bool = False) -> CameraUncertainty:
+    """The whole uncertainty of the alignment ``M`` (= ``M_cam_body``) solved from ``obs``, with a Monte Carlo
+    of ``mc_trials`` trials when asked for (draws made elsewhere are added by :func:`with_monte_carlo`)."""
     J, J_axes, J_pos = jacobians_with_axes(obs, M, position=True)
     C = source_covariances(obs)
     parts = {k: J[k] @ C[k] @ J[k].T for k in J}
@@ -103,12 +114,7 @@ def camera_uncertainty(obs: CameraObservations, M: np.ndarray, *, mc_trials: int
     cov_deg2 = np.degrees(np.degrees(cov))
     sigma = dict(zip(ANGLES, np.sqrt(np.diag(cov_deg2)).tolist()))
     chi = chi_square(obs, M)
-    mc = {}
-    if mc_trials and mc_draws_rad is None:
-        mc_draws_rad = monte_carlo(obs, M, mc_trials, seed=seed, progress=progress)
-    if mc_draws_rad is not None:
-        mc = {"mc_draws_rad": mc_draws_rad, "mc_trials": len(mc_draws_rad),
-              "mc_sigma_deg": dict(zip(ANGLES, np.degrees(mc_draws_rad.std(axis=0, ddof=1)).tolist()))}
+    mc = _monte_carlo_fields(monte_carlo(obs, M, mc_trials, seed=seed, progress=progress)) if mc_trials else {}
     pitch = float(np.degrees(np.arcsin(np.clip(-M[0, 2], -1.0, 1.0))))
     return CameraUncertainty(
         position=None if J_pos is None else _position(obs, M, J_pos, C),
