@@ -31,6 +31,7 @@ def _images(truth):
             yield a, cam, im
 
 
+@pytest.mark.slow
 def test_paper_session_loads_and_matches_truth(paper):
     from boresight.formats.session import load_session
     out, truth = paper
@@ -48,6 +49,7 @@ def test_paper_session_loads_and_matches_truth(paper):
     assert json.loads((out / "truth.json").read_text()) == truth
 
 
+@pytest.mark.slow
 def test_truth_angles_are_table3_and_nominal_is_rounded(paper):
     _, truth = paper
     for cam, ypr in TABLE3.items():
@@ -62,6 +64,7 @@ def test_truth_angles_are_table3_and_nominal_is_rounded(paper):
         assert t["nominal_ypr_deg"] == [float(round(a)) for a in ypr]
 
 
+@pytest.mark.slow
 def test_true_pixels_inside_and_covering_the_fov(paper):
     _, truth = paper
     for cam, t in truth["cameras"].items():
@@ -76,6 +79,7 @@ def test_true_pixels_inside_and_covering_the_fov(paper):
         assert np.all((r > fx * 0.075 / 5.5) & (r < fx * 0.075 / 3.9))
 
 
+@pytest.mark.slow
 def test_true_pixel_equals_an_independent_projection(paper):
     """pymap3d (ECEF -> NED at the camera) + scipy rotations + cv2.projectPoints on the written YAML."""
     out, truth = paper
@@ -115,6 +119,7 @@ def test_visible_distortion_like_paper_figure4():
         assert max(abs(d[2]), abs(d[3])) < 1e-3
 
 
+@pytest.mark.slow
 def test_rendered_target_is_at_the_true_pixel(paper):
     out, truth = paper
     for a, cam, im in list(_images(truth))[:: 11]:
@@ -129,6 +134,7 @@ def test_rendered_target_is_at_the_true_pixel(paper):
         assert np.hypot(*(centroid - [u0, v0])) < 0.1, (a["id"], cam)
 
 
+@pytest.mark.slow
 def test_target_rtk_window_means_match_truth_within_declared_sd(paper):
     out, truth = paper
     pos = read_pos(out / "gnss" / "target.pos")
@@ -151,6 +157,7 @@ def test_target_rtk_window_means_match_truth_within_declared_sd(paper):
     assert np.all(d2 < 25) and 1.0 < d2.mean() < 6.0  # chi-square(3): mean 3
 
 
+@pytest.mark.slow
 def test_camera_surveys_match_truth_within_declared_sd(paper):
     out, truth = paper
     for cam, t in truth["cameras"].items():
@@ -162,6 +169,7 @@ def test_camera_surveys_match_truth_within_declared_sd(paper):
         assert np.all(np.abs(err) < 4 * 0.004)
 
 
+@pytest.mark.slow
 def test_ahrs_log_is_magnetic_with_the_declared_bias_and_noise(paper):
     out, truth = paper
     import pandas as pd
@@ -206,6 +214,7 @@ def _files(root: Path):
     return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow
 def test_same_seed_is_byte_identical_and_different_seeds_differ(tmp_path):
     for name, seed in (("a", 5), ("b", 5), ("c", 6)):
         simulate_session(tmp_path / name, seed=seed, **SMALL)
@@ -213,7 +222,7 @@ def test_same_seed_is_byte_identical_and_different_seeds_differ(tmp_path):
     assert a == b
     assert sorted(a) == sorted(c)
     for name in a:  # everything random differs; intrinsics and the time line are fixed
-        if not name.startswith("intrinsics/") and name != "acquisitions.csv":
+        if not name.startswith("intrinsics/") and name not in ("acquisitions.csv", ".boresight-output"):
             assert a[name] != c[name], name
 
 
@@ -232,6 +241,7 @@ def test_refuses_a_non_empty_folder_and_bad_parameters(tmp_path):
         make_config("nope")
 
 
+@pytest.mark.slow
 def test_hard_preset_images(tmp_path):
     truth = simulate_session(tmp_path / "h", preset="hard", seed=0, camera_ids=("pan", "ir"), grid=(3, 2),
                              survey_s=20.0)
@@ -247,6 +257,6 @@ def test_force_never_replaces_a_real_sessions_files(tmp_path):
     real = tmp_path / "real"
     (real / "images").mkdir(parents=True)
     (real / "session.toml").write_text("name = 'hangar'\n")
-    with pytest.raises(InputError, match="not a simulated session"):
+    with pytest.raises(InputError, match="session.toml, which boresight simulate did not write"):
         simulate_session(real, overwrite=True, camera_ids=("ir",), **SMALL)
     assert (real / "session.toml").read_text() == "name = 'hangar'\n" and (real / "images").is_dir()

@@ -31,7 +31,7 @@ files; the sigmas are in ``SimConfig`` and echoed in truth.json and session.toml
   ``heading_true - declination_true + bias + noise`` wrapped into [0, 360).
 * declination: true value = WMM2025 at the site and date (or ``declination_deg``); session.toml states
   ``true + N(0, declination_sigma_deg^2)``.
-* pixels: the target is rendered at its true pixel by :func:`boresight.render.render_target_image`;
+* pixels: the target is rendered at its true pixel by :func:`boresight.image.render.render_target_image`;
   the renderer's noise (and blur, clutter, distractors) is the only pixel error. ``pixel_sigma_px`` is
   the 1-sigma declared for extraction in ``[errors]``.
 

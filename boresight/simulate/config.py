@@ -174,14 +174,35 @@ PRESET_HELP = {
 }
 
 
+def _moved(cams: tuple[SimCamera, ...], move: dict) -> tuple[SimCamera, ...]:
+    """``cams`` with ``move`` = {camera id: (d_yaw, d_pitch, d_roll) deg} added to their true mountings."""
+    unknown = sorted(set(move) - {c.id for c in cams})
+    if unknown:
+        raise InputError(f"unknown camera ids {unknown} (known: {[c.id for c in cams]})", field="move")
+    out = []
+    for c in cams:
+        d = move.get(c.id)
+        if d is not None:
+            d = tuple(float(x) for x in d)
+            if len(d) != 3 or not all(np.isfinite(d)) or any(abs(x) > 90 for x in d):
+                raise InputError(f"camera {c.id!r}: give three finite angles of at most 90 deg (yaw, pitch, roll), "
+                                 f"got {d}", field="move")
+            c = dataclasses.replace(c, ypr_deg=tuple(float(a + b) for a, b in zip(c.ypr_deg, d)))
+        out.append(c)
+    return tuple(out)
+
+
 def make_config(preset: str = "paper", **overrides) -> SimConfig:
     """The preset's ``SimConfig`` with ``overrides`` applied. Extra keys: ``grid`` = (nx, ny) for every
-    camera or {camera id: (nx, ny)}; ``camera_ids`` = the cameras to keep."""
+    camera or {camera id: (nx, ny)}; ``camera_ids`` = the cameras to keep; ``move`` = {camera id: (d_yaw,
+    d_pitch, d_roll)} (deg) added to that camera's true mounting (a re-mounted camera: the same seed draws
+    the same errors)."""
     if preset not in PRESETS:
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})", field="preset")
     kw = {**PRESETS[preset], **overrides}
     grid = kw.pop("grid", None)
     camera_ids = kw.pop("camera_ids", None)
+    move = kw.pop("move", None) or {}
     names = {f.name for f in dataclasses.fields(SimConfig)}
     for key in kw:
         if key not in names:
@@ -197,6 +218,7 @@ def make_config(preset: str = "paper", **overrides) -> SimConfig:
     if grid is not None:
         g = grid if isinstance(grid, dict) else {c.id: grid for c in cams}
         cams = tuple(dataclasses.replace(c, grid=tuple(g.get(c.id, c.grid))) for c in cams)
+    cams = _moved(cams, move)
     if cfg.time_scale not in ("GPST", "UTC"):
         raise InputError("must be GPST or UTC", field="time_scale")
     faults = None

@@ -20,6 +20,7 @@ from ..geometry.declination import decimal_year, wmm_declination_deg
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic, enu_cov_to_ecef, geodetic_to_ecef
 from ..geometry.timescales import from_gpst
 from .config import SimCamera, SimConfig, noise_model
+from .session_toml import session_toml, stated_offsets
 
 __all__ = ["SimulatedSession", "draw_session", "design_geometry", "true_pixel", "inside_frame", "iso_times"]
 
@@ -334,44 +335,6 @@ def _draw_images(cfg, geo, fault_of, acq_ids, rng_img) -> tuple[list, list]:
     return jobs, image_truth
 
 
-def _stated_offsets(cfg, rng_offsets) -> dict:
-    """session.toml's antenna offsets and phase-centre offset: truth + N(0, sigma^2) (exactly the truth when the
-    sigma is 0, and then no draw is made)."""
-    out = {}
-    for c in cfg.cameras:
-        off = np.asarray(c.antenna_offset_body_m, float)
-        if cfg.antenna_offset_sigma_m:
-            off = off + cfg.antenna_offset_sigma_m * rng_offsets.standard_normal(3)
-        out[c.id] = [round(float(x), 4) for x in off]
-    pc = cfg.phase_centre_offset_m
-    if cfg.phase_centre_offset_sigma_m:
-        pc = pc + cfg.phase_centre_offset_sigma_m * rng_offsets.standard_normal()
-    out["phase_centre"] = round(float(pc), 4)
-    return out
-
-
-def _session_toml(cfg, preset, seed, decl_stated, nominal, offsets) -> dict:
-    toml = {
-        "name": f"sim-{preset}-seed{seed}",
-        "time_scale": cfg.time_scale,
-        "ahrs": {"file": "ahrs.csv", "heading_reference": "magnetic", "declination_deg": decl_stated},
-        "target": {"file": "gnss/target.pos"},
-        "cameras": [{"id": c.id, "intrinsics": f"intrinsics/{c.id}.yaml", "position": f"gnss/{c.id}.pos",
-                     "nominal_ypr_deg": nominal[c.id]} for c in cfg.cameras],
-        "errors": {"ahrs_bias_sigma_deg": [float(s) for s in cfg.ahrs_bias_sigma_deg],
-                   "declination_sigma_deg": float(cfg.declination_sigma_deg),
-                   "pixel_sigma_px": float(cfg.pixel_sigma_px)},
-    }
-    for entry, c in zip(toml["cameras"], cfg.cameras):
-        if any(c.antenna_offset_body_m) or cfg.antenna_offset_sigma_m:
-            entry["antenna_offset_body_m"] = offsets[c.id]
-            entry["antenna_offset_sigma_m"] = float(cfg.antenna_offset_sigma_m)
-    if cfg.phase_centre_offset_m or cfg.phase_centre_offset_sigma_m:
-        toml["target"]["phase_centre_offset_m"] = offsets["phase_centre"]
-        toml["target"]["phase_centre_offset_sigma_m"] = float(cfg.phase_centre_offset_sigma_m)
-    return toml
-
-
 def _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err, intrs, image_truth, nominal):
     scale = cfg.time_scale
     starts, ends = iso_times(tl["win_start"], scale), iso_times(tl["win_end"], scale)
@@ -452,6 +415,6 @@ def draw_session(cfg: SimConfig, *, seed: int = 0, preset: str = "paper") -> Sim
                  for i in range(n_acq))
     nominal = {c.id: _nominal(c.ypr_deg, cfg.nominal_round_deg) for c in cfg.cameras}
     truth = _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err, intrs, image_truth, nominal)
-    toml = _session_toml(cfg, preset, seed, ahrs["decl_stated"], nominal, _stated_offsets(cfg, rng_offsets))
+    toml = session_toml(cfg, preset, seed, ahrs["decl_stated"], nominal, stated_offsets(cfg, rng_offsets))
     return SimulatedSession(cfg, cfg.time_scale, ahrs, target, surveys, {c.id: i for c, i in zip(cfg.cameras, intrs)},
                             tuple(jobs), rows, toml, truth)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -13,9 +12,9 @@ import cv2
 import numpy as np
 import tomli_w
 
-from ..errors import InputError
 from ..formats import rtklib
 from ..formats.intrinsics import write_intrinsics
+from ..formats.paths import check_folder_output, replacing_folder
 from ..image.render import render_target_image
 from .config import make_config
 from .draw import SimulatedSession, draw_session, iso_times
@@ -23,32 +22,6 @@ from .draw import SimulatedSession, draw_session, iso_times
 __all__ = ["simulate_session", "write_session"]
 
 _OURS = ("session.toml", "acquisitions.csv", "ahrs.csv", "truth.json", "gnss", "intrinsics", "images")
-
-
-def _prepare(out: Path, overwrite: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a folder", file=out)
-    if out.is_dir() and any(out.iterdir()):
-        if not overwrite:
-            raise InputError("exists and is not empty (give --force to replace it)", file=out)
-        if any((out / n).exists() for n in _OURS) and not _is_simulated(out):
-            # a real session's images and GNSS files are the user's: never replaced
-            raise InputError("is not a simulated session (no simulator truth.json): refusing to replace its files",
-                             file=out)
-        for name in _OURS:  # only what a simulation writes; anything else in the folder is left alone
-            p = out / name
-            if p.is_dir():
-                shutil.rmtree(p)
-            elif p.exists():
-                p.unlink()
-    out.mkdir(parents=True, exist_ok=True)
-
-
-def _is_simulated(out: Path) -> bool:
-    try:
-        return json.loads((out / "truth.json").read_text()).get("format") == "boresight-truth v1"
-    except (OSError, ValueError, AttributeError):
-        return False
 
 
 def _render(out: Path, job, blank: bool = False) -> None:
@@ -66,10 +39,15 @@ def _render(out: Path, job, blank: bool = False) -> None:
 
 
 def write_session(sim: SimulatedSession, out, *, overwrite: bool = False) -> dict:
-    """Write ``sim`` into the folder ``out`` (refused if it exists and is not empty, unless ``overwrite``:
-    then only what a simulation writes is replaced) and return its truth."""
-    out = Path(out)
-    _prepare(out, overwrite)
+    """Write ``sim`` into the folder ``out`` and return its truth. Refused if ``out`` exists and is not
+    empty, unless ``overwrite``: then only what ``boresight simulate`` wrote there (its marker,
+    ``formats.paths.replacing_folder``) is replaced, atomically; a real session's files are never replaced,
+    anything else in the folder is kept."""
+    with replacing_folder(out, command="simulate", force=overwrite, option="OUT", names=_OURS) as tmp:
+        return _write(sim, tmp)
+
+
+def _write(sim: SimulatedSession, out: Path) -> dict:
     scale = sim.time_scale
     a = sim.ahrs
     with open(out / "ahrs.csv", "w", newline="") as f:
@@ -108,4 +86,5 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
     empty and ``overwrite`` is false.
     """
     cfg = make_config(preset, **overrides)
+    check_folder_output(out, command="simulate", force=overwrite, option="OUT", names=_OURS)  # before any work
     return write_session(draw_session(cfg, seed=seed, preset=preset), out, overwrite=overwrite)

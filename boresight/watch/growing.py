@@ -1,0 +1,251 @@
+"""Files that grow while they are read: only their complete lines count, and only the new lines are parsed.
+
+A logger appends lines (``ahrs.csv``, RTKLIB ``.pos``); the last one may be half-written. :class:`Prefix`
+is the part of a file up to its last line break, keyed by size + mtime (unchanged: not read again) and by
+the SHA-256 of the part already parsed (changed: the file was rewritten, everything is parsed again).
+:class:`AhrsLog` and :class:`PosLog` parse the new complete lines with the session loader's own readers
+(:func:`boresight.formats.session_files.read_ahrs`, :func:`boresight.formats.gnss.read_gnss`) and append them;
+line numbers and file names in their errors are those of the real file. A bad first line is bad input
+(``InputError``); a later complete line that fails is kept as ``error`` (shown by watch, the log not
+advanced past it) and looked at again at the next poll.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+from ..formats.gnss import read_gnss
+from ..formats.session_files import read_ahrs
+from ..formats.textfile import read_regular_file
+
+__all__ = ["Prefix", "read_prefix", "AhrsLog", "PosLog", "WholeGnss"]
+
+_MAX_BYTES = 200_000_000
+
+
+@dataclass(frozen=True)
+class Prefix:
+    """The complete lines of a file: ``data`` (bytes up to and including the last line break), the file's
+    ``size`` and ``mtime_ns`` when read, and whether a partial last line was left out (``partial``)."""
+
+    data: bytes
+    size: int
+    mtime_ns: int
+    partial: bool
+
+
+def stat_key(path: Path) -> tuple[int, int] | None:
+    """(size, mtime_ns) of a file, None when it does not exist (yet)."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    return st.st_size, st.st_mtime_ns
+
+
+def read_prefix(path: Path) -> Prefix | None:
+    """The complete lines of ``path`` (None when it does not exist)."""
+    key = stat_key(path)
+    if key is None:
+        return None
+    data = read_regular_file(path, max_bytes=_MAX_BYTES, what="file")
+    end = data.rfind(b"\n") + 1
+    return Prefix(data[:end], key[0], key[1], end < len(data))
+
+
+def _relined(err: InputError, path: Path, offset: int) -> InputError:
+    """``err`` (raised on a chunk) naming the real file and line."""
+    line = None if err.line is None else err.line + offset
+    return InputError(err.message, file=path, line=line, field=err.field)
+
+
+def _changed_prefix(log) -> Prefix | None:
+    """The complete lines of ``log.path`` when the file changed since ``log.key`` (its size and mtime), with
+    ``log.key`` and ``log.partial`` updated; None when it is unchanged or not there yet."""
+    key = stat_key(log.path)
+    if key is None or key == log.key:
+        return None
+    prefix = read_prefix(log.path)
+    log.key, log.partial = (prefix.size, prefix.mtime_ns), prefix.partial
+    return prefix
+
+
+class _Log:
+    """A growing text file parsed incrementally: ``header`` lines kept, new complete lines appended."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.key, self.parsed, self.digest, self.lines_before = None, 0, hashlib.sha256(b"").hexdigest(), 0
+        self.head = b""
+        self.sha256 = None
+        self.partial = False
+        self.error = None
+
+    def _reset(self):
+        self.parsed, self.digest, self.lines_before, self.head = 0, hashlib.sha256(b"").hexdigest(), 0, b""
+        self._clear()
+
+    def update(self) -> bool:
+        """Parse the lines added since the last call; True when something new was parsed."""
+        prefix = _changed_prefix(self)
+        if prefix is None:
+            return False
+        data = prefix.data
+        if len(data) < self.parsed or hashlib.sha256(data[:self.parsed]).hexdigest() != self.digest:
+            self._reset()                                          # rewritten: parse it all again
+        if self.parsed == 0:
+            self.head, body_start = self._split_head(data)
+            if body_start is None:
+                return False
+            self.parsed, self.lines_before = body_start, data[:body_start].count(b"\n")
+        chunk = data[self.parsed:]
+        if not chunk.strip():
+            self._remember(data)
+            return False
+        try:
+            self._parse(chunk)
+        except InputError as err:
+            if self.last_time is None:            # the file's first lines: its format is wrong
+                raise
+            self.error, self.key = str(err), None   # a complete line that is broken: shown, looked at again
+            return False
+        self.error = None
+        self.lines_before += chunk.count(b"\n")
+        self._remember(data)
+        return True
+
+    def _remember(self, data: bytes) -> None:
+        self.parsed = len(data)
+        self.digest = hashlib.sha256(data).hexdigest()
+        self.sha256 = self.digest
+
+
+class AhrsLog(_Log):
+    """``ahrs.csv`` growing: ``frame`` is what :func:`~boresight.formats.session_files.read_ahrs` returns for the
+    complete lines so far (columns ``time, heading_deg, pitch_deg, roll_deg, line``)."""
+
+    def __init__(self, path: Path, time_scale: str, layout: dict | None):
+        super().__init__(path)
+        self.time_scale, self.layout = time_scale, layout
+        self._clear()
+
+    def _clear(self):
+        self.frame = pd.DataFrame({"time": np.array([], "datetime64[ns]"), "heading_deg": [], "pitch_deg": [],
+                                   "roll_deg": [], "line": np.array([], int)})
+
+    def _split_head(self, data: bytes):
+        k = 0
+        while True:                                                # the header: the first non-blank line
+            end = data.find(b"\n", k)
+            if end < 0:
+                return b"", None
+            if data[k:end].strip():
+                return data[:end + 1], end + 1
+            k = end + 1
+
+    def _parse(self, chunk: bytes) -> None:
+        offset = self.lines_before - self.head.count(b"\n")
+        try:
+            new = read_ahrs(self.path, self.head + chunk, self.time_scale, self.layout)
+        except InputError as err:
+            raise _relined(err, self.path, offset) from None
+        new["line"] = new["line"] + offset
+        if len(self.frame) and len(new) and new["time"].iloc[0] <= self.frame["time"].iloc[-1]:
+            raise InputError("time not after the previous row (duplicate or out of order)", file=self.path,
+                             line=int(new["line"].iloc[0]), field=(self.layout or {}).get("columns", {}).get(
+                                 "time", "time"))
+        self.frame = new if not len(self.frame) else pd.concat([self.frame, new], ignore_index=True)
+
+    @property
+    def last_time(self):
+        return self.frame["time"].iloc[-1] if len(self.frame) else None
+
+
+class PosLog(_Log):
+    """An RTKLIB ``.pos`` file growing: the ``%`` header lines kept, the new epochs read by
+    :func:`~boresight.formats.gnss.read_gnss` (through a chunk file in ``scratch``) and appended;
+    ``solution`` is the :class:`~boresight.formats.rtklib.PosSolution` so far (None before the first epoch)."""
+
+    def __init__(self, path: Path, scratch: Path):
+        super().__init__(path)
+        self.scratch = Path(scratch)
+        self._clear()
+
+    def _clear(self):
+        self.solution = None
+
+    def _split_head(self, data: bytes):
+        k = 0
+        while k < len(data):
+            end = data.find(b"\n", k)
+            line = data[k:end]
+            if line.strip() and not line.startswith(b"%"):
+                return data[:k], k
+            k = end + 1
+        return data, None                                          # header only (so far)
+
+    def _parse(self, chunk: bytes) -> None:
+        offset = self.lines_before - self.head.count(b"\n")
+        self.scratch.mkdir(parents=True, exist_ok=True)
+        tmp = self.scratch / ("chunk-" + self.path.name)
+        tmp.write_bytes(self.head + chunk)
+        try:
+            new = read_gnss(tmp)
+        except InputError as err:
+            raise _relined(err, self.path, offset) from None
+        epochs = new.epochs.assign(line=new.epochs["line"] + offset)
+        old = self.solution
+        if old is not None and epochs["time"].iloc[0] <= old.epochs["time"].iloc[-1]:
+            raise InputError("epoch time not after the previous epoch", file=self.path,
+                             line=int(epochs["line"].iloc[0]))
+        if old is None:
+            self.solution = replace(new, path=str(self.path), epochs=epochs)
+        else:
+            self.solution = replace(old, epochs=pd.concat([old.epochs, epochs], ignore_index=True),
+                                    cov_ecef_m2=np.concatenate([old.cov_ecef_m2, new.cov_ecef_m2]))
+
+    @property
+    def last_time(self):
+        return None if self.solution is None else self.solution.epochs["time"].iloc[-1]
+
+
+class WholeGnss:
+    """A small or NMEA GNSS file read whole (its complete lines) whenever it changes."""
+
+    def __init__(self, path: Path, scratch: Path):
+        self.path, self.scratch = Path(path), Path(scratch)
+        self.key, self.solution, self.sha256, self.partial, self.error = None, None, None, False, None
+
+    def update(self) -> bool:
+        prefix = _changed_prefix(self)
+        if prefix is None:
+            return False
+        body = [ln for ln in prefix.data.splitlines() if ln.strip() and not ln.startswith((b"%", b"#"))]
+        if not body:
+            return False
+        self.scratch.mkdir(parents=True, exist_ok=True)
+        tmp = self.scratch / ("whole-" + self.path.name)
+        tmp.write_bytes(prefix.data)
+        try:
+            sol = read_gnss(tmp)
+        except InputError as err:
+            err = _relined(err, self.path, 0)
+            if self.solution is None:
+                raise err from None
+            self.error, self.key = str(err), None     # an epoch still being written, or broken: looked at again
+            return False
+        self.error = None
+        self.solution = replace(sol, path=str(self.path))
+        self.sha256 = hashlib.sha256(prefix.data).hexdigest()
+        return True
+
+    @property
+    def last_time(self):
+        return None if self.solution is None else self.solution.epochs["time"].iloc[-1]
