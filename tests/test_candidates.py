@@ -86,6 +86,7 @@ def test_rejected_candidates_carry_their_reason():
     assert gated and gated[0].reason.startswith("6.0 sigma from the predicted pixel")
 
 
+@pytest.mark.slow
 def test_target_among_the_top_three_with_two_lookalikes_in_clutter():
     """300 cluttered images, the target and two target-like discs (radius and brightness within 10 %),
     no prediction and no expected radius: the target is one of the 3 strongest candidates in every one."""

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from boresight.errors import InputError
+from boresight.formats.images import decode_image
 from boresight.image.render import occlusion_centroid_shift, render_target_image
-from boresight.image.target import Detection, detect_target, read_image, thumbnail
+from boresight.image.target import Detection, detect_target, thumbnail
 
 
 def _centroid(img):
@@ -54,6 +55,7 @@ def _mean_within(err, tol):
     return bool(np.all(np.abs(np.mean(err, axis=0)) < tol))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind,radius", [("mono8", 8), ("ir16", 6), ("rgb8", 10)])
 def test_centre_not_biased(kind, radius):
     """The mean centre error over many noisy renders at random sub-pixel centres is below 0.01 px per axis
@@ -110,11 +112,11 @@ def test_empty_and_blank_images_not_ok():
     assert not far.ok and "no blob" in far.reason
 
 
-def test_read_image_and_thumbnail(tmp_path):
+def test_decoded_image_and_thumbnail(tmp_path):
     ir = render_target_image(320, 240, (100.3, 80.7), 6, kind="ir16", rng=8)
     p = tmp_path / "ir.png"
     cv2.imwrite(str(p), ir)
-    back = read_image(p)
+    back = decode_image(p.read_bytes(), p)
     assert back.dtype == np.uint16 and np.array_equal(back, ir)
     det = detect_target(back)
     thumb = thumbnail(back, det, size_px=64)
@@ -123,9 +125,7 @@ def test_read_image_and_thumbnail(tmp_path):
     bad = tmp_path / "corrupt.png"
     bad.write_bytes(b"\x89PNG\r\n\x1a\n not really")
     with pytest.raises(InputError, match="corrupt.png"):
-        read_image(bad)
-    with pytest.raises(InputError, match="not found"):
-        read_image(tmp_path / "missing.png")
+        decode_image(bad.read_bytes(), bad)
 
 
 def _excess(img, level):

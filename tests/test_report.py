@@ -17,14 +17,18 @@ import pandas as pd
 import pytest
 
 from boresight.errors import InputError
+from boresight.reports.appendix import APPENDICES
 from boresight.reports.batch import index_html
 from boresight.reports.runner import notebook_path
-from boresight.reports.session_report import DECIMALS, NOTEBOOK_NAME, run_report
+from boresight.reports.session_report import NOTEBOOK_NAME, run_report
+from boresight.reports.uncertainty_tables import DECIMALS
+
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
 
 SECTIONS = ["Summary", "Simulated session: the truth", "Target angular positions", "Angular error per point",
             "Influence of each point", "Residual vectors",
             "AHRS and RTK stability", "Target detections", "Intrinsics: distortion", "Parallax", "Uncertainty",
-            "Relative rotations", "Monte Carlo against the analytic propagation", "Posterior (emcee)"]
+            "Relative rotations", "Monte Carlo against the analytic propagation", "Posterior (emcee)", "Provenance"]
 
 
 def expected_figures(n_cameras: int, solve_posterior: bool = False) -> int:
@@ -111,7 +115,11 @@ def report(session, tmp_path_factory):
 
 def test_outputs_written(report):
     out = report["out"]
-    assert sorted(p.name for p in out.iterdir()) == sorted(["report.html", "result.json", NOTEBOOK_NAME])
+    csvs = sorted(p.name for p in out.iterdir() if p.suffix == ".csv")
+    assert sorted(p.name for p in out.iterdir()) == sorted(["report.html", "result.json", NOTEBOOK_NAME] + csvs)
+    assert set(csvs) <= set(APPENDICES) and "files.csv" in csvs        # the session has more than 10 input files
+    for name in csvs:                                                    # each appendix linked from the page
+        assert f'href="{name}"' in report["html"]
     assert json.loads((out / "result.json").read_text()) == report["result"]
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")], "staging folder left behind"
 
@@ -280,11 +288,13 @@ def test_truth_section(report, session):
             zs.append(abs(z))
             assert float(rows[c["id"]][f"error_{a}_deg"]) == pytest.approx(err, abs=6e-4)
             assert float(rows[c["id"]][f"z_{a}"]) == pytest.approx(z, abs=6e-3)
-    verdict = re.search(r'id="truth-verdict"><b>(\w+) draw', report["html"]).group(1)
-    assert verdict == ("Unusual" if max(zs) > 2 else "Typical")
     draws = {r["what"]: r for r in report["page"].tables["draws"] if "what" in r}
     bias = truth["ahrs_bias_deg"]["heading"] / truth["noise_model"]["ahrs"]["bias_sigma_deg"][0]
     assert float(draws["AHRS heading bias"]["z"]) == pytest.approx(bias, abs=6e-3)
+    # typical only when every |z| is within 2: the camera angles' and every drawn error's
+    zs += [abs(float(r["z"])) for r in draws.values()]
+    verdict = re.search(r'id="truth-verdict"><b>(\w+) draw', report["html"]).group(1)
+    assert verdict == ("Unusual" if max(zs) > 2 else "Typical")
 
 
 def test_rejected_list_under_the_summary(report):
@@ -343,7 +353,8 @@ def nadir_pod(tmp_path_factory):
     without a kernel."""
     import dataclasses
 
-    from boresight.estimate.pipeline import result_dict, solve_session
+    from boresight.estimate.pipeline import solve_session
+    from boresight.estimate.serialise import result_dict
     from boresight.simulate import PAPER_CAMERAS, simulate_session
 
     path = tmp_path_factory.mktemp("nadir") / "s"
@@ -360,7 +371,7 @@ def test_nadir_warning_and_position_block(nadir_pod):
     axes; the 6-DoF table holds result.json's position block in mm and each angle's 1-sigma with and without
     the position; the relative rotation of the pair is compared about the to camera's axes, not in 3-2-1
     angles."""
-    from boresight.reports.session_report import position_html, relative_html, uncertainty_html
+    from boresight.reports.uncertainty_tables import position_html, relative_html, uncertainty_html
 
     sol, res = nadir_pod
     html = uncertainty_html(sol) + position_html(sol) + relative_html(sol)
@@ -392,7 +403,8 @@ def test_nadir_warning_and_position_block(nadir_pod):
 def test_influence_and_thumbnail_figures(nadir_pod):
     """One influence panel per camera, its title naming the point that moves an angle most (result.json's
     influence_deg); the thumbnails' legend line under the mosaic; candidate labels from their reasons."""
-    from boresight.reports.figures import candidate_label, plot_influence, plot_thumbnails
+    from boresight.reports.thumbnails import candidate_label, plot_thumbnails
+    from boresight.reports.uncertainty_figures import plot_influence
 
     sol, res = nadir_pod
     fig = plot_influence(sol)
@@ -417,8 +429,8 @@ def test_rejected_candidates_marked_and_listed(nadir_pod):
     its reason and short label; those inside a crop are red circles on the thumbnails, named on the legend."""
     from matplotlib.patches import Circle
 
-    from boresight.reports.figures import CANDIDATE_LABELS, candidate_label, plot_thumbnails
     from boresight.reports.session_report import rejected_candidates_html
+    from boresight.reports.thumbnails import CANDIDATE_LABELS, candidate_label, plot_thumbnails
 
     sol, _ = nadir_pod
     html = rejected_candidates_html(sol)
@@ -435,7 +447,7 @@ def test_rejected_candidates_marked_and_listed(nadir_pod):
                     expected.append((c.id, acq, f"{cand.u_px:.1f}", f"{cand.v_px:.1f}", verdict))
     assert expected and [(r["camera"], r["acquisition"], r["u_px"], r["v_px"], r["reason"]) for r in rows] == expected
     assert all(r["label"] == candidate_label(r["reason"]) for r in rows)
-    assert html.startswith('<details id="rejected-candidates-details"><summary>Rejected target candidates: '
+    assert html.startswith('<p class="note" id="rejected-candidates-head"><b>Rejected target candidates</b>: '
                            f"{len(rows)} candidates in ")
     circles, labels = 0, set()
     for c in sol.cameras.values():
@@ -503,7 +515,7 @@ def test_index_html_order_moved_and_failures(report):
     rows = [{"name": "march", "session": "m", "ok": True, "result": _dated(_moved(res, cam["id"], 10 * s_yaw),
                                                                              "2026-03-01"), "error": None},
             {"name": "january", "session": "j", "ok": True, "result": _dated(res, "2026-01-10"), "error": None},
-            {"name": "broken", "session": "b", "ok": False, "result": None, "error": "InputError: x: bad"}]
+            {"name": "broken", "session": "b", "ok": False, "result": None, "error": "x: bad"}]
     from boresight.reports.batch import ordered
     rows = ordered(rows)
     assert [r["name"] for r in rows] == ["january", "march", "broken"]
@@ -512,11 +524,11 @@ def test_index_html_order_moved_and_failures(report):
     page.feed(html)
     assert len(page.images) == 1 and page.images[0].startswith("data:image/png;base64,")
     cells = page.tables["sessions"]
-    failed = [r for r in cells if r.get("failed") == "failed"]
-    assert len(failed) == 1 and failed[0]["reason"] == "InputError: x: bad"
-    assert 'colspan="9"' in html
-    assert sum(1 for r in cells if r.get("ok") == "ok") == 2 * len(res["cameras"])
-    march = {r["camera"]: r for r in cells if r.get("ok") == "ok" and r["session"] == "march"}
+    failed = [r for r in cells if r.get("failed") == "not reported"]
+    assert len(failed) == 1 and failed[0]["reason"] == "x: bad"
+    assert 'colspan="10"' in html
+    assert sum(1 for r in cells if r.get("ok") == "reported") == 2 * len(res["cameras"])
+    march = {r["camera"]: r for r in cells if r.get("ok") == "reported" and r["session"] == "march"}
     assert march[cam["id"]]["change"].startswith("moved (z +10.0 / ")
     for other in res["cameras"][1:]:
         assert "moved" not in march[other["id"]]["change"] and "z +0.0 / +0.0 / +0.0" in march[other["id"]]["change"]
@@ -532,7 +544,8 @@ def test_cli_exit_codes(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["batch", str(tmp_path / "missing"), "--out", str(tmp_path / "b"), "--jobs", "1"])
     assert exc.value.code == 1
-    assert "missing: InputError" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "missing: " in err and "InputError" not in err
     assert "session folder not found" in (tmp_path / "b" / "index.html").read_text()
 
 

@@ -19,6 +19,8 @@ import pytest
 
 from boresight.reports.pdf import chromium_command, find_chromium
 
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
+
 PROBE = """<script>
 window.addEventListener("load", () => {
   const imgs = Array.from(document.images);
@@ -102,10 +104,15 @@ def faults(tmp_path_factory):
     session = tmp_path_factory.mktemp("faults") / "faults"
     simulate_session(session, preset="faults", seed=1, grid={"pan": (3, 2), "colour": (3, 2), "ir": (3, 2)})
     out = tmp_path_factory.mktemp("out") / "faults"
-    assert main(["report", str(session), "--out", str(out), "--mc", "100", "--posterior-steps", "200",
-                 "--quiet", "--pdf", "--require-max-rms-deg", "0.31", "--require-min-points", "12"]) == 0
+    try:
+        code = main(["report", str(session), "--out", str(out), "--mc", "100", "--posterior-steps", "200",
+                     "--quiet", "--pdf", "--require-max-rms-deg", "0.31", "--require-min-points", "12"])
+    except SystemExit as exc:                       # a FAIL: exit 3 (cli.exit_codes)
+        code = exc.code
+    result = json.loads((out / "result.json").read_text())
+    assert code == (3 if result["verdict"]["pass"] is False else 0)   # a FAIL exits 3, the report still written
     return {"session": session, "out": out, "html": (out / "report.html").read_text(encoding="utf-8"),
-            "result": json.loads((out / "result.json").read_text())}
+            "result": result}
 
 
 def test_faults_report_in_chromium(faults, tmp_path):
@@ -177,7 +184,7 @@ def test_pdf_printed(faults):
     data = pdf.read_bytes()
     assert data[:5] == b"%PDF-" and len(data) > 100_000
     assert max(int(n) for n in re.findall(rb"/Count (\d+)", data)) >= 5     # a document of pages
-    assert not [p for p in faults["out"].iterdir() if p.name.startswith(".")]
+    assert not [p for p in faults["out"].iterdir() if p.name.startswith(".") and p.name != ".boresight-output"]
 
 
 def test_pdf_without_chromium_is_one_line(tmp_path, capsys, monkeypatch):

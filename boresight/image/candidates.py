@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .disc_fit import GreyWindows, fit_disc
-from .seeds import R_MIN_PX, detect_seeds, noise_sigma
+from .seeds import R_MIN_PX, detect_seeds
 
-__all__ = ["Candidate", "CandidateSet", "find_candidates", "noise_sigma"]
+__all__ = ["RIVAL_SIGMA", "Candidate", "CandidateSet", "find_candidates", "search_candidates"]
 
 _MIN_SNR = 6.0           # minimum fitted contrast / noise of a plausible candidate
 _SEED_SNR = 0.5 * _MIN_SNR  # seeds: filter contrast estimate above this many sigma_n
@@ -50,7 +50,7 @@ _SOFT = 0.55             # a seed of radius >= 12 px whose response at half its 
 _SOFT_LARGE = 0.4        # (this from 20 px) fraction of its peak is soft (a disc with an edge blur of up
 _SOFT_MIN_R = 12.0       # to 3 px: 0.3-0.48 at 12-14 px, ~0.2 from 20 px; a Gaussian blob 0.64)
 _MAX_SOFT_FITS = 3       # soft seeds are refined last, and only this many
-_RIVAL_SIGMA = 4.0       # detect_target: a look-alike this close to the prediction is a rival
+RIVAL_SIGMA = 4.0        # detect_target: a look-alike this close to the prediction is a rival
 
 
 @dataclass(frozen=True)
@@ -164,7 +164,7 @@ def _refine(src, seeds, bound, looks, soft, sigma_n, k, accept, expected_r, pred
             break
         if rival_ratio is not None and plausible:
             best = max(plausible, key=lambda q: q.strength)
-            near = pred is not None and np.hypot(u0 - pred[0], v0 - pred[1]) <= _RIVAL_SIGMA * psig + r0
+            near = pred is not None and np.hypot(u0 - pred[0], v0 - pred[1]) <= RIVAL_SIGMA * psig + r0
             if bound[i] < rival_ratio * best.strength and not (near and looks[i] >= rival_ratio * best.looks):
                 continue
         if any(np.hypot(u0 - f[0], v0 - f[1]) < max(0.5 * f[2], 1.5) and 0.5 < r0 / f[2] < 2.0
@@ -212,13 +212,13 @@ def find_candidates(image, *, max_candidates: int = 5, expected_radius_px=None, 
     only blobs within 5 sigma can be plausible, and ``strength`` includes the prior of the distance.
     See the module docstring for the method.
     """
-    return _search(image, max_candidates=max_candidates, expected_radius_px=expected_radius_px,
-                   radius_range_px=radius_range_px, polarity=polarity, predicted_uv=predicted_uv,
-                   predicted_sigma_px=predicted_sigma_px)
+    return search_candidates(image, max_candidates=max_candidates, expected_radius_px=expected_radius_px,
+                             radius_range_px=radius_range_px, polarity=polarity, predicted_uv=predicted_uv,
+                             predicted_sigma_px=predicted_sigma_px)
 
 
-def _search(image, *, max_candidates, expected_radius_px, radius_range_px, polarity, predicted_uv,
-            predicted_sigma_px, rival_ratio=None) -> CandidateSet:
+def search_candidates(image, *, max_candidates, expected_radius_px, radius_range_px, polarity, predicted_uv,
+                      predicted_sigma_px, rival_ratio=None) -> CandidateSet:
     """``find_candidates``; with ``rival_ratio`` (``detect_target``'s ambiguity ratio), seeds that could be
     neither the best candidate nor its rival are not refined (the single-image judgement needs no more)."""
     if polarity not in ("auto", "bright", "dark"):

@@ -190,6 +190,28 @@ def _add_target(img, u0, v0, radius_px, amp, pole, occlusion, polarity):
     _add_disc(img, u0, v0, radius_px, amp, cut=cut)
 
 
+def _check_options(kind, background, polarity, vignetting) -> None:
+    if kind not in ("mono8", "rgb8", "ir16"):
+        raise ValueError(f"kind must be mono8, rgb8 or ir16, not {kind!r}")
+    if background not in ("flat", "gradient", "clutter"):
+        raise ValueError(f"background must be flat, gradient or clutter, not {background!r}")
+    if polarity not in (1, -1):
+        raise ValueError("polarity must be +1 (bright target) or -1 (dark target)")
+    if not 0 <= vignetting < 1:
+        raise ValueError("vignetting must be in [0, 1)")
+
+
+def _add_hot_spots(img, hot_spots) -> None:
+    """Warm blobs (u, v, radius_px, amplitude[, edge_px]): a sharp disc below an edge of 0.3 px, else soft."""
+    for spot in hot_spots:
+        hu, hv, hr, ha = (float(x) for x in spot[:4])
+        edge = float(spot[4]) if len(spot) > 4 else 0.5 * hr
+        if edge < 0.3:
+            _add_disc(img, hu, hv, hr, ha)
+        else:
+            _add_soft_disc(img, hu, hv, hr, ha, edge)
+
+
 def render_target_image(width: int, height: int, centre_uv, radius_px: float, *, kind: str = "mono8",
                         contrast: float = 0.5, polarity: int = +1, blur_sigma_px: float = 1.0,
                         noise_sigma: float = 0.01, background: str = "flat",
@@ -227,14 +249,7 @@ def render_target_image(width: int, height: int, centre_uv, radius_px: float, *,
     * ``saturate``: the target is three times brighter than ``contrast`` and the sensor clips at full
       scale (after the optics blur, as a real pixel saturates: a flat-topped blob).
     """
-    if kind not in ("mono8", "rgb8", "ir16"):
-        raise ValueError(f"kind must be mono8, rgb8 or ir16, not {kind!r}")
-    if background not in ("flat", "gradient", "clutter"):
-        raise ValueError(f"background must be flat, gradient or clutter, not {background!r}")
-    if polarity not in (1, -1):
-        raise ValueError("polarity must be +1 (bright target) or -1 (dark target)")
-    if not 0 <= vignetting < 1:
-        raise ValueError("vignetting must be in [0, 1)")
+    _check_options(kind, background, polarity, vignetting)
     rng = np.random.default_rng(rng)
     width, height = int(width), int(height)
     level = 0.5 - polarity * contrast / 2 if not saturate else (0.3 if polarity > 0 else 0.7)
@@ -248,13 +263,7 @@ def render_target_image(width: int, height: int, centre_uv, radius_px: float, *,
         img += _clutter(height, width, rng)
     if vignetting > 0:
         _vignette(img, vignetting)
-    for spot in hot_spots:
-        hu, hv, hr, ha = (float(x) for x in spot[:4])
-        edge = float(spot[4]) if len(spot) > 4 else 0.5 * hr
-        if edge < 0.3:
-            _add_disc(img, hu, hv, hr, ha)
-        else:
-            _add_soft_disc(img, hu, hv, hr, ha, edge)
+    _add_hot_spots(img, hot_spots)
     amp = polarity * contrast * (3.0 if saturate else 1.0)
     u0, v0 = float(centre_uv[0]), float(centre_uv[1])
     _add_target(img, u0, v0, float(radius_px), amp, pole, occlusion, polarity)

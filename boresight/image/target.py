@@ -21,35 +21,17 @@ blobs below SNR 6 are not accepted at all, so strength alone takes confidence do
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
 
-from ..errors import InputError
-from .candidates import _RIVAL_SIGMA, Candidate, CandidateSet, _search, find_candidates
+from .candidates import RIVAL_SIGMA, search_candidates
 
-__all__ = ["Candidate", "CandidateSet", "Detection", "detect_target", "find_candidates", "read_image",
-           "thumbnail"]
+__all__ = ["Detection", "detect_target", "thumbnail"]
 
 _AMBIGUITY_RATIO = 0.5  # runner-up strength / best strength at or above which the result is ambiguous
 _SURE_SNR = 10.0        # a blob at this SNR or more is a sure detection (confidence factor 1)
 _MAX_PLAUSIBLE = 8      # plausible candidates weighed against each other
-
-
-def read_image(path) -> np.ndarray:
-    """Read an image unchanged (8-bit mono/BGR, 16-bit IR). InputError if missing, unreadable or empty."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("image file not found", file=path)
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise InputError("not a readable image (corrupt or unsupported format)", file=path)
-    if img.size == 0:
-        raise InputError("image is empty", file=path)
-    if img.ndim == 3 and img.shape[2] == 4:
-        img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
-    return img
 
 
 @dataclass(frozen=True)
@@ -96,9 +78,9 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
     GPS/AHRS geometry; ``expected_radius_px`` narrows the searched sizes; ``polarity`` is "auto", "bright"
     or "dark".
     """
-    cs = _search(image, max_candidates=_MAX_PLAUSIBLE, expected_radius_px=expected_radius_px,
-                 radius_range_px=None, polarity=polarity, predicted_uv=predicted_uv,
-                 predicted_sigma_px=predicted_sigma_px, rival_ratio=_AMBIGUITY_RATIO)
+    cs = search_candidates(image, max_candidates=_MAX_PLAUSIBLE, expected_radius_px=expected_radius_px,
+                           radius_range_px=None, polarity=polarity, predicted_uv=predicted_uv,
+                           predicted_sigma_px=predicted_sigma_px, rival_ratio=_AMBIGUITY_RATIO)
     if cs.reason == "empty image":
         return _not_found("empty image")
     if cs.reason is not None:
@@ -118,9 +100,9 @@ def detect_target(image, *, predicted_uv=None, predicted_sigma_px=None, expected
     else:
         dist = [np.nan] * n
     # rivals: a similar strength, or (the prediction alone must not decide) a blob that looks at least
-    # half as much like the target within _RIVAL_SIGMA of the predicted pixel
+    # half as much like the target within RIVAL_SIGMA of the predicted pixel
     rivals = [(q, d) for q, d in zip(plausible[1:], dist[1:]) if q.strength >= _AMBIGUITY_RATIO * best.strength
-              or (d <= _RIVAL_SIGMA and q.looks >= _AMBIGUITY_RATIO * best.looks)]
+              or (d <= RIVAL_SIGMA and q.looks >= _AMBIGUITY_RATIO * best.looks)]
     if rivals:
         q, d = rivals[0]
         where = f", {d:.1f} sigma from the prediction" if predicted_uv is not None else ""

@@ -1,9 +1,11 @@
 """Batches: many sessions reported in parallel processes, and ``index.html`` comparing them.
 
 The index lists the sessions in date order (first acquisition start) and tests each camera's mounting
-against the previous session that has it (:func:`boresight.estimate.compare.camera_difference`: the change,
-its z per angle, a 3-dof chi-square, "moved" when p < alpha). A session that failed is one row with its
-one-line reason.
+against the previous session that has it with ``boresight compare``'s pod test
+(:func:`boresight.estimate.compare.compare_results`: every camera's change, every pair's relative change and
+the pod jointly, Holm at alpha; "moved" is the attributed decision). Each row gives the camera's verdict
+against the requirements (PASS, FAIL with the failing checks, or "no requirement") and the page opens with
+"N sessions: P pass, F fail, E not reported". A session that failed is one row with its one-line reason.
 """
 
 from __future__ import annotations
@@ -18,11 +20,12 @@ from ..geometry.attitude import ANGLES
 from .html import STYLE, escape, figure_png_base64, fmt, plural, table
 from .session_report import run_report
 
-__all__ = ["run_batch", "session_date", "ordered", "changes", "index_html", "write_index"]
+__all__ = ["run_batch", "session_date", "ordered", "changes", "summary", "summary_text", "index_html", "write_index"]
 
 
 def _one_line(err: Exception) -> str:
-    return f"{type(err).__name__}: {' '.join(str(err).split())}"
+    """The error's message on one line (its class name only when it has no message)."""
+    return " ".join(str(err).split()) or type(err).__name__
 
 
 def _report_job(session, out, kw):
@@ -84,20 +87,59 @@ def ordered(rows: list[dict]) -> list[dict]:
 
 
 def changes(rows: list[dict], alpha: float = 0.01) -> dict:
-    """{(session name, camera id): comparison with the previous successful session holding that camera}
-    (:func:`boresight.estimate.compare.camera_difference`, plus ``"previous"``: that session's name)."""
-    from ..estimate.compare import camera_difference
+    """{(session name, camera id): that camera's entry of the comparison (schema ``boresight.compare/2``,
+    :func:`boresight.estimate.compare.compare_results`) with the previous successful session holding it, plus
+    ``"previous"`` (that session's name) and ``"finding"`` (the comparison's sentence)}."""
+    from ..estimate.compare import compare_results
 
     last, out = {}, {}
     for r in rows:
         if not r["ok"]:
             continue
+        by_prev = {}
         for c in r["result"]["cameras"]:
             if c["id"] in last:
-                prev_name, prev = last[c["id"]]
-                out[(r["name"], c["id"])] = {**camera_difference(prev, c, alpha), "previous": prev_name}
-            last[c["id"]] = (r["name"], c)
+                by_prev.setdefault(last[c["id"]], []).append(c["id"])
+            last[c["id"]] = r["name"]
+        for prev_name, ids in by_prev.items():
+            prev = next(p for p in rows if p["name"] == prev_name)
+            cmp = compare_results(prev["result"], r["result"], alpha)
+            for c in cmp["cameras"]:
+                if c["id"] in ids:
+                    out[(r["name"], c["id"])] = {**c, "previous": prev_name, "finding": cmp["finding"]}
     return out
+
+
+def summary(rows: list[dict]) -> dict:
+    """Session counts: ``n`` (all), ``pass``, ``fail`` (result.json ``verdict.pass``), ``no_requirement``
+    (verdict null) and ``not_reported`` (failed rows)."""
+    verdicts = [(r["result"].get("verdict") or {}).get("pass") for r in rows if r["ok"]]
+    return {"n": len(rows), "pass": sum(v is True for v in verdicts), "fail": sum(v is False for v in verdicts),
+            "no_requirement": sum(v is None for v in verdicts), "not_reported": sum(not r["ok"] for r in rows)}
+
+
+def summary_text(s: dict) -> str:
+    """``N sessions: P pass, F fail, E not reported`` (and ``, R without requirement`` when some are)."""
+    text = f"{plural(s['n'], 'session')}: {s['pass']} pass, {s['fail']} fail, {s['not_reported']} not reported"
+    return text + (f", {s['no_requirement']} without requirement" if s["no_requirement"] else "")
+
+
+def _verdict_cell(camera: dict) -> tuple:
+    from ..estimate.verdict import failed_checks_text
+
+    v = camera.get("verdict") or {}
+    if v.get("pass") is None:
+        return ("none verdict", "no requirement")
+    if v["pass"]:
+        return ("pass verdict", "PASS")
+    return ("fail verdict", f"FAIL: {escape(failed_checks_text(v))}")
+
+
+def _rejected_cell(result: dict, camera: dict) -> tuple:
+    """The camera's points not used, and how many of its acquisitions (those with a point of it) were rejected."""
+    bad = {a["id"] for a in result.get("acquisitions", []) if not a.get("used", True)}
+    n_acq = len({p.get("acquisition") for p in camera.get("points", []) if p.get("acquisition") in bad})
+    return ("rejected", f"{plural(int(camera.get('n_rejected', 0)), 'point')}, {n_acq} acq.")
 
 
 def _change_cell(ch) -> tuple:
@@ -107,7 +149,7 @@ def _change_cell(ch) -> tuple:
         return ("change", f"vs {escape(ch['previous'])}: no covariance")
     z = " / ".join(f"{ch['z'][a]:+.1f}" for a in ANGLES)
     if ch["moved"]:
-        return ("moved change", f"moved (z {z}, p {ch['p_value']:.1g}) vs {escape(ch['previous'])}")
+        return ("moved change", f"moved (z {z}) vs {escape(ch['previous'])}: {escape(ch['finding'])}")
     return ("change", f"z {z} vs {escape(ch['previous'])}")
 
 
@@ -120,39 +162,43 @@ def index_html(rows: list[dict], alpha: float = 0.01) -> str:
     good = [r for r in rows if r["ok"]]
     ch = changes(rows, alpha)
     n_moved = sum(1 for c in ch.values() if c["moved"])
+    counts = summary(rows)
     parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>boresight batch: "
              f"{plural(len(rows), 'session')}</title>", STYLE,
              "<style>body {font-family: sans-serif; margin: 2em;} td.reason {max-width: 50em; white-space: normal;}"
              "</style></head><body>",
              f"<h1>boresight batch: {plural(len(rows), 'session')}, {len(rows) - len(good)} failed, "
              f"{plural(n_moved, 'camera')} moved</h1>",
+             f"<p class='summary'><b>{escape(summary_text(counts))}</b></p>",
              f"<p>Sessions in date order (first acquisition). Each camera is compared with the previous session "
-             f"that has it: z = change / 1-sigma per angle (yaw / pitch / roll), <b>moved</b> when the chi-square "
-             f"of the three angles has p &lt; {alpha:g}.</p>"]
+             f"that has it: z = change / 1-sigma per angle (yaw / pitch / roll); <b>moved</b> by the pod test of "
+             f"<code>boresight compare</code> (every camera's change, every pair's relative change and the pod "
+             f"jointly, family-wise false-alarm rate {alpha:g}, Holm). The verdict is the camera's against the "
+             f"session's requirements.</p>"]
     if good:
         parts.append(f'<img class="figure" alt="angles per camera across sessions" '
                      f'src="data:image/png;base64,{figure_png_base64(plot_batch_angles(good))}">')
-    header = ["session", "date (first acquisition)", "status", "camera", "yaw (deg)", "pitch (deg)", "roll (deg)",
+    header = ["session", "date (first acquisition)", "status", "verdict", "camera", "yaw (deg)", "pitch (deg)",
+              "roll (deg)",
               "1-sigma y/p/r", "rms (deg)", "points used", "rejected", "change from the previous session"]
     trs, attrs = [], []
     for r in rows:
         name = escape(r["name"])
         if not r["ok"]:
-            trs.append([("text session", name), ("date", ""), ("failed", "failed"),
+            trs.append([("text session", name), ("date", ""), ("failed", "not reported"),
                         ("reason", escape(r["error"]), f'colspan="{len(header) - 3}"')])
             attrs.append(f'data-session="{name}"')
             continue
         res = r["result"]
         link = f'<a href="{name}/report.html">{name}</a>'
-        n_acq = sum(1 for a in res.get("acquisitions", []) if not a.get("used", True))
         for c in res["cameras"]:
             s = c.get("sigma_deg", {})
-            trs.append([("text session", link), ("date", escape(session_date(res)[:16])), ("ok", "ok"),
-                        ("camera", escape(c["id"]))]
+            trs.append([("text session", link), ("date", escape(session_date(res)[:16])), ("ok", "reported"),
+                        _verdict_cell(c), ("camera", escape(c["id"]))]
                        + [(f"{a}_deg", fmt(c[f"{a}_deg"], 3)) for a in ANGLES]
                        + [("sigma", " / ".join(fmt(s.get(a), 3) for a in ANGLES)),
                           ("rms_deg", fmt(c["rms_deg"], 3)), ("n_used", str(c["n_used"])),
-                          ("rejected", f"{c.get('n_rejected', 0)} points, {n_acq} acq."),
+                          _rejected_cell(res, c),
                           _change_cell(ch.get((r["name"], c["id"])))])
             attrs.append(f'data-session="{name}" data-camera="{escape(c["id"])}"')
     parts.append(table("sessions", header, trs, "Sessions", attrs))
@@ -161,4 +207,5 @@ def index_html(rows: list[dict], alpha: float = 0.01) -> str:
 
 
 def write_index(rows: list[dict], path) -> None:
+    """Write :func:`index_html` of ``rows`` to ``path`` (atomically)."""
     atomic_write_text(path, index_html(rows))

@@ -2,8 +2,8 @@
 
 Every function takes a ``SessionResult`` or a ``CameraResult`` and returns a new ``matplotlib.figure.Figure``
 (made without pyplot, so nothing stays open and a notebook shows each figure once, as the cell's value).
-The uncertainty figures live in :mod:`.uncertainty_figures`, the thumbnails in :mod:`.thumbnails`; both
-are imported here, so every figure of the report is a name of this module.
+The uncertainty figures (influence, error budget, Monte Carlo, posterior) live in :mod:`.uncertainty_figures`,
+the thumbnails in :mod:`.thumbnails`, and are called from there.
 Angles are in degrees; azimuth is positive right and elevation positive up (docs/architecture.md).
 
 ====================================  ==================================================================
@@ -37,20 +37,11 @@ from ..estimate.qmethod import azimuth_elevation
 from ..geometry.attitude import ANGLES
 from .camera_figures import plot_distortion
 from .layout import new_figure, panel_grid
-from .thumbnails import CANDIDATE_LABELS, candidate_label, plot_thumbnails, rejected_candidates
-from .uncertainty_figures import (
-    plot_error_budget,
-    plot_influence,
-    plot_monte_carlo,
-    plot_posterior,
-    plot_posterior_intervals,
-)
 
-__all__ = ["MEASURED", "PREDICTED", "CANDIDATE_LABELS", "camera_angles", "plot_angular_positions",
-           "plot_angular_errors", "plot_influence", "plot_residual_quivers", "plot_ahrs_stability", "rtk_sd_axes",
-           "plot_rtk_uncertainty", "candidate_label", "rejected_candidates", "plot_thumbnails", "plot_distortions",
-           "target_ranges_m", "plot_parallax", "plot_error_budget", "plot_batch_angles", "plot_monte_carlo",
-           "plot_posterior", "plot_posterior_intervals"]
+__all__ = ["MEASURED", "PREDICTED", "camera_angles", "plot_angular_positions", "plot_angular_errors",
+           "plot_residual_quivers", "plot_ahrs_stability", "rtk_sd_axes", "plot_rtk_uncertainty", "plot_distortions",
+           "target_ranges_m", "plot_parallax", "plot_batch_angles",
+           "LEGEND_MARKERSCALE"]
 
 MEASURED = dict(marker="o", mfc="none", mec="tab:blue", ls="none", ms=7, label="measured (image)")
 PREDICTED = dict(marker="x", color="tab:red", ls="none", ms=7, label="predicted (GPS/AHRS + rotation)")
@@ -230,6 +221,10 @@ def rtk_sd_axes(pos) -> tuple[tuple[str, str, str], tuple[str, str, str]]:
     return ("sdx_m", "sdy_m", "sdz_m"), ("x", "y", "z")
 
 
+#: the RTK figure's legend draws its 2.5-pt dots this many times larger, to be seen
+LEGEND_MARKERSCALE = 3.0
+
+
 def plot_rtk_uncertainty(sol) -> Figure:
     """RTK-reported 1-sigma of the target position per epoch, the file's own sd columns in its own frame
     (n, e, u for an llh file; cm; paper Figure 8), the acquisition windows shaded (green used, red
@@ -258,7 +253,8 @@ def plot_rtk_uncertainty(sol) -> Figure:
         if (~fixed).any():
             ax.plot(x[~fixed], 100 * sd[~fixed], "x", ms=4, color=f"C{k}")
     if (~fixed).any():
-        ax.plot([], [], "x", color="0.3", label="x: not fixed (ignored)")
+        # the legend scales markers by LEGEND_MARKERSCALE (for the 2.5-pt dots): this one is drawn at 4 pt
+        ax.plot([], [], "x", ms=4 / LEGEND_MARKERSCALE, color="0.3", label="x: not fixed (ignored)")
     for a in acq.itertuples(index=False):
         ax.axvspan(_minutes(a.start, t0), _minutes(a.end, t0),
                    color="tab:green" if a.used else "tab:red", alpha=0.15, lw=0)
@@ -270,7 +266,7 @@ def plot_rtk_uncertainty(sol) -> Figure:
            ylabel="target RTK sd (cm)",
            title=f"RTK auto-estimated uncertainty of the target ({', '.join(axes_names)} as in {Path(tgt.path).name})")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), markerscale=3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), markerscale=LEGEND_MARKERSCALE)
     return fig
 
 
@@ -302,8 +298,9 @@ def plot_parallax(sol, lever_arm_m=1.0, bubble_m: float = 160.0) -> Figure:
     object, against range (paper Figure 2). ``lever_arm_m``: the camera-AHRS separation (m), one number
     or ``{camera id: m}``; it is not in the session. The parallax depends on the separation and the range
     only, so cameras with the same separation share one curve (said in the legend). Each camera's IFOV
-    (dotted) shows below which range the parallax exceeds one pixel; the calibration ranges and the 160 m
-    "bubble" are marked."""
+    (dotted) shows below which range the parallax exceeds one pixel; the calibration ranges and the paper's
+    "bubble" (``bubble_m``, 160 m: the minimum separation between aircraft that must be guaranteed, the range
+    below which an obstacle is already a collision risk) are marked."""
     ranges = np.geomspace(1.0, 10_000.0, 400)
     fig = new_figure(8.2, 4.8)
     ax = fig.subplots()
@@ -327,7 +324,8 @@ def plot_parallax(sol, lever_arm_m=1.0, bubble_m: float = 160.0) -> Figure:
             ax.axvspan(r.min(), r.max(), color=colour, alpha=0.10, lw=0)
         for c in group:   # where this camera's parallax equals its IFOV
             ax.plot([arms[c.id] / np.tan(np.radians(ifov))], [ifov], "o", color=colour, ms=5)
-    ax.axvline(bubble_m, color="k", ls="--", lw=1)
+    ax.axvline(bubble_m, color="k", ls="--", lw=1,
+               label=f"bubble {bubble_m:g} m: the minimum separation between aircraft (paper)")
     ax.text(bubble_m * 1.08, 0.8, f"bubble {bubble_m:g} m", transform=ax.get_xaxis_transform(), fontsize=8)
     ax.set(xscale="log", yscale="log")
     _plain_log_ticks(ax.xaxis)
@@ -335,7 +333,7 @@ def plot_parallax(sol, lever_arm_m=1.0, bubble_m: float = 160.0) -> Figure:
     ax.set(xlabel="range to object (m); shaded: calibration target ranges; dots: parallax = IFOV",
            ylabel="parallax (deg)", title="Parallax of each camera with respect to the AHRS")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="lower left")   # below the curve, clear of the bubble line's label
     return fig
 
 

@@ -12,8 +12,8 @@ import io
 
 import numpy as np
 
-__all__ = ["STYLE", "escape", "fmt", "plural", "table", "figure_png", "figure_png_base64", "figure_img", "Shown",
-           "show_figure"]
+__all__ = ["STYLE", "PRINT_SCALE", "escape", "fmt", "plural", "table", "figure_png", "figure_png_base64",
+           "figure_img", "Shown", "show_figure"]
 
 
 def escape(x) -> str:
@@ -47,6 +47,9 @@ def table(table_id: str, header: list[str], rows: list[list[tuple]], caption: st
     return "\n".join(out)
 
 
+#: the print style sheet prints a figure at this fraction of its size on screen (CSS px), at most the page width
+PRINT_SCALE = 0.75
+
 STYLE = """<style>
 table.boresight {border-collapse: collapse; margin: 0.5em 0 1em 0; font-size: 13px;}
 table.boresight th, table.boresight td {border: 1px solid #ccc; padding: 3px 8px; text-align: right;}
@@ -70,17 +73,21 @@ img.figure {max-width: 100%; height: auto;}
   @page {size: A4; margin: 12mm 10mm;}
   body {font-size: 10pt;}
   img.figure, div.verdict, div.warning, table.boresight tr, figure {break-inside: avoid; page-break-inside: avoid;}
-  img.figure {max-height: 240mm;}
+  img.figure {width: calc(var(--w, 1000px) * """ + str(PRINT_SCALE) + """); max-width: 100%; max-height: 240mm;
+    height: auto; object-fit: contain;}
+  img.figure.half {width: 100%;}
+  div.output_area:has(img.figure.half) {display: inline-block; width: 49.5%; vertical-align: top;}
   table.boresight {font-size: 8pt;}
   table.boresight thead {display: table-header-group;}
   table.boresight caption, h1, h2, h3 {break-after: avoid; page-break-after: avoid;}
   details > summary {list-style: none;} details > summary::-webkit-details-marker {display: none;}
+  details.appendix {display: none;}   /* a long table's whole: printed as its summary and the CSV appendix */
   a.anchor-link, .jp-InternalAnchorLink {display: none;}
   .jp-Cell, .jp-OutputArea, .jp-OutputArea-child, .jp-OutputArea-output {overflow: visible !important;}
 }
 </style>
 <script>window.addEventListener("beforeprint",
-  () => document.querySelectorAll("details").forEach(d => d.open = true));</script>"""
+  () => document.querySelectorAll("details:not(.appendix)").forEach(d => d.open = true));</script>"""
 
 
 def figure_png(fig, dpi: int = 100) -> bytes:
@@ -103,12 +110,14 @@ def figure_png_base64(fig, dpi: int = 100) -> str:
     return base64.b64encode(figure_png(fig, dpi)).decode("ascii")
 
 
-def figure_img(fig, alt: str, dpi: int = 100) -> str:
-    """An ``<img class="figure">`` holding the figure as an embedded compact PNG, its size in CSS pixels."""
+def figure_img(fig, alt: str, dpi: int = 100, half: bool = False) -> str:
+    """An ``<img class="figure">`` holding the figure as an embedded compact PNG, its size in CSS pixels (also
+    as ``--w`` for the print style sheet, which prints it at :data:`PRINT_SCALE` of that, at most the page
+    width). ``half``: one of a series (one per camera) printed two to a row, each half the page width."""
     png = figure_png(fig, dpi)
     w, h = (int(round(x * 100 / dpi)) for x in _png_size(png))
-    return (f'<img class="figure" alt="{escape(alt)}" width="{w}" height="{h}" '
-            f'src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">')
+    return (f'<img class="figure{" half" if half else ""}" alt="{escape(alt)}" width="{w}" height="{h}" '
+            f'style="--w: {w}px" src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">')
 
 
 def _png_size(png: bytes) -> tuple[int, int]:
@@ -126,6 +135,7 @@ class Shown:
         return self.html
 
 
-def show_figure(fig, alt: str = "figure", dpi: int = 100) -> Shown:
-    """A figure for ``display()``: one compact embedded PNG with alt text (not matplotlib's inline PNG)."""
-    return Shown(figure_img(fig, alt, dpi))
+def show_figure(fig, alt: str = "figure", dpi: int = 100, half: bool = False) -> Shown:
+    """A figure for ``display()``: one compact embedded PNG with alt text (not matplotlib's inline PNG);
+    ``half``: printed two to a row (see :func:`figure_img`)."""
+    return Shown(figure_img(fig, alt, dpi, half))

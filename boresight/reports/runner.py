@@ -107,12 +107,14 @@ def execute_to_html(notebook: Path, parameters: dict, staging: Path, name: str,
 
 def run_notebook(name: str, parameters: dict, out, html_name: str, outputs: tuple[str, ...], *,
                  timeout_s: float | None = 600, staging_parameter: str | None = None, title=None,
-                 progress: str | None = None) -> Path:
+                 progress: str | None = None, optional_outputs: tuple[str, ...] = ()) -> Path:
     """Execute the packaged notebook ``name`` in a staging folder next to ``out``, write the page as
     ``html_name`` there, then move ``outputs`` (file names in the staging folder, the page last) into
     ``out`` by atomic renames. ``staging_parameter``: the notebook parameter that receives the staging
     folder (where the notebook writes its own outputs); ``title``, ``progress``: see
-    :func:`execute_to_html`. Returns the path of the page in ``out``."""
+    :func:`execute_to_html`; ``optional_outputs``: files the notebook may write (the report's CSV appendices),
+    moved before the page when written and removed from ``out`` when not (no stale appendix of an earlier
+    run). Returns the path of the page in ``out``."""
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
@@ -123,6 +125,11 @@ def run_notebook(name: str, parameters: dict, out, html_name: str, outputs: tupl
         page = execute_to_html(notebook_path(name), params, staging, name, timeout_s, title, progress)
         (staging / html_name).write_text(page, encoding="utf-8")
         out.mkdir(parents=True, exist_ok=True)
+        for f in optional_outputs:
+            if (staging / f).is_file():
+                os.replace(staging / f, out / f)
+            else:
+                (out / f).unlink(missing_ok=True)
         for f in outputs:
             os.replace(staging / f, out / f)
         return out / html_name

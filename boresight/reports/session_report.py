@@ -9,8 +9,11 @@ the notebook shows.
 The tables carry ids and classes a test or a script can find: ``<table id="summary">`` has one
 ``<tr data-camera=ID>`` per camera whose ``<td class=KEY>`` cells hold the result.json value ``KEY`` at the
 printed precision. The tables: ``verdict``, ``summary``, ``truth`` and ``draws`` (simulated sessions),
-``provenance``, ``files``, ``acquisitions``, ``rejections``, ``rejected-candidates`` (inside a ``<details>``;
-a note ``rejected-candidates-note`` when there is none), ``sigma`` (with the 1-sigma about each camera's axes;
+``provenance``, ``files``, ``acquisitions``, ``rejections`` (a note ``rejections-note`` when nothing was rejected),
+``rejected-candidates`` (a note ``rejected-candidates-note`` when there is none); a table longer than
+``appendix.FIRST_ROWS`` rows is shown as its counts per reason (``<id>-counts``) and first rows (``<id>-first``),
+whole in a collapsed ``<details class="appendix">`` (not printed) and in the CSV appendix ``<id>.csv`` next to the
+report (``APPENDICES``), ``sigma`` (with the 1-sigma about each camera's axes;
 ``gimbal-warning`` under it for a camera near nadir), ``chi-square``, ``position`` (6-DoF; else a note
 ``position-note``), ``relative`` (with the note ``relative-note``), ``posterior`` (sampled by the notebook)
 or ``posterior-solve`` (the solve's).
@@ -29,22 +32,14 @@ import pandas as pd
 from .. import __version__
 from ..errors import InputError
 from ..geometry.attitude import ANGLES, wrap_deg
+from .appendix import APPENDICES, long_table_html
 from .html import escape, fmt, plural, table
 from .runner import run_notebook
-from .uncertainty_tables import (
-    COMMON_ROTATIONS,
-    DECIMALS,
-    position_html,
-    posterior_html,
-    posterior_result_html,
-    relative_html,
-    uncertainty_html,
-)
+from .uncertainty_tables import DECIMALS
 
-__all__ = ["NOTEBOOK_NAME", "OUTPUTS", "DECIMALS", "title_text", "heading_html", "verdict_html", "summary_html",
+__all__ = ["NOTEBOOK_NAME", "OUTPUTS", "APPENDICES", "title_text", "heading_html", "verdict_html", "summary_html",
            "rejected_list_html", "provenance_html", "rejections", "rejections_html", "window_rtk_sd",
-           "acquisitions_html", "rejected_candidates_html", "posterior_html", "posterior_result_html",
-           "uncertainty_html", "position_html", "relative_html", "COMMON_ROTATIONS", "run_report"]
+           "acquisitions_html", "rejected_candidates_html", "run_report"]
 
 NOTEBOOK_NAME = "session_report.ipynb"
 OUTPUTS = ("result.json", NOTEBOOK_NAME, "report.html")   # report.html last: it is what a reader opens
@@ -119,7 +114,26 @@ def verdict_html(data: dict) -> str:
             stated.append(words.format(req[key]))
     caption = "Verdict" + (f" (required: {'; '.join(stated)})" if stated else "")
     return head + table("verdict", ["camera", "verdict", "failing checks"], rows,
-                        caption, attrs)
+                        caption, attrs) + _advice_html(data)
+
+
+def _advice_html(data: dict) -> str:
+    """What would pass each failed check (result.json ``verdict.checks[].advice``), with its predicted value."""
+    from ..estimate.verdict import check_text
+
+    items = []
+    for c in data["cameras"]:
+        for ch in (c.get("verdict") or {}).get("checks", []):
+            if ch["pass"] or not ch.get("advice"):
+                continue
+            acts = "".join(f"<li>{escape(a['action'])}"
+                           + ("" if a["predicted_deg"] is None else f": <b>{a['predicted_deg']:.3f} deg</b>") + "</li>"
+                           for a in ch["advice"])
+            items.append(f"<li>{escape(c['id'])}, {escape(check_text(ch))}:<ul>{acts}</ul></li>")
+    if not items:
+        return ""
+    return ('<div class="advice" id="verdict-advice"><b>What would pass</b> (each action alone, its predicted value '
+            f"from the error model):<ul>{''.join(items)}</ul></div>")
 
 
 def summary_html(sol, nominal: dict | None = None) -> str:
@@ -166,8 +180,9 @@ def rejected_list_html(sol) -> str:
     return f'<p class="note">{head}</p><ul class="rejected" id="rejected-summary">{"".join(items)}</ul>'
 
 
-def provenance_html(sol, session_path=None) -> str:
-    """Where the numbers come from: session, software, declination, every input file and its SHA-256."""
+def provenance_html(sol, session_path=None, appendix_dir=None) -> str:
+    """Where the numbers come from: session, software, declination, every input file and its SHA-256 (a long
+    list as its first rows and the CSV appendix ``files.csv`` in ``appendix_dir``)."""
     import matplotlib
     import scipy
 
@@ -180,11 +195,12 @@ def provenance_html(sol, session_path=None) -> str:
             ("declination source", sol.declination.source), ("time scale", getattr(s, "time_scale", "")),
             ("report made", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))]
     rows = [[("text key", escape(k)), ("text value", escape(v))] for k, v in info]
-    files = [[("text file", escape(f)), ("text sha256", f"<code>{escape(h)}</code>")]
-             for f, h in sorted(s.files.items())]
+    items = sorted(s.files.items())
+    files = [[("text file", escape(f)), ("text sha256", f"<code>{escape(h)}</code>")] for f, h in items]
     return (table("provenance", ["item", "value"], rows, "Provenance")
-            + f"<details><summary>Input files ({len(files)}) and their SHA-256</summary>"
-            + table("files", ["input file", "SHA-256"], files) + "</details>")
+            + long_table_html("files", ["input file", "SHA-256"], files, f"Input files ({len(files)}) and their "
+                              "SHA-256", records=[list(i) for i in items], csv_name="files.csv",
+                              appendix_dir=appendix_dir, what=("input file", "input files")))
 
 
 def rejections(sol) -> pd.DataFrame:
@@ -198,16 +214,21 @@ def rejections(sol) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["camera", "acquisition", "reason"])
 
 
-def rejections_html(sol) -> str:
+def rejections_html(sol, appendix_dir=None) -> str:
+    """Every rejected acquisition and point with its reason (table ``rejections``; a long one as its counts per
+    reason, first rows and the CSV appendix ``rejections.csv``); a note ``rejections-note`` when nothing was
+    rejected."""
     df = rejections(sol)
     n_acq = int((~sol.acquisitions["used"].astype(bool)).sum())
     caption = (f"{n_acq} of {plural(len(sol.acquisitions), 'acquisition')} rejected; "
                f"{plural(int((df['camera'] != 'all').sum()), 'point')} rejected in total")
+    if df.empty:
+        return f'<p class="note" id="rejections-note">{escape(caption)}: nothing to list.</p>'
     rows = [[("camera", escape(r.camera)), ("text acquisition", escape(r.acquisition)), ("reason", escape(r.reason))]
             for r in df.itertuples(index=False)]
-    if not rows:
-        rows = [[("camera", "-"), ("text acquisition", "-"), ("reason", "nothing rejected")]]
-    return table("rejections", ["camera", "acquisition", "reason"], rows, caption)
+    return long_table_html("rejections", ["camera", "acquisition", "reason"], rows, caption,
+                           records=df.values.tolist(), csv_name="rejections.csv", appendix_dir=appendix_dir,
+                           reasons=list(df["reason"]), what=("rejection", "rejections"))
 
 
 def window_rtk_sd(sol) -> pd.DataFrame:
@@ -231,33 +252,47 @@ def window_rtk_sd(sol) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["id"] + [f"sd{n}_m" for n in names])
 
 
-def acquisitions_html(sol) -> str:
+def acquisitions_html(sol, appendix_dir=None) -> str:
     """Per acquisition: AHRS std/drift, RTK fixed epochs and the target's sd as the .pos file states it (its
-    own axes, averaged over the window's fixed epochs), used or the reason why not."""
+    own axes, averaged over the window's fixed epochs), used or the reason why not (table ``acquisitions``; a
+    long one as its counts per outcome, first rows and the CSV appendix ``acquisitions.csv``)."""
     sd = window_rtk_sd(sol)
     axes = [c[2:-2] for c in sd.columns[1:]]
     header = (["acquisition", "AHRS samples", "heading std", "pitch std", "roll std", "heading drift",
                "RTK fixed/epochs"] + [f"RTK sd{n} (cm)" for n in axes] + ["used", "reason"])
-    rows = []
+    rows, records = [], []
     for a, s in zip(sol.acquisitions.itertuples(index=False), sd.itertuples(index=False)):
-        rows.append([("text acquisition", escape(a.id)), ("n_ahrs", str(a.n_ahrs)),
-                     ("heading_std_deg", fmt(a.heading_std_deg, 3)), ("pitch_std_deg", fmt(a.pitch_std_deg, 3)),
-                     ("roll_std_deg", fmt(a.roll_std_deg, 3)), ("heading_drift_deg", fmt(a.heading_drift_deg, 3)),
-                     ("n_fixed", f"{a.n_fixed}/{a.n_epochs}")]
-                    + [(f"target_sd{n}_cm", fmt(100 * v, 2)) for n, v in zip(axes, s[1:])]
+        values = [a.id, str(a.n_ahrs), fmt(a.heading_std_deg, 3), fmt(a.pitch_std_deg, 3), fmt(a.roll_std_deg, 3),
+                  fmt(a.heading_drift_deg, 3), f"{a.n_fixed}/{a.n_epochs}"] + [fmt(100 * v, 2) for v in s[1:]]
+        keys = (["text acquisition", "n_ahrs", "heading_std_deg", "pitch_std_deg", "roll_std_deg",
+                 "heading_drift_deg", "n_fixed"] + [f"target_sd{n}_cm" for n in axes])
+        rows.append([(k, escape(v)) for k, v in zip(keys, values)]
                     + [("used ok" if a.used else "used failed", "yes" if a.used else "no"),
                        ("reason", escape(_text(a.reason)))])
-    return table("acquisitions", header, rows,
-                 f"Acquisitions (angles in deg; std and drift inside the window; RTK sd as "
-                 f"{Path(sol.session.target.path).name} states it, {'/'.join(axes)}, rms over the fixed epochs)")
+        records.append(values + ["yes" if a.used else "no", _text(a.reason)])
+    outcome = [("used" if r[-2] == "yes" else f"rejected: {r[-1]}") for r in records]
+    return long_table_html("acquisitions", header, rows,
+                           f"Acquisitions (angles in deg; std and drift inside the window; RTK sd as "
+                           f"{Path(sol.session.target.path).name} states it, {'/'.join(axes)}, rms over the fixed "
+                           "epochs)", records=records, csv_name="acquisitions.csv", appendix_dir=appendix_dir,
+                           reasons=outcome, what=("acquisition", "acquisitions"))
 
 
-def rejected_candidates_html(sol) -> str:
+def _label_reason(label: str, verdict: str) -> str:
+    """What a rejected candidate's short label means (the thumbnails' legend), its verdict without numbers when
+    no label fits: the kinds of rejection counted on the page."""
+    from .thumbnails import CANDIDATE_LABELS
+    return f"{label}: {CANDIDATE_LABELS[label][1]}" if label in CANDIDATE_LABELS else verdict
+
+
+def rejected_candidates_html(sol, appendix_dir=None) -> str:
     """Every candidate of every image that was not taken as the target, with its short label (the thumbnails')
-    and its reason, per camera and acquisition, in a collapsible ``<details>`` (table ``rejected-candidates``)."""
-    from .figures import candidate_label, rejected_candidates
+    and its reason, per camera and acquisition (table ``rejected-candidates``): a long list as its counts per
+    reason, its first rows and the CSV appendix ``rejected-candidates.csv`` in ``appendix_dir``; a note
+    ``rejected-candidates-note`` when there is none."""
+    from .thumbnails import candidate_label, rejected_candidates
 
-    rows, n_images = [], 0
+    rows, records, n_images = [], [], 0
     for c in sol.cameras.values():
         ident = getattr(c, "identification", None)
         n_images += len(ident.candidates) if ident is not None else 0
@@ -266,17 +301,22 @@ def rejected_candidates_html(sol) -> str:
                          ("v_px", fmt(cand.v_px, 1)), ("radius_px", fmt(cand.radius_px, 1)),
                          ("snr", fmt(cand.snr, 1)), ("text label", escape(candidate_label(verdict))),
                          ("reason", escape(verdict))])
+            records.append([c.id, acq, fmt(cand.u_px, 1), fmt(cand.v_px, 1), fmt(cand.radius_px, 1),
+                            fmt(cand.snr, 1), candidate_label(verdict), verdict])
     if not rows:
         what = (f"the search found no blob other than the one used in any of the {plural(n_images, 'image')} "
                 "searched" if n_images else "no image searched (pixels picked by hand)")
         return f'<p class="note" id="rejected-candidates-note">No candidate rejected: {what}.</p>'
     header = ["camera", "acquisition", "u (px)", "v (px)", "radius (px)", "SNR", "label", "reason"]
-    return (f'<details id="rejected-candidates-details"><summary>Rejected target candidates: '
+    head = (f'<p class="note" id="rejected-candidates-head"><b>Rejected target candidates</b>: '
             f"{plural(len(rows), 'candidate')} in {plural(n_images, 'image')} searched (pixel, label on the "
-            "thumbnails, reason)</summary>"
-            + table("rejected-candidates", header, rows, "Candidates not taken as the target, per acquisition "
-                    "(pixel coordinates of the image: origin at the centre of the top-left pixel)")
-            + "</details>")
+            "thumbnails, reason).</p>")
+    return head + long_table_html("rejected-candidates", header, rows, "Candidates not taken as the target, per "
+                                  "acquisition (pixel coordinates of the image: origin at the centre of the top-left "
+                                  "pixel)", records=records, csv_name="rejected-candidates.csv",
+                                  appendix_dir=appendix_dir,
+                                  reasons=[_label_reason(r[-2], r[-1]) for r in records],
+                                  what=("candidate", "candidates"))
 
 
 def run_report(session, out=None, *, mc_trials: int = 2000, posterior_steps: int = 1500,
@@ -306,5 +346,6 @@ def run_report(session, out=None, *, mc_trials: int = 2000, posterior_steps: int
         return title_text(json.loads((staging / "result.json").read_text()))
 
     page = run_notebook(NOTEBOOK_NAME, params, out, "report.html", OUTPUTS, timeout_s=timeout_s,
-                        staging_parameter="out", title=title, progress="report" if progress else None)
+                        staging_parameter="out", title=title, progress="report" if progress else None,
+                        optional_outputs=APPENDICES)
     return json.loads((page.parent / "result.json").read_text())

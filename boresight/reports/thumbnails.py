@@ -72,7 +72,7 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 12, display_px
     each crop's side in the image; crops larger than ``display_px`` are shown reduced to it (area
     averaging)."""
     import cv2
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.patches import Rectangle
 
     dets = cam.detections
     if size_px is None:
@@ -121,7 +121,23 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 12, display_px
                           Rectangle((x0 - 0.5, y0 - 0.5), shown, shown)))
             labels_shown.append(short)
     ax.imshow(mosaic, interpolation="nearest")
+    _draw_marks(ax, marks)
+    ax.set_axis_off()
+    if n == 0:
+        ax.text(0.5, 0.5, "no extracted target (pixels picked by hand)", ha="center", va="center",
+                transform=ax.transAxes)
+    scale = f"{size_px} px crops" + (f" shown at {shown} px" if shown < size_px else "")
+    sep = " " if fig.get_figwidth() >= 6.0 else "\n"
+    ax.set_title(f"{cam.id}: target {scale}{sep}(label: acquisition, confidence; red = not used)", fontsize=9)
+    fig.supxlabel(_legend_text(labels_shown), fontsize=7, wrap=True)
+    return fig
+
+
+def _draw_marks(ax, marks) -> None:
+    """The rejected candidates inside the crops: a red circle and its short label, clipped to its cell."""
     import matplotlib.patheffects as pe
+    from matplotlib.patches import Circle
+
     for x, y, rad, short, cell in marks:
         cell.set_transform(ax.transData)
         circle = Circle((x, y), rad, fill=False, ec="tab:red", lw=0.9)
@@ -130,19 +146,13 @@ def plot_thumbnails(cam, size_px: int | None = None, ncols: int = 12, display_px
         t = ax.text(x + rad * 0.7 + 1, y - rad * 0.7 - 1, short, color="tab:red", fontsize=5.5, ha="left",
                     va="bottom", path_effects=[pe.withStroke(linewidth=1.5, foreground="white")])
         t.set_clip_path(cell)
-    ax.set_axis_off()
-    if n == 0:
-        ax.text(0.5, 0.5, "no extracted target (pixels picked by hand)", ha="center", va="center",
-                transform=ax.transAxes)
-    scale = f"{size_px} px crops" + (f" shown at {shown} px" if shown < size_px else "")
-    sep = " " if fig.get_figwidth() >= 6.0 else "\n"
-    ax.set_title(f"{cam.id}: target {scale}{sep}(label: acquisition, confidence; red = not used)", fontsize=9)
-    keys = [k for k in dict.fromkeys(labels_shown)]
+
+
+def _legend_text(labels_shown) -> str:
+    """The line below the mosaic: the crosses, and each short label shown with what it means."""
+    keys = list(dict.fromkeys(labels_shown))
     legend = "green +: the chosen candidate (the target); red +: not usable"
     if keys:
-        legend += "; red o: rejected candidate in the crop: " + ", ".join(
+        return legend + "; red o: rejected candidate in the crop: " + ", ".join(
             f"{k} = {CANDIDATE_LABELS[k][1] if k in CANDIDATE_LABELS else 'other reason'}" for k in keys)
-    else:
-        legend += "; no rejected candidate inside the crops"
-    fig.supxlabel(legend, fontsize=7, wrap=True)
-    return fig
+    return legend + "; no rejected candidate inside the crops"

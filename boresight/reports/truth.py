@@ -5,7 +5,8 @@ truth.json (``format: boresight-truth v1``, written by :mod:`boresight.simulate`
 drew: the AHRS bias per axis against ``noise_model.ahrs.bias_sigma_deg``, the stated declination's error
 against ``noise_model.declination.sigma_deg``, each camera's survey error against
 ``noise_model.camera_survey.offset_sigma_m``. Each becomes a draw with its own z; a large camera-angle z
-is put down to the draws of the error sources that dominate that angle's error budget.
+is put down to the draws of the error sources that dominate that angle's error budget. A draw is typical only
+when every |z| is within :data:`UNUSUAL_Z`: the camera angles' and every drawn error's.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 from ..geometry.attitude import ANGLES, wrap_deg
 from .html import escape, table
 
-__all__ = ["UNUSUAL_Z", "load_truth", "truth_errors", "error_draws", "explain", "truth_html"]
+__all__ = ["UNUSUAL_Z", "load_truth", "truth_errors", "error_draws", "explain", "draw_notes", "truth_html"]
 
 #: |z| above which a seed's draw is called unusual
 UNUSUAL_Z = 2.0
@@ -116,6 +117,14 @@ def explain(data: dict, truth: dict) -> list[str]:
     return out
 
 
+def draw_notes(truth: dict) -> list[str]:
+    """Plain sentences for each drawn error with |z| > :data:`UNUSUAL_Z`: an unusual draw even when every
+    camera angle stays within it (the estimate absorbed it, or the angle it moves has a wide 1-sigma)."""
+    return [f"{d['what']} drawn at {d['z']:+.2f} sigma ({d['value']:+.4g} {d['unit']} vs 1-sigma {d['sigma']:.4g} "
+            f"{d['unit']}): beyond {UNUSUAL_Z:g} sigma itself, whatever the camera angles' z."
+            for d in error_draws(truth) if abs(d["z"]) > UNUSUAL_Z]
+
+
 def _f(x, d=3, sign=False):
     return "" if x is None else (f"{x:+.{d}f}" if sign else f"{x:.{d}f}")
 
@@ -136,19 +145,22 @@ def truth_html(data: dict, truth: dict) -> str:
     seed = f"preset {truth.get('preset')}, seed {truth.get('seed')}"
     parts = [table("truth", header, rows, f"Simulated session ({seed}): estimate minus truth (deg) and "
                                           "z = error / 1-sigma", attrs)]
-    notes = explain(data, truth)
+    notes = explain(data, truth) + draw_notes(truth)
     zs = [abs(z) for r in truth_errors(data, truth) for z in r["z"].values() if z is not None]
+    zs += [abs(d["z"]) for d in error_draws(truth)]
     if notes:
-        parts.append(f'<p class="note" id="truth-verdict"><b>Unusual draw</b> ({seed}): some |z| exceeds '
-                     f"{UNUSUAL_Z:g} (expected in about 1 camera angle in 22 by chance).</p><ul class=\"rejected\">"
-                     + "".join(f"<li>{escape(n)}</li>" for n in notes) + "</ul>")
+        parts.append(f'<p class="note" id="truth-verdict"><b>Unusual draw</b> ({seed}): some |z| of a camera angle '
+                     f"or of a drawn error exceeds {UNUSUAL_Z:g} (expected in about 1 in 22 by chance).</p>"
+                     '<ul class="rejected">' + "".join(f"<li>{escape(n)}</li>" for n in notes) + "</ul>")
     else:
-        parts.append(f'<p class="note" id="truth-verdict"><b>Typical draw</b> ({seed}): every |z| is at most '
-                     f"{max(zs, default=0):.2f}, within {UNUSUAL_Z:g} sigma.</p>")
+        parts.append(f'<p class="note" id="truth-verdict"><b>Typical draw</b> ({seed}): every |z|, of the camera '
+                     f"angles and of the drawn errors, is at most {max(zs, default=0):.2f}, within {UNUSUAL_Z:g} "
+                     "sigma.</p>")
     draws = error_draws(truth)
     if draws:
         d_rows = [[("text what", escape(d["what"])), ("value", f"{d['value']:+.4g} {d['unit']}"),
-                   ("sigma", f"{d['sigma']:.4g} {d['unit']}"), ("z", f"{d['z']:+.2f}")] for d in draws]
+                   ("sigma", f"{d['sigma']:.4g} {d['unit']}"),
+                   ("z" + (" fail" if abs(d["z"]) > UNUSUAL_Z else ""), f"{d['z']:+.2f}")] for d in draws]
         parts.append(table("draws", ["drawn error", "value", "1-sigma", "z"], d_rows,
                            "Common-mode errors drawn by the simulator (truth.json)"))
     return "\n".join(parts)

@@ -34,18 +34,20 @@ def plot_influence(sol) -> Figure:
             ax.bar(x + (j - 1) * 0.27, infl[:, j] if len(acq) else [], 0.27, color=f"C{j}", label=angle)
             if len(acq):
                 named.setdefault(int(np.argmax(infl[:, j])), []).append(j)
-        for k, js in named.items():
+        for k, js in named.items():   # a label at either end of the axis aligned inwards: inside the axes
+            ha = "left" if x[k] < 0.2 * len(x) else ("right" if x[k] > 0.8 * (len(x) - 1) else "center")
             ax.annotate(f"{acq[k]}\n" + "\n".join(f"{ANGLES[j]} {infl[k, j]:.3f}" for j in js),
-                        (x[k], infl[k].max()), xytext=(0, 2), textcoords="offset points", ha="center",
-                        va="bottom", fontsize=6.5, color="0.2",
+                        (x[k] + {"left": -0.4, "right": 0.4, "center": 0.0}[ha], infl[k].max()), xytext=(0, 2),
+                        textcoords="offset points", ha=ha, va="bottom", fontsize=6.5, color="0.2",
                         bbox=dict(fc="white", ec="none", alpha=0.75, pad=0.4))
+        lines = max((1 + len(js) for js in named.values()), default=1)
         if len(acq):
             k, j = np.unravel_index(int(np.argmax(infl)), infl.shape)
             title = f"{cam.id}: largest {acq[k]}, {ANGLES[j]} {infl[k, j]:.3f} deg"
         else:
             title = cam.id
         ax.set_xticks(x, list(acq), rotation=90, fontsize=7)
-        ax.set_ylim(0, 1.45 * top if top > 0 else 1.0)
+        ax.set_ylim(0, (1.3 + 0.17 * lines) * top if top > 0 else 1.0)   # room for the labels' lines
         ax.set(title=title, xlabel="point left out (acquisition)")
         ax.title.set_fontsize(9)
         ax.grid(alpha=0.3, axis="y")

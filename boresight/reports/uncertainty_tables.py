@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..estimate.error_model import body_rotations
 from ..geometry.attitude import ANGLES
 from .html import escape, fmt, table
 
@@ -17,8 +18,9 @@ __all__ = ["DECIMALS", "COMMON_ROTATIONS", "posterior_html", "uncertainty_html",
 #: uncertainty section's 1-sigma (``uncertainty``: the sigma, position and relative tables), the 6-DoF
 #: position (``mm``) and the posterior table (``posterior``)
 DECIMALS = {"deg": 3, "sigma": 3, "rms": 3, "nominal": 3, "uncertainty": 4, "mm": 1, "posterior": 3}
-#: the error sources that rotate the body frame alike for every camera: they cancel in a relative rotation
-COMMON_ROTATIONS = {"ahrs_bias": "AHRS bias", "declination": "declination"}
+#: the error sources that rotate the body frame alike for every camera (the source table's ``rotates_body``):
+#: they cancel in a relative rotation
+COMMON_ROTATIONS = {s.name: s.label for s in body_rotations()}
 
 
 def posterior_html(rows: list[tuple[str, dict, dict]]) -> str:
