@@ -4,12 +4,13 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test test-fast bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	@# setuptools prints warning banners while it builds the editable wheel: kept in a log, shown on failure
+	$(PY) -m pip install --quiet -e '.[test]' >$(VENV)/install.log 2>&1 || { cat $(VENV)/install.log; exit 1; }
 	$(PY) -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $@
 
@@ -17,11 +18,22 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	test -f sessions/demo/session.toml || $(VENV)/bin/boresight simulate sessions/demo --preset paper --seed 16
-	$(VENV)/bin/boresight solve sessions/demo --json reports/demo/result.json
+	@# one solve: the report's (it writes result.json beside report.html); the table is printed from that file
 	$(VENV)/bin/boresight report sessions/demo --out reports/demo
+	$(PY) -m boresight.reports.result_text reports/demo/result.json
+
+# Both cores (pytest-xdist, the test extra): each worker takes whole modules (--dist loadscope), so a module's
+# fixtures are made once; simulated sessions are shared across modules and workers (tests/conftest.py).
+# make test-fast deselects the tests marked slow (end to end, Monte Carlo, emcee, notebooks, a browser): the
+# edit-test loop. CI runs make test (everything). TEST_WORKERS=0 runs in this process (a debugger, -x -s).
+TEST_WORKERS ?= auto
+TEST_ARGS = -n $(TEST_WORKERS) $(if $(filter 0,$(TEST_WORKERS)),,--dist loadscope)
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest $(TEST_ARGS)
+
+test-fast: $(STAMP)
+	$(PY) -m pytest $(TEST_ARGS) -m "not slow"
 
 bench: $(STAMP)
 	$(PY) benchmarks/run_all.py
@@ -33,6 +45,8 @@ clean:
 # its own fast tests, in a copy of the working tree (mutmut 2 edits the files it mutates), never this checkout.
 #   make mutate                                   # the pure math: qmethod attitude geodesy camera
 #   make mutate MUTATE="error_model pipeline"     # slow: end-to-end sessions for every mutant
+#   make mutate MUTATE="verdict six_dof"          # issue 24's surfaces: exports rosbag nmea identify pod posterior
+#                                                 # six_dof verdict compare combine planning
 MUTATE ?= qmethod attitude geodesy camera
 MUTATE_DIR ?= $(or $(TMPDIR),/tmp)/boresight-mutate
 # mutmut 2 counts only exit code 1 as a kill: a mutant that breaks collection (pytest exit 2) would "survive"
@@ -56,6 +70,34 @@ mutate_src_consensus := boresight/estimate/consensus.py
 mutate_tests_consensus := tests/test_consensus.py
 mutate_src_pipeline := boresight/estimate/windows.py,boresight/estimate/align.py,boresight/estimate/identify.py
 mutate_tests_pipeline := tests/test_mountings.py tests/test_faults.py
+# the surfaces of issue 24, each against its fast tests (-m "not slow": the end-to-end ones would take minutes a mutant)
+FAST := -m "not slow"
+mutate_src_exports := boresight/formats/exports.py
+mutate_tests_exports := $(FAST) tests/test_exports.py
+mutate_src_rosbag := boresight/formats/rosbag.py
+mutate_tests_rosbag := $(FAST) tests/test_rosbag.py tests/test_import_axes.py
+mutate_src_nmea := boresight/formats/nmea.py
+mutate_tests_nmea := $(FAST) tests/test_nmea.py tests/test_import_axes.py
+# identify: the fast scene set, one 6-image session with look-alikes and a static lamp (~20 s a mutant idle)
+mutate_src_identify := boresight/estimate/identify.py
+mutate_tests_identify := tests/test_identify_prior.py
+mutate_src_pod := boresight/estimate/pod.py
+mutate_tests_pod := $(FAST) tests/test_pod.py tests/test_mutation_guards.py
+mutate_src_posterior := boresight/estimate/posterior.py
+mutate_tests_posterior := tests/test_mutation_guards.py::test_posterior_intervals_are_the_gaussian_quantiles \
+    tests/test_posterior.py
+mutate_src_six_dof := boresight/estimate/six_dof.py
+mutate_tests_six_dof := tests/test_six_dof.py::test_pose_refinement_recovers_an_exact_pose_from_a_wrong_survey \
+    tests/test_mutation_guards.py::test_six_dof_prior_as_strong_as_the_data_gives_the_closed_form_map \
+    tests/test_align.py::test_auto_estimates_the_position_only_with_targets_at_two_distances
+mutate_src_verdict := boresight/estimate/verdict.py
+mutate_tests_verdict := $(FAST) tests/test_verdict.py tests/test_mutation_guards.py
+mutate_src_compare := boresight/estimate/compare.py
+mutate_tests_compare := $(FAST) tests/test_compare.py
+mutate_src_combine := boresight/estimate/combine.py
+mutate_tests_combine := $(FAST) tests/test_combine.py
+mutate_src_planning := boresight/planning/single.py,boresight/planning/model.py,boresight/planning/pod.py,boresight/planning/checks.py
+mutate_tests_planning := $(FAST) tests/test_planning.py tests/test_plan_pod.py tests/test_mutation_guards.py
 
 .PHONY: mutate
 mutate: $(STAMP)

@@ -20,7 +20,6 @@ import time
 from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out"
-BIN = Path(sys.executable).parent
 
 _READ = """
 import sys
@@ -74,7 +73,8 @@ def extraction(folder):
 def measure(folder):
     paths = [str(p) for p, _ in _images(folder)]
     read_cpu, read_wall = _child_cpu([sys.executable, "-c", _READ, *paths])
-    solve_cpu, solve_wall = _child_cpu([str(BIN / "boresight"), "solve", str(folder)])
+    # ``python -m boresight``: the package on sys.path (PYTHONPATH, a worktree), as the console script would
+    solve_cpu, solve_wall = _child_cpu([sys.executable, "-m", "boresight", "solve", str(folder)])
     return dict(images=len(paths), read_and_import_cpu_s=read_cpu, solve_cpu_s=solve_cpu, solve_wall_s=solve_wall,
                 ratio=solve_cpu / read_cpu, extraction_ms_per_image=extraction(folder))
 

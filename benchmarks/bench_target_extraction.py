@@ -30,9 +30,10 @@ import numpy as np  # noqa: E402
 from scipy.optimize import least_squares  # noqa: E402
 from scipy.special import erfc  # noqa: E402
 
+from boresight.image.candidates import find_candidates  # noqa: E402
 from boresight.image.disc_fit import GreyWindows, fit_disc  # noqa: E402
 from boresight.image.render import occlusion_centroid_shift, render_target_image  # noqa: E402
-from boresight.image.target import Detection, detect_target, find_candidates, thumbnail  # noqa: E402
+from boresight.image.target import Detection, detect_target, thumbnail  # noqa: E402
 
 OUT = Path(__file__).parent / "out"
 

@@ -1,4 +1,5 @@
-"""Shared fixtures: simulated sessions are made once per test run (they take a few seconds each).
+"""Shared fixtures: simulated sessions are made once per test run (they take a few seconds each) and shared
+across test files and pytest-xdist workers through an on-disk cache keyed by their parameters.
 
 Hypothesis runs derandomised by default (profile "ci"): every run, CI's included, tries the same examples
 (a function of each test's source and the Hypothesis version), so a failure reproduces and a green run means
@@ -7,6 +8,8 @@ with ``@example``. ``HYPOTHESIS_PROFILE=dev`` explores with fresh random example
 database (git-ignored). See docs/testing.md.
 """
 
+import fcntl
+import hashlib
 import json
 import os
 
@@ -19,15 +22,51 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")
-def paper_session(tmp_path_factory):
-    """The paper preset, seed 1: (folder, truth dict)."""
+def simulated(tmp_path_factory):
+    """``simulated(preset=..., seed=..., **overrides) -> (folder, truth dict)``: ``simulate_session`` once per
+    test run for each set of arguments, whichever test file or xdist worker asks first (a file lock per key;
+    the others wait and reuse the folder). The folder is shared: a test that changes it must copy it first."""
     from boresight.simulate import simulate_session  # imported here: test runs of the pure math stay light
-    out = tmp_path_factory.mktemp("paper") / "session"
-    simulate_session(out, preset="paper", seed=1)
-    return out, json.loads((out / "truth.json").read_text())
+
+    # under xdist every worker has its own basetemp inside one run directory: the cache sits beside them
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent
+    cache = root / "simulated"
+    cache.mkdir(exist_ok=True)
+
+    def make(preset="paper", seed=0, **overrides):
+        key = repr((preset, seed, sorted(overrides.items())))
+        name = f"{preset}-{seed}-{hashlib.sha1(key.encode()).hexdigest()[:12]}"
+        folder, done = cache / name / "session", cache / f"{name}.done"
+        with open(cache / f"{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not done.exists():
+                simulate_session(folder, preset=preset, seed=seed, overwrite=True, **overrides)
+                done.write_text(key)
+        return folder, json.loads((folder / "truth.json").read_text())
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def paper_session(simulated):
+    """The paper preset, seed 1: (folder, truth dict)."""
+    return simulated(preset="paper", seed=1)
 
 
 @pytest.fixture(scope="session")
 def paper_solution(paper_session):
     from boresight.estimate.pipeline import solve_session
     return solve_session(paper_session[0])
+
+
+#: fixtures that make a test end to end (a solved session with its Monte Carlo): such a test is ``slow``
+SLOW_FIXTURES = ("paper_solution",)
+
+
+def pytest_collection_modifyitems(config, items):
+    """``slow`` on every test that uses a fixture of :data:`SLOW_FIXTURES` (``make test-fast`` deselects them)."""
+    for item in items:
+        if any(f in getattr(item, "fixturenames", ()) for f in SLOW_FIXTURES):
+            item.add_marker(pytest.mark.slow)

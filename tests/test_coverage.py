@@ -18,6 +18,8 @@ from boresight.geometry.camera import pixel_to_cam
 from boresight.geometry.geodesy import ecef_to_geodetic, enu_cov_to_ecef
 from boresight.simulate import design_geometry, make_config
 
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
+
 N_SESSIONS = 2000
 TARGET_ENU_M = np.array([0.01, 0.01, 0.02])
 CAMERA_M = 0.004

@@ -16,8 +16,11 @@ import numpy as np
 import pytest
 
 from boresight.errors import InputError, SolveError
-from boresight.estimate.pipeline import result_dict, solve_session
+from boresight.estimate.pipeline import solve_session
+from boresight.estimate.serialise import result_dict
 from boresight.simulate import FAULTS, make_config, simulate_session
+
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
 
 FAULTS_INJECTED = {"ahrs_disturbed": ["T03", "T07"], "rtk_float": ["T05"], "wrong_target": ["T09"],
                    "target_hidden": ["T12"]}

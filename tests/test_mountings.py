@@ -44,8 +44,11 @@ from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from boresight.errors import InputError, SolveError
-from boresight.estimate.pipeline import result_dict, solve_session
+from boresight.estimate.pipeline import solve_session
+from boresight.estimate.serialise import result_dict
 from boresight.simulate import make_config, simulate_session
+
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
 
 SEEDS = (1, 2, 3, 4, 5)
 GRID = (4, 3)

@@ -12,6 +12,8 @@ import tomli_w
 from boresight.estimate.pipeline import solve_session
 from boresight.simulate import PAPER_CAMERAS, simulate_session
 
+pytestmark = pytest.mark.slow  # end to end (docs/testing.md: make test-fast deselects it)
+
 OFFSET_BODY_M = (-0.10, 0.04, -0.08)     # antenna 10 cm behind, 4 cm right of and 8 cm above the camera
 PHASE_M = 0.05                           # the phase centre 5 cm above the visual centre (~0.7 deg at 4 m)
 

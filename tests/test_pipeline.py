@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from boresight.estimate.pipeline import result_dict
+from boresight.estimate.serialise import result_dict
 from boresight.geometry.attitude import M321
 
 
@@ -58,6 +58,7 @@ def test_rms_residual_is_what_the_target_noise_predicts(paper_session, paper_sol
         assert 0.15 < sol.rms_deg < 0.45
 
 
+@pytest.mark.slow
 def test_cli_solve_prints_the_table_and_writes_json(paper_session, tmp_path):
     folder, _ = paper_session
     out = tmp_path / "r.json"
@@ -69,6 +70,7 @@ def test_cli_solve_prints_the_table_and_writes_json(paper_session, tmp_path):
     assert json.loads(out.read_text())["cameras"][0]["id"] == "pan"
 
 
+@pytest.mark.slow
 def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     p = subprocess.run([sys.executable, "-m", "boresight", "solve", str(tmp_path / "nope")],
                        capture_output=True, text=True)
@@ -76,6 +78,7 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
 
 
+@pytest.mark.slow
 def test_result_file_is_world_readable_and_unwritable_path_is_a_clean_error(paper_session, tmp_path):
     import os
     import stat
@@ -105,6 +108,7 @@ def _umask():
     return m
 
 
+@pytest.mark.slow
 def test_hard_images_still_recover_truth_within_3_sigma(tmp_path):
     # clutter, gradients, distractor blobs, more blur, low contrast, some saturated targets
     from boresight.estimate.pipeline import solve_session

@@ -33,6 +33,7 @@ def poor_survey(tmp_path_factory):
     return out, truth
 
 
+@pytest.mark.slow
 def test_estimated_position_finds_the_centre_and_tightens_the_angles(poor_survey):
     out, truth = poor_survey
     r = solve_session(out, estimate_position=True)
@@ -49,6 +50,7 @@ def test_estimated_position_finds_the_centre_and_tightens_the_angles(poor_survey
     assert np.all(np.abs(err) < 3.5 * np.array(list(with_.values())))
 
 
+@pytest.mark.slow
 def test_cli_solve_options_reach_the_solve(poor_survey, tmp_path, capsys):
     from boresight.cli import main
     out, _ = poor_survey

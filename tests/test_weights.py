@@ -35,6 +35,7 @@ def test_gls_recovers_an_exact_rotation_from_a_wrong_start(case):
     np.testing.assert_allclose(M_gls, M, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_gls_is_tighter_and_its_sigma_is_its_own_monte_carlo(case):
     obs, M, w = case
     cov_eq, _ = analytic_covariance(obs, M)
@@ -45,6 +46,7 @@ def test_gls_is_tighter_and_its_sigma_is_its_own_monte_carlo(case):
     np.testing.assert_allclose(draws.std(axis=0), np.sqrt(np.diag(cov_gls)), rtol=0.03)
 
 
+@pytest.mark.slow
 def test_posterior_agrees_with_the_gls_sigma(case):
     from boresight.estimate.posterior import posterior_samples, posterior_summary
 
