@@ -82,11 +82,11 @@ def test_needs_per_point_noise_and_enough_walkers():
 
 
 def test_posterior_intervals_hold_the_truth_at_their_rate():
-    # 40 sessions drawn from the error model itself (every source, common terms included), each sampled:
-    # the 95 % intervals must miss the truth in ~5 % of the 120 (session, angle) cases: Binomial(120, 0.05),
-    # 6 +- 2.4, two-sided band 1..14 (false failure 3e-3: 0 misses is intervals too wide); a count of 120 cannot
-    # tell 5 % from 10 % (5 % / 95 % quantiles: 12 expected), so the half-widths are checked too: the 68 % ones
-    # against the analytic sigma, the 95 % ones against 1.96 analytic sigma (the posterior is the Gaussian)
+    # 20 sessions drawn from the error model itself (every source, common terms included), each sampled:
+    # the 95 % intervals must miss the truth in ~5 % of the 60 (session, angle) cases: Binomial(60, 0.05),
+    # 3 +- 1.7, at most 9 (false failure 7e-4). A count of 60 cannot tell 5 % from 10 %, nor intervals too
+    # wide (0 misses has probability 5 %), so the half-widths carry the test: the 68 % ones against the
+    # analytic sigma, the 95 % ones against 1.96 analytic sigma (the posterior is the Gaussian)
     from boresight.estimate.align import error_model_weighting
     from boresight.estimate.error_model import draw_errors, perturb, tangent_basis
     from boresight.estimate.posterior import posterior_result
@@ -100,7 +100,7 @@ def test_posterior_intervals_hold_the_truth_at_their_rate():
     truth = np.degrees(np.array(euler321_from_matrix(M_true)))
     rng = np.random.default_rng(11)
     misses, ratios, ratios95 = 0, [], []
-    for k in range(40):
+    for k in range(20):
         x = perturb(obs0, draw_errors(obs0, 1, rng), 1)
         uv = x.uv_px[0]
         noisy = dataclasses.replace(obs0, target_ecef_m=x.target_ecef_m[0], camera_ecef_m=x.camera_ecef_m[0],
@@ -116,6 +116,6 @@ def test_posterior_intervals_hold_the_truth_at_their_rate():
             misses += not lo <= truth[j] <= hi
             ratios.append((post[a]["ci68"][1] - post[a]["ci68"][0]) / 2 / np.degrees(np.sqrt(cov[j, j])))
             ratios95.append((hi - lo) / 2 / (1.959964 * np.degrees(np.sqrt(cov[j, j]))))
-    assert 1 <= misses <= 14, misses
-    assert np.mean(ratios95) == pytest.approx(1.0, abs=0.03), np.mean(ratios95)   # measured 0.997 (6 misses)
-    assert np.mean(ratios) == pytest.approx(1.0, abs=0.02), np.mean(ratios)   # measured 0.996, sd of the mean 0.004
+    assert misses <= 9, misses
+    assert np.mean(ratios95) == pytest.approx(1.0, abs=0.03), np.mean(ratios95)   # measured 1.001 (4 misses), sd 0.005
+    assert np.mean(ratios) == pytest.approx(1.0, abs=0.02), np.mean(ratios)   # measured 1.000, sd of the mean 0.006

@@ -10,6 +10,7 @@ against the requirements (PASS, FAIL with the failing checks, or "no requirement
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -58,7 +59,9 @@ def run_batch(sessions, out, *, jobs: int | None = None, progress: bool = True, 
     if progress:
         from tqdm.auto import tqdm
         bar = tqdm(total=len(rows), desc="reports", unit="session", leave=False)
-    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+    # spawned, not forked: a child forked while a thread of this process (tqdm's monitor, a BLAS or OpenCV pool)
+    # holds a lock waits on that lock forever; a report takes seconds, a spawned start a fraction of that
+    with ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = {pool.submit(_report_job, r["session"], out / r["name"], kw): r for r in rows}
         for fut in as_completed(futures):
             try:
