@@ -91,8 +91,8 @@ N_FILE_SESSIONS = 200
 
 
 def _normalised_error_of_one_session(seed: int) -> list[float]:
-    """Simulate (paper preset, camera pan, 6 acquisitions) with its own seed, give the target pixels in pixels.csv as the
-    true pixel + N(0, declared pixel sigma) (the error model is under test here, not the extractor),
+    """Simulate (paper preset, camera pan, 6 acquisitions) with its own seed, give the target pixels in
+    pixels.csv as the true pixel + N(0, declared pixel sigma) (the error model is under test here, not the extractor),
     solve, and return (estimate - truth) / sigma_deg for yaw, pitch, roll."""
     import tempfile
     from pathlib import Path

@@ -289,3 +289,52 @@ def test_report_and_batch_outputs_never_overlap_a_session(sess, capsys):
     before = hashes(sess)
     refused(capsys, ["report", str(sess), "--out", str(sess / "report")], names=["--out"], before=before, folder=sess)
     refused(capsys, ["batch", str(sess), "--out", str(sess.parent)], names=["--out"], before=before, folder=sess)
+
+
+@pytest.fixture
+def seconds(request):
+    """Fail the test, rather than hang the suite, when its body runs past ``limit_s`` (SIGALRM)."""
+    import signal
+
+    def alarm(limit_s):
+        def boom(*_):
+            raise AssertionError(f"still running after {limit_s} s (catastrophic regex backtracking?)")
+        signal.signal(signal.SIGALRM, boom)
+        signal.alarm(limit_s)
+    yield alarm
+    signal.alarm(0)
+
+
+def _last_row_field(path: Path, sep: str | None, k: int, new: str, integers: bool = False):
+    """Replace field ``k`` of the file's last row with ``new``; ``integers``: every other row's angles written
+    as integers first (a logger at 1 deg resolution), the input that made the column check backtrack."""
+    lines = path.read_text().splitlines()
+    body = [i for i, t in enumerate(lines) if t.strip() and not t.startswith(("%", "time"))]
+    for i in body:
+        f = lines[i].split(sep)
+        if integers:
+            f[1:4] = [str(int(round(float(x)))) for x in f[1:4]]
+        lines[i] = (sep or "  ").join(f)
+    f = lines[body[-1]].split(sep)
+    f[k] = new
+    lines[body[-1]] = (sep or "  ").join(f)
+    path.write_text("\n".join(lines) + "\n")
+    return body[-1] + 1
+
+
+def test_a_bad_value_after_thousands_of_integer_angles_is_refused_at_once(sess, capsys, seconds):
+    # an ahrs.csv of whole degrees with one bad heading on its last line: the one-pass column check once
+    # backtracked through 3**n splits of the integers before it (16 rows took 30 s; this file has ~36000)
+    line = _last_row_field(sess / "ahrs.csv", ",", 1, "x", integers=True)
+    before = hashes(sess)
+    seconds(20)
+    refused(capsys, ["solve", str(sess), "--no-progress"], names=[f"ahrs.csv:{line}", "heading_deg", "'x'"],
+            before=before, folder=sess)
+
+
+def test_a_bad_satellite_count_on_the_last_epoch_is_refused_at_once(sess, capsys, seconds):
+    line = _last_row_field(sess / "gnss" / "target.pos", None, 6, "1x")   # ns: integers on every row
+    before = hashes(sess)
+    seconds(20)
+    refused(capsys, ["solve", str(sess), "--no-progress"], names=[f"target.pos:{line}", "'1x'"],
+            before=before, folder=sess)

@@ -16,12 +16,15 @@ from ..errors import InputError
 from ..geometry import timescales
 from .textfile import decode_text
 
-__all__ = ["read_csv", "parse_times", "parse_numbers", "check_increasing"]
+__all__ = ["read_csv", "parse_times", "parse_numbers", "check_increasing", "iso_fields_fixed", "all_numbers"]
 
 _ISO = re.compile(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(\.\d{1,9})?")
-_ISO_ALL = re.compile(rf"(?:{_ISO.pattern}\x00)*{_ISO.pattern}", re.ASCII)   # NUL-joined column (text has no NUL)
 _NUMBER = r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"
-_NUMBERS = re.compile(rf"(?:{_NUMBER}\x00)*{_NUMBER}", re.ASCII)   # a NUL-joined column, checked in one pass
+# A NUL-joined column (text has no NUL) checked in one pass. Each value is an atomic group: "119" matches
+# [+-]?(\d+\.?\d*) three ways, and without the group a bad value after n integers backtracks through all
+# 3**n splits (16 integer headings then an "x" took 30 s); a valid value's first, greedy match is its only one.
+_ISO_ALL = re.compile(rf"(?:(?>{_ISO.pattern})\x00)*(?>{_ISO.pattern})", re.ASCII)
+_NUMBERS = re.compile(rf"(?:(?>{_NUMBER})\x00)*(?>{_NUMBER})", re.ASCII)
 
 
 def read_csv(path: Path, columns, what: str, data: bytes | None = None):
@@ -30,6 +33,9 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
     ``columns``: the exact header, or a function that validates the header (raises InputError); ``data``:
     the file's bytes when already read (else the file is read)."""
     text = decode_text(path.read_bytes() if data is None else data, path)   # UTF-8 (BOM ok); UTF-16 named
+    plain = _plain_rows(text)
+    if plain is not None:
+        return _checked(path, columns, what, *plain)
     reader = csv.reader(io.StringIO(text, newline=""))
     header, rows = None, []
     try:
@@ -58,7 +64,54 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
     return header, rows
 
 
-def _iso_fields_fixed(values) -> np.ndarray | None:
+_NOT_PLAIN = re.compile(r'["\x00]|\r(?!\n)')   # a quote, a NUL or a lone CR: the csv module reads it
+_BLANK = re.compile(r"[^\S\n]")                # whitespace other than a newline: fields to strip
+
+
+def _plain_rows(text: str):
+    """A file with no quotes, NULs or lone CRs (every logger's CSV) split on newlines and commas, which is
+    what the csv module returns for it, several times faster: (header line, header, rows) with rows as
+    :func:`read_csv` gives them; None for any other file (then the csv module reads it)."""
+    if _NOT_PLAIN.search(text):
+        return None
+    strip = _BLANK.search(text) is not None
+    header = header_line = None
+    rows = []
+    for n, line in enumerate(text.split("\n"), start=1):
+        if strip:
+            if not line.replace(",", "").strip():
+                continue
+            fields_ = [f.strip() for f in line.split(",")]
+        else:
+            if not line.replace(",", ""):
+                continue
+            fields_ = line.split(",")
+        if header is None:
+            header, header_line = fields_, n
+        else:
+            rows.append((n, fields_))
+    return header_line, header, rows
+
+
+def _checked(path: Path, columns, what: str, header_line, header, rows):
+    """The checks of :func:`read_csv` on rows split by :func:`_plain_rows` (the same errors, same lines)."""
+    if header is None:
+        raise InputError(f"empty {what} file (no header)", file=path)
+    if callable(columns):
+        columns(header)
+    elif header != list(columns):
+        raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
+                         file=path, line=header_line)
+    width = len(header)
+    for n, fields_ in rows:
+        if len(fields_) != width:
+            raise InputError(f"{len(fields_)} fields, the header has {width}", file=path, line=n)
+    if not rows:
+        raise InputError(f"{what} file has no rows", file=path)
+    return header, rows
+
+
+def iso_fields_fixed(values) -> np.ndarray | None:
     """The (n, 7) fields (y, mo, d, h, mi, s, ns) of ISO times that all have one length and the pattern
     (a logger's column), read as digit columns in one pass; None otherwise (then each is parsed alone)."""
     n = len(values)
@@ -77,7 +130,7 @@ def _iso_fields_fixed(values) -> np.ndarray | None:
 def parse_times(values, lines, path, column, scale):
     """ISO 8601 naive strings -> datetime64[ns] GPST; UTC 23:59:60[.f] only for the leap second itself."""
     what = "is not a naive ISO 8601 time (yyyy-mm-ddThh:mm:ss[.fff], no time zone)"
-    fields = _iso_fields_fixed(values)
+    fields = iso_fields_fixed(values)
     if fields is None:
         fields = np.zeros((len(values), 7), dtype=np.int64)
         for k, s in enumerate(values):
@@ -93,8 +146,13 @@ def parse_times(values, lines, path, column, scale):
                          field=column) from None
 
 
+def all_numbers(values) -> bool:
+    """Whether every string is a plain decimal number (``[+-]digits[.digits][e[+-]digits]``), in one pass."""
+    return bool(len(values)) and _NUMBERS.fullmatch("\x00".join(values)) is not None
+
+
 def parse_numbers(values, lines, path, column, lo, hi, lo_open=False):
-    ok = (np.ones(len(values), bool) if len(values) and _NUMBERS.fullmatch("\x00".join(values))
+    ok = (np.ones(len(values), bool) if all_numbers(values)
           else pd.Series(values, dtype=object).str.fullmatch(_NUMBER).to_numpy(dtype=bool))
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])

@@ -45,6 +45,7 @@ from ..geometry.geodesy import (
     enu_cov_to_ecef,
     geodetic_to_ecef,
 )
+from .rtklib_rows import parse_rows
 from .textfile import decode_text, read_regular_file
 
 __all__ = ["PosSolution", "read_pos", "write_pos", "MAX_POS_BYTES", "HEIGHT_RANGE_M", "MAX_SD_M", "MAX_NS"]
@@ -61,9 +62,6 @@ MAX_POS_BYTES = 200_000_000           # a .pos file larger than this is refused 
 HEIGHT_RANGE_M = (-1000.0, 100_000.0)  # ellipsoidal height, both layouts
 MAX_SD_M = 1000.0                      # sd columns: 0 <= sd < 1000 m, |signed sd| < 1000 m
 MAX_NS = 255                           # satellites
-_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
-_DATE = re.compile(r"(\d{4})/(\d{1,2})/(\d{1,2})")
-_CLOCK = re.compile(r"(\d{1,2}):(\d{1,2}):(\d{1,2})(\.\d*)?")
 
 
 @dataclass(frozen=True)
@@ -132,62 +130,11 @@ def _parse_header(path, lines):
                      "write the .pos with the header option on", file=path)
 
 
-def _number(text, path, line, field):
-    if not _NUMBER.fullmatch(text):
-        raise InputError(f"{text!r} is not a number", file=path, line=line, field=field)
-    return float(text)
-
-
 def _read_lines(path: Path) -> list[str]:
     """The file's lines: a regular file of at most MAX_POS_BYTES, UTF-8 (BOM accepted; UTF-16 refused
     with its name; other invalid bytes, e.g. a code-page file name in a comment, become U+FFFD)."""
     raw = read_regular_file(path, max_bytes=MAX_POS_BYTES, what="RTKLIB .pos file")
     return _LINE_BREAK.split(decode_text(raw, path, errors="replace"))
-
-
-def _parse_rows(path, lines, names, head_index, wanted):
-    """Solution rows -> (time fields per row, (N, 13) values of ``wanted``, line numbers).
-
-    A date row gives (0, y, mo, d, hh, mm, s, ns) and a week row (1, week, tow, 0, ...)."""
-    ncol = 2 + len(names)
-    col = [2 + names.index(c) for c in wanted]
-    times, values, line_numbers = [], [], []
-    for i, text in enumerate(lines):
-        if text.startswith("%") or not text.strip():
-            continue
-        n = i + 1
-        if i < head_index:
-            raise InputError("solution row before the column-header line", file=path, line=n)
-        tokens = text.split()
-        if len(tokens) != ncol:
-            raise InputError(f"{len(tokens)} fields, the column header announces {ncol}", file=path, line=n)
-        times.append(_time_fields(tokens[0], tokens[1], path, n))
-        values.append([_number(tokens[k], path, n, c) for k, c in zip(col, wanted)])
-        line_numbers.append(n)
-    if not times:
-        raise InputError("no solution epochs", file=path)
-    return np.array(times, dtype=float), np.array(values, dtype=float), np.array(line_numbers)
-
-
-def _time_fields(t1, t2, path, line):
-    """Two time tokens -> (0, y, mo, d, hh, mm, whole s, ns) or (1, week, tow, 0, 0, 0, 0, 0)."""
-    if "/" in t1:
-        d, c = _DATE.fullmatch(t1), _CLOCK.fullmatch(t2)
-        if not d or not c:
-            raise InputError(f"'{t1} {t2}' is not a time yyyy/mm/dd hh:mm:ss.sss", file=path, line=line,
-                             field="time")
-        frac = (c.group(4) or ".")[1:10]
-        return (0, *(int(g) for g in d.groups()), int(c.group(1)), int(c.group(2)), int(c.group(3)),
-                int(frac.ljust(9, "0")))
-    if not t1.isdigit() or len(t1) > 5:
-        raise InputError(f"'{t1} {t2}' is not a time (week tow or yyyy/mm/dd hh:mm:ss)", file=path, line=line,
-                         field="time")
-    if int(t1) > 10000:
-        raise InputError(f"GPS week {t1} is implausible (> 10000)", file=path, line=line, field="time")
-    tow = _number(t2, path, line, "time")
-    if not 0 <= tow < timescales.SECONDS_PER_WEEK + 1:
-        raise InputError(f"time of week {tow} s is outside [0, 604800)", file=path, line=line, field="time")
-    return (1, int(t1), tow, 0, 0, 0, 0, 0)
 
 
 def _epoch_times(path, lines, fields, line_numbers, scale) -> np.ndarray:
@@ -303,7 +250,7 @@ def read_pos(path: str | Path) -> PosSolution:
     layout, scale, names, head_index = _parse_header(path, lines)
     header = tuple(text for text in lines if text.startswith("%"))
     wanted = _LLH_COLUMNS if layout == "llh" else _XYZ_COLUMNS
-    fields, v, line_numbers = _parse_rows(path, lines, names, head_index, wanted)
+    fields, v, line_numbers = parse_rows(path, lines, names, head_index, wanted)
     t_ns = _epoch_times(path, lines, fields, line_numbers, scale)
     xyz, lat, lon, h = _check_values(path, v, line_numbers, layout, wanted)
     sd = v[:, 5:11]

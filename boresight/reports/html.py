@@ -93,15 +93,27 @@ img.figure {max-width: 100%; height: auto;}
 def figure_png(fig, dpi: int = 100) -> bytes:
     """A matplotlib figure as a compact PNG: rendered at ``dpi``, then reduced to a 256-colour palette
     (no dithering, so lines and text stay crisp); line plots shrink about 3x, and a palette PNG is smaller
-    than matplotlib's SVG (text as paths) for every figure of the reports."""
+    than matplotlib's SVG (text as paths) for every figure of the reports.
+
+    The figure is drawn once by Agg and its pixel buffer quantized directly (no intermediate PNG to encode
+    and decode, no ``optimize`` pass): a third faster than ``savefig`` then re-encode, for a file about 5%
+    larger (``benchmarks/bench_figure_png.py``). The figure's own dpi is left as it was."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image
 
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    img = Image.open(io.BytesIO(buf.getvalue())).convert("RGB")
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    dpi_before = fig.dpi
+    try:
+        fig.set_dpi(dpi)
+        canvas.draw()
+        rgba = Image.frombuffer("RGBA", canvas.get_width_height(physical=True), canvas.buffer_rgba(),
+                                "raw", "RGBA", 0, 1)
+        img = rgba.convert("RGB")
+    finally:
+        fig.set_dpi(dpi_before)
     img = img.quantize(256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     out = io.BytesIO()
-    img.save(out, format="png", optimize=True)
+    img.save(out, format="png")
     return out.getvalue()
 
 
