@@ -16,6 +16,17 @@ import os
 import pytest
 from hypothesis import settings
 
+# make test runs one worker per core: each worker (and each command it starts) keeps to one BLAS and one
+# OpenCV thread, else two workers' thread pools (2 x 2 OpenBLAS pools and OpenCV's) fight over two cores.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[_var] = "1"
+    import cv2
+    from threadpoolctl import threadpool_limits
+
+    cv2.setNumThreads(1)
+    threadpool_limits(limits=1)
+
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
 settings.register_profile("dev", derandomize=False, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
@@ -65,8 +76,19 @@ def paper_solution(paper_session):
 SLOW_FIXTURES = ("paper_solution",)
 
 
+#: the longest test files, longest first (seconds on an idle 2-core machine, docs/testing.md). make test's
+#: workers take whole files in collection order (--dist loadscope): started first, the long ones do not finish
+#: alone at the end of the run while the other core idles. A file missing here only runs later.
+LONGEST_FIRST = ("test_coverage", "test_print", "test_identify", "test_pipeline", "test_posterior", "test_report",
+                 "test_report_browser", "test_compare_pod", "test_planning_report", "test_mountings", "test_hostile",
+                 "test_exit_codes", "test_posterior_chunks", "test_planning_report_pod")
+
+
 def pytest_collection_modifyitems(config, items):
-    """``slow`` on every test that uses a fixture of :data:`SLOW_FIXTURES` (``make test-fast`` deselects them)."""
+    """``slow`` on every test that uses a fixture of :data:`SLOW_FIXTURES` (``make test-fast`` deselects them);
+    the files of :data:`LONGEST_FIRST` moved to the front (each file's tests keep their order)."""
     for item in items:
         if any(f in getattr(item, "fixturenames", ()) for f in SLOW_FIXTURES):
             item.add_marker(pytest.mark.slow)
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.module.__name__.rsplit(".", 1)[-1], len(rank)))

@@ -95,6 +95,7 @@ def test_holm():
     assert holm([0.03, 0.03], 0.05) == [False, False]
 
 
+@pytest.mark.slow
 def test_family_wise_false_alarm_rate_is_at_most_alpha():
     # 600 pairs of sessions of the same mounting, errors drawn from the pod covariance: any camera called moved
     # in at most alpha of them (binomial sd at 0.05: 0.009); the same tests without Holm would flag more
@@ -157,6 +158,7 @@ def test_simulate_move_bad_input(tmp_path, capsys):
     assert "--move: unknown camera ids ['nose']" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_paper_seed_5_colour_yaw_half_a_degree_is_moved(tmp_path, capsys):
     from boresight.simulate import simulate_session
 

@@ -102,10 +102,12 @@ def _normalised_error_of_one_session(seed: int) -> list[float]:
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "s"
-        # a 3 x 2 grid (6 acquisitions): 6 of the paper grid's 15 windows to write and parse, the same error model
-        # (measured over these 200 seeds: mean squares 0.996, 0.980, 1.005; 68 % coverage 0.685, 0.695, 0.660)
+        # a 3 x 2 grid (6 acquisitions): 6 of the paper grid's 15 windows to write and parse, the same error model;
+        # the AHRS logged at 5 Hz, not 20: a quarter of the rows to write and parse, the same window means to
+        # the error model (measured over these 200 seeds at 5 Hz: mean squares 0.999, 0.981, 1.005, 68 %
+        # coverage 0.685, 0.690, 0.655; at 20 Hz 0.996, 0.980, 1.005 and 0.685, 0.695, 0.660)
         truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",), blank_images=True,
-                                 grid={"pan": (3, 2)})
+                                 grid={"pan": (3, 2)}, ahrs_rate_hz=5.0)
         rng = np.random.default_rng(10_000 + seed)
         sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
         rows = ["acquisition,camera,u_px,v_px"]

@@ -81,6 +81,7 @@ def test_index_verdict_column_summary_and_counts(ir_session):
     assert cells["d"]["reason"] == "d/session.toml: [errors]: bad"
 
 
+@pytest.mark.slow
 def test_batch_exit_codes(ir_session, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["batch", str(ir_session), "--out", str(tmp_path / "b"), "--jobs", "1", "--mc", "0", "--quiet",

@@ -45,12 +45,13 @@ def perfect(folder, truth, dst):
 
 
 @pytest.fixture(scope="module")
-def cluttered(tmp_path_factory):
-    root = tmp_path_factory.mktemp("cluttered")
+def cluttered(simulated):
+    """Seeds 0 (simulate's default, the one test_print prints) and 1: (folder, truth, result); the folders
+    are shared with other test files (only read here)."""
     out = {}
-    for seed in (1, 2):
-        truth = simulate_session(root / f"s{seed}", preset="cluttered", seed=seed)
-        out[seed] = (root / f"s{seed}", truth, solve_session(root / f"s{seed}"))
+    for seed in (0, 1):
+        folder, truth = simulated(preset="cluttered", seed=seed)
+        out[seed] = (folder, truth, solve_session(folder))
     return out
 
 
@@ -74,7 +75,7 @@ def test_angles_equal_the_perfect_pixel_solve(cluttered, tmp_path):
 
 
 def test_static_lookalikes_are_background(cluttered):
-    _, truth, result = cluttered[2]
+    _, truth, result = cluttered[0]
     verdicts = [v for cam in result.cameras.values() for cands in cam.identification.candidates.values()
                 for _, v in cands]
     assert any(v.startswith("static background") for v in verdicts)

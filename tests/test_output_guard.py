@@ -253,3 +253,28 @@ def test_a_refused_export_leaves_no_out_folder(work, tmp_path, capsys):
     assert (out / "boresight.urdf").is_file() and read_marker(out)["command"] == "export"
     assert main(["export", str(work["a"]), "--format", "ros-tf", "--out", str(out)]) == 0   # its own: replaced
     assert read_marker(out)["command"] == "export" and not (out / "boresight.urdf").exists()
+
+
+WRITE_CASES = [(cmd, opt) for cmd in ARGV for opt in [t[5:-1] for t in ARGV[cmd] if t.startswith("{OUT:")]]
+
+
+@pytest.mark.parametrize("command, option", WRITE_CASES)
+def test_an_output_below_a_regular_file_is_refused_before_any_work(work, tmp_path, capsys, command, option):
+    # `solve S --json FILE/r.json` once solved the whole session and then failed on "File exists"
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    value = blocker / "sub" / "out"
+    before = _tree(tmp_path)
+    assert main(_argv(command, work, option, value, tmp_path)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{option}: " in err and f"{blocker} is a file, not a folder" in err, err
+    assert _tree(tmp_path) == before
+
+
+def test_an_output_in_a_folder_without_write_permission_is_refused(work, tmp_path, capsys):
+    if os.geteuid() == 0:
+        pytest.skip("root may write anywhere")
+    ro = tmp_path / "ro"
+    ro.mkdir(mode=0o500)
+    assert main(_argv("solve", work, "--json", ro / "r.json", tmp_path)) == 2
+    assert f"no permission to write in {ro}" in capsys.readouterr().err

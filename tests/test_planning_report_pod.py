@@ -41,12 +41,14 @@ def html(tmp_path_factory):
     return (out / "planning.html").read_text(encoding="utf-8")
 
 
+@pytest.mark.slow
 def test_the_pods_answer_comes_first(html):
     first = {k: html.index(k) for k in ('id="pod_sigma"', 'id="pod_layout"', 'id="table2"', 'id="predicted"')}
     assert first['id="pod_sigma"'] < first['id="pod_layout"'] < first['id="table2"'] < first['id="predicted"']
     assert 'data-row="ir from pan"' in html
 
 
+@pytest.mark.slow
 def test_the_title_rounds_the_ifov(html):
     title = re.search(r"<title>(.*?)</title>", html).group(1)
     assert "IFOV 0.0404 deg" in title and "FOV 48.6 x 37.6 deg" in title

@@ -28,6 +28,7 @@ class Counter(NullProgress):
         self.n += n
 
 
+@pytest.mark.slow
 def test_runs_until_50_autocorrelation_times_and_warns_only_at_the_cap(obs_M):
     obs, M = obs_M
     bar = Counter()

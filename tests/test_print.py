@@ -33,13 +33,12 @@ def pdf_pages(path) -> int:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", ["paper", "cluttered"])
-def test_report_prints_within_its_pages(preset, tmp_path):
+def test_report_prints_within_its_pages(preset, tmp_path, simulated):
     chromium_or_skip()
-    from boresight.simulate import simulate_session
-    session = tmp_path / preset
-    simulate_session(session, preset=preset, seed=SEEDS[preset])
+    session, _ = simulated(preset=preset, seed=SEEDS[preset])     # shared with other test files: only read
     out = tmp_path / "report"
-    run_report(session, out, mc_trials=200, posterior_steps=300)
+    # the Monte Carlo and the posterior at their smallest: their sections and figures have the same size
+    run_report(session, out, mc_trials=50, posterior_steps=100)
     pdf = print_pdf(out / "report.html", out / "report.pdf")
     n = pdf_pages(pdf)
     assert 3 <= n <= MAX_PAGES[preset], f"{preset}: {n} pages"

@@ -25,12 +25,10 @@ def _quoted(pattern: str) -> tuple[str, ...]:
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory):
+def demo(simulated):
     from boresight.estimate.pipeline import solve_session
     from boresight.estimate.serialise import result_dict
-    from boresight.simulate import simulate_session
-    path = tmp_path_factory.mktemp("demo") / "demo"
-    simulate_session(path, preset="paper", seed=16)
+    path, _ = simulated(preset="paper", seed=16)     # shared with test_print: only read
     results = {w: result_dict(solve_session(path, weights=w)) for w in ("error-model", "equal")}
     return path, results
 

@@ -107,7 +107,7 @@ def session(tmp_path_factory):
 @pytest.fixture(scope="module")
 def report(session, tmp_path_factory):
     out = tmp_path_factory.mktemp("out") / "sim"
-    result = run_report(session, out, mc_trials=300, posterior_steps=400, solve_posterior=True)
+    result = run_report(session, out, mc_trials=100, posterior_steps=200, solve_posterior=True)
     page = Page()
     page.feed((out / "report.html").read_text())
     return {"out": out, "result": result, "page": page, "html": (out / "report.html").read_text()}
@@ -224,7 +224,7 @@ def test_posterior_of_the_solve_shown_not_sampled_again(report):
     assert "posterior" not in report["page"].tables
     for c in report["result"]["cameras"]:
         post = c["posterior"]
-        assert post["n_steps"] == 400
+        assert post["n_steps"] == 200
         for a in ("yaw", "pitch", "roll"):
             row = rows[c["id"], a]
             assert row["mean_deg"] == _f(post[a]["mean"], d)

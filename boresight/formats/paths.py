@@ -27,7 +27,8 @@ when it *is* an input (same resolved path, or the same file through a hard link)
 folder, or *contains* an input; two outputs may not overlap either. Every existing input must be a regular
 file or a folder: a FIFO, socket or device is refused (reading one would block or never end). Every refusal
 is one line of the same form, ``<option> <path>: ... (an output must never be, lie inside or contain an
-input)``.
+input)``. An output that could not be written (below a regular file, in a folder without write permission)
+is refused too, before the work and not after it.
 
 **Folder outputs** (``simulate OUT``, ``import-rosbag OUT``, ``export --out``) are written through
 ``replacing_folder(out, command=, force=, option=, names=)``: a context manager that yields a fresh
@@ -209,7 +210,20 @@ def check_outputs(*, inputs: Iterable[str | Path | None], outputs: Mapping[str, 
             if _inside(res, other_res) or _inside(other_res, res):
                 raise refuse(f"overlaps the output of {other_opt}")
         seen.append((opt, res))
+        _check_writable(out, shown, opt)
     return given
+
+
+def _check_writable(out: Path, shown: str, option: str) -> None:
+    """An output the run could not write, refused before the work rather than after it: its nearest existing
+    ancestor (the folders below it are made) must be a folder this process may write in."""
+    anc = out.absolute().parent
+    while not os.path.lexists(anc) and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InputError(f"cannot be written: {anc} is a file, not a folder", file=shown, field=option)
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise InputError(f"cannot be written: no permission to write in {anc}", file=shown, field=option)
 
 
 def _stat(p: Path):
