@@ -23,11 +23,12 @@ demo: $(STAMP)
 	$(PY) -m boresight.reports.result_text reports/demo/result.json
 
 # Both cores (pytest-xdist, the test extra): each worker takes whole modules (--dist loadscope), so a module's
-# fixtures are made once; simulated sessions are shared across modules and workers (tests/conftest.py).
+# fixtures are made once, the longest modules first (tests/conftest.py LONGEST_FIRST; xdist would order them by
+# their number of tests); simulated sessions are shared across modules and workers (tests/conftest.py).
 # make test-fast deselects the tests marked slow (end to end, Monte Carlo, emcee, notebooks, a browser): the
 # edit-test loop. CI runs make test (everything). TEST_WORKERS=0 runs in this process (a debugger, -x -s).
 TEST_WORKERS ?= auto
-TEST_ARGS = -n $(TEST_WORKERS) $(if $(filter 0,$(TEST_WORKERS)),,--dist loadscope)
+TEST_ARGS = -n $(TEST_WORKERS) $(if $(filter 0,$(TEST_WORKERS)),,--dist loadscope --no-loadscope-reorder)
 
 test: $(STAMP)
 	$(PY) -m pytest $(TEST_ARGS)

@@ -17,8 +17,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
-_RUN = ("import resource, sys\nfrom boresight.cli import main\nrc = main(sys.argv[1:])\n"
-        "print(rc, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
+# the child's peak resident memory (KiB) from /proc's VmHWM (getrusage's ru_maxrss is kept across execve: it
+# would report this benchmark's own size when that is larger)
+_RUN = ("import sys\nfrom boresight.cli import main\nrc = main(sys.argv[1:])\n"
+        "print(rc, next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:')))\n")
 
 
 def _measure(argv) -> tuple[int, float, float]:

@@ -77,11 +77,13 @@ SLOW_FIXTURES = ("paper_solution",)
 
 
 #: the longest test files, longest first (seconds on an idle 2-core machine, docs/testing.md). make test's
-#: workers take whole files in collection order (--dist loadscope): started first, the long ones do not finish
-#: alone at the end of the run while the other core idles. A file missing here only runs later.
-LONGEST_FIRST = ("test_coverage", "test_print", "test_identify", "test_pipeline", "test_posterior", "test_report",
-                 "test_report_browser", "test_compare_pod", "test_planning_report", "test_mountings", "test_hostile",
-                 "test_exit_codes", "test_posterior_chunks", "test_planning_report_pod")
+#: workers take whole files in collection order (--dist loadscope --no-loadscope-reorder; xdist's own order is
+#: by number of tests): started first, the long files do not finish alone at the end of the run while the other
+#: core idles. A file missing here only runs later.
+LONGEST_FIRST = ("test_print", "test_identify", "test_coverage", "test_posterior", "test_pipeline", "test_report",
+                 "test_mountings", "test_compare_pod", "test_report_browser", "test_hostile", "test_planning_report",
+                 "test_exit_codes", "test_planning_report_pod", "test_posterior_chunks", "test_fuzz", "test_rosbag",
+                 "test_compare", "test_readme_numbers", "test_bad_sessions", "test_pod")
 
 
 def pytest_collection_modifyitems(config, items):

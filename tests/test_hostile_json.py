@@ -189,11 +189,14 @@ def test_a_file_over_the_size_limit_is_refused_unread(tmp_path):
         read_result_json(p)
 
 
+# the child's peak resident memory (KiB) from /proc's VmHWM: getrusage's ru_maxrss is kept across execve, so a
+# child of a pytest worker grown to 800 MB by earlier tests reported 823 MB for this ~200 MB run
 _PEAK = """
-import resource, sys
+import sys
 from boresight.cli import main
 rc = main(sys.argv[1:])
-print(rc, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+peak = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+print(rc, peak)
 """
 
 

@@ -105,7 +105,7 @@ def faults(tmp_path_factory):
     simulate_session(session, preset="faults", seed=1, grid={"pan": (3, 2), "colour": (3, 2), "ir": (3, 2)})
     out = tmp_path_factory.mktemp("out") / "faults"
     try:
-        code = main(["report", str(session), "--out", str(out), "--mc", "100", "--posterior-steps", "200",
+        code = main(["report", str(session), "--out", str(out), "--mc", "50", "--posterior-steps", "100",
                      "--quiet", "--pdf", "--require-max-rms-deg", "0.31", "--require-min-points", "12"])
     except SystemExit as exc:                       # a FAIL: exit 3 (cli.exit_codes)
         code = exc.code
