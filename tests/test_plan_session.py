@@ -30,6 +30,7 @@ def sessions(tmp_path_factory):
     return {seed: (root / f"s{seed}", simulate_session(root / f"s{seed}", seed=seed, **KW)) for seed in SEEDS}
 
 
+@pytest.mark.slow  # end to end: several solves (make test-fast deselects it)
 def test_as_recorded_sigma_is_within_15_percent_of_the_solved_sigma(sessions):
     for seed, (folder, _) in sessions.items():
         solved = solve_session(folder)

@@ -129,6 +129,7 @@ def imported(folder, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # end to end: several solves (make test-fast deselects it)
 def test_cameras_missing_windows_import_and_solve_like_the_folder(folder, reference, imported):
     out, summary = imported["base_link"]
     acq = pd.read_csv(folder / "acquisitions.csv", keep_default_na=False)

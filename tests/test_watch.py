@@ -78,6 +78,7 @@ def fed(tmp_path_factory):
                 waited=waited, partial=partial, watcher=w)
 
 
+@pytest.mark.slow  # end to end: several solves (make test-fast deselects it)
 def test_done_at_the_first_window_meeting_the_requirement(fed):
     assert fed["partial"] and fed["waited"]   # half-written AHRS lines, RTK epochs and images seen, and waited for
     assert fed["done_at"] == fed["first"]
