@@ -33,8 +33,8 @@ def parse_rows(path, lines, names, head_index, wanted):
     """Solution rows -> (time fields per row, (N, 13) values of ``wanted``, line numbers).
 
     A date row gives (0, y, mo, d, hh, mm, s, ns) and a week row (1, week, tow, 0, ...). A well-formed file
-    of date rows is read a column at a time (:func:`_parse_rows_columns`); any other file, and every file
-    with an error, row by row (which names the first bad row and field)."""
+    (fixed-width date rows, or week rows) is read a column at a time (:func:`_parse_rows_columns`); any
+    other file, and every file with an error, row by row (which names the first bad row and field)."""
     fast = _parse_rows_columns(lines, names, head_index, wanted)
     if fast is not None:
         return fast
@@ -59,9 +59,10 @@ def parse_rows(path, lines, names, head_index, wanted):
 
 
 def _parse_rows_columns(lines, names, head_index, wanted):
-    """:func:`_parse_rows` for a file whose every solution row is well formed, with fixed-width date times
-    (RTKLIB's own output): each column checked and converted in one pass. None for any other file, which is
-    then read row by row: this path only accepts what that one accepts, and gives the same values."""
+    """:func:`parse_rows` for a file whose every solution row is well formed, with fixed-width date times or
+    week and time-of-week (RTKLIB's own output): each column checked and converted in one pass. None for any
+    other file, which is then read row by row: this path only accepts what that one accepts, and gives the
+    same values."""
     ncol = 2 + len(names)
     rows, line_numbers = [], []
     for i, text in enumerate(lines):
