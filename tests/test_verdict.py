@@ -127,3 +127,89 @@ def test_result_json_carries_the_verdicts(paper_solution):
         assert checks["n_used"]["pass"] is True
     json.dumps(data, allow_nan=False)
     assert paper_solution.session.requirements == RequirementsSpec()       # the result was not changed
+
+
+# ------------------------------------------------------------- the verdicts of a solved session (no solve here)
+
+def _fake_result(req):
+    """A stand-in for a SessionResult with what the verdict reads: two cameras of a session (pan nominal
+    (0, 0, 0), turned 1 deg in yaw; ir without uncertainty) and one camera the session does not list (its
+    nominal then defaults to (0, 0, 0)), each with sigma_deg, rms_deg, n_used and M_cam_body."""
+    from types import SimpleNamespace as NS
+
+    def cam(cid, sigma, rms, n, ypr):
+        unc = None if sigma is None else NS(sigma_deg=dict(zip(("yaw", "pitch", "roll"), sigma)))
+        return NS(id=cid, uncertainty=unc, rms_deg=rms, n_used=n, M_cam_body=M321(*np.radians(ypr)))
+
+    cams = {"pan": cam("pan", (0.1, 0.1, 0.3), 0.20, 10, (1.0, 0.0, 0.0)),
+            "ir": cam("ir", None, 0.10, 12, (0.0, 0.0, 0.0)),
+            "spare": cam("spare", (0.1, 0.1, 0.1), 0.10, 12, (0.0, 0.0, 0.0))}
+    session = NS(requirements=req, cameras=[NS(id="pan", nominal_ypr_deg=(0.0, 0.0, 0.0)),
+                                            NS(id="ir", nominal_ypr_deg=(0.0, 0.0, 0.0))])
+    return NS(session=session, cameras=cams)
+
+
+REQ = RequirementsSpec(sigma_deg=(0.2, 0.2, 0.2), max_rms_deg=0.25, min_points=10, nominal_tolerance_deg=0.5)
+
+
+def test_session_result_verdict_judges_each_camera_on_its_own_values():
+    from boresight.estimate.verdict import session_result_verdict
+
+    v = session_result_verdict(_fake_result(REQ), advice=False)
+    checks = {cid: {c["name"]: (c["value"], c["pass"]) for c in cv["checks"]} for cid, cv in v["cameras"].items()}
+    # pan: roll 1-sigma 0.3 > 0.2 and 1.0 deg from its nominal > 0.5; rms 0.20 <= 0.25; 10 points >= 10
+    assert checks["pan"]["sigma_roll_deg"] == (0.3, False) and checks["pan"]["sigma_yaw_deg"] == (0.1, True)
+    assert checks["pan"]["rms_deg"] == (0.2, True) and checks["pan"]["n_used"] == (10, True)
+    assert checks["pan"]["nominal_distance_deg"][1] is False
+    np.testing.assert_allclose(checks["pan"]["nominal_distance_deg"][0], 1.0, atol=1e-9)
+    # ir: no uncertainty, so no sigma to judge: its sigma checks fail with no value
+    assert all(checks["ir"][f"sigma_{a}_deg"] == (None, False) for a in ("yaw", "pitch", "roll"))
+    assert checks["ir"]["rms_deg"] == (0.1, True) and checks["ir"]["n_used"] == (12, True)
+    # spare: not listed in the session, judged against a nominal of (0, 0, 0): 0 deg away, passes
+    assert checks["spare"]["nominal_distance_deg"] == (0.0, True) and v["cameras"]["spare"]["pass"] is True
+    assert v["pass"] is False and v["cameras_failed"] == ["pan", "ir"]
+    assert v["requirements"]["min_points"] == 10 and set(v["cameras"]) == {"pan", "ir", "spare"}
+    assert not any("advice" in c for cv in v["cameras"].values() for c in cv["checks"])
+
+
+def test_with_verdicts_adds_each_cameras_verdict_and_its_advice(monkeypatch):
+    from boresight.estimate import advice
+    from boresight.estimate.verdict import with_verdicts
+
+    seen = []
+    monkeypatch.setattr(advice, "check_advice", lambda check, cam: seen.append((check["name"], cam.id)) or
+                        [{"action": f"fix {check['name']}", "predicted_deg": None}])
+    result = _fake_result(REQ)
+    data = {"schema": "x", "cameras": [{"id": "ir", "yaw_deg": 0.0}, {"id": "pan", "yaw_deg": 1.0}]}
+    out = with_verdicts(data, result)
+    assert [c["id"] for c in out["cameras"]] == ["ir", "pan"] and out["cameras"][1]["yaw_deg"] == 1.0
+    assert out["cameras"][1]["verdict"]["pass"] is False and out["cameras"][0]["verdict"]["pass"] is False
+    assert out["verdict"]["pass"] is False and out["verdict"]["cameras_failed"] == ["pan", "ir"]
+    assert "cameras" not in out["verdict"] and out["schema"] == "x"
+    rms = next(c for c in out["cameras"][1]["verdict"]["checks"] if c["name"] == "rms_deg")
+    assert rms["advice"] == [{"action": "fix rms_deg", "predicted_deg": None}]
+    assert ("sigma_roll_deg", "pan") in seen and ("n_used", "ir") in seen     # each check, its own camera
+
+
+def test_no_requirement_is_said_in_these_words():
+    # the text users' scripts and the batch index read (result.json verdict.reason)
+    assert NO_REQUIREMENT == "no requirement stated"
+    assert session_verdict([], RequirementsSpec())["reason"] == "no requirement stated"
+
+
+@pytest.mark.parametrize("check, text", [
+    ({"name": "sigma_roll_deg", "value": 0.3512, "limit": 0.3, "pass": False},
+     "1-sigma of roll 0.351 deg > 0.300 deg required"),                        # the issue's words
+    ({"name": "sigma_yaw_deg", "value": None, "limit": 0.2, "pass": False},
+     "1-sigma of yaw not computed > 0.200 deg required"),
+    ({"name": "sigma_pitch_deg", "value": 0.1, "limit": 0.2, "pass": True},
+     "1-sigma of pitch 0.100 deg <= 0.200 deg required"),
+    ({"name": "rms_deg", "value": 0.31234, "limit": 0.3, "pass": False}, "rms residual 0.312 deg > 0.300 deg required"),
+    ({"name": "nominal_distance_deg", "value": 1.0, "limit": 0.5, "pass": False},
+     "distance from the nominal mounting 1.000 deg > 0.500 deg required"),
+    ({"name": "n_used", "value": 12, "limit": 10, "pass": True}, "points used 12 >= 10 required"),
+    ({"name": "n_used", "value": 3, "limit": 4, "pass": False}, "points used 3 < 4 required"),
+    ({"name": "n_used", "value": None, "limit": 4, "pass": False}, "points used unknown < 4 required"),
+])
+def test_check_text_in_words(check, text):
+    assert check_text(check) == text
