@@ -213,3 +213,57 @@ def test_no_requirement_is_said_in_these_words():
 ])
 def test_check_text_in_words(check, text):
     assert check_text(check) == text
+
+
+def test_override_bounds_are_inclusive_where_declared_and_the_messages_exact():
+    r = RequirementsSpec()
+    # closed ends are accepted: min_points [2, 1000000], max_rms_deg (0, 90]
+    assert override_requirements(r, min_points=2, max_rms_deg=90.0) == RequirementsSpec(max_rms_deg=90.0,
+                                                                                          min_points=2)
+    with pytest.raises(InputError) as e:
+        override_requirements(r, min_points=1)
+    assert str(e.value) == "--require-min-points: 1 is outside [2, 1000000]"          # no unit: nothing after
+    with pytest.raises(InputError) as e:
+        override_requirements(r, max_rms_deg=91.0)
+    assert str(e.value) == "--require-max-rms-deg: 91 is outside (0, 90] deg"
+    with pytest.raises(InputError) as e:                                              # not through argparse
+        override_requirements(r, sigma_deg=(0.1, 0.2))
+    assert str(e.value) == "--require-sigma-deg: give three values (yaw pitch roll), got 2"
+
+
+def test_camera_values_are_what_the_docstring_lists():
+    from boresight.estimate.verdict import camera_values
+
+    cam = _fake_result(REQ).cameras["pan"]
+    v = camera_values(cam)
+    assert set(v) == {"id", "sigma_deg", "rms_deg", "n_used", "M_cam_body"} and v["id"] == "pan"
+    assert v["sigma_deg"] == {"yaw": 0.1, "pitch": 0.1, "roll": 0.3} and v["n_used"] == 10
+    assert camera_values(_fake_result(REQ).cameras["ir"])["sigma_deg"] is None
+
+
+def test_an_unknown_requirement_is_named_with_the_known_ones():
+    with pytest.raises(InputError) as e:
+        override_requirements(RequirementsSpec(), zeta=1, max_rms=2)
+    assert str(e.value) == ("max_rms, zeta: unknown requirement (known: sigma_deg, max_rms_deg, min_points, "
+                            "nominal_tolerance_deg)")
+
+
+def test_with_requirements_replaces_only_the_given_keys_of_a_frozen_result():
+    import dataclasses
+
+    @dataclasses.dataclass(frozen=True)
+    class Session:
+        requirements: RequirementsSpec
+        name: str
+
+    @dataclasses.dataclass(frozen=True)
+    class Result:
+        session: Session
+        cameras: dict
+
+    result = Result(Session(RequirementsSpec(max_rms_deg=0.5), "s"), {"pan": 1})
+    assert with_requirements(result, sigma_deg=None, min_points=None) is result       # nothing given: as it was
+    new = with_requirements(result, min_points=5, sigma_deg=None)
+    assert new.session.requirements == RequirementsSpec(max_rms_deg=0.5, min_points=5)
+    assert new.session.name == "s" and new.cameras == {"pan": 1}
+    assert result.session.requirements == RequirementsSpec(max_rms_deg=0.5)            # the original unchanged
