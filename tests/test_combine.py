@@ -152,3 +152,31 @@ def test_cli_combine_sessions_on_two_headings(tmp_path, capsys):
     for a in ANG:
         assert abs(c[f"{a}_deg"] - t[f"{a}_deg"]) < 4 * c["sigma_deg"][a]
     assert c["n_sessions"] == 2 and c["dof"] == 3 and c["consistent"]
+
+
+def test_schema_name_is_the_documented_one():
+    assert SCHEMA == "boresight.combine/1"      # read by users' scripts (docs/formats.md)
+
+
+def test_a_given_rotation_matrix_wins_only_when_it_is_a_rotation():
+    from boresight.estimate.combine import camera_rotation
+
+    c = cam("pan", (10.0, -2.0, 1.0), np.eye(3))
+    M_other = M321(*np.radians([30.0, 5.0, -4.0]))
+    np.testing.assert_allclose(camera_rotation({**c, "M_cam_body": M_other.tolist()}), M_other, atol=1e-15)
+    from_angles = M321(*np.radians([10.0, -2.0, 1.0]))
+    np.testing.assert_allclose(camera_rotation(c), from_angles, atol=1e-15)                   # none given
+    for bad in (2 * M_other, M_other[:2], np.full((3, 3), np.nan), M_other + 1e-3):          # not a rotation
+        np.testing.assert_allclose(camera_rotation({**c, "M_cam_body": bad.tolist()}), from_angles, atol=1e-15)
+    near = M_other + 1e-8                                                                      # within 1e-6
+    np.testing.assert_allclose(camera_rotation({**c, "M_cam_body": near.tolist()}), near, atol=1e-15)
+
+
+@pytest.mark.parametrize("cov", [np.diag([0.01, 0.01, 0.0]), np.diag([0.01, -0.01, 0.01]), np.full((2, 2), 0.01),
+                                 np.diag([0.01, np.inf, 0.01])], ids=["singular", "negative", "2x2", "inf"])
+def test_a_covariance_that_cannot_weight_is_refused_naming_camera_and_session(cov):
+    good = cam("pan", (0, 0, 0), np.eye(3) * 0.01)
+    bad = {**good, "covariance_deg2": np.asarray(cov).tolist()}
+    with pytest.raises(InputError) as e:
+        combine_results([result("a", good), result("b", bad)])
+    assert "camera 'pan' has no positive-definite covariance_deg2: it cannot be weighted" in str(e.value)
