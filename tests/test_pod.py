@@ -93,3 +93,22 @@ def test_result_json_carries_the_pod(paper_solution):
         assert set(r["sigma_deg"]) == set(ANGLES) and set(r["sigma_axes_deg"]) == set("xyz")
     for c in d["cameras"]:
         assert set(c["sigma_axes_deg"]) == set("xyz")
+
+
+@pytest.mark.parametrize("ypr", [(90.0, -30.0, 10.0), (-150.0, 60.0, -80.0), (3.0, 1.0, -2.0)])
+def test_euler_from_axes_jacobian_inverts_the_rotation_vector_of_an_angle_step(ypr):
+    # the other direction, through scipy: step the angles, measure the small rotation exp([phi x]) = M' M^T by
+    # its rotation vector; d(angles)/d(phi) times d(phi)/d(angles) is the identity (a transposed Jacobian is not,
+    # away from identity)
+    from scipy.spatial.transform import Rotation
+
+    from boresight.estimate.pod import euler_from_axes_jacobian
+
+    a = np.radians(ypr)
+    M = M321(*a)
+    h = 1e-6
+    dphi = np.stack([(Rotation.from_matrix(M321(*(a + h * e)) @ M.T).as_rotvec()
+                      - Rotation.from_matrix(M321(*(a - h * e)) @ M.T).as_rotvec()) / (2 * h) for e in np.eye(3)], -1)
+    J = euler_from_axes_jacobian(M)
+    np.testing.assert_allclose(J @ dphi, np.eye(3), atol=1e-7)
+    assert not np.allclose(J.T @ dphi, np.eye(3), atol=1e-3) or np.allclose(J, J.T, atol=1e-6)
