@@ -112,3 +112,17 @@ def test_euler_from_axes_jacobian_inverts_the_rotation_vector_of_an_angle_step(y
     J = euler_from_axes_jacobian(M)
     np.testing.assert_allclose(J @ dphi, np.eye(3), atol=1e-7)
     assert not np.allclose(J.T @ dphi, np.eye(3), atol=1e-3) or np.allclose(J, J.T, atol=1e-6)
+
+
+def test_each_cameras_block_of_the_pod_is_its_own_analytic_covariance():
+    # every source at once (target, camera survey, AHRS noise and bias, pixel): the pod's (3, 3) block of a
+    # camera is what camera_uncertainty gives for it alone; their per-point blocks (diagonal and scalar) included
+    kw = dict(ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.004, camera_sigma_m=0.003, noise_deg=(0.05, 0.02, 0.02))
+    a, Ma = make_obs(ypr_cam_deg=(-4, 0, -1), **kw)
+    b, Mb = make_obs(ypr_cam_deg=(60, -30, 10), **kw)
+    a, b = errors(a, bias=(0.1, 0.05, 0.05), pixel=0.3), errors(b, bias=(0.1, 0.05, 0.05), pixel=0.3)
+    pod = pod_uncertainty([pod_camera("a", a, Ma), pod_camera("b", b, Mb)])
+    for k, (o, M) in enumerate(((a, Ma), (b, Mb))):
+        own = camera_uncertainty(o, M)
+        np.testing.assert_allclose(pod.covariance_deg2[3 * k:3 * k + 3, 3 * k:3 * k + 3], own.covariance_deg2,
+                                   rtol=1e-9, atol=1e-15)
