@@ -180,3 +180,13 @@ def test_a_covariance_that_cannot_weight_is_refused_naming_camera_and_session(co
     with pytest.raises(InputError) as e:
         combine_results([result("a", good), result("b", bad)])
     assert "camera 'pan' has no positive-definite covariance_deg2: it cannot be weighted" in str(e.value)
+
+
+def test_without_names_the_sessions_are_counted_from_one():
+    from boresight.estimate.combine import combine_camera
+
+    good = cam("pan", (0, 0, 0), np.eye(3) * 0.01)
+    bad = {**good, "covariance_deg2": np.zeros((3, 3)).tolist()}
+    with pytest.raises(InputError) as e:
+        combine_camera([good, good, bad])
+    assert str(e.value).startswith("session 3: camera 'pan'"), str(e.value)
