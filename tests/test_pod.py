@@ -126,3 +126,40 @@ def test_each_cameras_block_of_the_pod_is_its_own_analytic_covariance():
         own = camera_uncertainty(o, M)
         np.testing.assert_allclose(pod.covariance_deg2[3 * k:3 * k + 3, 3 * k:3 * k + 3], own.covariance_deg2,
                                    rtol=1e-9, atol=1e-15)
+
+
+def test_a_three_camera_pod_is_consistent_block_by_block():
+    # three cameras (the middle pair exercises every slice): the joint covariance is 9 x 9, each camera's blocks
+    # (3-2-1 and axes) are its own analytic ones, and each relative covariance (in the 'to' camera's axes) is
+    # [I, -M_rel] Cov_axes[from, to] [I, -M_rel]^T of the joint axes covariance
+    kw = dict(ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.004, camera_sigma_m=0.003, noise_deg=(0.05, 0.02, 0.02))
+    cams, obs = [], []
+    for cid, ypr in (("a", (-4, 0, -1)), ("b", (60, -30, 10)), ("c", (-120, 45, -20))):
+        o, M = make_obs(ypr_cam_deg=ypr, **kw)
+        o = errors(o, bias=(0.1, 0.05, 0.05), pixel=0.3)
+        cams.append(pod_camera(cid, o, M))
+        obs.append((o, M))
+    pod = pod_uncertainty(cams)
+    assert pod.covariance_deg2.shape == (9, 9) and pod.covariance_axes_deg2.shape == (9, 9)
+    for k, (o, M) in enumerate(obs):
+        own = camera_uncertainty(o, M)
+        blk = slice(3 * k, 3 * k + 3)
+        np.testing.assert_allclose(pod.covariance_deg2[blk, blk], own.covariance_deg2, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(pod.covariance_axes_deg2[blk, blk], own.covariance_axes_deg2, rtol=1e-9,
+                                   atol=1e-15)
+    ids = pod.camera_ids
+    assert [(r.from_id, r.to_id) for r in pod.relative] == [("a", "b"), ("a", "c"), ("b", "c")]
+    for r in pod.relative:
+        i, j = ids.index(r.from_id), ids.index(r.to_id)
+        C = pod.covariance_axes_deg2
+        T = np.hstack([-r.M_to_from, np.eye(3)])
+        blocks = np.block([[C[3 * i:3 * i + 3, 3 * i:3 * i + 3], C[3 * i:3 * i + 3, 3 * j:3 * j + 3]],
+                           [C[3 * j:3 * j + 3, 3 * i:3 * i + 3], C[3 * j:3 * j + 3, 3 * j:3 * j + 3]]])
+        np.testing.assert_allclose(r.covariance_axes_deg2, T @ blocks @ T.T, rtol=1e-9, atol=1e-15)
+        assert r.mc_sigma_deg is None                                   # no Monte Carlo asked
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        pod.relative[0].ypr_deg = (0.0, 0.0, 0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        pod.camera_ids = ()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cams[0].camera_id = "z"
