@@ -190,3 +190,31 @@ def test_without_names_the_sessions_are_counted_from_one():
     with pytest.raises(InputError) as e:
         combine_camera([good, good, bad])
     assert str(e.value).startswith("session 3: camera 'pan'"), str(e.value)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 1.0, 1.5])
+def test_alpha_outside_0_1_is_refused(alpha):
+    cov = np.eye(3) * 0.01
+    with pytest.raises(InputError) as e:
+        combine_results([result("a", cam("pan", (0, 0, 0), cov)), result("b", cam("pan", (0, 0, 0), cov))], alpha)
+    assert str(e.value) == f"--alpha: must be in (0, 1), got {alpha:g}"
+
+
+def test_one_session_is_refused_in_these_words():
+    with pytest.raises(InputError) as e:
+        combine_results([result("a", cam("pan", (0, 0, 0), np.eye(3) * 0.01))])
+    assert str(e.value) == "sessions: give at least two sessions to combine, got 1"
+
+
+def test_cameras_in_the_first_sessions_order_and_the_pairwise_test_at_alpha_over_the_pairs():
+    cov = np.eye(3) * 0.01
+    a = result("a", cam("ir", (1, 0, 0), cov), cam("pan", (0, 0, 0), cov))
+    b = result("b", cam("pan", (0, 0, 0), cov), cam("ir", (1, 0, 0), cov))
+    c = result("c", cam("ir", (1, 0, 0), cov), cam("pan", (0, 0, 0), cov))
+    out = combine_results([a, b, c], 0.03)
+    assert [x["id"] for x in out["cameras"]] == ["ir", "pan"] and out["sessions"] == ["a", "b", "c"]
+    cons = out["consistency"]
+    assert set(cons) == {"test", "level", "comparisons"} and cons["level"] == pytest.approx(0.01)
+    assert [(x["old"], x["new"]) for x in cons["comparisons"]] == [("a", "b"), ("a", "c"), ("b", "c")]
+    assert all(x["moved"] == [] and isinstance(x["finding"], str) for x in cons["comparisons"])
+    assert cons["test"].startswith("boresight.compare/2")
