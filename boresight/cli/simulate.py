@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..errors import InputError
+from ..simulate.preset_help import PRESET_HELP
 from .common import guard, output_argument
 
 __all__ = ["add_parser", "parse_move", "PRESET_HELP"]
@@ -27,16 +28,6 @@ def parse_move(values) -> dict:
     return out
 
 
-#: ``boresight.simulate.config.PRESET_HELP`` written out, so that the parser does not import numpy and scipy
-#: (a test checks that the two agree)
-PRESET_HELP = {
-    "paper": "the paper's set-up (default)",
-    "two-distance": "targets at about 3 m and 8 m (the camera positions become estimable)",
-    "cluttered": ("a hangar scene: target-like distractors (static and moving), a lamp, a pole, vignetting, "
-                  "IR hot spots"),
-    "hard": "low contrast, blur, clutter, distractors, saturation",
-    "faults": "the paper's session with bad acquisitions (AHRS disturbed, RTK float, wrong target, hidden target)",
-}
 
 
 def add_parser(sub):

@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.attitude import M321
 from ..geometry.camera import Intrinsics
+from .preset_help import PRESET_HELP
 
 __all__ = ["SimCamera", "PAPER_CAMERAS", "SimConfig", "FAULTS", "PRESETS", "PRESET_HELP", "make_config"]
 
@@ -160,17 +161,6 @@ PRESETS: dict[str, dict] = {
     # the paper's session with the kinds of bad data a real session brings (needs >= 12 acquisitions)
     "faults": dict(faults={"ahrs_disturbed": ("T03", "T07"), "rtk_float": ("T05",), "wrong_target": ("T09",),
                            "target_hidden": ("T12",)}),
-}
-
-
-#: one line per preset, for ``boresight simulate --help``
-PRESET_HELP = {
-    "paper": "the paper's set-up (default)",
-    "two-distance": "targets at about 3 m and 8 m (the camera positions become estimable)",
-    "cluttered": ("a hangar scene: target-like distractors (static and moving), a lamp, a pole, vignetting, "
-                  "IR hot spots"),
-    "hard": "low contrast, blur, clutter, distractors, saturation",
-    "faults": "the paper's session with bad acquisitions (AHRS disturbed, RTK float, wrong target, hidden target)",
 }
 
 
