@@ -47,9 +47,7 @@ def test_plain_split_is_the_csv_modules_on_500_random_files():
         text = _random_text(rng)
         got = _plain_rows(text)
         assert got is not None, repr(text)
-        header_line, header, rows = got
-        want = _csv_module_rows(text)
-        assert ([(header_line, header)] + rows if header is not None else []) == want, repr(text)
+        assert got == _csv_module_rows(text), repr(text)
 
 
 @pytest.mark.parametrize("text", ['a,"b,c"\n1,2\n', "a,b\n1,\x002\n", "a,b\r1,2\r"])

@@ -33,82 +33,60 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
     ``columns``: the exact header, or a function that validates the header (raises InputError); ``data``:
     the file's bytes when already read (else the file is read)."""
     text = decode_text(path.read_bytes() if data is None else data, path)   # UTF-8 (BOM ok); UTF-16 named
-    plain = _plain_rows(text)
-    if plain is not None:
-        return _checked(path, columns, what, *plain)
-    reader = csv.reader(io.StringIO(text, newline=""))
-    header, rows = None, []
-    try:
-        for fields_ in reader:
-            if not fields_ or all(not f.strip() for f in fields_):
-                continue
-            fields_ = [f.strip() for f in fields_]
-            if header is None:
-                header = fields_
-                if callable(columns):
-                    columns(header)
-                elif header != list(columns):
-                    raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
-                                     file=path, line=reader.line_num)
-                continue
-            if len(fields_) != len(header):
-                raise InputError(f"{len(fields_)} fields, the header has {len(header)}", file=path,
-                                 line=reader.line_num)
-            rows.append((reader.line_num, fields_))
-    except csv.Error as e:
-        raise InputError(f"not valid CSV ({e})", file=path, line=reader.line_num) from None
-    if header is None:
+    lines = _plain_rows(text)
+    if lines is None:
+        lines = _csv_module_rows(text, path)
+    it = iter(lines)
+    first = next(it, None)
+    if first is None:
         raise InputError(f"empty {what} file (no header)", file=path)
+    header_line, header = first
+    if callable(columns):
+        columns(header)
+    elif header != list(columns):
+        raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
+                         file=path, line=header_line)
+    rows = []
+    for n, fields_ in it:   # checked as they are read: an error names the first bad line, whichever reader
+        if len(fields_) != len(header):
+            raise InputError(f"{len(fields_)} fields, the header has {len(header)}", file=path, line=n)
+        rows.append((n, fields_))
     if not rows:
         raise InputError(f"{what} file has no rows", file=path)
     return header, rows
+
+
+def _csv_module_rows(text: str, path: Path):
+    """The non-blank rows of any CSV text as (line, stripped fields), read by the csv module (quotes, NULs,
+    lone CRs); a malformed row is an InputError at its line, raised when the reading reaches it."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        for fields_ in reader:
+            if fields_ and not all(not f.strip() for f in fields_):
+                yield reader.line_num, [f.strip() for f in fields_]
+    except csv.Error as e:
+        raise InputError(f"not valid CSV ({e})", file=path, line=reader.line_num) from None
 
 
 _NOT_PLAIN = re.compile(r'["\x00]|\r(?!\n)')   # a quote, a NUL or a lone CR: the csv module reads it
 _BLANK = re.compile(r"[^\S\n]")                # whitespace other than a newline: fields to strip
 
 
-def _plain_rows(text: str):
-    """A file with no quotes, NULs or lone CRs (every logger's CSV) split on newlines and commas, which is
-    what the csv module returns for it, several times faster: (header line, header, rows) with rows as
-    :func:`read_csv` gives them; None for any other file (then the csv module reads it)."""
+def _plain_rows(text: str) -> list | None:
+    """A file with no quotes, NULs or lone CRs (every logger's CSV) split on newlines and commas: the
+    non-blank rows as (line, stripped fields), the header first, which is what the csv module returns for
+    it (:func:`_csv_module_rows`), several times faster; None for any other file."""
     if _NOT_PLAIN.search(text):
         return None
     strip = _BLANK.search(text) is not None
-    header = header_line = None
     rows = []
     for n, line in enumerate(text.split("\n"), start=1):
         if strip:
-            if not line.replace(",", "").strip():
-                continue
-            fields_ = [f.strip() for f in line.split(",")]
-        else:
-            if not line.replace(",", ""):
-                continue
-            fields_ = line.split(",")
-        if header is None:
-            header, header_line = fields_, n
-        else:
-            rows.append((n, fields_))
-    return header_line, header, rows
-
-
-def _checked(path: Path, columns, what: str, header_line, header, rows):
-    """The checks of :func:`read_csv` on rows split by :func:`_plain_rows` (the same errors, same lines)."""
-    if header is None:
-        raise InputError(f"empty {what} file (no header)", file=path)
-    if callable(columns):
-        columns(header)
-    elif header != list(columns):
-        raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
-                         file=path, line=header_line)
-    width = len(header)
-    for n, fields_ in rows:
-        if len(fields_) != width:
-            raise InputError(f"{len(fields_)} fields, the header has {width}", file=path, line=n)
-    if not rows:
-        raise InputError(f"{what} file has no rows", file=path)
-    return header, rows
+            if line.replace(",", "").strip():
+                rows.append((n, [f.strip() for f in line.split(",")]))
+        elif line.replace(",", ""):
+            rows.append((n, line.split(",")))
+    return rows
 
 
 def iso_fields_fixed(values) -> np.ndarray | None:
