@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.attitude import matrix_from_rotvec
+
 __all__ = ["q_method", "refine_gls", "attitude_profile", "davenport_K", "q_method_eigenvalues", "azimuth_elevation",
            "residuals"]
 
@@ -250,15 +252,11 @@ def refine_gls(M, b_cam, r_body, E, W, iterations: int = 3) -> np.ndarray:
         px[..., 0, 1], px[..., 0, 2], px[..., 1, 2] = -p[..., 2], p[..., 1], -p[..., 0]
         px = px - np.swapaxes(px, -1, -2)
         J = np.einsum("nai,...nij->...naj", E, px)       # de/dphi = E [p x]
-        H = np.einsum("...nak,...nab,...nbl->...kl", J, W, J)
-        g = np.einsum("...nak,...nab,...nb->...k", J, W, e)
+        # H = sum_n J_n^T W_n J_n, g = sum_n J_n^T W_n e_n, as matrix products over the stacked 2N rows (a
+        # three-operand einsum runs as one unoptimised loop, ~50 x slower on a batch)
+        Jt = np.swapaxes(J.reshape(J.shape[:-3] + (-1, 3)), -1, -2)
+        H = Jt @ (W @ J).reshape(J.shape[:-3] + (-1, 3))
+        g = (Jt @ (W @ e[..., None]).reshape(e.shape[:-2] + (-1, 1)))[..., 0]
         phi = -np.linalg.solve(H, g[..., None])[..., 0]
-        theta = np.linalg.norm(phi, axis=-1, keepdims=True)
-        k = np.where(theta > 0, phi / np.where(theta > 0, theta, 1.0), 0.0)
-        K = np.zeros(phi.shape[:-1] + (3, 3))
-        K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
-        K = K - np.swapaxes(K, -1, -2)
-        s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
-        R = np.eye(3) + s * K + (1 - c) * (K @ K)        # Rodrigues: exp([phi x])
-        M = R @ M
+        M = matrix_from_rotvec(phi) @ M                   # exp([phi x]) M
     return M
