@@ -14,8 +14,10 @@ from boresight.geometry.attitude import (
     circular_std,
     euler321_from_matrix,
     matrix_from_quaternion_wxyz,
+    matrix_from_rotvec,
     quaternion_wxyz_from_matrix,
     rotation_angle,
+    rotvec_from_matrix,
     wrap_deg,
     wrap_pi,
 )
@@ -64,6 +66,32 @@ def test_quaternions_batched_unit_scalar_first_non_negative():
     np.testing.assert_allclose(back, M, atol=1e-14)
     # scipy gives w < 0 for about half of these: the sign is normalised, not inherited
     assert np.any(Rotation.from_matrix(M.reshape(-1, 3, 3)).as_quat(scalar_first=True)[:, 0] < 0)
+
+
+@pytest.mark.parametrize("axis", [(1, 0, 0), (0, 1, 0), (0, 0, 1), (0.3, -0.5, 0.8)])
+@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-5, 0.3, 2.0, np.pi - 1e-7, np.pi])
+def test_rotation_vectors_and_quaternions_equal_scipy_at_every_pivot(axis, angle):
+    """Each of Shepperd's four pivots (the trace for small angles, the largest diagonal element near pi about
+    x, y or z), the zero and near-zero angles and pi itself: the hand-written maps equal scipy's Rotation."""
+    phi = angle * np.asarray(axis, float) / np.linalg.norm(axis)
+    M = Rotation.from_rotvec(phi).as_matrix()
+    np.testing.assert_allclose(matrix_from_rotvec(phi), M, atol=2e-16 * 8)
+    q = Rotation.from_matrix(M).as_quat(scalar_first=True)
+    q = q if q[0] >= 0 else -q
+    if angle < np.pi:   # at exactly pi, q and -q both have w = 0: either sign is the rotation
+        np.testing.assert_allclose(quaternion_wxyz_from_matrix(M), q, atol=1e-15)
+        np.testing.assert_allclose(rotvec_from_matrix(M), Rotation.from_matrix(M).as_rotvec(), atol=1e-15)
+    np.testing.assert_allclose(matrix_from_rotvec(rotvec_from_matrix(M)), M, atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(rotvec_from_matrix(M)), angle, atol=1e-15)
+
+
+def test_rotation_vectors_batched_against_scipy():
+    R = Rotation.random(600, random_state=12)
+    phi = R.as_rotvec().reshape(20, 30, 3)
+    M = matrix_from_rotvec(phi)
+    assert M.shape == (20, 30, 3, 3)
+    np.testing.assert_allclose(M.reshape(-1, 3, 3), R.as_matrix(), atol=2e-15)
+    np.testing.assert_allclose(rotvec_from_matrix(M).reshape(-1, 3), R.as_rotvec(), atol=2e-15)
 
 
 def test_rotation_angle_against_scipy_rotation_vectors():

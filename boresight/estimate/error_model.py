@@ -40,10 +40,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 from scipy.special import gammaincc
 
-from ..geometry.attitude import euler321_from_matrix, wrap_pi
+from ..geometry.attitude import euler321_from_matrix, rotvec_from_matrix, wrap_pi
 from ..geometry.camera import pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef
 from ..progress import progress_bar
@@ -307,7 +306,7 @@ def source_covariances(obs: CameraObservations) -> dict:
 def _rotation_vectors(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:
     """(B, 3) rad: the small rotations phi about the cam frame's own axes with ``M = exp([phi x]) M_ref``
     (x = the optical axis); defined at any mounting, unlike the 3-2-1 angles near pitch +-90 deg."""
-    return Rotation.from_matrix(M @ np.asarray(M_ref).T).as_rotvec()
+    return rotvec_from_matrix(M @ np.asarray(M_ref).T)
 
 
 def _fd_batch(obs: CameraObservations):

@@ -18,9 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from ..geometry.attitude import euler321_from_matrix, wrap_pi
+from ..geometry.attitude import euler321_from_matrix, matrix_from_rotvec, wrap_pi
 from . import error_model as em
 from .observations import CameraObservations
 
@@ -73,7 +72,7 @@ def euler_from_axes_jacobian(M: np.ndarray, h: float = 1e-6) -> np.ndarray:
     for k in range(3):
         e = np.zeros(3)
         e[k] = h
-        plus, minus = (Rotation.from_rotvec(s * e).as_matrix() @ M for s in (1.0, -1.0))
+        plus, minus = (matrix_from_rotvec(s * e) @ M for s in (1.0, -1.0))
         cols.append((wrap_pi(np.array(euler321_from_matrix(plus)) - ref)
                      - wrap_pi(np.array(euler321_from_matrix(minus)) - ref)) / (2 * h))
     return np.stack(cols, -1)
