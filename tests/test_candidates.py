@@ -157,3 +157,19 @@ def test_empty_blank_and_bad_arguments():
     c = find_candidates(img).plausible[0]
     assert isinstance(c, Candidate) and c.ok and c.reason is None and c.snr > 6 and 0 < c.shape <= 1
     assert c.looks == pytest.approx(np.sqrt(c.snr) * c.shape) and c.strength == c.looks  # no prediction
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64, np.uint8, np.uint16, np.int64])
+def test_the_fast_median_is_numpys_median(dtype):
+    """seeds.median (one partition and a max) gives np.median's value to the last bit, for odd and even
+    counts, many ties, integers near their type's top (np.mean averages them in float64) and NaN."""
+    from boresight.image.seeds import median
+    rng = np.random.default_rng(4)
+    for n in [1, 2, 3, 4, 5, 10, 11, 1000, 1001, 150_000]:
+        for a in (rng.normal(200, 60, n).clip(0, 250).astype(dtype), rng.integers(250, 256, n).astype(dtype),
+                  rng.integers(0, 3, n).astype(dtype)):
+            assert median(a) == np.median(a)
+    if np.issubdtype(dtype, np.floating):
+        a = rng.normal(0, 1, 101).astype(dtype)
+        a[37] = np.nan
+        assert np.isnan(median(a)) and np.isnan(np.median(a))

@@ -40,6 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import erfc
 
+from .seeds import median
+
 __all__ = ["DiscFit", "GreyWindows", "fit_disc"]
 
 _SQRT2 = np.sqrt(2.0)
@@ -265,7 +267,7 @@ def _fit_stage(src, u, v, r, s, h, *, stride=1, ring=None, robust=False, max_eva
         if coef is None:
             return None
         res = coef[0] * D + coef[1:] @ prob.B - prob.z
-        rms = 1.4826 * float(np.median(np.abs(res)))
+        rms = 1.4826 * median(np.abs(res))
         huber_w = np.sqrt(np.minimum(1.0, 2.5 * max(rms, 0.5) / np.maximum(np.abs(res), 1e-12)))
         prob.set_weights(huber_w)
         profile = (D, dD)
@@ -275,7 +277,7 @@ def _fit_stage(src, u, v, r, s, h, *, stride=1, ring=None, robust=False, max_eva
     p, coef, D, dD = out
     if robust and _TUKEY:
         res = coef[0] * D + coef[1:] @ prob.B - prob.z
-        rms = max(1.4826 * float(np.median(np.abs(res))), 0.5)
+        rms = max(1.4826 * median(np.abs(res)), 0.5)
         if np.count_nonzero(np.abs(res) > 4.0 * rms) <= max(3, 0.002 * res.size):
             return p, coef, prob, (r0, r1, c0, c1, lo, hi, h), D  # no outliers: the biweight would not move
         t = np.clip(res / (_TUKEY * rms), -1.0, 1.0)
@@ -340,7 +342,7 @@ def fit_disc(src: GreyWindows, u0: float, v0: float, r0: float, blur0: float = 1
 def _result(p, coef, prob, box, D, refined=True):
     rr0, rr1, cc0, cc1, lo, hi, h = box
     res = coef[0] * D + coef[1:] @ prob.B - prob.z
-    rms = 1.4826 * float(np.median(np.abs(res)))
+    rms = 1.4826 * median(np.abs(res))
     n = prob.z.size
     q = np.partition(prob.z, [int(0.005 * (n - 1)), int(np.ceil(0.995 * (n - 1)))])
     span = float(q[int(np.ceil(0.995 * (n - 1)))] - q[int(0.005 * (n - 1))])

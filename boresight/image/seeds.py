@@ -34,7 +34,7 @@ from contextlib import contextmanager
 import cv2
 import numpy as np
 
-__all__ = ["R_MIN_PX", "detect_seeds", "noise_sigma"]
+__all__ = ["R_MIN_PX", "detect_seeds", "noise_sigma", "median"]
 
 _LOG_PEAK = 2.0 / np.e   # -sigma^2 LoG at the centre of a unit-contrast disc, sigma = r / sqrt(2)
 R_MIN_PX = 1.5           # smallest scale of the pyramid (px)
@@ -106,6 +106,25 @@ def _float(level, name) -> np.ndarray:
     return out
 
 
+def median(values) -> float:
+    """``np.median`` of a 1-D array (the same value, NaN if any is NaN) from one partition and a max: numpy's
+    partition at the two middle ranks of an even count is ~10 x slower on an image's 150 000 differences."""
+    a = np.asarray(values).ravel()
+    n = a.size
+    if n == 0:
+        return float("nan")
+    k = n // 2
+    p = np.partition(a, k)
+    if np.isnan(p[k:]).any():   # NaN sorts last: any NaN is at rank k or above
+        return float("nan")
+    if n % 2:
+        return float(p[k])
+    lo, hi = p[:k].max(), p[k]
+    if not np.issubdtype(a.dtype, np.inexact):    # np.mean's promotion: integers average in float64
+        lo, hi = float(lo), float(hi)
+    return float((lo + hi) / 2)
+
+
 def _grouped_median(counts, quantum):
     """Median of non-negative values given as counts per multiple of ``quantum``, interpolated within
     its cell (cell k spans (k -+ 0.5) quantum; cell 0 spans 0..0.5 quantum)."""
@@ -165,7 +184,7 @@ def noise_sigma(image) -> float:
         if d.size == 0:
             return 0.5
         d = d[:: max(1, d.size // 100_000)]  # 100k differences are plenty
-        centre = float(np.median(d))
+        centre = median(d)
         mad = _grouped_median(np.bincount(np.rint(np.abs(d - centre) * 8.0).astype(np.intp)), 0.125)
     return max(1.4826 * mad / np.sqrt(2.0), 0.5)  # at least the quantisation noise of integer counts
 
