@@ -157,7 +157,8 @@ class _Identifier:
             if hashlib.sha256(data).hexdigest() != self.session.files.get(key):
                 raise InputError("the image changed since the session was loaded", file=path)
         intr = self.geo.intrinsics
-        return decode_image(data, path, expected_size=(intr.width, intr.height))
+        # the loader's image_header accepted these bytes (the same SHA-256): their PNG CRCs are not summed again
+        return decode_image(data, path, expected_size=(intr.width, intr.height), header_checked=True)
 
     # ----------------------------------------------------------------------------------- the three steps
 

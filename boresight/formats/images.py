@@ -79,9 +79,10 @@ class _PngLayout(NamedTuple):
 
 # ------------------------------------------------------------------------------------------------ PNG
 
-def _png_chunks(data: bytes):
-    """[(type, start of data, length)] after validating lengths, CRCs and the chunk order."""
-    chunks, pos, view = [], 8, memoryview(data)   # CRCs over views: no copy of the pixel data
+def _png_chunks(data: bytes, crc: bool = True):
+    """[(type, start of data, length)] after validating lengths, CRCs (unless ``crc`` is False) and the
+    chunk order."""
+    chunks, pos, view, check_crc = [], 8, memoryview(data), crc   # CRCs over views: no copy of the pixel data
     while pos < len(data):
         if pos + 12 > len(data):
             raise HeaderError("truncated PNG (a chunk is cut off)")
@@ -91,7 +92,7 @@ def _png_chunks(data: bytes):
         if not ctype.isalpha() or not ctype.isascii():
             raise HeaderError(f"corrupt PNG (chunk type {ctype!r})")
         (crc,) = struct.unpack_from(">I", data, pos + 8 + length)
-        if zlib.crc32(view[pos + 4:pos + 8 + length]) != crc:
+        if check_crc and zlib.crc32(view[pos + 4:pos + 8 + length]) != crc:
             raise HeaderError(f"corrupt PNG (CRC error in chunk {ctype.decode()})")
         chunks.append((ctype, pos + 8, length))
         pos += 12 + length
@@ -104,8 +105,8 @@ def _png_chunks(data: bytes):
     return chunks
 
 
-def _png_header(data: bytes) -> tuple[ImageHeader, list]:
-    chunks = _png_chunks(data)
+def _png_header(data: bytes, crc: bool = True) -> tuple[ImageHeader, list]:
+    chunks = _png_chunks(data, crc)
     if chunks[0][0] != b"IHDR" or chunks[0][2] != 13:
         raise HeaderError("corrupt PNG (IHDR is not the first chunk)")
     width, height, depth, ctype, comp, filt, interlace = struct.unpack_from(">IIBBBBB", data, chunks[0][1])
@@ -194,7 +195,9 @@ def _check_png_stream(data: bytes, header: ImageHeader, layout: _PngLayout) -> N
 
 def _png_critical(data: bytes, layout: _PngLayout) -> bytes:
     """The PNG of ``data``'s critical chunks (+ tRNS) only, for the decoder (the ancillary chunks are
-    CRC-checked by the header parser; libpng need not see them)."""
+    CRC-checked by the header parser; libpng need not see them); ``data`` itself when it has no other."""
+    if all(kind in _PNG_KEEP for kind, _, _ in layout.chunks):
+        return data
     kept = [data[pos - 8:pos + length + 4] for kind, pos, length in layout.chunks if kind in _PNG_KEEP]
     return _PNG_SIGNATURE + b"".join(kept)
 
@@ -226,14 +229,14 @@ def image_header(data: bytes, path, *, expected_size: tuple[int, int] | None = N
     return _header(data, path, expected_size)[0]
 
 
-def _header(data, path, expected_size):
+def _header(data, path, expected_size, crc=True):
     try:
         if not data:
             raise HeaderError("empty image file (0 bytes)")
         fmt = _sniff(data)
         extra = None
         if fmt == "png":
-            header, extra = _png_header(data)
+            header, extra = _png_header(data, crc)
         else:
             header = {"bmp": bmp_header, "jpeg": jpeg_header, "tiff": tiff_header, "pnm": pnm_header}[fmt](data)
         if header.width == 0 or header.height == 0:
@@ -284,12 +287,16 @@ def _quiet_opencv(capture_fd2: bool):
             cvlog.setLogLevel(level)
 
 
-def decode_image(data: bytes, path, expected_size: tuple[int, int] | None = None) -> np.ndarray:
+def decode_image(data: bytes, path, expected_size: tuple[int, int] | None = None, *,
+                 header_checked: bool = False) -> np.ndarray:
     """Decode ``data`` (the bytes of the image file ``path``) after checking its header: an 8/16-bit
-    mono or BGR array of the header's size (BGRA -> BGR). InputError for anything else."""
+    mono or BGR array of the header's size (BGRA -> BGR). InputError for anything else.
+    ``header_checked``: :func:`image_header` has already accepted these very bytes (the session loader's,
+    verified by their SHA-256): a PNG's chunk CRCs are not computed again (libpng checks those of the
+    chunks it is given)."""
     import cv2
 
-    header, extra = _header(data, path, expected_size)
+    header, extra = _header(data, path, expected_size, crc=not header_checked)
     payload = _png_critical(data, extra) if header.format == "png" else data
     with _quiet_opencv(True) as captured:
         try:

@@ -72,8 +72,9 @@ def read_regular_file(path: str | Path, *, max_bytes: int, what: str = "file") -
         if kind:
             raise InputError(f"is {kind}, not a regular {what}", file=path)
         chunks, total = [], 0
+        step = max(st.st_size + 1, 1 << 16)    # the whole file in one read (a single chunk is joined without a copy)
         while total <= max_bytes:
-            chunk = os.read(fd, min(1 << 20, max_bytes + 1 - total))
+            chunk = os.read(fd, min(step, max_bytes + 1 - total))
             if not chunk:
                 break
             chunks.append(chunk)
