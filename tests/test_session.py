@@ -161,7 +161,17 @@ TOML_CASES = [
     ("min_points = 2", "max_declination_deviation_deg = 0", 27, "quality.max_declination_deviation_deg", "outside"),
     ('name = "tiny"', 'name = "tiny', 1, None, "TOML syntax error"),
     ("[target]", "[target", 9, None, "TOML syntax error"),
+    ('file = "gnss/target.pos"', 'file = "gnss/target.pos"\ndiameter_m = 0', 11, "target.diameter_m",
+     r"outside \(0, 5\]"),
+    ('file = "gnss/target.pos"', 'file = "gnss/target.pos"\ndiameter_m = "15 cm"', 11, "target.diameter_m", "number"),
+    ('file = "gnss/target.pos"', 'file = "gnss/target.pos"\ndiameter_mm = 150', 11, "target.diameter_mm", "unknown"),
 ]
+
+
+def test_a_stated_target_diameter_loads(sess):
+    assert load_session(sess).target_diameter_m is None
+    edit(sess / "session.toml", 'file = "gnss/target.pos"', 'file = "gnss/target.pos"\ndiameter_m = 0.15')
+    assert load_session(sess).target_diameter_m == 0.15
 
 
 def test_new_quality_keys_load(sess):

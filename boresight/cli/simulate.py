@@ -40,6 +40,9 @@ def add_parser(sub):
     p.add_argument("--move", action="append", metavar="ID:DYAW,DPITCH,DROLL", default=[],
                    help="add these angles (deg, 3-2-1) to camera ID's true mounting: a re-mounted camera, the same "
                         "seed drawing the same errors (repeatable, one per camera)")
+    p.add_argument("--state-diameter", action="store_true",
+                   help="state the target antenna's diameter in session.toml ([target] diameter_m): the solve's "
+                        "first search looks only for discs of that size")
     p.add_argument("--force", action="store_true",
                    help="replace a session folder that boresight simulate wrote (atomically; never another folder)")
     p.add_argument("--live", action="store_true",
@@ -54,13 +57,14 @@ def add_parser(sub):
 
             from ..simulate.live import simulate_live
             simulate_live(args.out, rate=args.rate, preset=args.preset, seed=args.seed, overwrite=args.force,
-                          echo=sys.stdout, move=parse_move(args.move))
+                          echo=sys.stdout, move=parse_move(args.move), state_diameter=args.state_diameter)
             print(f"wrote simulated session {args.out} live")
             return
         from ..simulate import simulate_session
         move = parse_move(args.move)
         try:
-            simulate_session(args.out, preset=args.preset, seed=args.seed, overwrite=args.force, move=move)
+            simulate_session(args.out, preset=args.preset, seed=args.seed, overwrite=args.force, move=move,
+                             state_diameter=args.state_diameter)
         except InputError as err:
             if err.field == "move":
                 raise InputError(err.message, field="--move") from None

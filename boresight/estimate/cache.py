@@ -7,7 +7,8 @@ as ``cache=`` (default None: nothing is cached, the solve is the plain one).
 - ``candidates``: per image, the full-frame candidate search of :mod:`boresight.estimate.identify` (decoding
   and :func:`~boresight.image.candidates.find_candidates`, most of a solve's time), keyed by
   :func:`candidates_key` -- the camera id, the image's SHA-256 as the session recorded it when the image was
-  read (so the provenance is of the pixels used) and the image size the camera's intrinsics expect. Value:
+  read (so the provenance is of the pixels used), the image size the camera's intrinsics expect and the disc
+  radius searched for (``[target] diameter_m`` at the row's range; None: every size). Value:
   ``(CandidateSet, crops)``, the crops around each plausible candidate. An image without a recorded SHA-256
   is searched every time.
 - ``windows``: per acquisition window its row of :func:`~boresight.estimate.windows.acquisition_table`
@@ -55,12 +56,14 @@ class SolveCache:
         return cls({}, {}, {})
 
 
-def candidates_key(camera_id: str, sha256: str | None, intrinsics) -> tuple | None:
+def candidates_key(camera_id: str, sha256: str | None, intrinsics, expected_radius_px=None) -> tuple | None:
     """The ``candidates`` key of one image of ``camera_id`` whose bytes have SHA-256 ``sha256`` (hex; None:
-    not recorded, not cached) and are decoded to the ``intrinsics``' width x height (px)."""
+    not recorded, not cached), decoded to the ``intrinsics``' width x height (px) and searched for discs of
+    about ``expected_radius_px`` (None: every size)."""
     if not sha256:
         return None
-    return camera_id, sha256, int(intrinsics.width), int(intrinsics.height)
+    size = None if expected_radius_px is None else round(float(expected_radius_px), 6)
+    return camera_id, sha256, int(intrinsics.width), int(intrinsics.height), size
 
 
 def _update(h, value) -> None:

@@ -2,7 +2,9 @@
 "image analysis allows target centre pixel to be identified in each image").
 
 1. Every image gives its few target-like candidates, at every scale (``boresight.image.candidates``), each
-   rejected one with its reason. Candidates that stay at the same pixel while the target moves between
+   rejected one with its reason; with ``[target] diameter_m`` stated, at the disc size it gives at the
+   window's RTK range (0.6-1.7 x), and again at every scale, with a warning, when that size is not confirmed
+   (:func:`_size_disagrees`). Candidates that stay at the same pixel while the target moves between
    acquisitions are background (a lamp, a hot exhaust), whatever their strength.
 2. Per camera, the assignment one rotation explains (:func:`boresight.estimate.consensus.consensus`), the
    stated ``nominal_ypr_deg`` a prior of width ``nominal_sigma_deg``, not a gate; without a nominal, by
@@ -32,6 +34,7 @@ from ..geometry.attitude import M321
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from ..image.candidates import find_candidates
 from ..image.target import Detection, detect_target
+from ..progress import NullProgress
 from .cache import SolveCache, candidates_key
 from .consensus import consensus, static_candidates
 from .observations import line_of_sight_body
@@ -162,20 +165,30 @@ class _Identifier:
 
     # ----------------------------------------------------------------------------------- the three steps
 
-    def candidates_pass(self, store=None) -> None:
+    def expected_radius_px(self, row) -> float | None:
+        """The target disc's radius (px) at this row's RTK range from ``[target] diameter_m`` (None when the
+        session states no diameter or the range is unknown)."""
+        d_m = self.session.target_diameter_m
+        if not d_m or not np.isfinite(row["range_m"]) or row["range_m"] <= 0:
+            return None
+        return float(self.geo.intrinsics.K[0, 0]) * 0.5 * d_m / row["range_m"]
+
+    def candidates_pass(self, store=None, sized: bool = False) -> None:
         """Every extracted image's candidates and their crops; ``store``: the ``candidates`` store of a
-        :class:`~boresight.estimate.cache.SolveCache` (looked in first, filled; None: not cached)."""
+        :class:`~boresight.estimate.cache.SolveCache` (looked in first, filled; None: not cached); ``sized``:
+        each search looks for discs of the size ``[target] diameter_m`` gives at the row's range (0.6-1.7 x)."""
         for row in self.rows:
             if row["pixel_source"] != "picked":
+                expected = self.expected_radius_px(row) if sized else None
                 key = None
                 if store is not None:
                     rel = (self.session.root / os.path.normpath(row["image"])).relative_to(self.session.root)
                     key = candidates_key(self.geo.camera_id, self.session.files.get(rel.as_posix()),
-                                         self.geo.intrinsics)
+                                         self.geo.intrinsics, expected)
                 hit = store.get(key) if key is not None else None
                 if hit is None:
                     image = self.read(row["image"])
-                    cs = find_candidates(image, max_candidates=MAX_CANDIDATES)
+                    cs = find_candidates(image, max_candidates=MAX_CANDIDATES, expected_radius_px=expected)
                     hit = (cs, [_crop(image, c.u_px, c.v_px, c.radius_px) for c in cs.plausible])
                     if key is not None:
                         store[key] = hit
@@ -342,6 +355,27 @@ def outside_frame_px(uv, radius_px: float, intr) -> float:
                v + radius_px - (intr.height - 0.5))
 
 
+#: a stated target diameter is confirmed when the chosen discs measure within this factor of it
+SIZE_TOLERANCE = 1.25
+
+
+def _size_disagrees(ident: _Identifier, result, rows) -> str | None:
+    """Why the first pass searched among discs of the wrong size (None when the stated ``[target] diameter_m``
+    is confirmed): no unambiguous consensus, under half of the images with a chosen candidate, or a median
+    measured diameter (chosen radius x RTK range) more than :data:`SIZE_TOLERANCE` from the stated one."""
+    if result is None or result.ambiguous:
+        return "found no consistent target among the discs of that size"
+    chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)
+    if chosen < 0.5 * len(rows):
+        return f"found the target in only {chosen} of {len(rows)} images among the discs of that size"
+    measured = 2.0 * ident.px_m / float(ident.geo.intrinsics.K[0, 0]) if ident.px_m else None
+    stated = ident.session.target_diameter_m
+    if measured is None or not 1 / SIZE_TOLERANCE <= measured / stated <= SIZE_TOLERANCE:
+        return ("does not match the chosen discs" if measured is None else
+                f"does not match the chosen discs, {measured:.3f} m across at their RTK ranges")
+    return None
+
+
 def _ambiguity(camera_id, result) -> SolveError:
     b, r = result.best, result.runner_up
     fmt = lambda h: (f"yaw {h.ypr_deg()[0]:.2f}, pitch {h.ypr_deg()[1]:.2f}, roll {h.ypr_deg()[2]:.2f} deg "  # noqa: E731
@@ -356,11 +390,19 @@ def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progres
     """Find the target in every image of one camera (see the module docstring). ``cache``: its
     ``candidates`` store keeps each image's candidate search between solves (None: nothing kept). Raises
     ``SolveError`` when two assignments explain the images equally well."""
+    store = cache.candidates if cache is not None else None
     ident = _Identifier(session, acq, geo, progress)
     ident.px_m, ident.result = None, None
-    ident.candidates_pass(cache.candidates if cache is not None else None)
+    ident.candidates_pass(store, sized=session.target_diameter_m is not None)
     result, rows, _, _ = ident.identify()
     warnings = []
+    if session.target_diameter_m is not None and (why := _size_disagrees(ident, result, rows)):
+        warnings.append(f"[target] diameter_m = {session.target_diameter_m:g} m {why}: the targets were "
+                        "identified again among discs of every size")
+        ident = _Identifier(session, acq, geo, NullProgress())
+        ident.px_m, ident.result = None, None
+        ident.candidates_pass(store)
+        result, rows, _, _ = ident.identify()
     if geo.M_nominal is None:
         warnings.append("no nominal_ypr_deg stated: the target was identified by consensus alone and the "
                         "plausibility check against the nominal mounting is off")

@@ -46,6 +46,8 @@ __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session"
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the top-level keys and tables of session.toml (read by :func:`load_session` and :func:`load_session_setup`)
+#: the keys of ``[target]``
+TARGET_KEYS = ("file", "phase_centre_offset_m", "phase_centre_offset_sigma_m", "diameter_m")
 SESSION_TABLES = ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
                   "requirements", "solve", "ros")
 
@@ -103,7 +105,8 @@ class Session:
     ``pitch_deg, roll_deg, line``. ``declination`` is resolved (WMM2025 computed, a stated value checked);
     ``declination_setting`` is what session.toml says (a number or ``"wmm"``). ``image_bytes``: each image
     file's bytes as the loader read and hashed them (keys as ``files``), decoded by the identification: every
-    image is read once."""
+    image is read once. ``target_diameter_m``: ``[target] diameter_m`` (None when not stated): the first
+    candidate search of each image looks only for discs of about the size it gives at the RTK range."""
 
     root: Path
     name: str
@@ -127,6 +130,7 @@ class Session:
     acquisitions_file: Path | None = None
     ahrs_file: Path | None = None
     ros: RosSource | None = None  # [ros]: the bag the session was imported from (formats.bag_session)
+    target_diameter_m: float | None = None  # [target] diameter_m: the target disc's size the images see
     image_bytes: dict[str, bytes] = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -236,8 +240,9 @@ def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg = dict(name=T.string(doc, "name", None), time_scale=T.string(doc, "time_scale", None, choices=("GPST", "UTC")))
     cfg.update(_ahrs_table(T, root, doc))
     target_t = T.table(doc, "target", True)
-    T.check_keys(target_t, ("file", "phase_centre_offset_m", "phase_centre_offset_sigma_m"), ("file",), "target")
+    T.check_keys(target_t, TARGET_KEYS, ("file",), "target")
     cfg["target_file"] = _file_key(T, root, target_t, "file", "target")
+    cfg["target_diameter_m"] = T.number(target_t, "diameter_m", "target", 0.0, 5.0, None, lo_open=True)
     cfg["phase_centre"] = PhaseCentre(T.number(target_t, "phase_centre_offset_m", "target", -1.0, 1.0, 0.0),
                                       T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0))
     cfg["cameras"] = _cameras(T, root, doc)
@@ -393,5 +398,5 @@ def load_session(path: str | Path) -> Session:
                    requirements=cfg["requirements"], solve=cfg["solve"], phase_centre=cfg["phase_centre"],
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
                    intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
-                   ahrs_file=cfg["ahrs_file"], ros=cfg["ros"],
+                   ahrs_file=cfg["ahrs_file"], ros=cfg["ros"], target_diameter_m=cfg["target_diameter_m"],
                    image_bytes=R.images)

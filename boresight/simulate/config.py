@@ -89,6 +89,7 @@ class SimConfig:
     grid_fill: float = 0.8                # fraction of width/height the grid spans
     grid_jitter: float = 0.01             # uniform jitter of each grid point, fraction of width/height
     antenna_diameter_m: float = 0.15
+    state_diameter: bool = False          # session.toml states [target] diameter_m = antenna_diameter_m
     # noise model
     target_sigma_enu_m: tuple[float, float, float] = (0.01, 0.01, 0.02)
     target_white_sigma_m: float = 0.0015

@@ -26,7 +26,8 @@ def stated_offsets(cfg, rng_offsets) -> dict:
 
 def session_toml(cfg, preset, seed, decl_stated, nominal, offsets) -> dict:
     """The session.toml dict of a simulated session: its files, each camera's nominal mounting, the stated
-    error sizes and (when the configuration has them) the stated offsets (:func:`stated_offsets`)."""
+    error sizes and (when the configuration has them) the stated offsets (:func:`stated_offsets`) and the target's
+    diameter (``state_diameter``)."""
     toml = {
         "name": f"sim-{preset}-seed{seed}",
         "time_scale": cfg.time_scale,
@@ -42,6 +43,8 @@ def session_toml(cfg, preset, seed, decl_stated, nominal, offsets) -> dict:
         if any(c.antenna_offset_body_m) or cfg.antenna_offset_sigma_m:
             entry["antenna_offset_body_m"] = offsets[c.id]
             entry["antenna_offset_sigma_m"] = float(cfg.antenna_offset_sigma_m)
+    if cfg.state_diameter:
+        toml["target"]["diameter_m"] = float(cfg.antenna_diameter_m)
     if cfg.phase_centre_offset_m or cfg.phase_centre_offset_sigma_m:
         toml["target"]["phase_centre_offset_m"] = offsets["phase_centre"]
         toml["target"]["phase_centre_offset_sigma_m"] = float(cfg.phase_centre_offset_sigma_m)

@@ -264,4 +264,4 @@ class Folder:
                        phase_centre=cfg["phase_centre"], acquisitions=acq, ahrs=self.ahrs.frame,
                        target=self.target.solution, camera_positions=positions, intrinsics=self.intrinsics,
                        pixels=pixels, files=files, acquisitions_file=cfg["acquisitions_file"],
-                       ahrs_file=cfg["ahrs_file"])
+                       ahrs_file=cfg["ahrs_file"], target_diameter_m=cfg["target_diameter_m"])
