@@ -1,8 +1,11 @@
 """CPU time of a whole ``boresight solve`` against the floor of reading the same images, and of target
 extraction alone per image, on simulated sessions (paper and hard presets, or the folders given).
 
-The project's goal: the solve of a paper-sized session within 3 x the CPU time of reading its images with
-OpenCV plus importing numpy/scipy/pandas/cv2; the hard preset under 10 s of wall time on 2 cores.
+The project's goal (issue 23): the solve of a paper-sized session within 2 x (stretch 1.5 x) the CPU time of
+reading its images with OpenCV plus importing numpy/scipy/pandas/cv2; the hard preset under 10 s of wall time
+on 2 cores. Each preset is measured as simulated (no target size stated: every image searched at every
+scale) and with ``[target] diameter_m`` stated (``state_diameter``: each first search looks for the disc
+size the diameter gives at the RTK range).
 
     .venv/bin/python benchmarks/bench_read_vs_fit.py [SESSION ...]
 
@@ -87,14 +90,15 @@ def main():
         folders = [Path(a) for a in sys.argv[1:]]
         if not folders:
             for preset in ("paper", "hard"):
-                f = Path(tmp) / preset
-                simulate_session(f, preset=preset, seed=1)
-                folders.append(f)
+                for stated in (False, True):
+                    f = Path(tmp) / (preset + ("+diameter" if stated else ""))
+                    simulate_session(f, preset=preset, seed=1, state_diameter=stated)
+                    folders.append(f)
         for f in folders:
             r = rows[f.name] = measure(f)
             e = r["extraction_ms_per_image"]
-            print(f"{f.name:10s} {r['images']:3d} images: read+import {r['read_and_import_cpu_s']:5.2f} s CPU, solve "
-                  f"{r['solve_cpu_s']:5.2f} s CPU ({r['ratio']:.2f} x; goal <= 3 x), {r['solve_wall_s']:5.2f} s wall; "
+            print(f"{f.name:14s} {r['images']:3d} images: read+import {r['read_and_import_cpu_s']:5.2f} s CPU, solve "
+                  f"{r['solve_cpu_s']:5.2f} s CPU ({r['ratio']:.2f} x; goal <= 2 x), {r['solve_wall_s']:5.2f} s wall; "
                   f"extraction {e['no hint']:.1f} ms/image without hints, {e['expected radius']:.1f} ms with the "
                   f"expected radius")
     OUT.mkdir(exist_ok=True)
