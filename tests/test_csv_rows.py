@@ -82,3 +82,53 @@ def test_errors_name_the_same_lines_on_both_paths():
 def test_a_bom_and_crlf_are_read_as_the_header():
     header, rows = read_csv(P, ["a", "b"], "test", data="\ufeffa,b\r\n1,2\r\n".encode())
     assert header == ["a", "b"] and rows == [(2, ["1", "2"])]
+
+
+def _columns_from_rows(path, columns, data):
+    """What read_ahrs built from read_csv's rows before read_csv_columns: the authority."""
+    header, rows = read_csv(path, columns, "test", data=data)
+    return header, [n for n, _ in rows], dict(zip(header, (list(c) for c in zip(*(r for _, r in rows)))))
+
+
+def _outcome(f, *args):
+    try:
+        return f(*args)
+    except InputError as e:
+        return ("error", str(e))
+
+
+def test_columns_in_one_split_are_read_csvs_on_1000_random_files():
+    """Uniform logger files (split in one pass) and every irregularity that sends a file to the row reader
+    (a blank or all-comma line, a short or long row, blanks, CRLF, quotes, a header only, an empty file, a
+    wrong header): the same header, line numbers and values, or the same error at the same line."""
+    from boresight.formats.csvfile import read_csv_columns
+    rng = np.random.default_rng(11)
+    values = ["1.5", "-2", "2026-06-15T08:30:00.050", "x", "", "7e3"]
+    uniform = 0
+    for _ in range(1000):
+        k = int(rng.integers(1, 5))
+        names = [f"c{j}" for j in range(k)]
+        lines = [",".join(names)] + [",".join(rng.choice(values, k)) for _ in range(rng.integers(0, 8))]
+        damage = int(rng.integers(0, 9))
+        if damage == 1 and len(lines) > 1:
+            lines.insert(int(rng.integers(1, len(lines) + 1)), "")
+        elif damage == 2 and len(lines) > 1:
+            lines[int(rng.integers(1, len(lines)))] += ",9"
+        elif damage == 3 and len(lines) > 1 and k > 1:
+            lines[int(rng.integers(1, len(lines)))] = "1"
+        elif damage == 4:
+            lines.append("," * (k - 1))
+        elif damage == 5 and len(lines) > 1:
+            lines[-1] = " " + lines[-1]
+        elif damage == 6:
+            lines[0] = lines[0].replace("c0", "z0")
+        text = ("\r\n" if damage == 7 else "\n").join(lines) + ("\n" if rng.integers(0, 2) else "")
+        if damage == 8:
+            text = ""
+        data = text.encode()
+        columns = names if rng.integers(0, 2) else (lambda h: None)
+        expected = _outcome(_columns_from_rows, P, columns, data)
+        got = _outcome(read_csv_columns, P, columns, "test", data)
+        assert got == expected, repr(text)
+        uniform += damage in (0, 6) and len(lines) > 1
+    assert uniform > 150   # the one-pass split itself was exercised, not only the fallback

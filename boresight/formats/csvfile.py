@@ -16,7 +16,8 @@ from ..errors import InputError
 from ..geometry import timescales
 from .textfile import decode_text
 
-__all__ = ["read_csv", "parse_times", "parse_numbers", "check_increasing", "iso_fields_fixed", "all_numbers"]
+__all__ = ["read_csv", "read_csv_columns", "parse_times", "parse_numbers", "check_increasing", "iso_fields_fixed",
+           "all_numbers"]
 
 _ISO = re.compile(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(\.\d{1,9})?")
 _NUMBER = r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"
@@ -33,6 +34,50 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
     ``columns``: the exact header, or a function that validates the header (raises InputError); ``data``:
     the file's bytes when already read (else the file is read)."""
     text = decode_text(path.read_bytes() if data is None else data, path)   # UTF-8 (BOM ok); UTF-16 named
+    return _text_rows(text, path, columns, what)
+
+
+def read_csv_columns(path: Path, columns, what: str, data: bytes | None = None):
+    """:func:`read_csv` by columns: (header, line numbers of the rows, {column name: its values}), with the
+    same checks and errors. A logger's file -- every line with the header's number of fields, none blank,
+    no blanks to strip, no quotes -- is split in one pass (a 36 000-row AHRS log in ~10 ms, not ~100)."""
+    text = decode_text(path.read_bytes() if data is None else data, path)
+    split = _uniform_split(text)
+    if split is None:
+        header, rows = _text_rows(text, path, columns, what)
+        return header, [n for n, _ in rows], dict(zip(header, (list(c) for c in zip(*(r for _, r in rows)))))
+    header, flat, n_rows = split
+    _check_header(header, 1, columns, path)
+    if not n_rows:
+        raise InputError(f"{what} file has no rows", file=path)
+    k = len(header)
+    return header, list(range(2, n_rows + 2)), {name: flat[k + j::k] for j, name in enumerate(header)}
+
+
+def _uniform_split(text: str):
+    """(header, every row's fields in one flat list, number of rows) of a plain file whose lines all have
+    the header's number of fields, with no blank line (one final newline allowed) and nothing to strip;
+    None for any other file (it is read row by row)."""
+    if _NOT_PLAIN.search(text) or _BLANK.search(text):
+        return None
+    body = text[:-1] if text.endswith("\n") else text
+    lines = body.split("\n")
+    c = lines[0].count(",")
+    if not all(len(line) > c and line.count(",") == c for line in lines):   # all commas: a blank row
+        return None
+    flat = body.replace("\n", ",").split(",")
+    return flat[:c + 1], flat, len(lines) - 1
+
+
+def _check_header(header, header_line, columns, path) -> None:
+    if callable(columns):
+        columns(header)
+    elif header != list(columns):
+        raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
+                         file=path, line=header_line)
+
+
+def _text_rows(text: str, path: Path, columns, what: str):
     lines = _plain_rows(text)
     if lines is None:
         lines = _csv_module_rows(text, path)
@@ -41,11 +86,7 @@ def read_csv(path: Path, columns, what: str, data: bytes | None = None):
     if first is None:
         raise InputError(f"empty {what} file (no header)", file=path)
     header_line, header = first
-    if callable(columns):
-        columns(header)
-    elif header != list(columns):
-        raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
-                         file=path, line=header_line)
+    _check_header(header, header_line, columns, path)
     rows = []
     for n, fields_ in it:   # checked as they are read: an error names the first bad line, whichever reader
         if len(fields_) != len(header):

@@ -14,7 +14,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..geometry import timescales
-from .csvfile import check_increasing, parse_numbers, parse_times, read_csv
+from .csvfile import check_increasing, parse_numbers, parse_times, read_csv, read_csv_columns
 from .images import MAX_IMAGE_FILE_BYTES, image_header
 from .paths import resolve_inside
 from .textfile import read_regular_file
@@ -79,9 +79,7 @@ def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = No
                                  file=path, line=1, field=missing[0])
             if len(set(header)) != len(header):
                 raise InputError("a column appears twice in the header", file=path, line=1)
-    header, rows = read_csv(path, header_rule, "AHRS", data)
-    lines = [n for n, _ in rows]
-    col = dict(zip(header, zip(*(r for _, r in rows))))
+    header, lines, col = read_csv_columns(path, header_rule, "AHRS", data)
     if time_format == "iso":
         t = parse_times(col[names["time"]], lines, path, names["time"], time_scale)
     elif time_format == "unix_s":
