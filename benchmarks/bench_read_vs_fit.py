@@ -83,7 +83,14 @@ def measure(folder):
 
 
 def main():
+    import compileall
+
+    import boresight
     from boresight.simulate import simulate_session
+
+    # the steady state of an installed package: its byte code written (pip does; a checkout run with
+    # PYTHONDONTWRITEBYTECODE=1 would compile ~40 modules in every solve, 0.07 s of CPU)
+    compileall.compile_dir(Path(boresight.__file__).parent, quiet=1)
 
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
