@@ -96,16 +96,30 @@ class GreyWindows:
 
 
 def _profile(x, y, p):
-    """D and its four theta-derivatives (rows of a (4, n) array) at the pixels (x, y)."""
+    """D and its four theta-derivatives (rows of a (4, n) array) at the pixels (x, y). The arithmetic of
+    ``D = erfc(q / sqrt 2) / 2``, ``phi = exp(-q^2 / 2) / sqrt(2 pi)`` with ``q = (rho - r) / s``, in place (the
+    fits' inner loop: a cluttered image fits ~20 discs, ~15 evaluations each)."""
     dx, dy = x - p[0], y - p[1]
-    rho = np.sqrt(dx * dx + dy * dy)
+    rho = dx * dx
+    rho += dy * dy
+    np.sqrt(rho, out=rho)
     s = np.exp(p[3])
-    q = (rho - p[2]) / s
-    D = 0.5 * erfc(q / _SQRT2)
-    phi = _INV_SQRT_2PI * np.exp(-0.5 * q * q)
+    q = rho - p[2]
+    q /= s
+    D = q / _SQRT2
+    erfc(D, out=D)
+    D *= 0.5
+    phi = q * -0.5
+    phi *= q
+    np.exp(phi, out=phi)
+    phi *= _INV_SQRT_2PI
     g = phi / s
-    inv = g / np.maximum(rho, 1e-9)
-    return D, (dx * inv, dy * inv, g, q * phi)
+    np.maximum(rho, 1e-9, out=rho)
+    inv = np.divide(g, rho, out=rho)
+    dx *= inv
+    dy *= inv
+    q *= phi
+    return D, (dx, dy, g, q)
 
 
 class _Problem:
