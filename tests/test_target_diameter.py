@@ -3,7 +3,7 @@ diameter gives at the window's RTK range. The radius searched for is the simulat
 independent computation: truth.json's ``radius_px`` from the true range); the angles are those of the
 search at every size (within the 0.003 deg of the project's extraction goal); a wrong diameter is said and
 the targets are found anyway. A cluttered scene (the hard preset: clutter, look-alike discs, warm blobs in
-the infrared) with two cameras, one visible and one infrared."""
+the infrared): its infrared camera alone in the fast test, with the visible pan camera in the slow one."""
 
 import shutil
 
@@ -14,10 +14,19 @@ from boresight.estimate import identify
 from boresight.estimate.pipeline import solve_session
 
 
-@pytest.fixture(scope="module")
-def scene(simulated, tmp_path_factory):
-    folder, truth = simulated(preset="hard", seed=2, camera_ids=("pan", "ir"))
+def _scene(simulated, cameras):
+    folder, truth = simulated(preset="hard", seed=2, camera_ids=cameras)
     return folder, truth, solve_session(folder, uncertainty=False)
+
+
+@pytest.fixture(scope="module")
+def ir_scene(simulated):
+    return _scene(simulated, ("ir",))
+
+
+@pytest.fixture(scope="module")
+def scene(simulated):
+    return _scene(simulated, ("pan", "ir"))
 
 
 def _stating(folder, tmp_path, diameter_m):
@@ -32,8 +41,8 @@ def _angles(result):
     return {cid: np.array(c.alignment.ypr_deg) for cid, c in result.cameras.items()}
 
 
-def test_a_stated_diameter_searches_the_true_disc_size_and_gives_the_same_angles(scene, tmp_path, monkeypatch):
-    folder, truth, every_size = scene
+def test_a_stated_diameter_searches_the_true_disc_size_and_gives_the_same_angles(ir_scene, tmp_path, monkeypatch):
+    folder, truth, every_size = ir_scene
     searched = []
     real = identify.find_candidates
 
