@@ -363,6 +363,9 @@ def _size_disagrees(ident: _Identifier, result, rows) -> str | None:
     """Why the first pass searched among discs of the wrong size (None when the stated ``[target] diameter_m``
     is confirmed): no unambiguous consensus, under half of the images with a chosen candidate, or a median
     measured diameter (chosen radius x RTK range) more than :data:`SIZE_TOLERANCE` from the stated one."""
+    voters = sum(bool(r["window_ok"] and np.all(np.isfinite(r["r_body"]))) for r in rows)
+    if result is None and voters < 3:
+        return None     # too few images for a consensus either way: each is judged alone (first_look_alone)
     if result is None or result.ambiguous:
         return "found no consistent target among the discs of that size"
     chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)

@@ -79,10 +79,10 @@ class _PngLayout(NamedTuple):
 
 # ------------------------------------------------------------------------------------------------ PNG
 
-def _png_chunks(data: bytes, crc: bool = True):
-    """[(type, start of data, length)] after validating lengths, CRCs (unless ``crc`` is False) and the
+def _png_chunks(data: bytes, check_crc: bool = True):
+    """[(type, start of data, length)] after validating lengths, CRCs (unless ``check_crc`` is False) and the
     chunk order."""
-    chunks, pos, view, check_crc = [], 8, memoryview(data), crc   # CRCs over views: no copy of the pixel data
+    chunks, pos, view = [], 8, memoryview(data)   # CRCs over views: no copy of the pixel data
     while pos < len(data):
         if pos + 12 > len(data):
             raise HeaderError("truncated PNG (a chunk is cut off)")
