@@ -219,3 +219,172 @@ def test_session_with_nmea_files_solves_like_the_original(session, tmp_path):
         np.testing.assert_allclose(b[cid].ypr_deg, a[cid].ypr_deg, atol=0.005)
         assert b[cid].n_used == a[cid].n_used
 
+
+
+# ---- the reader's rules one at a time, on hand-written files (mutation testing, docs/testing.md)
+
+ZDA = "GNZDA,120000.00,15,06,2026,00,00"
+
+
+def _gga(clock="120000.00", lat="4106.95882154", ns="N", lon="01410.68400000", ew="E", q=4, sats="12", alt="23.1000",
+         alt_unit="M", sep="46.9000", sep_unit="M", age="1.0"):
+    return f"GNGGA,{clock},{lat},{ns},{lon},{ew},{q},{sats},0.8,{alt},{alt_unit},{sep},{sep_unit},{age},0000"
+
+
+def _gst(clock="120000.00", sdn="0.011", sde="0.010", sdu="0.020"):
+    return f"GNGST,{clock},0.5,0.012,0.010,0.0,{sdn},{sde},{sdu}"
+
+
+def _log(tmp_path, lines, name="log.nmea"):
+    """Lines as written: a body (starting with a letter) gets '$' and its checksum; '#...', '' and '$...' are
+    written as they are; latin-1 bytes (a logger's stray degree sign)."""
+    p = tmp_path / name
+    p.write_bytes("\n".join(sentence(x) if x[:1].isalpha() else x for x in lines).encode("latin-1") + b"\n")
+    return p
+
+
+def _xor(data: bytes) -> str:
+    return f"{reduce(lambda a, b: a ^ b, data, 0):02X}"
+
+
+_BODY = _gga(lat="4106.9588", lon="01410.6840")
+_DEG = _BODY.replace("4106.9588", "41\N{DEGREE SIGN}06.9588")   # the checksum a logger wrote over the byte 0xB0
+_DEG_LINE = f"${_DEG}*{_xor(_DEG.encode('latin-1'))}"
+
+
+def test_rejected_fix_qualities_are_named_as_nmea_0183_names_them(tmp_path):
+    # the GGA quality indicator of NMEA 0183: 0 invalid, 1 GPS fix (single point), 2 DGPS, 3 PPS, 6 estimated
+    # (dead reckoning), 7 manual input, 8 simulation; anything else is not in the standard
+    names = {0: "invalid", 1: "single point", 2: "DGPS", 3: "PPS", 6: "dead reckoning", 7: "manual input",
+             8: "simulation", 9: "unknown"}
+    lines = [ZDA, _gga(), _gst()]
+    for k, q in enumerate(names):
+        lines += [_gga(f"1200{k + 1:02d}.00", q=q), _gst(f"1200{k + 1:02d}.00")]
+    sol = read_nmea(_log(tmp_path, lines))
+    assert len(sol.epochs) == 1
+    assert sol.rejected == tuple((4 + 2 * k, f"GGA fix quality {q} ({name}) is not RTK fixed (4) or float (5)")
+                                 for k, (q, name) in enumerate(names.items()))
+
+
+def test_comments_blank_lines_undated_epochs_and_the_pos_columns(tmp_path):
+    lines = ["# gpsd 3.25", "", "GNZDA,115959.00,15,06,2026,00,00",   # a date, its epoch without a GGA
+             "# gpspipe -r", _gga(), _gst(),
+             "", "GNZDA,,15,06,2026,00,00",                               # a date sentence without a time
+             _gga("120001.00", sats="", age=""), _gst("120001.00"),
+             "GNZDA,120002.00,,,,,", _gga("120002.00"), _gst("120002.00")]            # a ZDA with an empty date
+    sol = read_nmea(_log(tmp_path, lines))
+    e = sol.epochs
+    assert sol.comments == 2
+    assert list(e["line"]) == [5, 9, 12]
+    assert list(e["ns"]) == [12, 0, 12] and list(e["age_s"]) == [1.0, 0.0, 1.0]   # empty fields: 0
+    assert (e[["sdne_m", "sdeu_m", "sdun_m"]].to_numpy() == 0).all() and e["ratio"].isna().all()
+    np.testing.assert_array_equal(e["time"].to_numpy(), np.array(["2026-06-15T12:00:18", "2026-06-15T12:00:19",
+                                                                   "2026-06-15T12:00:20"], dtype="datetime64[ns]"))
+
+
+def test_epochs_without_a_usable_gst_are_rejected_with_their_reason(tmp_path):
+    lines = [ZDA, _gga(), _gst(), _gga("120001.00"), "GNGST,120001.00,,,,,,,", _gga("120002.00"),
+             _gga("120003.00"), _gst("120003.00")]
+    sol = read_nmea(_log(tmp_path, lines))
+    assert sol.rejected == ((4, "GST on line 5 has empty sigma fields: no position sigma"),
+                            (6, "no GST sentence for this epoch: no position sigma"))
+    assert list(sol.epochs["line"]) == [2, 7]
+
+
+def test_the_antimeridian_is_not_beyond_180_deg(tmp_path):
+    sol = read_nmea(_log(tmp_path, [ZDA, _gga(lon="18000.00000000"), _gst()]))
+    assert sol.epochs["lon_deg"].tolist() == [180.0]
+
+
+def test_precision_warnings_name_the_steps_and_the_sigmas(tmp_path):
+    # 4 decimals of arc minutes: a step of 1852 m x 1e-4 = 18.52 cm, +-9.26 cm; whole metres of altitude and
+    # separation: 100 cm; the GST sigmas are 1.00 cm (the smaller of north 1.1 and east 1.0) and 2.00 cm (up)
+    p = _log(tmp_path, [ZDA, _gga(lat="4106.9588", lon="01410.6840", alt="23", sep="47"), _gst()])
+    with pytest.warns(NmeaPrecisionWarning) as caught:
+        sol = read_nmea(p)
+    assert sol.warnings == (
+        f"{p}: latitude/longitude have 4 decimals of arc minutes, a step of 18.52 cm, coarser than the file's own "
+        "GST sigma (median 1.00 cm): the rounding adds up to +-9.26 cm; set the receiver to output more decimals "
+        "(7 or 8)",
+        f"{p}: altitude/geoid separation have 0 decimals, a step of 100.00 cm, coarser than the file's own GST "
+        "altitude sigma (median 2.00 cm)")
+    assert [str(w.message) for w in caught] == list(sol.warnings) and {w.filename for w in caught} == {__file__}
+    # one decimal of altitude: a step of 10 cm; 8 decimals of arc minutes (0.002 cm) are finer than the sigma
+    p = _log(tmp_path, [ZDA, _gga(alt="23.1", sep="46.9"), _gst()], name="decimetres.nmea")
+    with pytest.warns(NmeaPrecisionWarning):
+        assert read_nmea(p).warnings == (f"{p}: altitude/geoid separation have 1 decimals, a step of 10.00 cm, "
+                                         "coarser than the file's own GST altitude sigma (median 2.00 cm)",)
+    # a step equal to the sigma is not coarser than it: 18.52 cm, and 1 cm (two decimals of altitude)
+    p = _log(tmp_path, [ZDA, _gga(lat="4106.9588", lon="01410.6840", alt="23.10", sep="46.90"),
+                        _gst(sdn="0.1852", sde="0.1852", sdu="0.010")], name="equal.nmea")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert read_nmea(p).warnings == ()
+    assert not [w for w in caught if issubclass(w.category, NmeaPrecisionWarning)]
+
+
+_LATE = ("time not after the previous epoch (duplicate, out of order, or a gap of more than 24 h without a date "
+         "sentence)")
+
+
+@pytest.mark.parametrize("lines, line, field, message", [
+    ([ZDA, _gga(lat="04106.95882154"), _gst()], 2, "GGA.lat", "'04106.95882154' is not ddmm.mmmm"),
+    ([ZDA, _gga(ew="X"), _gst()], 2, "GGA.lon", "hemisphere 'X' is not E or W"),
+    ([ZDA, _gga(lat="4160.00000000"), _gst()], 2, "GGA.lat", "'4160.00000000': 60.0 minutes >= 60"),
+    ([ZDA, _gga(lon="18030.0000"), _gst()], 2, "GGA.lon", "'18030.0000' is beyond 180.0 deg"),
+    ([ZDA, "GNGGA,120000.00,4106.9588,N,01410.6840,E,4,12,0.8,23.1,M,46.9", _gst()], 2, "GGA",
+     "GGA has 11 fields, expected 14"),
+    ([ZDA, _gga(alt=""), _gst()], 2, "GGA.alt", "'' is not a number"),
+    ([ZDA, _gga(alt_unit="F"), _gst()], 2, "GGA.altUnit", "unit 'F' is not metres 'M'"),
+    ([ZDA, _gga(sep_unit="F"), _gst()], 2, "GGA.sepUnit", "unit 'F' is not metres 'M'"),
+    ([ZDA, _gga(sep=""), _gst()], 2, "GGA.sep", "no geoid separation: the ellipsoidal height (alt + sep) is unknown"),
+    ([ZDA, _gga(q="X"), _gst()], 2, "GNGGA",
+     "malformed GNGGA sentence (Incorrect type for attribute quality in msgID GGA.)"),
+    ([ZDA, _gga(), _gst(sdn="-0.011")], 3, "GST.stdLat",
+     "-0.011 is not a standard deviation in metres (no RTK sigma for this epoch)"),
+    ([ZDA, _gga(), _gst(sdu="nan")], 3, "GST.stdAlt",
+     "nan is not a standard deviation in metres (no RTK sigma for this epoch)"),
+    (["GNZDA,120000.00,,06,2026,00,00", ZDA, _gga(), _gst()], 1, "ZDA", "2026-6- is not a date"),
+    ([ZDA, _gga(clock=""), _gst()], 2, "GGA.time", "GGA without a time"),
+    ([ZDA, _gga(), _gst(clock="")], 3, "GST.time", "GST without a time"),
+    ([ZDA, _gga(), _gst(), _gga()], 4, "GGA", "second GGA sentence for the epoch 120000.00 (first on line 2)"),
+    ([ZDA, f"${_BODY}*00"], 2, "GNGGA", f"bad checksum *00 (the sentence's is *{checksum(_BODY)}): corrupted line"),
+    ([ZDA, _DEG_LINE], 2, "GNGGA",   # the byte is read as '?'
+     f"bad checksum *{_xor(_DEG.encode('latin-1'))} (the sentence's is *{checksum(_DEG.replace(chr(176), '?'))}): "
+     "corrupted line"),
+    ([ZDA, "$GNGGA,120000.00"], 2, None, "not an NMEA sentence '$...*hh' with a checksum"),
+    ([ZDA, _gst()], None, None, "no GGA sentence (positions)"),
+    ([_gga(), _gst()], None, None,
+     "no date: the file has no ZDA or RMC sentence with a date (GGA has only the time of day)"),
+    ([ZDA, _gga(q=1), _gst()], None, None, "no RTK fixed or float epoch (1 GGA epochs rejected, first: line 2: GGA "
+                                           "fix quality 1 (single point) is not RTK fixed (4) or float (5))"),
+    ([ZDA, _gga()], 2, "GST",
+     "the epoch 120000.00 has a GGA but no GST sentence: no position sigma (set the receiver to output GST)"),
+    # the middle epoch out of order on one date; the same time written twice with other decimals, after and
+    # before the first date sentence
+    ([ZDA.replace("120000", "120001"), _gga("120001.00"), _gst("120001.00"), ZDA, _gga(), _gst(),
+      ZDA.replace("120000", "120002"), _gga("120002.00"), _gst("120002.00")], 5, "GGA.time", _LATE),
+    ([ZDA, _gga(), _gst(), _gga("120000.0"), _gst("120000.0")], 4, "GGA.time", _LATE),
+    ([_gga("115959.0"), _gst("115959.0"), _gga("115959.00"), _gst("115959.00"), ZDA, _gga(), _gst()], 3,
+     "GGA.time", _LATE),
+])
+def test_each_refusal_names_its_line_field_and_reason(tmp_path, lines, line, field, message):
+    p = _log(tmp_path, lines)
+    with pytest.raises(InputError) as err:
+        read_nmea(p)
+    assert (err.value.file, err.value.line, err.value.field, err.value.message) == (str(p), line, field, message)
+
+
+def test_a_missing_file_is_an_input_error(tmp_path):
+    with pytest.raises(InputError) as err:
+        read_nmea(tmp_path / "none.nmea")
+    assert (err.value.file, err.value.message) == (str(tmp_path / "none.nmea"), "NMEA file not found")
+
+
+def test_a_gga_without_its_dgps_age_and_station_fields_reads_with_age_0(tmp_path):
+    """12 fields, the last two of NMEA 0183's 14 left off (not merely empty): the fix is read, age 0 (it was an
+    AttributeError from the NMEA library's message before)."""
+    short = _gga().rsplit(",", 2)[0]
+    assert short.count(",") == 12 and short.endswith(",M")
+    sol = read_nmea(_log(tmp_path, [ZDA, short, _gst()]))
+    assert list(sol.epochs["age_s"]) == [0.0] and list(sol.epochs["ns"]) == [12] and not sol.rejected

@@ -176,8 +176,11 @@ def _gga(msg, path, n) -> dict:
     for unit, name in ((p[9], "GGA.altUnit"), (p[11], "GGA.sepUnit")):
         if unit != "M":
             raise InputError(f"unit {unit!r} is not metres 'M'", file=path, line=n, field=name)
-    ns = msg.numSV if isinstance(msg.numSV, int) else 0
-    age = msg.diffAge if isinstance(msg.diffAge, float) else 0.0
+    # a receiver that leaves the DGPS age and station off altogether (12 fields, not 14 with two empty ones):
+    # pynmeagps then has no attribute for them; an absent or empty field is 0, as in RTKLIB's .pos
+    ns, age = getattr(msg, "numSV", None), getattr(msg, "diffAge", None)
+    ns = ns if isinstance(ns, int) else 0
+    age = age if isinstance(age, float) else 0.0
     out.update(lat=lat, lon=lon, h=alt + sep, ns=ns, age=age, minute_decimals=min(dlat, dlon),
                h_decimals=min(dalt, dsep))
     return out
