@@ -224,3 +224,134 @@ def test_cli_exports_a_result_file_and_a_session_folder(result, tmp_path, capsys
     assert np.all(np.diag(chain["cam0"]["T_cam_imu_covariance_deg2"]) > 0)
     K = truth["intrinsics"]["K"]
     assert chain["cam0"]["intrinsics"] == pytest.approx([K[0][0], K[1][1], K[0][2], K[1][2]])
+
+
+# ---- the fields, files and refusals one at a time (mutation testing, docs/testing.md)
+
+def test_cam_overlaps_are_the_cameras_that_saw_a_common_acquisition():
+    from boresight.formats.exports import cam_overlaps
+
+    def pts(*seen):
+        return [{"acquisition": a, "u_px": u} for a, u in seen]
+    result = {"cameras": [{"id": "a", "points": pts((1, 10.0), (2, 20.0), (3, None))},   # 3: not seen
+                          {"id": "b", "points": pts((3, 1.0), (4, 2.0), (None, 3.0)) + ["junk"]},
+                          {"id": "c", "points": pts((2, 5.0), (4, 6.0))}, {"id": "d"}]}
+    # seen: a {1, 2}, b {3, 4}, c {2, 4}, d {}: a and c share 2, b and c share 4
+    assert cam_overlaps(result, ["a", "b", "c", "d"]) == {"a": [2], "b": [2], "c": [0, 1], "d": []}
+
+
+def test_kalibr_overlaps_topics_and_fixed_fields(result, tmp_path):
+    for e, seen in zip(result["cameras"], ((1, 2), (2, 3))):
+        e["points"] = [{"acquisition": a, "u_px": 1.0} for a in seen]
+    (path,) = export(result, "kalibr", tmp_path, intrinsics=INTR, image_topics={"pan": "/cam/pan/image"})
+    chain = yaml.safe_load(path.read_text())
+    assert [chain[k]["cam_overlaps"] for k in ("cam0", "cam1")] == [[1], [0]]
+    assert [chain[k]["rostopic"] for k in ("cam0", "cam1")] == ["/cam/pan/image", "/side/image_raw"]
+    for n, cid in enumerate(CAMS):
+        assert chain[f"cam{n}"]["timeshift_cam_imu"] == 0.0
+        assert chain[f"cam{n}"]["distortion_coeffs"] == INTR[cid].dist[:4].tolist()   # radtan: k1 k2 p1 p2
+
+
+def test_kalibr_warns_about_skew_and_k3_at_the_caller(result, tmp_path):
+    K = INTR["pan"].K.copy()
+    K[0, 1] = 2.5
+    intr = dict(INTR, pan=Intrinsics(1280, 960, K, np.array([-0.3, 0.6, 0, 0, 0.05])))
+    with pytest.warns(ExportWarning) as caught:
+        export(result, "kalibr", tmp_path, intrinsics=intr)
+    assert [str(w.message) for w in caught] == [
+        "camera pan: k3 = 0.05 dropped: Kalibr's radtan model has k1 k2 p1 p2 only",
+        "camera pan: camera matrix skew 2.5 dropped: Kalibr's pinhole has none"]
+    assert {w.filename for w in caught} == {__file__}
+
+
+def test_ros_tf_script_runs_in_both_forms(result, tmp_path):
+    import os
+    import subprocess
+    paths = export(result, "ros-tf", tmp_path / "tf", parent="airframe", positions=_positions())
+    assert [p.name for p in paths] == ["static_transforms.yaml", "static_transforms.sh"]
+    entries = {e["child"]: e for e in yaml.safe_load(paths[0].read_text())}
+    assert all(e["rotation"]["w"] >= 0 for e in entries.values())   # of q and -q, the one with w >= 0
+    assert paths[1].stat().st_mode & 0o111 == 0o111
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "ros2").write_text('#!/bin/sh\necho "$@" >> "$ROS2_LOG"\n')   # a stand-in that logs its arguments
+    (bin_dir / "ros2").chmod(0o755)
+    for distro, positional in (("foxy", True), ("humble", False), ("", False)):
+        log = tmp_path / f"ros2-{distro}.log"
+        env = dict(os.environ, PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}", ROS_DISTRO=distro, ROS2_LOG=str(log))
+        run = subprocess.run([str(paths[1])], env=env, capture_output=True, text=True, timeout=30)
+        assert (run.returncode, run.stdout, run.stderr) == (0, "", "")
+        calls = sorted(shlex.split(line) for line in log.read_text().splitlines())
+        assert len(calls) == 2
+        for args in calls:
+            assert args[:3] == ["run", "tf2_ros", "static_transform_publisher"]
+            if positional:   # x y z qx qy qz qw frame_id child_frame_id
+                assert len(args) == 12 and args[10] == "airframe"
+                child, values = args[11], [float(v) for v in args[3:10]]
+            else:
+                flags = dict(zip(args[3::2], args[4::2]))
+                assert len(args) == 21 and flags["--frame-id"] == "airframe"
+                child = flags["--child-frame-id"]
+                values = [float(flags[f"--{k}"]) for k in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+            e = entries[child]
+            assert values == [e["translation"][k] for k in "xyz"] + [e["rotation"][k] for k in "xyzw"]
+
+
+def test_opencv_file_says_whether_the_position_is_known(result, tmp_path):
+    for p in export(result, "opencv", tmp_path, intrinsics=INTR, positions=_positions()):
+        fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
+        known, height = int(fs.getNode("position_known").real()), int(fs.getNode("image_height").real())
+        fs.release()
+        assert (known, height) == (int(CAMS[p.stem][1] is not None), INTR[p.stem].height)
+
+
+def test_urdf_has_no_stray_text_and_its_folder_is_made(result, tmp_path):
+    (path,) = export(result, "urdf", tmp_path / "a" / "b", positions=_positions())
+    root = ET.parse(path).getroot()
+    assert [(el.tag, (el.text or "").strip(), (el.tail or "").strip()) for el in root.iter()] == \
+        [(el.tag, "", "") for el in root.iter()]
+    assert [el.tag for el in root] == ["link"] + ["link", "joint"] * 2
+
+
+def test_session_ros_reads_the_ros_table(tmp_path):
+    from boresight.formats.exports import session_ros
+    folder = tmp_path / "session"
+    folder.mkdir()
+    assert session_ros(folder) == {}                                            # no session.toml
+    (folder / "session.toml").write_text('[ros]\nbody_frame = "base_link"\nimage_topics = { pan = "/pan/image" }\n')
+    assert session_ros(folder) == {"body_frame": "base_link", "image_topics": {"pan": "/pan/image"}}
+    assert session_ros(folder / "session.toml") == {}                           # a result file, not a folder
+    (folder / "session.toml").write_text("ros = 3\n")
+    assert session_ros(folder) == {}
+    (folder / "session.toml").write_text("[ros\n")
+    assert session_ros(folder) == {}
+
+
+@pytest.mark.parametrize("change, fmt, kw, field, message", [
+    (lambda r: r["cameras"][0].update(M_cam_body="abc"), "urdf", {}, "cameras[0].M_cam_body",
+     "must be a finite 3x3 array"),
+    (lambda r: r.update(cameras=[]), "urdf", {}, "cameras", "not a result: no 'cameras' list"),
+    (lambda r: r["cameras"][0].update(id="a b"), "urdf", {}, "cameras[0].id",
+     "camera id 'a b' is not letters, digits, '_', '.', '-'"),
+    (lambda r: r["cameras"][0].update(M_cam_body=(2 * np.eye(3)).tolist()), "urdf", {}, "cameras[0].M_cam_body",
+     "is not a rotation matrix"),
+    (lambda r: r["cameras"][0].update(position_body_m=[1.0, 2.0]), "urdf", {}, "cameras[0].position_body_m",
+     "must be a finite 3 array"),
+    (lambda r: r["cameras"][1].update(covariance_deg2=[[1.0]]), "urdf", {}, "cameras[1].covariance_deg2",
+     "must be a finite 3x3 array"),
+    (lambda r: r["cameras"][0].update(intrinsics={"image_width": 10}), "urdf", {}, "cameras[0].intrinsics",
+     "needs image_width, image_height, camera_matrix, distortion_coefficients ('image_height')"),
+    (lambda r: r["cameras"][0].update(intrinsics={"image_width": 10, "image_height": 8, "camera_matrix": [[1.0]],
+                                                  "distortion_coefficients": []}), "urdf", {},
+     "cameras[0].intrinsics.camera_matrix", "must be a finite 3x3 array"),
+    (lambda r: None, "opencv", {}, "cameras.pan.intrinsics",
+     "camera pan: the result has no intrinsics, which opencv needs (export from the session folder, or pass "
+     "intrinsics=)"),
+    (lambda r: None, "gltf", {}, "--format", "'gltf' is not one of urdf, ros-tf, kalibr, opencv"),
+    (lambda r: None, "urdf", {"parent": ""}, "--parent", "'' is not a ROS frame name"),
+])
+def test_each_refusal_names_its_field(result, tmp_path, change, fmt, kw, field, message):
+    change(result)
+    with pytest.raises(InputError) as err:
+        export(result, fmt, tmp_path, **kw)
+    assert (err.value.field, err.value.message) == (field, message)
