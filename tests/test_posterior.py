@@ -119,3 +119,69 @@ def test_posterior_intervals_hold_the_truth_at_their_rate():
     assert misses <= 9, misses
     assert np.mean(ratios95) == pytest.approx(1.0, abs=0.03), np.mean(ratios95)   # measured 1.001 (4 misses), sd 0.005
     assert np.mean(ratios) == pytest.approx(1.0, abs=0.02), np.mean(ratios)   # measured 1.000, sd of the mean 0.006
+
+
+def test_walkers_start_from_the_mode_and_the_analytic_covariance():
+    # exact observations of M_true and a solution off by a small rotation: M_cam_body(phi) = exp([phi x]) M_hat
+    # is M_true at phi = rotvec(M_true M_hat^T) = -delta, the nuisances at their prior mean 0; the Laplace
+    # covariance of phi is the analytic one (equal isotropic per-point errors; yaw, pitch, roll ~ -phi_z, -phi_y,
+    # -phi_x at this mounting): measured within 0.2 % in sigma, 1e-4 in the correlations
+    from scipy.spatial.transform import Rotation
+
+    from boresight.estimate.posterior import _Model
+    obs, M_true = make_obs(target_sigma_m=0.01, camera_sigma_m=0.004)
+    obs = errors(obs, bias=(0.1, 0.05, 0.05))
+    delta = np.array([1e-3, -2e-3, 1.5e-3])
+    model = _Model(obs, Rotation.from_rotvec(delta).as_matrix() @ M_true)
+    assert model.ndim == 9                                  # 3 angles, the camera survey (3), the AHRS bias (3)
+    mode, cov = model.laplace()
+    np.testing.assert_allclose(mode[:3], -delta, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(mode[3:], 0.0, atol=1e-7)
+    analytic, _ = analytic_covariance(obs, M_true)
+    c = cov[:3, :3][::-1, ::-1]
+    s, sa = np.sqrt(np.diag(c)), np.sqrt(np.diag(analytic))
+    np.testing.assert_allclose(s, sa, rtol=0.01)
+    np.testing.assert_allclose(c / np.outer(s, s), analytic / np.outer(sa, sa), atol=0.01)
+
+
+def test_walkers_must_be_twice_the_parameters_and_the_errors_say_why():
+    obs, M = make_obs(target_sigma_m=0.01, camera_sigma_m=0.004)
+    obs = errors(obs, bias=(0.1, 0.1, 0.1))                  # 9 parameters: at least 18 walkers
+    with pytest.raises(ValueError) as err:
+        posterior_samples(obs, M, n_walkers=17, n_steps=2, burn=0)
+    assert str(err.value) == "n_walkers must be >= 18 (2 x the 9 parameters)"
+    assert posterior_samples(obs, M, n_walkers=18, n_steps=3, burn=1).shape == (18 * 2, 3)
+    obs, M = make_obs()
+    with pytest.raises(ValueError) as err:
+        posterior_samples(errors(obs, bias=(0.1, 0.1, 0.1)), M, n_steps=10, burn=0)
+    assert str(err.value) == ("per-point covariance is singular: the error model needs some per-point noise (target "
+                              "GPS, AHRS in-window noise or pixel)")
+
+
+def test_sample_until_stops_at_the_cap_and_keeps_three_quarters():
+    # chunks of 15, 15 and 10 steps up to the cap of 40; the first quarter (10 steps) discarded; 30 kept steps
+    # cannot be 50 autocorrelation times (tau >= 1): not converged, warned. Intervals: the quantiles of the
+    # standard normal's +-1.96 and +-1 (scipy), of the kept samples (same seed) plus M_hat's angles
+    from scipy.stats import norm
+
+    from boresight.estimate.posterior import posterior_result, sample_until
+    from boresight.geometry.attitude import euler321_from_matrix
+    obs, M = make_obs(target_sigma_m=0.01, camera_sigma_m=0.004)
+    obs = errors(obs, bias=(0.1, 0.1, 0.1))
+    samples, done, converged = sample_until(obs, M, max_steps=40, chunk=15, n_walkers=18)
+    assert (done, converged, samples.shape) == (40, False, (18 * 30, 3))
+    with pytest.raises(ValueError) as err:
+        posterior_samples(obs, M, n_walkers=18, n_steps=3, burn=3)
+    assert str(err.value) == "need 0 <= burn < n_steps"
+    post, warning = posterior_result(obs, M, n_steps=40, chunk=15, n_walkers=18)
+    assert (post["n_steps"], post["n_walkers"], post["converged"]) == (40, 18, False)
+    assert warning.startswith("posterior chain stopped at the cap of 40 steps (30 kept), shorter than 50 "
+                              "autocorrelation times (tau ")
+    assert warning.endswith(" steps): its intervals are rough; give more --posterior-steps")
+    x = np.degrees(samples) + np.degrees(np.array(euler321_from_matrix(M)))
+    levels = norm.cdf([-1.959964, -1.0, 1.0, 1.959964])      # 2.5, 15.87, 84.13, 97.5 %
+    for k, a in enumerate(ANGLES):
+        got = [*post[a]["ci95"][:1], *post[a]["ci68"], *post[a]["ci95"][1:]]
+        # each end is the quantile at its level to 1e-4 in probability
+        assert np.all(np.quantile(x[:, k], levels - 1e-4) <= got) and np.all(got <= np.quantile(x[:, k], levels + 1e-4))
+        assert post[a]["mean"] == pytest.approx(x[:, k].mean(), abs=1e-12)
