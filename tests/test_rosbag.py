@@ -457,3 +457,31 @@ def test_image_encodings_decode_to_opencv_order():
     assert got.shape == rgb.shape and "JPEG" in note and "moves the target centre" in note
     with pytest.raises(InputError, match="encoding 'yuv422'"):
         decode_frame("sensor_msgs/msg/Image", _image(TS2, m16, "yuv422"), "f", "b")
+
+
+# ---- mutation testing (docs/testing.md): what --force never replaces, the covariance type's name
+
+@pytest.mark.parametrize("name", ["session.toml", "acquisitions.csv", "ahrs.csv", "gnss", "intrinsics", "images"])
+def test_force_never_replaces_a_folder_holding_what_an_import_writes(tmp_path, tiny_intrinsics, name):
+    out = tmp_path / "out"                                   # a real session's folder: no marker of import-rosbag
+    out.mkdir()
+    (out / name).write_text("")
+    with pytest.raises(InputError) as err:                  # refused before the bag is opened
+        _import(tmp_path / "no.bag", out, tiny_intrinsics, force=True)
+    assert (err.value.file, err.value.field) == (str(out), "OUT")
+    assert err.value.message == (f"holds {name}, which boresight import-rosbag did not write: never replaced (move "
+                                 "it away or choose another folder)")
+
+
+def test_a_covariance_type_outside_0_to_3_is_named_invalid(tmp_path, tiny_intrinsics):
+    with pytest.raises(InputError) as err:
+        _import(tiny_bag(tmp_path / "bag", cov_type=4), tmp_path / "out", tiny_intrinsics)
+    assert err.value.message.startswith("position_covariance_type 4 (invalid) at 2026-06-15T08:30:00.000 UTC")
+
+
+def test_the_ros_table_keys_the_image_topics_by_camera(tmp_path, tiny_intrinsics):
+    # what `boresight export --format kalibr` writes as each camera's rostopic
+    w = tmp_path / "w.csv"
+    w.write_text("id,start,end\nA,2026-06-15T08:30:05,2026-06-15T08:30:25Z\n")
+    summary = _import(tiny_bag(tmp_path / "bag"), tmp_path / "out", tiny_intrinsics, windows=w)
+    assert summary["ros"]["image_topics"] == {"cam": "/cam/image"}
