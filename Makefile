@@ -44,6 +44,7 @@ clean:
 
 # Mutation testing (not in CI; docs/testing.md): mutmut 2 (the dev extra) over the core modules, each against
 # its own fast tests, in a copy of the working tree (mutmut 2 edits the files it mutates), never this checkout.
+# When mutmut 2 stops with its internal error, tools/forkmut.py runs its mutants one by one (docs/testing.md).
 #   make mutate                                   # the pure math: qmethod attitude geodesy camera
 #   make mutate MUTATE="error_model pipeline"     # slow: end-to-end sessions for every mutant
 #   make mutate MUTATE="verdict six_dof"          # issue 24's surfaces: exports rosbag nmea identify pod posterior
@@ -76,12 +77,14 @@ FAST := -m "not slow"
 mutate_src_exports := boresight/formats/exports.py
 mutate_tests_exports := $(FAST) tests/test_exports.py
 mutate_src_rosbag := boresight/formats/rosbag.py
-mutate_tests_rosbag := $(FAST) tests/test_rosbag.py tests/test_import_axes.py
+mutate_tests_rosbag := $(FAST) tests/test_rosbag.py tests/test_import_axes.py tests/test_rosbag_hostile.py
 mutate_src_nmea := boresight/formats/nmea.py
 mutate_tests_nmea := $(FAST) tests/test_nmea.py tests/test_import_axes.py
-# identify: the fast scene set, one 6-image session with look-alikes and a static lamp (~20 s a mutant idle)
+# identify: the fast scene set: a 6-image session with look-alikes and a static lamp, the hard scene's stated
+# diameter, the border reasons and the candidates cache (~10 s a surviving mutant idle)
 mutate_src_identify := boresight/estimate/identify.py
-mutate_tests_identify := tests/test_identify_prior.py
+mutate_tests_identify := tests/test_identify_units.py tests/test_identify_prior.py tests/test_target_diameter.py tests/test_border_disc.py \
+    tests/test_solve_cache.py
 mutate_src_pod := boresight/estimate/pod.py
 mutate_tests_pod := $(FAST) tests/test_pod.py tests/test_mutation_guards.py
 mutate_src_posterior := boresight/estimate/posterior.py
