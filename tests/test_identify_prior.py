@@ -8,6 +8,7 @@ predicted gate: the static lamp is never chosen. Each test fails on a mutation t
 (issue 24): the prior's width passed in degrees, the static mask dropped.
 """
 
+import re
 import shutil
 import tomllib
 
@@ -91,8 +92,16 @@ def test_two_lookalike_assignments_without_a_decisive_prior_are_refused(scene, t
     mid = (t["yaw_deg"] + sign * LOOK_DEG / 2, t["pitch_deg"], t["roll_deg"])
     M_mid = M321(*np.radians(mid))
     assert angle_deg(M_mid, M_true) == pytest.approx(angle_deg(M_mid, M_look), abs=1e-9)
-    with pytest.raises(SolveError, match="ambiguous"):
+    with pytest.raises(SolveError, match="ambiguous") as err:
         solve_session(_with_nominal(folder, tmp_path / "mid", mid, 1.0), uncertainty=False)
+    # both hypotheses named: the true mounting and the look-alike, LOOK_DEG apart in yaw, each explaining every image
+    found = re.findall(r"yaw (-?\d+\.\d\d), pitch (-?\d+\.\d\d), roll (-?\d+\.\d\d) deg \((\d+) images, "
+                       r"score -?\d+\.\d\)", str(err.value))
+    assert str(err.value).startswith(f"camera {CAM}: target identification is ambiguous") and len(found) == 2
+    (y1, p1, r1, n1), (y2, p2, r2, n2) = [tuple(map(float, f)) for f in found]
+    assert abs(abs(y1 - y2) - LOOK_DEG) < 0.1 and abs(p1 - p2) < 0.1 and abs(r1 - r2) < 0.1
+    assert n1 == n2 == len(items)
+    assert min(abs(y - t["yaw_deg"]) for y in (y1, y2)) < 0.5
 
 
 @pytest.mark.parametrize("sigma_deg, offset_deg", [(1.5, 0.0), (4.0, -8.0)], ids=["at-truth", "8-deg-off"])
@@ -175,3 +184,65 @@ def test_a_static_lamp_in_the_gate_of_a_hidden_target_is_never_chosen(lamp_scene
     row = cam.points.set_index("acquisition").loc[acq]
     assert not row["used"] and not np.hypot(row["u_px"] - lamp[0], row["v_px"] - lamp[1]) < 5.0
     assert cam.n_used == n - 1
+
+
+def test_every_candidate_of_the_lamp_scene_has_its_verdict_in_words(lamp_scene, scene):
+    """Each image's candidates as the report lists them: the target "chosen" at its true pixel, the lamp
+    "static background: ...", any other plausible blob "not explained by the session's rotation (x deg ...)";
+    the hidden frame's row says how far its nearest candidate is from the predicted direction."""
+    cam, acq, lamp, n = lamp_scene
+    truth_uv = {a: (im["u_px"], im["v_px"]) for a, im, _ in scene[4]}
+    static = "static background: at the same pixel in several images while the target moved"
+    for a, cands in cam.identification.candidates.items():
+        chosen = [c for c, v in cands if v == "chosen"]
+        if a == acq:
+            assert not chosen
+            continue
+        assert len(chosen) == 1 and np.hypot(chosen[0].u_px - truth_uv[a][0], chosen[0].v_px - truth_uv[a][1]) < 1.0
+        for c, v in cands:
+            if v in ("chosen", static) or not c.ok:
+                continue
+            assert re.fullmatch(r"not explained by the session's rotation \(\d+\.\d\d deg from the predicted "
+                                r"direction\)", v), v
+    lamp_verdicts = [v for cands in cam.identification.candidates.values() for c, v in cands
+                     if np.hypot(c.u_px - lamp[0], c.v_px - lamp[1]) < 2.0]
+    assert lamp_verdicts and set(lamp_verdicts) == {static}
+    reason = cam.points.set_index("acquisition").loc[acq, "reason"]
+    assert re.search(r"no candidate within \d+\.\d\d deg of the direction the session's rotation predicts "
+                     r"\(nearest \d+\.\d\d deg\)", reason), reason
+
+
+def test_a_target_outranked_by_five_brighter_discs_is_found_by_the_second_look(simulated, tmp_path):
+    """One image holds six copies of its target disc at 1.5 x its contrast, 130-260 px from it: the first pass
+    keeps five candidates, all copies; the rotation the other images agree on predicts the target's pixel and
+    the second look finds it there, not a copy (the look's gate is the solve's own few-pixel spread)."""
+    base, truth = simulated(preset="paper", seed=3, camera_ids=(CAM,), grid=(3, 2))
+    folder = tmp_path / "s"
+    shutil.copytree(base, folder)
+    h, w = cv2.imread(str(base / truth["acquisitions"][0]["images"][CAM]["image"]), cv2.IMREAD_UNCHANGED).shape[:2]
+    acq = min(truth["acquisitions"], key=lambda a: np.hypot(a["images"][CAM]["u_px"] - w / 2,
+                                                         a["images"][CAM]["v_px"] - h / 2))   # the central one
+    im = acq["images"][CAM]
+    path = folder / im["image"]
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    half = int(1.5 * im["radius_px"]) + 2
+    patch, ui, vi = _patch(img, im["u_px"], im["v_px"], half)
+    bg = np.median(np.concatenate([patch[0], patch[-1], patch[:, 0], patch[:, -1]]).astype(float))
+    bright = np.clip(bg + 1.5 * (patch.astype(float) - bg), 0, 255).astype(img.dtype)
+    placed = []
+    for k in range(48):                                   # six places around the target, inside the frame
+        ang, dist = 2 * np.pi * k / 48 * 7, 130 + 26 * (k % 6)
+        u, v = int(ui + dist * np.cos(ang)), int(vi + dist * np.sin(ang))
+        if (half + 2 < u < w - half - 2 and half + 2 < v < h - half - 2
+                and all(np.hypot(u - a, v - b) > 2 * half + 4 for a, b in placed)):
+            placed.append((u, v))
+            _paste(img, bright, u, v)
+        if len(placed) == 6:
+            break
+    assert len(placed) == 6
+    assert cv2.imwrite(str(path), img)
+    cam = solve_session(folder, uncertainty=False).cameras[CAM]
+    first = [c for c, v in cam.identification.candidates[acq["id"]] if c.ok]
+    assert len(first) == 5 and all(min(np.hypot(c.u_px - a, c.v_px - b) for a, b in placed) < 2 for c in first)
+    row = cam.points.set_index("acquisition").loc[acq["id"]]
+    assert row["used"] and np.hypot(row["u_px"] - im["u_px"], row["v_px"] - im["v_px"]) < 0.5

@@ -5,6 +5,7 @@ search at every size (within the 0.003 deg of the project's extraction goal); a 
 the targets are found anyway. A cluttered scene (the hard preset: clutter, look-alike discs, warm blobs in
 the infrared): its infrared camera alone in the fast test, with the visible pan camera in the slow one."""
 
+import re
 import shutil
 
 import numpy as np
@@ -71,3 +72,18 @@ def test_a_wrong_diameter_is_said_and_the_targets_are_found_among_every_size(sce
         said = [w for w in wrong.cameras[cid].warnings if "diameter_m = 0.5 m" in w]
         assert len(said) == 1 and "identified again among discs of every size" in said[0], wrong.cameras[cid].warnings
         np.testing.assert_allclose(ypr, _angles(every_size)[cid], atol=1e-9)   # the same search as without it
+
+
+@pytest.mark.parametrize("factor, said", [(1.15, False), (1.35, True)])
+def test_a_diameter_more_than_25_percent_off_the_chosen_discs_is_said(ir_scene, tmp_path, factor, said):
+    """The search band (0.6-1.7 x) still holds the true disc, so the same targets are chosen; the measured
+    diameter (chosen radius x RTK range, 0.15 m: the simulator's antenna) within 1.25 x of the stated one
+    confirms it, beyond it is said, with the measured size."""
+    folder, _, every_size = ir_scene
+    result = solve_session(_stating(folder, tmp_path, round(0.15 * factor, 4)), uncertainty=False)
+    warnings = [w for w in result.cameras["ir"].warnings if "diameter_m" in w]
+    assert bool(warnings) == said, warnings
+    if said:
+        m = re.search(r"does not match the chosen discs, (\d\.\d{3}) m across at their RTK ranges", warnings[0])
+        assert m and float(m.group(1)) == pytest.approx(0.15, abs=0.005), warnings[0]
+    np.testing.assert_allclose(_angles(result)["ir"], _angles(every_size)["ir"], atol=0.003)
