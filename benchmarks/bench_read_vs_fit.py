@@ -73,11 +73,16 @@ def extraction(folder):
     return out
 
 
-def measure(folder):
+def measure(folder, repeats=3):
+    """The floor and the solve, each the least of ``repeats`` runs taken in turn (a single run's CPU time varies
+    by +-20 % with the page cache and the other core's work)."""
     paths = [str(p) for p, _ in _images(folder)]
-    read_cpu, read_wall = _child_cpu([sys.executable, "-c", _READ, *paths])
-    # ``python -m boresight``: the package on sys.path (PYTHONPATH, a worktree), as the console script would
-    solve_cpu, solve_wall = _child_cpu([sys.executable, "-m", "boresight", "solve", str(folder)])
+    reads, solves = [], []
+    for _ in range(repeats):
+        reads.append(_child_cpu([sys.executable, "-c", _READ, *paths]))
+        # ``python -m boresight``: the package on sys.path (PYTHONPATH, a worktree), as the console script would
+        solves.append(_child_cpu([sys.executable, "-m", "boresight", "solve", str(folder)]))
+    (read_cpu, _), (solve_cpu, solve_wall) = min(reads), min(solves)
     return dict(images=len(paths), read_and_import_cpu_s=read_cpu, solve_cpu_s=solve_cpu, solve_wall_s=solve_wall,
                 ratio=solve_cpu / read_cpu, extraction_ms_per_image=extraction(folder))
 

@@ -119,3 +119,4 @@ def test_with_too_few_images_for_a_consensus_each_is_judged_alone_against_the_no
         verdicts = {v for c, v in cam.identification.candidates[a["id"]] if c.ok}
         assert verdicts == {"judged alone"}
     assert not any("diameter_m" in w for w in cam.warnings)
+    assert cam.identification.warnings == ()         # a nominal is stated: no "identified by consensus alone"
