@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.attitude import M321
+from ..geometry.attitude import M321, matrix_from_rotvec
 from ..geometry.geodesy import M_ned_ecef
 
 __all__ = ["refine_pose", "range_ratio", "MIN_RANGE_RATIO"]
@@ -33,14 +33,6 @@ def _cross(v):
     out = np.zeros(v.shape + (3,))
     out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
     return out - np.swapaxes(out, -1, -2)
-
-
-def _rodrigues(phi):
-    theta = np.linalg.norm(phi, axis=-1, keepdims=True)
-    k = np.where(theta > 0, phi / np.where(theta > 0, theta, 1.0), 0.0)
-    K = _cross(k)
-    s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
-    return np.eye(3) + s * K + (1 - c) * (K @ K)
 
 
 def refine_pose(M, camera_prior_ecef_m, b_cam, target_ecef_m, ypr_body_ned_rad, lat_rad, lon_rad, E, W,
@@ -73,6 +65,6 @@ def refine_pose(M, camera_prior_ecef_m, b_cam, target_ecef_m, ypr_body_ned_rad, 
         H[..., 3:, 3:] += prior_information
         g[..., 3:] += np.einsum("ij,...j->...i", prior_information, c - c0)
         step = -np.linalg.solve(H, g[..., None])[..., 0]
-        M = _rodrigues(step[..., :3]) @ M
+        M = matrix_from_rotvec(step[..., :3]) @ M
         c = c + step[..., 3:]
     return M, c
