@@ -105,8 +105,8 @@ def _png_chunks(data: bytes, check_crc: bool = True):
     return chunks
 
 
-def _png_header(data: bytes, crc: bool = True) -> tuple[ImageHeader, list]:
-    chunks = _png_chunks(data, crc)
+def _png_header(data: bytes, check_crc: bool = True) -> tuple[ImageHeader, list]:
+    chunks = _png_chunks(data, check_crc)
     if chunks[0][0] != b"IHDR" or chunks[0][2] != 13:
         raise HeaderError("corrupt PNG (IHDR is not the first chunk)")
     width, height, depth, ctype, comp, filt, interlace = struct.unpack_from(">IIBBBBB", data, chunks[0][1])
@@ -229,14 +229,14 @@ def image_header(data: bytes, path, *, expected_size: tuple[int, int] | None = N
     return _header(data, path, expected_size)[0]
 
 
-def _header(data, path, expected_size, crc=True):
+def _header(data, path, expected_size, check_crc=True):
     try:
         if not data:
             raise HeaderError("empty image file (0 bytes)")
         fmt = _sniff(data)
         extra = None
         if fmt == "png":
-            header, extra = _png_header(data, crc)
+            header, extra = _png_header(data, check_crc)
         else:
             header = {"bmp": bmp_header, "jpeg": jpeg_header, "tiff": tiff_header, "pnm": pnm_header}[fmt](data)
         if header.width == 0 or header.height == 0:
@@ -296,7 +296,7 @@ def decode_image(data: bytes, path, expected_size: tuple[int, int] | None = None
     chunks it is given)."""
     import cv2
 
-    header, extra = _header(data, path, expected_size, crc=not header_checked)
+    header, extra = _header(data, path, expected_size, check_crc=not header_checked)
     payload = _png_critical(data, extra) if header.format == "png" else data
     with _quiet_opencv(True) as captured:
         try:
