@@ -5,7 +5,6 @@ The mutation runner of docs/testing.md when ``mutmut run`` (mutmut 2.5) stops wi
 the checkout: the sources are edited in place), OUT.jsonl one line per mutant (id, line, status, diff); a run
 resumes where OUT.jsonl stops.
 
-
 Every mutant of mutmut 2's own generator (mutmut.list_mutations / mutmut.mutate, all mutation types, the
 same set `mutmut run` makes) applied one at a time to the copy in DIR, each tested by pytest.main(ARGS) in a
 child forked from a parent that has pre-imported the third-party libraries only (never boresight or the
@@ -25,6 +24,9 @@ for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[v] = "1"
 os.environ["PYTHONDONTWRITEBYTECODE"] = "1"
 sys.dont_write_bytecode = True
+# a run stopped with kill (SIGTERM) unwinds, so the ``finally`` below restores the mutated source: without
+# this the copy kept the mutant, and the next run took it for the original
+signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
 
 argv = sys.argv[1:]
 sep = argv.index("--")

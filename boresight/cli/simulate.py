@@ -28,8 +28,6 @@ def parse_move(values) -> dict:
     return out
 
 
-
-
 def add_parser(sub):
     p = sub.add_parser("simulate", help="write a simulated session folder with a known truth")
     output_argument(p, "out", kind="folder", metavar="OUT", help="output session folder")
