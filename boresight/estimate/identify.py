@@ -112,6 +112,7 @@ class _Identifier:
         self.session, self.geo, self.progress = session, geo, progress
         self.quality = session.quality
         self.rows, self.detections, self.candidates, self.sets, self.crops = [], {}, {}, {}, {}
+        self.px_m, self.result = None, None     # set by the consensus (_apply)
         images = session.acquisitions.set_index("id")[geo.camera_id]
         picked = {}
         if session.pixels is not None and len(session.pixels):
@@ -395,7 +396,6 @@ def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progres
     ``SolveError`` when two assignments explain the images equally well."""
     store = cache.candidates if cache is not None else None
     ident = _Identifier(session, acq, geo, progress)
-    ident.px_m, ident.result = None, None
     ident.candidates_pass(store, sized=session.target_diameter_m is not None)
     result, rows, _, _ = ident.identify()
     warnings = []
@@ -403,7 +403,6 @@ def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progres
         warnings.append(f"[target] diameter_m = {session.target_diameter_m:g} m {why}: the targets were "
                         "identified again among discs of every size")
         ident = _Identifier(session, acq, geo, NullProgress())
-        ident.px_m, ident.result = None, None
         ident.candidates_pass(store)
         result, rows, _, _ = ident.identify()
     if geo.M_nominal is None:
