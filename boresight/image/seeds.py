@@ -189,8 +189,12 @@ def noise_sigma(image) -> float:
     return max(1.4826 * mad / np.sqrt(2.0), 0.5)  # at least the quantisation noise of integer counts
 
 
+_NEIGHBOURS = np.array([(dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1)])  # the 3 x 3 block, centre at 4
+
+
 def _peaks(resp, thr, signs):
-    """(x, y, sign) of the interior 3 x 3 maxima of sign * resp above thr, for the signs asked."""
+    """(x, y, sign, block) of the interior 3 x 3 maxima of sign * resp above thr, for the signs asked;
+    ``block``: resp's 3 x 3 neighbourhood of each, (n, 9) in raster order (the peak at column 4)."""
     mask = _buffer("mask", resp.shape, np.uint8)
     found = []
     for sign in signs:
@@ -200,18 +204,15 @@ def _peaks(resp, thr, signs):
             pts = pts.reshape(-1, 2).astype(np.intp)
             found.append(np.column_stack([pts, np.full(len(pts), sign, np.intp)]))
     if not found:
-        return np.empty(0, np.intp), np.empty(0, np.intp), np.empty(0)
+        return np.empty(0, np.intp), np.empty(0, np.intp), np.empty(0), np.empty((0, 9), resp.dtype)
     x, y, sg = np.concatenate(found).T
     h, w = resp.shape
     keep = (x > 0) & (y > 0) & (x < w - 1) & (y < h - 1)
     x, y, sg = x[keep], y[keep], sg[keep].astype(np.float32)
-    c = sg * resp[y, x]
-    ok = np.ones(x.size, bool)
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            if dx or dy:
-                ok &= c >= sg * resp[y + dy, x + dx]
-    return x[ok], y[ok], sg[ok].astype(np.float64)
+    block = resp.ravel()[(y * w + x)[:, None] + (_NEIGHBOURS[:, 0] * w + _NEIGHBOURS[:, 1])]
+    # a maximum of sign * resp: not below any neighbour (the centre is its own block's, so >= its max)
+    ok = sg * block[:, 4] >= (sg[:, None] * block).max(axis=1)
+    return x[ok], y[ok], sg[ok].astype(np.float64), block[ok]
 
 
 def _scale_space(g, r_lo, r_hi):
@@ -250,9 +251,11 @@ def _scale_space(g, r_lo, r_hi):
 def _blob_like(b, x, y):
     """True where the Hessian of the blurred image b is blob-like: both curvatures of one sign and their
     ratio below 10 (an edge, a ridge or a saddle is not; as SIFT's edge test)."""
-    dxx = b[y, x + 1] - 2 * b[y, x] + b[y, x - 1]
-    dyy = b[y + 1, x] - 2 * b[y, x] + b[y - 1, x]
-    dxy = 0.25 * (b[y + 1, x + 1] - b[y + 1, x - 1] - b[y - 1, x + 1] + b[y - 1, x - 1])
+    w = b.shape[1]
+    n = b.ravel()[(y * w + x)[:, None] + (_NEIGHBOURS[:, 0] * w + _NEIGHBOURS[:, 1])]
+    dxx = n[:, 5] - 2 * n[:, 4] + n[:, 3]
+    dyy = n[:, 7] - 2 * n[:, 4] + n[:, 1]
+    dxy = 0.25 * (n[:, 8] - n[:, 6] - n[:, 2] + n[:, 0])
     tr, det = dxx + dyy, dxx * dyy - dxy * dxy
     return (det > 0) & (tr * tr < _EDGE_RATIO * det)
 
@@ -262,26 +265,29 @@ def _sample(space, k, u, v):
     if k not in space:
         return None
     lvl, resp, _ = space[k]
-    x = np.clip(np.rint(u / 2**lvl).astype(np.intp), 0, resp.shape[1] - 1)
-    y = np.clip(np.rint(v / 2**lvl).astype(np.intp), 0, resp.shape[0] - 1)
-    return resp[y, x].astype(np.float64)
+    h, w = resp.shape
+    x = np.minimum(np.maximum(np.rint(u / 2**lvl).astype(np.intp), 0), w - 1)
+    y = np.minimum(np.maximum(np.rint(v / 2**lvl).astype(np.intp), 0), h - 1)
+    return resp.ravel()[y * w + x].astype(np.float64)
 
 
 def _parabola(a, c, b):
     """Offset (-0.5..0.5) of the vertex of the parabola through (-1, a), (0, c), (1, b); 0 if not a max."""
     den = a - 2 * c + b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        off = np.where(den < 0, 0.5 * (a - b) / den, 0.0)
-    return np.clip(off, -0.5, 0.5)
+    off = np.zeros(den.shape)
+    m = den < 0
+    off[m] = 0.5 * (a[m] - b[m]) / den[m]
+    return np.minimum(np.maximum(off, -0.5), 0.5)
 
 
-def _softness(space, k, dk, u, v, sign, peak):
+def _softness(space, k, dk, u, v, sign, peak, r1):
     """The response at half the blob's (interpolated) scale over its peak: ~0.1-0.35 for a disc whose
-    edge blur is small against its radius, 0.64 for a Gaussian blob; NaN where not computed."""
+    edge blur is small against its radius, 0.64 for a Gaussian blob; NaN where not computed. ``r1``: the
+    responses of scale k - 1 at (u, v) (None if absent)."""
     kh = k + dk - 2.0
     ka = np.floor(kh).astype(int)
     w = kh - ka
-    r3, r2, r1 = (_sample(space, k - j, u, v) for j in (3, 2, 1))
+    r3, r2 = _sample(space, k - 3, u, v), _sample(space, k - 2, u, v)
     out = np.full(peak.size, np.nan)
     for base, a, b in ((k - 3, r3, r2), (k - 2, r2, r1)):
         sel = ka == base
@@ -297,21 +303,22 @@ def _extrema(g, r_lo, r_hi, signs, thr):
     space = _scale_space(g, r_lo, r_hi)
     out = []
     for k, (lvl, resp, smooth) in space.items():
-        x, y, sg = _peaks(resp, thr * _LOG_PEAK, signs)
+        x, y, sg, block = _peaks(resp, thr * _LOG_PEAK, signs)
         if x.size:
             ok = _blob_like(smooth, x, y)
-            x, y, sg = x[ok], y[ok], sg[ok]
+            x, y, sg, block = x[ok], y[ok], sg[ok], block[ok]
         if not x.size:
             continue
         f = 2.0**lvl
-        c = sg * resp[y, x]
-        du = _parabola(sg * resp[y, x - 1], c, sg * resp[y, x + 1])
-        dv = _parabola(sg * resp[y - 1, x], c, sg * resp[y + 1, x])
+        c = sg * block[:, 4]
+        du = _parabola(sg * block[:, 3], c, sg * block[:, 5])
+        dv = _parabola(sg * block[:, 1], c, sg * block[:, 7])
         u, v = (x + du) * f, (y + dv) * f  # pyrDown's pixel i is centred on level-0 pixel 2^lvl i
-        lo, hi = _sample(space, k - 1, u, v), _sample(space, k + 1, u, v)
+        r1, hi = _sample(space, k - 1, u, v), _sample(space, k + 1, u, v)
         keep = np.ones(c.size, bool)
-        if lo is not None:
-            lo = sg * lo
+        lo = None
+        if r1 is not None:
+            lo = sg * r1
             keep &= lo <= c
         if hi is not None:
             hi = sg * hi
@@ -320,13 +327,15 @@ def _extrema(g, r_lo, r_hi, signs, thr):
         if lo is not None and hi is not None:
             dk = _parabola(lo, c, hi)
             peak = c - 0.25 * (lo - hi) * dk
-        soft = _softness(space, k, dk, u, v, sg, peak)
         r = R_MIN_PX * _STEP ** (k + dk)
         keep &= (r >= r_lo / 1.3) & (r <= 1.3 * r_hi)
         idx = np.flatnonzero(keep)
+        if not idx.size:
+            continue
         idx = idx[np.argsort(-peak[idx], kind="stable")[:_MAX_PER_SCALE]]
-        out += [(float(u[i]), float(v[i]), float(r[i]), float(peak[i]) / _LOG_PEAK, int(sg[i]), float(soft[i]))
-                for i in idx]
+        soft = _softness(space, k, dk[idx], u[idx], v[idx], sg[idx], peak[idx], None if r1 is None else r1[idx])
+        out += zip(u[idx].tolist(), v[idx].tolist(), r[idx].tolist(), (peak[idx] / _LOG_PEAK).tolist(),
+                   sg[idx].astype(int).tolist(), soft.tolist())
     return out
 
 
