@@ -111,6 +111,7 @@ def test_with_too_few_images_for_a_consensus_each_is_judged_alone_against_the_no
     folder, truth = _two_image_session(simulated, tmp_path, extra_target="diameter_m = 0.15\n")
     cam = solve_session(folder, uncertainty=False).cameras["pan"]
     assert cam.identification.consensus is None
+    assert cam.identification.measured_diameter_m is None     # no consensus: nothing for the next cameras
     pts = cam.points.set_index("acquisition")
     for a in truth["acquisitions"]:
         im = a["images"]["pan"]

@@ -87,3 +87,88 @@ def test_a_diameter_more_than_25_percent_off_the_chosen_discs_is_said(ir_scene, 
         m = re.search(r"does not match the chosen discs, (\d\.\d{3}) m across at their RTK ranges", warnings[0])
         assert m and float(m.group(1)) == pytest.approx(0.15, abs=0.005), warnings[0]
     np.testing.assert_allclose(_angles(result)["ir"], _angles(every_size)["ir"], atol=0.003)
+
+
+# ------------------------------------------------------------------ without a stated diameter: the first camera's
+
+#: 0.15 m (the simulator's antenna) rounded to 1/8 octave, as a measured size is kept: 2^(-22/8) m
+_HINT_OF_015 = 2.0 ** (-22 / 8)
+
+
+@pytest.mark.parametrize("d, hint", [(0.15, _HINT_OF_015), (0.1498, _HINT_OF_015), (0.1502, _HINT_OF_015),
+                                     (1.0, 1.0), (2 ** (3 / 16) * 0.999, 2 ** (1 / 8)),
+                                     (2 ** (3 / 16) * 1.001, 2 ** (2 / 8)), (None, None), (float("nan"), None),
+                                     (0.0, None), (-0.15, None), (float("inf"), None)])
+def test_a_measured_size_is_kept_to_an_eighth_of_an_octave(d, hint):
+    assert identify.size_hint_from(d) == (pytest.approx(hint, rel=1e-12) if hint else None)
+
+
+def test_a_kept_size_is_within_a_sixteenth_of_an_octave_of_the_measured_one():
+    d = 2.0 ** np.random.default_rng(0).uniform(-6, 3, 2000)
+    h = np.array([identify.size_hint_from(x) for x in d])
+    assert np.all(np.abs(np.log2(h / d)) <= 1 / 16 + 1e-12)
+    assert len(set(h.round(12))) <= 9 * 8 + 1      # a grid: nine octaves of eight steps
+
+
+@pytest.fixture(scope="module")
+def pan_then_infrared(simulated):
+    """The pan camera first (session.toml's order: its 35 images searched at every size), then the infrared."""
+    folder, truth = simulated(preset="paper", seed=4, camera_ids=("pan", "ir"))
+    return folder, truth
+
+
+def _searches(monkeypatch):
+    """[(image shape, expected_radius_px)] of every candidate search of the solves that follow."""
+    searched = []
+    real = identify.find_candidates
+
+    def spy(image, **kw):
+        searched.append((image.shape[:2], kw.get("expected_radius_px")))
+        return real(image, **kw)
+
+    monkeypatch.setattr(identify, "find_candidates", spy)
+    return searched
+
+
+def _every_size(folder, monkeypatch):
+    from boresight.estimate import pipeline
+    with monkeypatch.context() as m:
+        m.setattr(pipeline, "size_hint_from", lambda d: None)
+        return solve_session(folder, uncertainty=False)
+
+
+def test_the_first_cameras_measured_size_sizes_the_next_cameras_search(pan_then_infrared, monkeypatch):
+    folder, truth = pan_then_infrared
+    every_size = _every_size(folder, monkeypatch)
+    searched = _searches(monkeypatch)
+    result = solve_session(folder, uncertainty=False)
+    assert [c.id for c in result.session.cameras] == ["pan", "ir"]
+    for cid in ("pan", "ir"):      # the chosen discs measure the simulator's 0.15 m antenna (RTK ranges: 1 %)
+        assert result.cameras[cid].identification.measured_diameter_m == pytest.approx(0.15, rel=0.02)
+    pan = [r for shape, r in searched if shape == (960, 1280)]
+    ir = [r for shape, r in searched if shape == (240, 320)]
+    assert len(ir) + len(pan) == len(searched) and ir and pan
+    assert all(r is None for r in pan)          # the first camera: every size
+    # the next: the radius the kept size gives at each window's RTK range, the true radius x 2^(-22/8) / 0.15
+    true_r = sorted(a["images"]["ir"]["radius_px"] for a in truth["acquisitions"] if "ir" in a["images"])
+    np.testing.assert_allclose(sorted(ir), np.array(true_r) * _HINT_OF_015 / 0.15, rtol=0.01)
+    for cid, ypr in _angles(result).items():
+        np.testing.assert_allclose(ypr, _angles(every_size)[cid], atol=0.003)
+        used = [r.cameras[cid].alignment.points["used"].sum() for r in (result, every_size)]
+        assert used[0] == used[1]
+        assert not any("diameter" in w for w in result.cameras[cid].warnings)
+
+
+def test_a_size_the_next_camera_does_not_confirm_is_searched_again_at_every_size_silently(pan_then_infrared,
+                                                                                          monkeypatch):
+    from boresight.estimate import pipeline
+    folder, _ = pan_then_infrared
+    every_size = _every_size(folder, monkeypatch)
+    monkeypatch.setattr(pipeline, "size_hint_from", lambda d: None if d is None else 0.5)   # 3.3 x the antenna
+    searched = _searches(monkeypatch)
+    result = solve_session(folder, uncertainty=False)
+    ir = [r for shape, r in searched if shape == (240, 320)]
+    n = len(every_size.cameras["ir"].points)
+    assert len(ir) == 2 * n and all(r is not None for r in ir[:n]) and all(r is None for r in ir[n:])
+    np.testing.assert_allclose(_angles(result)["ir"], _angles(every_size)["ir"], atol=1e-9)
+    assert not any("diameter" in w for w in result.cameras["ir"].warnings)   # the user stated nothing

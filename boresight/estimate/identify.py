@@ -4,8 +4,10 @@
 1. Every image gives its few target-like candidates, at every scale (``boresight.image.candidates``), each
    rejected one with its reason; with ``[target] diameter_m`` stated, at the disc size it gives at the
    window's RTK range (0.6-1.7 x), and again at every scale, with a warning, when that size is not confirmed
-   (:func:`_size_disagrees`). Candidates that stay at the same pixel while the target moves between
-   acquisitions are background (a lamp, a hot exhaust), whatever their strength.
+   (:func:`_size_disagrees`). Without it, the diameter the first identified camera measured
+   (:attr:`Identification.measured_diameter_m`: the same target) sizes the next cameras' searches so, and a
+   size they do not confirm is searched again at every scale, unsaid. Candidates that stay at the same pixel
+   while the target moves between acquisitions are background (a lamp, a hot exhaust), whatever their strength.
 2. Per camera, the assignment one rotation explains (:func:`boresight.estimate.consensus.consensus`), the
    stated ``nominal_ypr_deg`` a prior of width ``nominal_sigma_deg``, not a gate; without a nominal, by
    consensus alone (with a warning: the plausibility check is off). Two assignments that explain the data
@@ -41,7 +43,7 @@ from .observations import line_of_sight_body
 from .reasons import reason, text
 
 __all__ = ["NOMINAL_SIGMA_DEG", "MAX_CANDIDATES", "CameraGeometry", "Identification", "POINT_COLUMNS",
-           "outside_frame_px", "identify_targets", "nominal_matrix"]
+           "outside_frame_px", "identify_targets", "nominal_matrix", "size_hint_from"]
 
 #: the verdict of a candidate the consensus found to be static background; a second look never takes a
 #: detection within STATIC_TOL_PX of one (the tolerance of :func:`~boresight.estimate.consensus.static_candidates`)
@@ -82,13 +84,16 @@ class Identification:
     or a picked pixel); per extracted image ``(Detection, crop, (u0, v0))`` (the chosen target, a crop around
     it whose top-left pixel is (u0, v0)); per image every candidate with its verdict (``candidates``:
     {acquisition: [(Candidate, verdict)]}, verdict "chosen" or why not); ``warnings``; ``consensus``: the
-    best and runner-up hypotheses (or None)."""
+    best and runner-up hypotheses (or None); ``measured_diameter_m``: the target's diameter (m) measured on
+    the chosen discs (median radius x RTK range), None unless an unambiguous consensus chose the target in
+    at least half of the images."""
 
     points: pd.DataFrame
     detections: dict = field(default_factory=dict)
     candidates: dict = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     consensus: object = None
+    measured_diameter_m: float | None = None
 
 
 def nominal_matrix(ypr_deg) -> np.ndarray | None:
@@ -108,8 +113,9 @@ def _crop(image: np.ndarray, u: float, v: float, radius_px: float):
 class _Identifier:
     """The rows of one camera's points table while its targets are looked for."""
 
-    def __init__(self, session, acq: pd.DataFrame, geo: CameraGeometry, progress):
+    def __init__(self, session, acq: pd.DataFrame, geo: CameraGeometry, progress, diameter_m: float | None = None):
         self.session, self.geo, self.progress = session, geo, progress
+        self.diameter_m = diameter_m    # the target diameter (m) the first pass searches for (None: every size)
         self.quality = session.quality
         self.rows, self.detections, self.candidates, self.sets, self.crops = [], {}, {}, {}, {}
         self.px_m, self.result = None, None     # set by the consensus (_apply)
@@ -167,20 +173,20 @@ class _Identifier:
     # ----------------------------------------------------------------------------------- the three steps
 
     def expected_radius_px(self, row) -> float | None:
-        """The target disc's radius (px) at this row's RTK range from ``[target] diameter_m`` (None when the
-        session states no diameter or the range is unknown)."""
-        d_m = self.session.target_diameter_m
+        """The target disc's radius (px) at this row's RTK range from the searched ``diameter_m`` (None
+        without one or when the range is unknown)."""
+        d_m = self.diameter_m
         if not d_m or not np.isfinite(row["range_m"]) or row["range_m"] <= 0:
             return None
         return float(self.geo.intrinsics.K[0, 0]) * 0.5 * d_m / row["range_m"]
 
-    def candidates_pass(self, store=None, sized: bool = False) -> None:
-        """Every extracted image's candidates and their crops; ``store``: the ``candidates`` store of a
-        :class:`~boresight.estimate.cache.SolveCache` (looked in first, filled; None: not cached); ``sized``:
-        each search looks for discs of the size ``[target] diameter_m`` gives at the row's range (0.6-1.7 x)."""
+    def candidates_pass(self, store=None) -> None:
+        """Every extracted image's candidates and their crops, each search for discs of the size ``diameter_m``
+        gives at the row's range (0.6-1.7 x; every size without it); ``store``: the ``candidates`` store of a
+        :class:`~boresight.estimate.cache.SolveCache` (looked in first, filled; None: not cached)."""
         for row in self.rows:
             if row["pixel_source"] != "picked":
-                expected = self.expected_radius_px(row) if sized else None
+                expected = self.expected_radius_px(row)
                 key = None
                 if store is not None:
                     rel = (self.session.root / os.path.normpath(row["image"])).relative_to(self.session.root)
@@ -361,9 +367,10 @@ SIZE_TOLERANCE = 1.25
 
 
 def _size_disagrees(ident: _Identifier, result, rows) -> str | None:
-    """Why the first pass searched among discs of the wrong size (None when the stated ``[target] diameter_m``
-    is confirmed): no unambiguous consensus, under half of the images with a chosen candidate, or a median
-    measured diameter (chosen radius x RTK range) more than :data:`SIZE_TOLERANCE` from the stated one."""
+    """Why the first pass searched among discs of the wrong size (None when the searched diameter
+    ``ident.diameter_m`` is confirmed): no unambiguous consensus, under half of the images with a chosen
+    candidate, or a median measured diameter (chosen radius x RTK range) more than :data:`SIZE_TOLERANCE`
+    from the searched one."""
     voters = sum(bool(r["window_ok"] and np.all(np.isfinite(r["r_body"]))) for r in rows)
     if result is None and voters < 3:
         return None     # too few images for a consensus either way: each is judged alone (first_look_alone)
@@ -372,8 +379,8 @@ def _size_disagrees(ident: _Identifier, result, rows) -> str | None:
     chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)
     if chosen < 0.5 * len(rows):
         return f"found the target in only {chosen} of {len(rows)} images among the discs of that size"
-    measured = 2.0 * ident.px_m / float(ident.geo.intrinsics.K[0, 0]) if ident.px_m else None
-    stated = ident.session.target_diameter_m
+    measured = _measured_diameter_m(ident)
+    stated = ident.diameter_m
     if measured is None or not 1 / SIZE_TOLERANCE <= measured / stated <= SIZE_TOLERANCE:
         return ("does not match the chosen discs" if measured is None else
                 f"does not match the chosen discs, {measured:.3f} m across at their RTK ranges")
@@ -389,22 +396,45 @@ def _ambiguity(camera_id, result) -> SolveError:
                       "or pick the pixels in pixels.csv")
 
 
+def _measured_diameter_m(ident: _Identifier) -> float | None:
+    """The diameter (m) of the chosen discs: their median radius x RTK range over the focal length (None
+    without a chosen disc at a known range)."""
+    return 2.0 * ident.px_m / float(ident.geo.intrinsics.K[0, 0]) if ident.px_m else None
+
+
+def size_hint_from(diameter_m: float | None) -> float | None:
+    """A measured diameter as the size the next cameras search for, rounded to 1/8 octave (the search spans
+    0.6-1.7 x): a measurement moving a little as images arrive (``watch``) keeps its cached searches."""
+    if diameter_m is None or not np.isfinite(diameter_m) or diameter_m <= 0:
+        return None
+    return float(2.0 ** (round(8.0 * np.log2(diameter_m)) / 8.0))
+
+
 def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progress,
-                     cache: SolveCache | None = None) -> Identification:
+                     cache: SolveCache | None = None, size_hint_m: float | None = None) -> Identification:
     """Find the target in every image of one camera (see the module docstring). ``cache``: its
-    ``candidates`` store keeps each image's candidate search between solves (None: nothing kept). Raises
-    ``SolveError`` when two assignments explain the images equally well."""
+    ``candidates`` store keeps each image's candidate search between solves (None: nothing kept);
+    ``size_hint_m``: a target diameter (m) measured in another camera (:func:`size_hint_from`), searched for
+    first when the session states none. Raises ``SolveError`` when two assignments explain the images
+    equally well."""
     store = cache.candidates if cache is not None else None
-    ident = _Identifier(session, acq, geo, progress)
-    ident.candidates_pass(store, sized=session.target_diameter_m is not None)
+    stated = session.target_diameter_m
+    diameter = stated if stated is not None else size_hint_m
+    ident = _Identifier(session, acq, geo, progress, diameter)
+    ident.candidates_pass(store)
     result, rows, _, _ = ident.identify()
     warnings = []
-    if session.target_diameter_m is not None and (why := _size_disagrees(ident, result, rows)):
-        warnings.append(f"[target] diameter_m = {session.target_diameter_m:g} m {why}: the targets were "
-                        "identified again among discs of every size")
+    if diameter is not None and (why := _size_disagrees(ident, result, rows)):
+        if stated is not None:
+            warnings.append(f"[target] diameter_m = {stated:g} m {why}: the targets were identified again among "
+                            "discs of every size")
         ident = _Identifier(session, acq, geo, NullProgress())
         ident.candidates_pass(store)
         result, rows, _, _ = ident.identify()
+    measured = None     # the size this camera confirms, for the cameras after it
+    chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)
+    if result is not None and not result.ambiguous and chosen >= 0.5 * len(rows):
+        measured = _measured_diameter_m(ident)
     if geo.M_nominal is None:
         warnings.append("no nominal_ypr_deg stated: the target was identified by consensus alone and the "
                         "plausibility check against the nominal mounting is off")
@@ -414,4 +444,5 @@ def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progres
         raise _ambiguity(geo.camera_id, result)
     else:
         ident.second_look(result.best.M_cam_body)
-    return Identification(ident.table(), dict(ident.detections), dict(ident.candidates), tuple(warnings), result)
+    return Identification(ident.table(), dict(ident.detections), dict(ident.candidates), tuple(warnings), result,
+                          measured)

@@ -30,7 +30,7 @@ from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from ..progress import progress_bar
 from .align import WEIGHTS, AlignContext, align
 from .cache import SolveCache, cached_acquisition_table, cached_camera_uncertainty
-from .identify import CameraGeometry, identify_targets, nominal_matrix
+from .identify import CameraGeometry, identify_targets, nominal_matrix, size_hint_from
 from .pod import PodCamera, monte_carlo_pod, pod_uncertainty
 from .reasons import refusal
 from .result import CameraResult, SessionResult
@@ -51,14 +51,17 @@ def _geometry(session: Session, cam: CameraSpec, acq) -> CameraGeometry:
 
 
 def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: str = "error-model",
-                 estimate_position: bool | str = False, cache: SolveCache | None = None) -> tuple:
+                 estimate_position: bool | str = False, cache: SolveCache | None = None,
+                 size_hint_m: float | None = None) -> tuple:
     """(Alignment, detections) of one camera from the acquisition table (see
-    :func:`~boresight.estimate.windows.acquisition_table`); ``cache``: as :func:`solve_session`'s."""
+    :func:`~boresight.estimate.windows.acquisition_table`); ``cache``: as :func:`solve_session`'s;
+    ``size_hint_m``: the target diameter measured in an earlier camera (see
+    :func:`~boresight.estimate.identify.identify_targets`)."""
     geo = _geometry(session, cam, acq)
     ctx = AlignContext(session, geo, acq.set_index("id"), cam.nominal_ypr_deg, weights, cam.antenna_offset_sigma_m,
                        estimate_position)
 
-    ident = identify_targets(session, acq, geo, progress=progress, cache=cache)
+    ident = identify_targets(session, acq, geo, progress=progress, cache=cache, size_hint_m=size_hint_m)
     if ident.points.empty:
         raise refusal("no_images", camera=cam.id)
     return align(ctx, ident.points), ident
@@ -98,12 +101,15 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
         raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="weights")
     acq = cached_acquisition_table(session, cache)
     n_images = sum(int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras)
-    aligned = {}
+    aligned, hint = {}, None
     with progress_bar(progress, total=n_images, desc="targets", unit="image") as bar:
         for cam in session.cameras:
             aligned[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
                                            estimate_position=session.solve.estimate_position
-                                           if estimate_position is None else estimate_position, cache=cache)
+                                           if estimate_position is None else estimate_position, cache=cache,
+                                           size_hint_m=hint)
+            # the first camera's measured target size sizes the next cameras' searches (the same target)
+            hint = hint or size_hint_from(aligned[cam.id][1].measured_diameter_m)
     if not uncertainty:
         cameras = {cid: CameraResult(a, None, ident, ident.warnings) for cid, (a, ident) in aligned.items()}
         return SessionResult(session, acq, cameras, session.declination)
