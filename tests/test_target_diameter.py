@@ -112,7 +112,7 @@ def test_a_kept_size_is_within_a_sixteenth_of_an_octave_of_the_measured_one():
 
 @pytest.fixture(scope="module")
 def pan_then_infrared(simulated):
-    """The pan camera first (session.toml's order: its 35 images searched at every size), then the infrared."""
+    """session.toml lists the pan camera (35 images of 1280 x 960) before the infrared (12 of 320 x 240)."""
     folder, truth = simulated(preset="paper", seed=4, camera_ids=("pan", "ir"))
     return folder, truth
 
@@ -137,21 +137,22 @@ def _every_size(folder, monkeypatch):
         return solve_session(folder, uncertainty=False)
 
 
-def test_the_first_cameras_measured_size_sizes_the_next_cameras_search(pan_then_infrared, monkeypatch):
+def test_the_camera_of_fewest_pixels_measures_the_size_the_next_cameras_search_for(pan_then_infrared, monkeypatch):
     folder, truth = pan_then_infrared
     every_size = _every_size(folder, monkeypatch)
     searched = _searches(monkeypatch)
     result = solve_session(folder, uncertainty=False)
-    assert [c.id for c in result.session.cameras] == ["pan", "ir"]
+    assert [c.id for c in result.session.cameras] == ["pan", "ir"] == list(result.cameras)   # reported in order
     for cid in ("pan", "ir"):      # the chosen discs measure the simulator's 0.15 m antenna (RTK ranges: 1 %)
         assert result.cameras[cid].identification.measured_diameter_m == pytest.approx(0.15, rel=0.02)
-    pan = [r for shape, r in searched if shape == (960, 1280)]
     ir = [r for shape, r in searched if shape == (240, 320)]
-    assert len(ir) + len(pan) == len(searched) and ir and pan
-    assert all(r is None for r in pan)          # the first camera: every size
-    # the next: the radius the kept size gives at each window's RTK range, the true radius x 2^(-22/8) / 0.15
-    true_r = sorted(a["images"]["ir"]["radius_px"] for a in truth["acquisitions"] if "ir" in a["images"])
-    np.testing.assert_allclose(sorted(ir), np.array(true_r) * _HINT_OF_015 / 0.15, rtol=0.01)
+    pan = [r for shape, r in searched if shape == (960, 1280)]
+    assert searched == [((240, 320), r) for r in ir] + [((960, 1280), r) for r in pan] and ir and pan
+    assert all(r is None for r in ir)           # identified first (its 0.9 Mpx against 43 Mpx): every size
+    # then the pan camera: the radius the kept size gives at each window's RTK range, the true radius x
+    # 2^(-22/8) / 0.15
+    true_r = sorted(a["images"]["pan"]["radius_px"] for a in truth["acquisitions"] if "pan" in a["images"])
+    np.testing.assert_allclose(sorted(pan), np.array(true_r) * _HINT_OF_015 / 0.15, rtol=0.01)
     for cid, ypr in _angles(result).items():
         np.testing.assert_allclose(ypr, _angles(every_size)[cid], atol=0.003)
         used = [r.cameras[cid].alignment.points["used"].sum() for r in (result, every_size)]
@@ -167,8 +168,8 @@ def test_a_size_the_next_camera_does_not_confirm_is_searched_again_at_every_size
     monkeypatch.setattr(pipeline, "size_hint_from", lambda d: None if d is None else 0.5)   # 3.3 x the antenna
     searched = _searches(monkeypatch)
     result = solve_session(folder, uncertainty=False)
-    ir = [r for shape, r in searched if shape == (240, 320)]
-    n = len(every_size.cameras["ir"].points)
-    assert len(ir) == 2 * n and all(r is not None for r in ir[:n]) and all(r is None for r in ir[n:])
-    np.testing.assert_allclose(_angles(result)["ir"], _angles(every_size)["ir"], atol=1e-9)
-    assert not any("diameter" in w for w in result.cameras["ir"].warnings)   # the user stated nothing
+    pan = [r for shape, r in searched if shape == (960, 1280)]
+    n = len(every_size.cameras["pan"].points)
+    assert len(pan) == 2 * n and all(r is not None for r in pan[:n]) and all(r is None for r in pan[n:])
+    np.testing.assert_allclose(_angles(result)["pan"], _angles(every_size)["pan"], atol=1e-9)
+    assert not any("diameter" in w for w in result.cameras["pan"].warnings)   # the user stated nothing

@@ -4,7 +4,7 @@
 1. Every image gives its few target-like candidates, at every scale (``boresight.image.candidates``), each
    rejected one with its reason; with ``[target] diameter_m`` stated, at the disc size it gives at the
    window's RTK range (0.6-1.7 x), and again at every scale, with a warning, when that size is not confirmed
-   (:func:`_size_disagrees`). Without it, the diameter the first identified camera measured
+   (:func:`_size_disagrees`). Without it, the diameter a camera identified before measured
    (:attr:`Identification.measured_diameter_m`: the same target) sizes the next cameras' searches so, and a
    size they do not confirm is searched again at every scale, unsaid. Candidates that stay at the same pixel
    while the target moves between acquisitions are background (a lamp, a hot exhaust), whatever their strength.

@@ -5,7 +5,8 @@ The steps are the paper's section 2, one module each:
 1. :mod:`~boresight.estimate.windows`: per acquisition window the static AHRS attitude (heading true)
    and the fixed RTK target position, with the quality gates;
 2. :mod:`~boresight.estimate.identify`: the target's pixel in each image of each camera (or the pixel
-   picked by hand in ``pixels.csv``);
+   picked by hand in ``pixels.csv``), the cameras of fewest pixels first: without ``[target] diameter_m``
+   the size their chosen discs measure sizes the next cameras' searches (the same target);
 3. :mod:`~boresight.estimate.align`: Davenport's q-method, the outlier test, the geometry and
    plausibility checks, the residuals;
 4. :mod:`~boresight.estimate.uncertainty`: the error budget (:mod:`~boresight.estimate.error_model`).
@@ -100,16 +101,19 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
     if weights not in WEIGHTS:
         raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="weights")
     acq = cached_acquisition_table(session, cache)
-    n_images = sum(int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras)
-    aligned, hint = {}, None
-    with progress_bar(progress, total=n_images, desc="targets", unit="image") as bar:
-        for cam in session.cameras:
-            aligned[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
-                                           estimate_position=session.solve.estimate_position
-                                           if estimate_position is None else estimate_position, cache=cache,
-                                           size_hint_m=hint)
-            # the first camera's measured target size sizes the next cameras' searches (the same target)
-            hint = hint or size_hint_from(aligned[cam.id][1].measured_diameter_m)
+    n_images = {c.id: int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras}
+    solved, hint = {}, None
+    with progress_bar(progress, total=sum(n_images.values()), desc="targets", unit="image") as bar:
+        # the camera of the fewest pixels first: the target size its images measure sizes the search of the
+        # next (the same target), each camera's own confirmed size that of the cameras after it
+        for cam in sorted(session.cameras, key=lambda c: n_images[c.id] * session.intrinsics[c.id].width
+                          * session.intrinsics[c.id].height):
+            solved[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
+                                          estimate_position=session.solve.estimate_position
+                                          if estimate_position is None else estimate_position, cache=cache,
+                                          size_hint_m=hint)
+            hint = size_hint_from(solved[cam.id][1].measured_diameter_m) or hint
+    aligned = {c.id: solved[c.id] for c in session.cameras}     # the session's order
     if not uncertainty:
         cameras = {cid: CameraResult(a, None, ident, ident.warnings) for cid, (a, ident) in aligned.items()}
         return SessionResult(session, acq, cameras, session.declination)
