@@ -58,15 +58,30 @@ def _uniform_split(text: str):
     """(header, every row's fields in one flat list, number of rows) of a plain file whose lines all have
     the header's number of fields, with no blank line (one final newline allowed) and nothing to strip;
     None for any other file (it is read row by row)."""
-    if _NOT_PLAIN.search(text) or _BLANK.search(text):
+    if _needs_csv_module(text) or _has_blank(text):
         return None
     body = text[:-1] if text.endswith("\n") else text
-    lines = body.split("\n")
-    c = lines[0].count(",")
-    if not all(len(line) > c and line.count(",") == c for line in lines):   # all commas: a blank row
+    c = body.partition("\n")[0].count(",")
+    if not _lines_have_commas(body, c):
         return None
     flat = body.replace("\n", ",").split(",")
-    return flat[:c + 1], flat, len(lines) - 1
+    return flat[:c + 1], flat, len(flat) // (c + 1) - 1
+
+
+_KEEP_SEPARATORS = bytes(b for b in range(256) if b not in b",\n")   # bytes.translate deletes these
+
+
+def _lines_have_commas(body: str, c: int) -> bool:
+    """``all(len(line) > c and line.count(",") == c for line in body.split("\\n"))``: every line has c
+    commas and something else (a line of c commas is a blank row), without a string per line. The commas
+    and newlines, kept in order (in UTF-8 no other character has their bytes; "surrogatepass": a str may
+    hold a lone surrogate, which is no error here), must be c commas per line."""
+    separators = body.encode("utf-8", "surrogatepass").translate(None, _KEEP_SEPARATORS)
+    n_lines = (len(separators) + 1) // (c + 1)
+    if separators != ((b"," * c + b"\n") * n_lines)[:-1]:
+        return False
+    blank = "," * c
+    return f"\n{blank}\n" not in f"\n{body}\n"
 
 
 def _check_header(header, header_line, columns, path) -> None:
@@ -111,15 +126,32 @@ def _csv_module_rows(text: str, path: Path):
 
 _NOT_PLAIN = re.compile(r'["\x00]|\r(?!\n)')   # a quote, a NUL or a lone CR: the csv module reads it
 _BLANK = re.compile(r"[^\S\n]")                # whitespace other than a newline: fields to strip
+# The ASCII characters _BLANK matches: its \s (a str pattern, no re.ASCII) is str.isspace().
+_ASCII_BLANKS = tuple(c for c in map(chr, range(128)) if c.isspace() and c != "\n")
+
+
+def _needs_csv_module(text: str) -> bool:
+    """``_NOT_PLAIN.search(text) is not None`` without a regex pass over the text: a quote, a NUL, or a lone
+    CR -- every CRLF holds one CR and CRLFs cannot overlap, so the lone CRs are the CRs less the CRLFs."""
+    return '"' in text or "\x00" in text or ("\r" in text and text.count("\r") != text.count("\r\n"))
+
+
+def _has_blank(text: str) -> bool:
+    """``_BLANK.search(text) is not None``: whether the text holds whitespace other than a newline. An ASCII
+    text (``isascii`` costs nothing) is searched for each of the few ASCII blanks; any other by the regex,
+    which also knows the Unicode ones (NBSP, U+2028, ...)."""
+    if text.isascii():
+        return any(c in text for c in _ASCII_BLANKS)
+    return _BLANK.search(text) is not None
 
 
 def _plain_rows(text: str) -> list | None:
     """A file with no quotes, NULs or lone CRs (every logger's CSV) split on newlines and commas: the
     non-blank rows as (line, stripped fields), the header first, which is what the csv module returns for
     it (:func:`_csv_module_rows`), several times faster; None for any other file."""
-    if _NOT_PLAIN.search(text):
+    if _needs_csv_module(text):
         return None
-    strip = _BLANK.search(text) is not None
+    strip = _has_blank(text)
     rows = []
     for n, line in enumerate(text.split("\n"), start=1):
         if strip:
@@ -132,18 +164,50 @@ def _plain_rows(text: str) -> list | None:
 
 def iso_fields_fixed(values) -> np.ndarray | None:
     """The (n, 7) fields (y, mo, d, h, mi, s, ns) of ISO times that all have one length and the pattern
-    (a logger's column), read as digit columns in one pass; None otherwise (then each is parsed alone)."""
+    (a logger's column), read as digit columns in one pass; None otherwise (then each is parsed alone).
+
+    Accepts exactly what ``_ISO_ALL.fullmatch("\\x00".join(values))`` accepts: the values are checked by
+    character position (:func:`_iso_layout_ok`) unless one holds a NUL (then it may be several times,
+    which only the regex can split)."""
     n = len(values)
     width = len(values[0]) if n else 0
-    if width < 19 or any(len(v) != width for v in values) or not _ISO_ALL.fullmatch("\x00".join(values)):
+    if width < 19 or any(len(v) != width for v in values):
         return None
-    digits = np.frombuffer("".join(values).encode("ascii"), np.uint8).reshape(n, width).astype(np.int64) - 48
+    joined = "".join(values)
+    if not joined.isascii():
+        return None                 # _ISO_ALL (re.ASCII, an ASCII pattern) matches ASCII text only
+    chars = np.frombuffer(joined.encode("ascii"), np.uint8).reshape(n, width)
+    if "\x00" in joined:
+        if not _ISO_ALL.fullmatch("\x00".join(values)):
+            return None
+    elif not _iso_layout_ok(chars):
+        return None
+    digits = chars.astype(np.int64) - 48
     fields = np.zeros((n, 7), dtype=np.int64)
     for j, (a, b) in enumerate(((0, 4), (5, 7), (8, 10), (11, 13), (14, 16), (17, 19), (20, width))):
         fields[:, j] = digits[:, a:b] @ (10 ** np.arange(b - a - 1, -1, -1, dtype=np.int64))
     if width > 20:
         fields[:, 6] *= 10 ** (29 - width)     # the fraction's digits -> ns
     return fields
+
+
+_ISO_DIGITS = [0, 1, 2, 3, 5, 6, 8, 9, 11, 12, 14, 15, 17, 18]   # yyyy-mm-ddThh:mm:ss
+_ISO_SEPARATORS = {4: b"-", 7: b"-", 10: b"T ", 13: b":", 16: b":"}
+
+
+def _iso_layout_ok(chars: np.ndarray) -> bool:
+    """Whether every row of ``chars`` (n values of one width, as ASCII codes, no NUL) is a whole ``_ISO``
+    match, i.e. ``yyyy-mm-dd[T ]hh:mm:ss`` then, past 19 characters, a point and 1 to 9 digits (widths 19 and
+    21 to 29; no other width can match)."""
+    width = chars.shape[1]
+    if width == 20 or width > 29:
+        return False
+    if not (chars[:, _ISO_DIGITS] - 48 <= 9).all():   # uint8: a code below "0" wraps round, above 9
+        return False
+    for j, allowed in _ISO_SEPARATORS.items():
+        if not np.isin(chars[:, j], np.frombuffer(allowed, np.uint8)).all():
+            return False
+    return width == 19 or bool((chars[:, 19] == ord(".")).all() and (chars[:, 20:] - 48 <= 9).all())
 
 
 def parse_times(values, lines, path, column, scale):
