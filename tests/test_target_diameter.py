@@ -11,7 +11,7 @@ import shutil
 import numpy as np
 import pytest
 
-from boresight.estimate import identify
+from boresight.estimate import identify, pipeline
 from boresight.estimate.pipeline import solve_session
 
 
@@ -100,12 +100,12 @@ _HINT_OF_015 = 2.0 ** (-22 / 8)
                                      (2 ** (3 / 16) * 1.001, 2 ** (2 / 8)), (None, None), (float("nan"), None),
                                      (0.0, None), (-0.15, None), (float("inf"), None)])
 def test_a_measured_size_is_kept_to_an_eighth_of_an_octave(d, hint):
-    assert identify.size_hint_from(d) == (pytest.approx(hint, rel=1e-12) if hint else None)
+    assert pipeline.size_hint_from(d) == (pytest.approx(hint, rel=1e-12) if hint else None)
 
 
 def test_a_kept_size_is_within_a_sixteenth_of_an_octave_of_the_measured_one():
     d = 2.0 ** np.random.default_rng(0).uniform(-6, 3, 2000)
-    h = np.array([identify.size_hint_from(x) for x in d])
+    h = np.array([pipeline.size_hint_from(x) for x in d])
     assert np.all(np.abs(np.log2(h / d)) <= 1 / 16 + 1e-12)
     assert len(set(h.round(12))) <= 9 * 8 + 1      # a grid: nine octaves of eight steps
 
@@ -131,7 +131,6 @@ def _searches(monkeypatch):
 
 
 def _every_size(folder, monkeypatch):
-    from boresight.estimate import pipeline
     with monkeypatch.context() as m:
         m.setattr(pipeline, "size_hint_from", lambda d: None)
         return solve_session(folder, uncertainty=False)
@@ -162,7 +161,6 @@ def test_the_camera_of_fewest_pixels_measures_the_size_the_next_cameras_search_f
 
 def test_a_size_the_next_camera_does_not_confirm_is_searched_again_at_every_size_silently(pan_then_infrared,
                                                                                           monkeypatch):
-    from boresight.estimate import pipeline
     folder, _ = pan_then_infrared
     every_size = _every_size(folder, monkeypatch)
     monkeypatch.setattr(pipeline, "size_hint_from", lambda d: None if d is None else 0.5)   # 3.3 x the antenna
@@ -173,3 +171,31 @@ def test_a_size_the_next_camera_does_not_confirm_is_searched_again_at_every_size
     assert len(pan) == 2 * n and all(r is not None for r in pan[:n]) and all(r is None for r in pan[n:])
     np.testing.assert_allclose(_angles(result)["pan"], _angles(every_size)["pan"], atol=1e-9)
     assert not any("diameter" in w for w in result.cameras["pan"].warnings)   # the user stated nothing
+
+
+def test_cameras_are_identified_fewest_pixels_first_ties_in_the_sessions_order():
+    from types import SimpleNamespace as NS
+
+    from boresight.estimate.pipeline import identification_order
+    sizes = {"a": (100, 100), "b": (1000, 1000), "c": (200, 50), "d": (2000, 2000), "e": (100, 100)}
+    n = {"a": 10, "b": 2, "c": 10, "d": 1, "e": 100}      # pixels: 1e5, 2e6, 1e5, 4e6, 1e6
+    session = NS(cameras=[NS(id=k) for k in sizes],
+                 intrinsics={k: NS(width=w, height=h) for k, (w, h) in sizes.items()})
+    assert [c.id for c in identification_order(session, n)] == ["a", "c", "e", "b", "d"]
+
+
+@pytest.mark.parametrize("chosen, ambiguous, px_m, diameter", [
+    (5, False, 60.0, 0.1),          # half of ten images chosen: 2 x 60 px m / 1200 px
+    (10, False, 90.0, 0.15),
+    (4, False, 60.0, None),         # under half
+    (5, True, 60.0, None),          # ambiguous
+    (5, None, 60.0, None),          # no consensus
+    (5, False, None, None),         # no chosen disc at a known range
+])
+def test_a_camera_confirms_a_size_with_an_unambiguous_consensus_in_half_its_images(chosen, ambiguous, px_m, diameter):
+    from types import SimpleNamespace as NS
+    ident = NS(px_m=px_m, geo=NS(intrinsics=NS(K=np.diag([1200.0, 1200.0, 1.0]))))
+    rows = [{"u_px": 10.0 if i < chosen else np.nan} for i in range(10)]
+    result = None if ambiguous is None else NS(ambiguous=ambiguous)
+    got = identify._confirmed_diameter_m(ident, result, rows)
+    assert got == (pytest.approx(diameter, rel=1e-12) if diameter else None)

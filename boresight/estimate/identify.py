@@ -43,7 +43,7 @@ from .observations import line_of_sight_body
 from .reasons import reason, text
 
 __all__ = ["NOMINAL_SIGMA_DEG", "MAX_CANDIDATES", "CameraGeometry", "Identification", "POINT_COLUMNS",
-           "outside_frame_px", "identify_targets", "nominal_matrix", "size_hint_from"]
+           "outside_frame_px", "identify_targets", "nominal_matrix"]
 
 #: the verdict of a candidate the consensus found to be static background; a second look never takes a
 #: detection within STATIC_TOL_PX of one (the tolerance of :func:`~boresight.estimate.consensus.static_candidates`)
@@ -402,19 +402,21 @@ def _measured_diameter_m(ident: _Identifier) -> float | None:
     return 2.0 * ident.px_m / float(ident.geo.intrinsics.K[0, 0]) if ident.px_m else None
 
 
-def size_hint_from(diameter_m: float | None) -> float | None:
-    """A measured diameter as the size the next cameras search for, rounded to 1/8 octave (the search spans
-    0.6-1.7 x): a measurement moving a little as images arrive (``watch``) keeps its cached searches."""
-    if diameter_m is None or not np.isfinite(diameter_m) or diameter_m <= 0:
+def _confirmed_diameter_m(ident: _Identifier, result, rows) -> float | None:
+    """:func:`_measured_diameter_m` when an unambiguous consensus chose the target in at least half of the
+    images (None otherwise)."""
+    chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)
+    if result is None or result.ambiguous or chosen < 0.5 * len(rows):
         return None
-    return float(2.0 ** (round(8.0 * np.log2(diameter_m)) / 8.0))
+    return _measured_diameter_m(ident)
 
 
 def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progress,
                      cache: SolveCache | None = None, size_hint_m: float | None = None) -> Identification:
     """Find the target in every image of one camera (see the module docstring). ``cache``: its
     ``candidates`` store keeps each image's candidate search between solves (None: nothing kept);
-    ``size_hint_m``: a target diameter (m) measured in another camera (:func:`size_hint_from`), searched for
+    ``size_hint_m``: a target diameter (m) measured in another camera
+    (:func:`~boresight.estimate.pipeline.size_hint_from`), searched for
     first when the session states none. Raises ``SolveError`` when two assignments explain the images
     equally well."""
     store = cache.candidates if cache is not None else None
@@ -431,10 +433,7 @@ def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progres
         ident = _Identifier(session, acq, geo, NullProgress())
         ident.candidates_pass(store)
         result, rows, _, _ = ident.identify()
-    measured = None     # the size this camera confirms, for the cameras after it
-    chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)
-    if result is not None and not result.ambiguous and chosen >= 0.5 * len(rows):
-        measured = _measured_diameter_m(ident)
+    measured = _confirmed_diameter_m(ident, result, rows)    # for the cameras after it
     if geo.M_nominal is None:
         warnings.append("no nominal_ypr_deg stated: the target was identified by consensus alone and the "
                         "plausibility check against the nominal mounting is off")

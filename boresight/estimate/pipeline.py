@@ -31,14 +31,14 @@ from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from ..progress import progress_bar
 from .align import WEIGHTS, AlignContext, align
 from .cache import SolveCache, cached_acquisition_table, cached_camera_uncertainty
-from .identify import CameraGeometry, identify_targets, nominal_matrix, size_hint_from
+from .identify import CameraGeometry, identify_targets, nominal_matrix
 from .pod import PodCamera, monte_carlo_pod, pod_uncertainty
 from .reasons import refusal
 from .result import CameraResult, SessionResult
 from .uncertainty import with_monte_carlo
 from .windows import camera_position, mean_attitude_rad
 
-__all__ = ["solve_session", "solve_camera"]
+__all__ = ["solve_session", "solve_camera", "identification_order", "size_hint_from"]
 
 
 def _geometry(session: Session, cam: CameraSpec, acq) -> CameraGeometry:
@@ -66,6 +66,22 @@ def solve_camera(session: Session, acq, cam: CameraSpec, *, progress, weights: s
     if ident.points.empty:
         raise refusal("no_images", camera=cam.id)
     return align(ctx, ident.points), ident
+
+
+def size_hint_from(diameter_m: float | None) -> float | None:
+    """A camera's measured target diameter (m) as the size the next cameras search for, rounded to 1/8 octave
+    (the search spans 0.6-1.7 x): a measurement moving a little as images arrive (``watch``) keeps its
+    cached searches. None for no (or no positive finite) diameter."""
+    if diameter_m is None or not np.isfinite(diameter_m) or diameter_m <= 0:
+        return None
+    return float(2.0 ** (round(8.0 * np.log2(diameter_m)) / 8.0))
+
+
+def identification_order(session: Session, n_images: dict) -> list:
+    """The cameras in the order their targets are identified: the fewest pixels to search at every size first
+    (``n_images[id]`` images x width x height), ties in the session's order."""
+    return sorted(session.cameras, key=lambda c: n_images[c.id] * session.intrinsics[c.id].width
+                  * session.intrinsics[c.id].height)
 
 
 def solve_session(session: Session | str | os.PathLike, *, threads: int | None = 1, **kw) -> SessionResult:
@@ -104,10 +120,9 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
     n_images = {c.id: int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras}
     solved, hint = {}, None
     with progress_bar(progress, total=sum(n_images.values()), desc="targets", unit="image") as bar:
-        # the camera of the fewest pixels first: the target size its images measure sizes the search of the
-        # next (the same target), each camera's own confirmed size that of the cameras after it
-        for cam in sorted(session.cameras, key=lambda c: n_images[c.id] * session.intrinsics[c.id].width
-                          * session.intrinsics[c.id].height):
+        # the target size a camera's images measure sizes the search of the next (the same target), each
+        # camera's own confirmed size that of the cameras after it
+        for cam in identification_order(session, n_images):
             solved[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
                                           estimate_position=session.solve.estimate_position
                                           if estimate_position is None else estimate_position, cache=cache,
