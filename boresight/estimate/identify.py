@@ -4,10 +4,11 @@
 1. Every image gives its few target-like candidates, at every scale (``boresight.image.candidates``), each
    rejected one with its reason; with ``[target] diameter_m`` stated, at the disc size it gives at the
    window's RTK range (0.6-1.7 x), and again at every scale, with a warning, when that size is not confirmed
-   (:func:`_size_disagrees`). Without it, the diameter a camera identified before measured
-   (:attr:`Identification.measured_diameter_m`: the same target) sizes the next cameras' searches so, and a
-   size they do not confirm is searched again at every scale, unsaid. Candidates that stay at the same pixel
-   while the target moves between acquisitions are background (a lamp, a hot exhaust), whatever their strength.
+   (:func:`_size_disagrees`). Without it, the diameter measured in a camera identified before (the same
+   target, :attr:`Identification.measured_diameter_m`) sizes the search in the same way, and a size the
+   images do not confirm is searched again at every scale without a warning (the user stated none).
+   Candidates that stay at the same pixel while the target moves between acquisitions are background (a
+   lamp, a hot exhaust), whatever their strength.
 2. Per camera, the assignment one rotation explains (:func:`boresight.estimate.consensus.consensus`), the
    stated ``nominal_ypr_deg`` a prior of width ``nominal_sigma_deg``, not a gate; without a nominal, by
    consensus alone (with a warning: the plausibility check is off). Two assignments that explain the data
@@ -415,10 +416,9 @@ def identify_targets(session, acq: pd.DataFrame, geo: CameraGeometry, *, progres
                      cache: SolveCache | None = None, size_hint_m: float | None = None) -> Identification:
     """Find the target in every image of one camera (see the module docstring). ``cache``: its
     ``candidates`` store keeps each image's candidate search between solves (None: nothing kept);
-    ``size_hint_m``: a target diameter (m) measured in another camera
-    (:func:`~boresight.estimate.pipeline.size_hint_from`), searched for
-    first when the session states none. Raises ``SolveError`` when two assignments explain the images
-    equally well."""
+    ``size_hint_m``: a target diameter (m) measured in another camera, searched for first when the session
+    states none (:func:`~boresight.estimate.pipeline.size_hint_from`). Raises ``SolveError`` when two
+    assignments explain the images equally well."""
     store = cache.candidates if cache is not None else None
     stated = session.target_diameter_m
     diameter = stated if stated is not None else size_hint_m
