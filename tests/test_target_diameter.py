@@ -199,3 +199,15 @@ def test_a_camera_confirms_a_size_with_an_unambiguous_consensus_in_half_its_imag
     result = None if ambiguous is None else NS(ambiguous=ambiguous)
     got = identify._confirmed_diameter_m(ident, result, rows)
     assert got == (pytest.approx(diameter, rel=1e-12) if diameter else None)
+
+
+def test_of_several_refused_cameras_the_first_in_the_sessions_order_is_named(pan_then_infrared, tmp_path):
+    """The infrared camera is identified first (fewest pixels), but the error names the pan camera, the first of
+    session.toml, as when the cameras were solved in its order: 40 points asked of both."""
+    from boresight.errors import SolveError
+    folder, _ = pan_then_infrared
+    out = tmp_path / "s"
+    shutil.copytree(folder, out)
+    (out / "session.toml").write_text((out / "session.toml").read_text() + "\n[quality]\nmin_points = 40\n")
+    with pytest.raises(SolveError, match=r"^camera pan: only \d+ usable points \(need 40"):
+        solve_session(out, uncertainty=False)

@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..errors import InputError
+from ..errors import InputError, SolveError
 from ..formats.session import CameraSpec, Session, load_session
 from ..geometry.attitude import ANGLES, M321
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
@@ -118,16 +118,22 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
         raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="weights")
     acq = cached_acquisition_table(session, cache)
     n_images = {c.id: int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras}
-    solved, hint = {}, None
+    solved, refused, hint = {}, {}, None
     with progress_bar(progress, total=sum(n_images.values()), desc="targets", unit="image") as bar:
         # the target size a camera's images measure sizes the search of the next (the same target), each
         # camera's own confirmed size that of the cameras after it
         for cam in identification_order(session, n_images):
-            solved[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
-                                          estimate_position=session.solve.estimate_position
-                                          if estimate_position is None else estimate_position, cache=cache,
-                                          size_hint_m=hint)
+            try:
+                solved[cam.id] = solve_camera(session, acq, cam, progress=bar, weights=weights,
+                                              estimate_position=session.solve.estimate_position
+                                              if estimate_position is None else estimate_position, cache=cache,
+                                              size_hint_m=hint)
+            except (InputError, SolveError) as err:
+                refused[cam.id] = err
+                continue
             hint = size_hint_from(solved[cam.id][1].measured_diameter_m) or hint
+    if refused:     # the first refused camera in the session's order, whichever was identified first
+        raise next(refused[c.id] for c in session.cameras if c.id in refused)
     aligned = {c.id: solved[c.id] for c in session.cameras}     # the session's order
     if not uncertainty:
         cameras = {cid: CameraResult(a, None, ident, ident.warnings) for cid, (a, ident) in aligned.items()}
