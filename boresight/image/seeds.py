@@ -192,6 +192,13 @@ def noise_sigma(image) -> float:
 _NEIGHBOURS = np.array([(dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1)])  # the 3 x 3 block, centre at 4
 
 
+def _blocks(a, x, y) -> np.ndarray:
+    """(n, 9): the 3 x 3 neighbourhoods of the interior pixels (x, y) of the 2-D array ``a``, in raster order
+    (the pixel itself at column 4)."""
+    w = a.shape[1]
+    return a.ravel()[(y * w + x)[:, None] + (_NEIGHBOURS[:, 0] * w + _NEIGHBOURS[:, 1])]
+
+
 def _peaks(resp, thr, signs):
     """(x, y, sign, block) of the interior 3 x 3 maxima of sign * resp above thr, for the signs asked;
     ``block``: resp's 3 x 3 neighbourhood of each, (n, 9) in raster order (the peak at column 4)."""
@@ -209,7 +216,7 @@ def _peaks(resp, thr, signs):
     h, w = resp.shape
     keep = (x > 0) & (y > 0) & (x < w - 1) & (y < h - 1)
     x, y, sg = x[keep], y[keep], sg[keep].astype(np.float32)
-    block = resp.ravel()[(y * w + x)[:, None] + (_NEIGHBOURS[:, 0] * w + _NEIGHBOURS[:, 1])]
+    block = _blocks(resp, x, y)
     # a maximum of sign * resp: not below any neighbour (the centre is its own block's, so >= its max)
     ok = sg * block[:, 4] >= (sg[:, None] * block).max(axis=1)
     return x[ok], y[ok], sg[ok].astype(np.float64), block[ok]
@@ -251,8 +258,7 @@ def _scale_space(g, r_lo, r_hi):
 def _blob_like(b, x, y):
     """True where the Hessian of the blurred image b is blob-like: both curvatures of one sign and their
     ratio below 10 (an edge, a ridge or a saddle is not; as SIFT's edge test)."""
-    w = b.shape[1]
-    n = b.ravel()[(y * w + x)[:, None] + (_NEIGHBOURS[:, 0] * w + _NEIGHBOURS[:, 1])]
+    n = _blocks(b, x, y)
     dxx = n[:, 5] - 2 * n[:, 4] + n[:, 3]
     dyy = n[:, 7] - 2 * n[:, 4] + n[:, 1]
     dxy = 0.25 * (n[:, 8] - n[:, 6] - n[:, 2] + n[:, 0])
