@@ -42,16 +42,22 @@ def _angles(result):
     return {cid: np.array(c.alignment.ypr_deg) for cid, c in result.cameras.items()}
 
 
-def test_a_stated_diameter_searches_the_true_disc_size_and_gives_the_same_angles(ir_scene, tmp_path, monkeypatch):
-    folder, truth, every_size = ir_scene
+def _searches(monkeypatch):
+    """[(image shape, expected_radius_px)] of every candidate search of the solves that follow."""
     searched = []
     real = identify.find_candidates
 
     def spy(image, **kw):
-        searched.append((image.shape, kw.get("expected_radius_px")))
+        searched.append((image.shape[:2], kw.get("expected_radius_px")))
         return real(image, **kw)
 
     monkeypatch.setattr(identify, "find_candidates", spy)
+    return searched
+
+
+def test_a_stated_diameter_searches_the_true_disc_size_and_gives_the_same_angles(ir_scene, tmp_path, monkeypatch):
+    folder, truth, every_size = ir_scene
+    searched = _searches(monkeypatch)
     sized = solve_session(_stating(folder, tmp_path, 0.15), uncertainty=False)   # the simulator's antenna: 15 cm
     true_r = sorted(im["radius_px"] for a in truth["acquisitions"] for im in a["images"].values())
     assert len(searched) == len(true_r) and all(r is not None for _, r in searched)
@@ -115,19 +121,6 @@ def pan_then_infrared(simulated):
     """session.toml lists the pan camera (35 images of 1280 x 960) before the infrared (12 of 320 x 240)."""
     folder, truth = simulated(preset="paper", seed=4, camera_ids=("pan", "ir"))
     return folder, truth
-
-
-def _searches(monkeypatch):
-    """[(image shape, expected_radius_px)] of every candidate search of the solves that follow."""
-    searched = []
-    real = identify.find_candidates
-
-    def spy(image, **kw):
-        searched.append((image.shape[:2], kw.get("expected_radius_px")))
-        return real(image, **kw)
-
-    monkeypatch.setattr(identify, "find_candidates", spy)
-    return searched
 
 
 def _every_size(folder, monkeypatch):

@@ -377,7 +377,7 @@ def _size_disagrees(ident: _Identifier, result, rows) -> str | None:
         return None     # too few images for a consensus either way: each is judged alone (first_look_alone)
     if result is None or result.ambiguous:
         return "found no consistent target among the discs of that size"
-    chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)
+    chosen = _n_chosen(rows)
     if chosen < 0.5 * len(rows):
         return f"found the target in only {chosen} of {len(rows)} images among the discs of that size"
     measured = _measured_diameter_m(ident)
@@ -397,16 +397,19 @@ def _ambiguity(camera_id, result) -> SolveError:
                       "or pick the pixels in pixels.csv")
 
 
+def _n_chosen(rows) -> int:
+    """The images of a points table's rows whose target the consensus chose."""
+    return sum(bool(np.isfinite(r["u_px"])) for r in rows)
+
+
 def _measured_diameter_m(ident: _Identifier) -> float | None:
-    """The diameter (m) of the chosen discs: their median radius x RTK range over the focal length (None
-    without a chosen disc at a known range)."""
+    """The chosen discs' diameter (m): median radius x RTK range / focal length (None: none at a known range)."""
     return 2.0 * ident.px_m / float(ident.geo.intrinsics.K[0, 0]) if ident.px_m else None
 
 
 def _confirmed_diameter_m(ident: _Identifier, result, rows) -> float | None:
-    """:func:`_measured_diameter_m` when an unambiguous consensus chose the target in at least half of the
-    images (None otherwise)."""
-    chosen = sum(bool(np.isfinite(r["u_px"])) for r in rows)
+    """:func:`_measured_diameter_m` if an unambiguous consensus chose the target in half the images, else None."""
+    chosen = _n_chosen(rows)
     if result is None or result.ambiguous or chosen < 0.5 * len(rows):
         return None
     return _measured_diameter_m(ident)
