@@ -46,10 +46,10 @@ __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session"
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the top-level keys and tables of session.toml (read by :func:`load_session` and :func:`load_session_setup`)
-#: the keys of ``[target]``
-TARGET_KEYS = ("file", "phase_centre_offset_m", "phase_centre_offset_sigma_m", "diameter_m")
 SESSION_TABLES = ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
                   "requirements", "solve", "ros")
+#: the keys of ``[target]``
+TARGET_KEYS = ("file", "phase_centre_offset_m", "phase_centre_offset_sigma_m", "diameter_m")
 
 
 @dataclass(frozen=True)
@@ -234,6 +234,12 @@ def _cameras(T: TomlDoc, root: Path, doc, need_data: bool = True) -> tuple[Camer
     return tuple(cameras)
 
 
+def _phase_centre(T: TomlDoc, target_t: dict) -> PhaseCentre:
+    """``[target] phase_centre_offset_m`` and its sigma (m; 0 when not stated)."""
+    return PhaseCentre(T.number(target_t, "phase_centre_offset_m", "target", -1.0, 1.0, 0.0),
+                       T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0))
+
+
 def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     """Every key of session.toml, validated (files checked to exist), as keyword arguments."""
     T.check_keys(doc, SESSION_TABLES, ("name", "time_scale", "ahrs", "target", "cameras"), None)
@@ -243,8 +249,7 @@ def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     T.check_keys(target_t, TARGET_KEYS, ("file",), "target")
     cfg["target_file"] = _file_key(T, root, target_t, "file", "target")
     cfg["target_diameter_m"] = T.number(target_t, "diameter_m", "target", 0.0, 5.0, None, lo_open=True)
-    cfg["phase_centre"] = PhaseCentre(T.number(target_t, "phase_centre_offset_m", "target", -1.0, 1.0, 0.0),
-                                      T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0))
+    cfg["phase_centre"] = _phase_centre(T, target_t)
     cfg["cameras"] = _cameras(T, root, doc)
     acq_t = T.table(doc, "acquisitions", False)
     T.check_keys(acq_t, ("file",), (), "acquisitions")
@@ -357,8 +362,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
                                   default=SolveOptions.weights))
     return SessionSetup(root, cameras, {c.id: read_intrinsics(c.intrinsics_file) for c in cameras}, errors,
                         parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality"), solve,
-                        PhaseCentre(T.number(target_t, "phase_centre_offset_m", "target", -1.0, 1.0, 0.0),
-                                    T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0)),
+                        _phase_centre(T, target_t),
                         target if target is not None and target.is_file() else None,
                         setting if isinstance(setting, (int, float, str)) else None,
                         tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded)
