@@ -165,9 +165,9 @@ def test_other_fix_qualities_are_rejected_with_their_line(tmp_path):
 
 @pytest.mark.parametrize("bodies, line, text", [
     (["GNZDA,120000.00,15,06,2026,00,00",
-      "$GNGGA,120000.00,4106.95882154,N,01410.68400000,E,4,12,0.8,23.1,M,46.9,M,1.0,0000*00"], 2, "bad checksum *00"),
+      "$GNGGA,120000.00,4106.95882154,N,01410.68400000,E,4,12,0.8,23.1,M,46.9,M,1.0,0000*00"], None, "line 2: GNGGA: bad checksum *00"),
     (["GNZDA,120000.00,15,06,2026,00,00", "$GNGGA,120000.00,4106.9,N,01410.6,E,4,12,0.8,23.1,M,46.9,M,1.0,0000"],
-     2, "with a checksum"),
+     None, "line 2: a sentence without a checksum"),
     (["GNZDA,120000.00,15,06,2026,00,00"] + _epoch("120000.00", gst=False), 2, "no GST sentence"),
     (["GNZDA,120000.00,15,06,2026,00,00", "GNGGA,120000.00,4106.95882154,N,01410.684,E,4,12,0.8,23.1,M,,M,1.0,0000",
       "GNGST,120000.00,0.5,0.012,0.010,0.0,0.011,0.010,0.020"], 2, "no geoid separation"),
@@ -306,14 +306,27 @@ def test_precision_warnings_name_the_steps_and_the_sigmas(tmp_path):
         f"{p}: latitude/longitude have 4 decimals of arc minutes, a step of 18.52 cm, coarser than the file's own "
         "GST sigma (median 1.00 cm): the rounding adds up to +-9.26 cm; set the receiver to output more decimals "
         "(7 or 8)",
-        f"{p}: altitude/geoid separation have 0 decimals, a step of 100.00 cm, coarser than the file's own GST "
-        "altitude sigma (median 2.00 cm)")
+        f"{p}: altitude has 0 decimals, a step of 100.00 cm, coarser than the file's own GST altitude sigma "
+        "(median 2.00 cm)",
+        f"{p}: geoid separation has 0 decimals, a step of 100.00 cm, coarser than the file's own GST altitude "
+        "sigma (median 2.00 cm)")
     assert [str(w.message) for w in caught] == list(sol.warnings) and {w.filename for w in caught} == {__file__}
     # one decimal of altitude: a step of 10 cm; 8 decimals of arc minutes (0.002 cm) are finer than the sigma
-    p = _log(tmp_path, [ZDA, _gga(alt="23.1", sep="46.9"), _gst()], name="decimetres.nmea")
+    p = _log(tmp_path, [ZDA, _gga(alt="23.1", sep="46.9000"), _gst()], name="decimetres.nmea")
     with pytest.warns(NmeaPrecisionWarning):
-        assert read_nmea(p).warnings == (f"{p}: altitude/geoid separation have 1 decimals, a step of 10.00 cm, "
-                                         "coarser than the file's own GST altitude sigma (median 2.00 cm)",)
+        assert read_nmea(p).warnings == (f"{p}: altitude has 1 decimals, a step of 10.00 cm, coarser than the "
+                                         "file's own GST altitude sigma (median 2.00 cm)",)
+    # each field judged on its own: four decimals of altitude and a separation written "0.0" (exact: the
+    # receiver gives the ellipsoidal height) are not "1 decimals, a step of 10.00 cm"
+    p = _log(tmp_path, [ZDA, _gga(alt="70.1234", sep="0.0"), _gst()], name="ellipsoidal.nmea")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NmeaPrecisionWarning)
+        assert read_nmea(p).warnings == ()
+    # a separation written with 1 decimal is judged alone
+    p = _log(tmp_path, [ZDA, _gga(alt="23.1000", sep="46.9"), _gst()], name="separation.nmea")
+    with pytest.warns(NmeaPrecisionWarning):
+        assert read_nmea(p).warnings == (f"{p}: geoid separation has 1 decimals, a step of 10.00 cm, coarser than "
+                                         "the file's own GST altitude sigma (median 2.00 cm)",)
     # a step equal to the sigma is not coarser than it: 18.52 cm, and 1 cm (two decimals of altitude)
     p = _log(tmp_path, [ZDA, _gga(lat="4106.9588", lon="01410.6840", alt="23.10", sep="46.90"),
                         _gst(sdn="0.1852", sde="0.1852", sdu="0.010")], name="equal.nmea")
@@ -348,18 +361,23 @@ _LATE = ("time not after the previous epoch (duplicate, out of order, or a gap o
     ([ZDA, _gga(clock=""), _gst()], 2, "GGA.time", "GGA without a time"),
     ([ZDA, _gga(), _gst(clock="")], 3, "GST.time", "GST without a time"),
     ([ZDA, _gga(), _gst(), _gga()], 4, "GGA", "second GGA sentence for the epoch 120000.00 (first on line 2)"),
-    ([ZDA, f"${_BODY}*00"], 2, "GNGGA", f"bad checksum *00 (the sentence's is *{checksum(_BODY)}): corrupted line"),
-    ([ZDA, _DEG_LINE], 2, "GNGGA",   # the byte is read as '?'
-     f"bad checksum *{_xor(_DEG.encode('latin-1'))} (the sentence's is *{checksum(_DEG.replace(chr(176), '?'))}): "
-     "corrupted line"),
-    ([ZDA, "$GNGGA,120000.00"], 2, None, "not an NMEA sentence '$...*hh' with a checksum"),
+    # what is not a checksum-valid sentence is skipped and counted; with nothing else the file has no GGA
+    ([ZDA, f"${_BODY}*00"], None, None, "no GGA sentence (positions); 1 lines skipped (first: line 2: GNGGA: bad "
+     f"checksum *00 (the sentence's is *{checksum(_BODY)}): corrupted sentence)"),
+    ([ZDA, _DEG_LINE], None, None,   # the byte 0xB0 is no sentence's: the whole line is noise
+     f"no GGA sentence (positions); 1 lines skipped (first: line 2: {len(_DEG_LINE)} bytes skipped: no NMEA "
+     "sentence (binary data, RTCM or line noise))"),
+    ([ZDA, "$GNGGA,120000.00"], None, None,
+     "no GGA sentence (positions); 1 lines skipped (first: line 2: a sentence without a checksum '*hh')"),
     ([ZDA, _gst()], None, None, "no GGA sentence (positions)"),
     ([_gga(), _gst()], None, None,
      "no date: the file has no ZDA or RMC sentence with a date (GGA has only the time of day)"),
     ([ZDA, _gga(q=1), _gst()], None, None, "no RTK fixed or float epoch (1 GGA epochs rejected, first: line 2: GGA "
                                            "fix quality 1 (single point) is not RTK fixed (4) or float (5))"),
     ([ZDA, _gga()], 2, "GST",
-     "the epoch 120000.00 has a GGA but no GST sentence: no position sigma (set the receiver to output GST)"),
+     "the epoch 120000.00 has a GGA but the file has no GST sentence: no position sigma (set the receiver to output "
+     "GST, or state it in the session: [errors] target_sigma_m for the target, camera_sigma_m for a camera's "
+     "survey)"),
     # the middle epoch out of order on one date; the same time written twice with other decimals, after and
     # before the first date sentence
     ([ZDA.replace("120000", "120001"), _gga("120001.00"), _gst("120001.00"), ZDA, _gga(), _gst(),

@@ -18,13 +18,17 @@ __all__ = ["GNSS_READERS", "read_gnss"]
 GNSS_READERS = {".pos": read_pos, ".nmea": read_nmea}
 
 
-def read_gnss(path: str | Path) -> PosSolution:
+def read_gnss(path: str | Path, *, sigma_stated: bool = False) -> PosSolution:
     """Read a GNSS solution file, dispatching on its extension (case-insensitive): ``.pos`` ->
     :func:`~boresight.formats.rtklib.read_pos`, ``.nmea`` -> :func:`~boresight.formats.nmea.read_nmea`.
-    Any other extension is an ``InputError`` listing the accepted ones."""
+    Any other extension is an ``InputError`` listing the accepted ones. ``sigma_stated``: the session states
+    this file's sigma (``[errors] target_sigma_m`` / ``camera_sigma_m``): an NMEA log without GST is then
+    read (a .pos always has its sd columns)."""
     path = Path(path)
     reader = GNSS_READERS.get(path.suffix.lower())
     if reader is None:
         raise InputError(f"unknown GNSS file type {path.suffix or '(no extension)'!r}: accepted "
                          f"{', '.join(GNSS_READERS)} (RTKLIB solution, NMEA 0183 GGA+GST+ZDA)", file=path)
+    if reader is read_nmea:
+        return read_nmea(path, sigma_stated=sigma_stated)
     return reader(path)

@@ -1,7 +1,10 @@
 """NMEA 0183 GNSS logs (GGA + GST + ZDA/RMC) read into the same ``PosSolution`` as an RTKLIB ``.pos``.
 
-Sentences are framed and checksum-verified with ``pynmeagps``; any talker (``GP``, ``GN``, ``GL``, ``GA``,
-``GB``, ...) is accepted. Only four sentence types are used, the others are checked (checksum) and skipped:
+Sentences are framed and checksum-verified by :mod:`.nmea_scan` wherever they are in the bytes, and parsed
+with ``pynmeagps``; any talker (``GP``, ``GN``, ``GL``, ``GA``, ``GB``, ...) is accepted. What is not a
+sentence (UBX binary messages, RTCM 3, line noise), a sentence without a checksum and a sentence whose
+checksum is wrong are skipped and counted (``NmeaSolution.skipped``, ``skipped_bytes``, ``bad_checksums``).
+Only four sentence types are used, the others are skipped:
 
 * ``GGA``: UTC time of day, latitude/longitude (``(d)ddmm.mmmm...``, WGS-84), fix quality, satellites,
   altitude above mean sea level and geoid separation. The **ellipsoidal** height is ``alt + sep``; a GGA
@@ -13,8 +16,11 @@ Sentences are framed and checksum-verified with ``pynmeagps``; any talker (``GP`
   the error-ellipse fields (semi-major/minor, orientation) are not used. An epoch without a usable sigma
   (its GST has empty sigma fields, as receivers print before they have a fix, e.g.
   ``$GPGST,232712.000,,,,,,,*4E``; or it has no GST while other epochs have one) is rejected with its reason
-  and kept in ``rejected``; a file without any GST sentence is an ``InputError`` (there would be no RTK
-  sigma, and the error budget needs it), and so is a file where no RTK epoch remains.
+  and kept in ``rejected``. A file without any GST sentence (many receivers do not output it by default)
+  is read only when the session states the sigma it lacks (``sigma_stated``: ``[errors] target_sigma_m``
+  for the target, ``camera_sigma_m`` for a camera's survey): its sd columns and covariance are NaN and
+  ``NmeaSolution.sigma`` is None; otherwise it is an ``InputError`` that says so. A file where no RTK
+  epoch remains is an ``InputError``.
 * ``ZDA`` (day, month, year) or ``RMC`` (ddmmyy) give the date; GGA has only the time of day.
 
 Lines starting with ``#`` (the comments gpsd, gpspipe and other loggers write) are skipped and counted
@@ -27,8 +33,8 @@ NMEA times are UTC; they are converted to GPST (``PosSolution.time_scale`` is ``
 
 Precision: NMEA rounds latitude and longitude to a fixed number of decimals of arc minutes; one unit of
 the 5th decimal is 1852 m x 1e-5 = 1.85 cm of latitude, comparable to an RTK sigma. When the coordinate
-step (1852 m x 10^-decimals, or the altitude's step) is larger than the file's own median GST sigma of
-that axis, a warning is issued (``NmeaPrecisionWarning`` through :mod:`warnings`) and kept in
+step (1852 m x 10^-decimals, or the altitude's or the geoid separation's step, each judged on its own; a
+separation of 0 is exact) is larger than the file's own median GST sigma of that axis, a warning is issued (``NmeaPrecisionWarning`` through :mod:`warnings`) and kept in
 ``NmeaSolution.warnings``. Errors name the file, the line and the field.
 """
 
@@ -50,7 +56,9 @@ from pynmeagps.nmeatypes_core import VALCKSUM
 from ..errors import InputError
 from ..geometry import timescales
 from ..geometry.geodesy import enu_cov_to_ecef, geodetic_to_ecef
+from .nmea_scan import NmeaFrames, frame_nmea
 from .rtklib import PosSolution
+from .textfile import read_regular_file
 
 __all__ = [
     "FIX_QUALITY_Q",
@@ -68,7 +76,10 @@ _QUALITY_NAMES = {0: "invalid", 1: "single point", 2: "DGPS", 3: "PPS", 4: "RTK 
 #: one arc minute of latitude (the nautical mile), for the coordinate-precision check
 METRES_PER_ARC_MINUTE = 1852.0
 _USED = ("GGA", "GST", "ZDA", "RMC")
-_SENTENCE = re.compile(r"[$!][A-Za-z0-9]{3,}[^*]*\*[0-9A-Fa-f]{2}")
+#: the largest NMEA log read (a day at 10 Hz with every sentence is ~500 MB; a test day's target log is far less)
+MAX_NMEA_BYTES = 512_000_000
+#: where a session states the sigma a log without GST lacks
+STATED_SIGMA = "[errors] target_sigma_m for the target, camera_sigma_m for a camera's survey"
 _DMM = re.compile(r"(\d{2,3})(\d{2}\.(\d+))")
 _DECIMAL = re.compile(r"[+-]?\d+(\.(\d*))?")
 _NS_PER_DAY = 86_400 * 10**9
@@ -87,6 +98,9 @@ class NmeaSolution(PosSolution):
     ``warnings``: the precision warnings also issued through :mod:`warnings`.
     ``minute_decimals``: the fewest decimals of arc minutes of any used latitude/longitude.
     ``comments``: the number of ``#`` comment lines skipped (gpsd and other loggers write them).
+    ``skipped``: (line, reason) of every line where bytes were skipped (binary, noise, bad checksums);
+    ``skipped_bytes``: the bytes that were not in a sentence; ``bad_checksums``: sentences refused for it.
+    ``sigma``: ``"GST"``, or None for a file without GST read with a stated sigma (sd columns NaN).
     The ``epochs`` columns are those of an llh ``.pos`` (``sdne_m, sdeu_m, sdun_m`` are 0; ``ratio`` is NaN,
     NMEA has none; ``age_s`` is GGA's age of differential corrections, 0 when empty).
     """
@@ -95,6 +109,10 @@ class NmeaSolution(PosSolution):
     warnings: tuple[str, ...] = ()
     minute_decimals: int | None = None
     comments: int = 0
+    skipped: tuple[tuple[int, str], ...] = ()
+    skipped_bytes: int = 0
+    bad_checksums: int = 0
+    sigma: str | None = "GST"
 
 
 def nmea_checksum(body: str) -> str:
@@ -102,19 +120,14 @@ def nmea_checksum(body: str) -> str:
     return calc_checksum(body)
 
 
-def _parse_line(text: str, path: Path, n: int):
-    """One line -> (msgID, pynmeagps message) for the used types, (msgID, None) for the others."""
-    if not _SENTENCE.fullmatch(text):
-        raise InputError("not an NMEA sentence '$...*hh' with a checksum", file=path, line=n)
-    raw = text.encode("ascii", errors="replace") + b"\r\n"
+def _parse_sentence(text: str, path: Path, n: int):
+    """A checksum-valid sentence (framed by :func:`~.nmea_scan.frame_nmea`) -> (msgID, pynmeagps message)
+    for the used types, (msgID, None) for the others."""
+    raw = text.encode("ascii") + b"\r\n"
     try:
-        content, talker, msgid, _, checksum = get_parts(raw)
+        _, talker, msgid, _, _ = get_parts(raw)
     except (NMEAParseError, NMEAMessageError, ValueError) as e:
         raise InputError(f"not an NMEA sentence ({e})", file=path, line=n) from None
-    expected = calc_checksum(content)
-    if checksum.upper() != expected:
-        raise InputError(f"bad checksum *{checksum} (the sentence's is *{expected}): corrupted line",
-                         file=path, line=n, field=f"{talker}{msgid}")
     if msgid not in _USED:
         return msgid, None
     try:
@@ -182,7 +195,7 @@ def _gga(msg, path, n) -> dict:
     ns = ns if isinstance(ns, int) else 0
     age = age if isinstance(age, float) else 0.0
     out.update(lat=lat, lon=lon, h=alt + sep, ns=ns, age=age, minute_decimals=min(dlat, dlon),
-               h_decimals=min(dalt, dsep))
+               alt_decimals=dalt, sep_decimals=None if sep == 0.0 else dsep)  # a separation 0 is exact
     return out
 
 
@@ -214,19 +227,11 @@ def _date_of(msgid, msg, path, n):
     return msg.date if isinstance(msg.date, _date) else None
 
 
-def _group(path: Path, lines) -> tuple[list[dict], int]:
-    """Consecutive used sentences with the same time field -> (epochs {tod_ns, gga, gst, date, line},
-    number of ``#`` comment lines skipped)."""
-    epochs, cur, comments = [], None, 0
-    for i, text in enumerate(lines):
-        text = text.strip()
-        n = i + 1
-        if not text:
-            continue
-        if text.startswith("#"):  # gpsd, gpspipe and other loggers' comment lines
-            comments += 1
-            continue
-        msgid, msg = _parse_line(text, path, n)
+def _group(path: Path, frames: NmeaFrames) -> list[dict]:
+    """Consecutive used sentences with the same time field -> epochs {stamp, tod_ns, gga, gst, date, line}."""
+    epochs, cur = [], None
+    for n, text in frames.sentences:
+        msgid, msg = _parse_sentence(text, path, n)
         if msg is None:
             continue
         stamp = msg.payload[0] if msg.payload else ""
@@ -248,7 +253,7 @@ def _group(path: Path, lines) -> tuple[list[dict], int]:
             d = _date_of(msgid, msg, path, n)
             if d is not None:
                 cur["date"] = d
-    return epochs, comments
+    return epochs
 
 
 def _date_epochs(path: Path, epochs: list[dict]) -> None:
@@ -278,6 +283,9 @@ def _date_epochs(path: Path, epochs: list[dict]) -> None:
 
 
 def _precision_warnings(path, used, sdn, sde, sdu) -> list[str]:
+    """The fields rounded more coarsely than the file's own GST sigma, each judged on its own: the latitude
+    and longitude (their fewest decimals of arc minutes) against the median of min(sdn, sde), the altitude
+    and the geoid separation each against the median sdu (a separation of 0 is exact: no step)."""
     out = []
     dmin = min(e["minute_decimals"] for e in used)
     step = METRES_PER_ARC_MINUTE * 10.0 ** -dmin
@@ -286,34 +294,30 @@ def _precision_warnings(path, used, sdn, sde, sdu) -> list[str]:
         out.append(f"{path}: latitude/longitude have {dmin} decimals of arc minutes, a step of {100 * step:.2f} cm, "
                    f"coarser than the file's own GST sigma (median {100 * sigma:.2f} cm): the rounding adds up to "
                    f"+-{50 * step:.2f} cm; set the receiver to output more decimals (7 or 8)")
-    hmin = min(e["h_decimals"] for e in used)
-    hstep, hsigma = 10.0 ** -hmin, float(np.median(sdu))
-    if hstep > hsigma:
-        out.append(f"{path}: altitude/geoid separation have {hmin} decimals, a step of {100 * hstep:.2f} cm, coarser "
-                   f"than the file's own GST altitude sigma (median {100 * hsigma:.2f} cm)")
+    hsigma = float(np.median(sdu))
+    for key, name in (("alt_decimals", "altitude"), ("sep_decimals", "geoid separation")):
+        decimals = [e[key] for e in used if e[key] is not None]
+        if decimals and 10.0 ** -min(decimals) > hsigma:
+            hmin = min(decimals)
+            out.append(f"{path}: {name} has {hmin} decimals, a step of {100 * 10.0 ** -hmin:.2f} cm, coarser than "
+                       f"the file's own GST altitude sigma (median {100 * hsigma:.2f} cm)")
     return out
 
 
-def read_nmea(path: str | Path) -> NmeaSolution:
-    """Read an NMEA 0183 log (GGA + GST + ZDA/RMC, any talker) -> ``NmeaSolution`` (a ``PosSolution``:
-    layout ``"nmea"``, time scale ``"UTC"``, epochs in GPST, covariance in ECEF, m^2).
-
-    Raises ``InputError`` (file, line, field) on a bad checksum, a malformed used sentence, an accepted
-    epoch without GST, a file without a date or without any RTK fixed/float epoch, or times not increasing.
-    Issues ``NmeaPrecisionWarning`` when the coordinates are rounded more coarsely than the GST sigma.
-    """
+def parse_nmea(path: str | Path, data: bytes | None = None) -> tuple[NmeaFrames, list[dict]]:
+    """Frame an NMEA log (``data``: its bytes, else read from ``path``) and group its used sentences into
+    epochs (not dated) -> (frames, epochs). ``InputError`` on a malformed checksum-valid GGA/GST/ZDA/RMC."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError("NMEA file not found", file=path)
-    try:
-        text = path.read_bytes().decode("ascii", errors="replace")
-    except OSError as e:
-        raise InputError(f"cannot read ({e.strerror})", file=path) from None
-    epochs, comments = _group(path, text.splitlines())
+    if data is None:
+        data = read_regular_file(path, max_bytes=MAX_NMEA_BYTES, what="NMEA file")
+    frames = frame_nmea(data)
+    return frames, _group(path, frames)
+
+
+def _select(path: Path, epochs: list[dict], sigma_stated: bool):
+    """The RTK fixed/float epochs with their sigma (NaN without any GST, when ``sigma_stated``) -> (used,
+    rejected); ``InputError`` when the file has no GST and the sigma is not stated."""
     any_gst = any(e["gst"] is not None for e in epochs)
-    if not any(e["gga"] for e in epochs):
-        raise InputError("no GGA sentence (positions)", file=path)
-    _date_epochs(path, epochs)
     used, rejected = [], []
     for e in epochs:
         g = e["gga"]
@@ -324,9 +328,13 @@ def read_nmea(path: str | Path) -> NmeaSolution:
             reason = f"GGA fix quality {q} ({_QUALITY_NAMES.get(q, 'unknown')}) is not RTK fixed (4) or float (5)"
             rejected.append((g["line"], reason))
             continue
-        if e["gst"] is None and not any_gst:
-            raise InputError(f"the epoch {e['stamp']} has a GGA but no GST sentence: no position sigma (set the "
-                             "receiver to output GST)", file=path, line=g["line"], field="GST")
+        if not any_gst and not sigma_stated:
+            raise InputError(f"the epoch {e['stamp']} has a GGA but the file has no GST sentence: no position "
+                             f"sigma (set the receiver to output GST, or state it in the session: {STATED_SIGMA})",
+                             file=path, line=g["line"], field="GST")
+        if not any_gst:
+            used.append({**g, "sigma": (np.nan,) * 3, "t_ns": e["t_ns"]})
+            continue
         if e["gst"] is None or e["gst"]["sigma"] is None:
             rejected.append((g["line"], "no GST sentence for this epoch: no position sigma" if e["gst"] is None else
                              f"GST on line {e['gst']['line']} has empty sigma fields: no position sigma"))
@@ -335,6 +343,26 @@ def read_nmea(path: str | Path) -> NmeaSolution:
     if not used:
         raise InputError(f"no RTK fixed or float epoch ({len(rejected)} GGA epochs rejected, first: "
                          f"line {rejected[0][0]}: {rejected[0][1]})" if rejected else "no GGA epoch", file=path)
+    return used, rejected, any_gst
+
+
+def read_nmea(path: str | Path, *, sigma_stated: bool = False, data: bytes | None = None) -> NmeaSolution:
+    """Read an NMEA 0183 log (GGA + GST + ZDA/RMC, any talker) -> ``NmeaSolution`` (a ``PosSolution``:
+    layout ``"nmea"``, time scale ``"UTC"``, epochs in GPST, covariance in ECEF, m^2).
+
+    ``sigma_stated``: the session states the sigma this file would give (``[errors] target_sigma_m`` for
+    the target, ``camera_sigma_m`` for a camera's survey): a file without any GST sentence is then read,
+    its sd columns and covariance NaN (``sigma`` None). ``data``: the file's bytes, already read.
+    Raises ``InputError`` (file, line, field) on a malformed used sentence, a file without GST (unless
+    ``sigma_stated``), without a date or without any RTK fixed/float epoch, or times not increasing.
+    Issues ``NmeaPrecisionWarning`` when the coordinates are rounded more coarsely than the GST sigma.
+    """
+    path = Path(path)
+    frames, epochs = parse_nmea(path, data)
+    if not any(e["gga"] for e in epochs):
+        raise InputError(f"no GGA sentence (positions){_skipped_note(frames)}", file=path)
+    _date_epochs(path, epochs)
+    used, rejected, any_gst = _select(path, epochs, sigma_stated)
     t_ns = np.array([e["t_ns"] for e in used], dtype=np.int64)
     bad = np.flatnonzero(np.diff(t_ns) <= 0)
     if bad.size:
@@ -355,8 +383,18 @@ def read_nmea(path: str | Path) -> NmeaSolution:
                           "sdn_m": sdn, "sde_m": sde, "sdu_m": sdu, "sdne_m": zeros, "sdeu_m": zeros,
                           "sdun_m": zeros, "age_s": col["age"].astype(float), "ratio": np.full(len(used), np.nan),
                           "line": col["line"].astype(int)})
-    notes = _precision_warnings(path, used, sdn, sde, sdu)
+    notes = _precision_warnings(path, used, sdn, sde, sdu) if any_gst else []
     for note in notes:
         warnings.warn(note, NmeaPrecisionWarning, stacklevel=2)
     return NmeaSolution(str(path), "nmea", "UTC", (), frame, cov, rejected=tuple(rejected), warnings=tuple(notes),
-                        minute_decimals=min(e["minute_decimals"] for e in used), comments=comments)
+                        minute_decimals=min(e["minute_decimals"] for e in used), comments=frames.comments,
+                        skipped=tuple(frames.skipped), skipped_bytes=frames.skipped_bytes,
+                        bad_checksums=frames.bad_checksums, sigma="GST" if any_gst else None)
+
+
+def _skipped_note(frames: NmeaFrames) -> str:
+    """``"; N lines skipped (first: line L: reason)"`` when the framing skipped lines, else ``""``."""
+    if not frames.skipped:
+        return ""
+    n, reason = frames.skipped[0]
+    return f"; {len(frames.skipped)} lines skipped (first: line {n}: {reason})"

@@ -383,11 +383,11 @@ def load_session(path: str | Path) -> Session:
     cfg = session_config(T, root, doc)
     ahrs = read_ahrs(cfg["ahrs_file"], R.read(cfg["ahrs_file"]), cfg["time_scale"], cfg["ahrs_layout"])
     R.read(cfg["target_file"])
-    target = read_gnss(cfg["target_file"])
+    target = read_gnss(cfg["target_file"], sigma_stated=cfg["errors"].target_sigma_m is not None)
     camera_positions, intrinsics = {}, {}
     for c in cfg["cameras"]:
         R.read(c.position_file)
-        camera_positions[c.id] = read_gnss(c.position_file)
+        camera_positions[c.id] = read_gnss(c.position_file, sigma_stated=cfg["errors"].camera_sigma_m is not None)
         R.read(c.intrinsics_file)
         intrinsics[c.id] = read_intrinsics(c.intrinsics_file)
     acquisitions = read_acquisitions(R, cfg["acquisitions_file"], cfg["time_scale"], cfg["cameras"], intrinsics)

@@ -1,0 +1,104 @@
+"""NMEA streams as serial ports carry them: binary messages, RTCM and noise between the sentences, corrupted
+checksums, logs without GST, partly empty GSTs. Checksums are computed here (XOR between '$' and '*')."""
+
+import struct
+import warnings
+from functools import reduce
+
+import numpy as np
+import pytest
+
+from boresight.errors import InputError
+from boresight.formats.gnss import read_gnss
+from boresight.formats.nmea import read_nmea
+from boresight.formats.nmea_scan import frame_nmea
+
+
+def s(body: str) -> str:
+    return f"${body}*{reduce(lambda a, b: a ^ b, body.encode(), 0):02X}"
+
+
+ZDA = s("GNZDA,120000.00,15,06,2026,00,00")
+
+
+def gga(clock="120000.00", q=4):
+    return s(f"GNGGA,{clock},4106.95882154,N,01410.68400000,E,{q},12,0.8,23.1000,M,46.9000,M,1.0,0000")
+
+
+def gst(clock="120000.00", sdn="0.011", sde="0.010", sdu="0.020"):
+    return s(f"GNGST,{clock},0.5,0.012,0.010,0.0,{sdn},{sde},{sdu}")
+
+
+def ubx(cls: int, mid: int, payload: bytes) -> bytes:
+    """A UBX frame (sync 0xB5 0x62, class, id, length, payload, Fletcher checksum), as u-blox ports send."""
+    body = bytes([cls, mid]) + struct.pack("<H", len(payload)) + payload
+    a = b = 0
+    for x in body:
+        a = (a + x) & 0xFF
+        b = (b + a) & 0xFF
+    return b"\xb5\x62" + body + bytes([a, b])
+
+
+def test_binary_between_and_before_sentences_is_skipped_and_counted(tmp_path):
+    noise = ubx(0x01, 0x07, bytes(range(92)))            # NAV-PVT sized, holds '\n' (0x0A) and '$' (0x24)
+    rtcm = b"\xd3\x00\x13" + bytes(19) + b"\x01\x02\x03"  # an RTCM 3 frame
+    assert b"\n" in noise and b"$" in noise
+    data = (ZDA.encode() + b"\r\n" + noise + gga().encode() + b"\r\n" + rtcm + b"\r\n" + gst().encode() + b"\r\n"
+            + noise + b"\r\n" + gga("120001.00").encode() + b"\r\n" + gst("120001.00").encode() + b"\r\n")
+    p = tmp_path / "ubx.nmea"
+    p.write_bytes(data)
+    sol = read_nmea(p)
+    assert len(sol.epochs) == 2 and list(sol.epochs["Q"]) == [1, 1] and sol.bad_checksums == 0
+    # every byte not in a sentence and not whitespace is counted, counted independently here
+    sentences = b"".join(x.encode() for x in (ZDA, gga(), gst(), gga("120001.00"), gst("120001.00")))
+    assert not any(c in sentences for c in b" \t\r\n\x00")
+    assert sol.skipped_bytes == len(data) - len(sentences) - sum(data.count(c) for c in b" \t\r\n\x00")
+    assert sol.skipped and all("binary data, RTCM or line noise" in r for _, r in sol.skipped)
+
+
+def test_bad_checksums_are_counted_and_their_epoch_left_out(tmp_path):
+    bad = gga("120001.00")[:-2] + "00"
+    p = tmp_path / "noisy.nmea"
+    p.write_text("\n".join([ZDA, gga(), gst(), bad, gst("120001.00"), gga("120002.00"), gst("120002.00")]) + "\n")
+    sol = read_nmea(p)
+    assert sol.bad_checksums == 1 and [n for n, _ in sol.skipped] == [4]
+    assert "bad checksum *00" in sol.skipped[0][1]
+    assert list(sol.epochs["line"]) == [2, 6]
+
+
+def test_a_gst_with_one_empty_sigma_field_rejects_its_epoch(tmp_path):
+    # a GST is unusable when ANY of its three sigma fields is empty (not only when all are): the epoch is
+    # rejected with the reason, not refused as "'' is not a standard deviation"
+    for empty in ({"sdn": ""}, {"sde": ""}, {"sdu": ""}, {"sdn": "", "sdu": ""}):
+        p = tmp_path / "partial.nmea"
+        p.write_text("\n".join([ZDA, gga(), gst(**empty), gga("120001.00"), gst("120001.00")]) + "\n")
+        sol = read_nmea(p)
+        assert sol.rejected == ((2, "GST on line 3 has empty sigma fields: no position sigma"),)
+        assert list(sol.epochs["line"]) == [4]
+
+
+def _no_gst(tmp_path):
+    p = tmp_path / "trimble.nmea"
+    p.write_text("\n".join([ZDA, gga(), gga("120001.00"), gga("120002.00", q=2)]) + "\n")
+    return p
+
+
+def test_a_log_without_gst_is_read_when_the_sigma_is_stated(tmp_path):
+    p = _no_gst(tmp_path)
+    with pytest.raises(InputError) as err:
+        read_gnss(p)
+    assert err.value.line == 2 and err.value.field == "GST"
+    assert "[errors] target_sigma_m for the target, camera_sigma_m for a camera's survey" in str(err.value)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = read_gnss(p, sigma_stated=True)
+    assert sol.sigma is None and list(sol.epochs["Q"]) == [1, 1]
+    assert np.isnan(sol.epochs[["sdn_m", "sde_m", "sdu_m"]].to_numpy()).all() and np.isnan(sol.cov_ecef_m2).all()
+    assert [n for n, _ in sol.rejected] == [4]
+
+
+def test_frame_nmea_reports_lines_as_an_editor_numbers_them():
+    data = b"#c\n\n" + ZDA.encode() + b"\nxx" + gga().encode() + b"yy\n$GNGGA,1\n" + gst()[:-2].encode() + b"ZZ\n"
+    f = frame_nmea(data)
+    assert [n for n, _ in f.sentences] == [3, 4] and f.comments == 1
+    assert [n for n, _ in f.skipped] == [4, 5, 6] and f.no_checksum == 1 and f.skipped_bytes == 4 + len(gst())
