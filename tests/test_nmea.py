@@ -173,7 +173,8 @@ def test_other_fix_qualities_are_rejected_with_their_line(tmp_path):
       "GNGST,120000.00,0.5,0.012,0.010,0.0,0.011,0.010,0.020"], 2, "no geoid separation"),
     (_epoch("120000.00"), None, "no date"),
     (["GNZDA,120000.00,15,06,2026,00,00"] + _epoch("120000.00", lat="9106.95882154"), 2, "beyond 90"),
-    (["GNZDA,120000.00,15,06,2026,00,00"] + _epoch("120000.00") + _epoch("120000.00", talker="GP"), 4, "second GGA"),
+    (["GNZDA,120000.00,15,06,2026,00,00"] + _epoch("120000.00") + _epoch("120000.00", talker="GP", lat="4106.9"),
+     4, "second GGA"),
     (["GNZDA,120000.00,15,06,2026,00,00"] + _epoch("120000.00", q=1), None, "no RTK fixed or float epoch"),
 ])
 def test_bad_files_are_one_line_input_errors(tmp_path, bodies, line, text):

@@ -102,3 +102,20 @@ def test_frame_nmea_reports_lines_as_an_editor_numbers_them():
     f = frame_nmea(data)
     assert [n for n, _ in f.sentences] == [3, 4] and f.comments == 1
     assert [n for n, _ in f.skipped] == [4, 5, 6] and f.no_checksum == 1 and f.skipped_bytes == 4 + len(gst())
+
+
+def test_per_constellation_ggas_and_untimed_no_fix_ggas_are_left_out_with_their_line(tmp_path):
+    # multi-GNSS receivers (Telit, SiRFstar V) write a GGA per talker for one epoch: the same position,
+    # numSV differs; before the first fix receivers write '$GPGGA,,,,,,0,...' without a time
+    repeat = s("GLGGA,120000.00,4106.95882154,N,01410.68400000,E,4,03,0.9,23.1000,M,46.9000,M,1.0,0000")
+    p = tmp_path / "multi.nmea"
+    p.write_text("\n".join([s("GPGGA,,,,,,0,,,,M,,M,,"), ZDA, gga(), repeat, gst(), gga("120001.00"),
+                            gst("120001.00")]) + "\n")
+    sol = read_nmea(p)
+    assert list(sol.epochs["line"]) == [3, 6]
+    assert sol.rejected == ((1, "GGA without a time (fix quality 0: no fix)"),
+                            (4, "GGA repeating the one on line 3 (another constellation's talker)"))
+    moved = repeat.replace("4106.95882154", "4106.95882999")
+    p.write_text("\n".join([ZDA, gga(), s(moved[1:-3]), gst()]) + "\n")
+    with pytest.raises(InputError, match="second GGA sentence for the epoch 120000.00 \\(first on line 2\\)"):
+        read_nmea(p)

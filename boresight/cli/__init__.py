@@ -20,12 +20,12 @@ import sys
 
 from .. import __version__
 from ..errors import InputError, SolveError
-from . import batch, calibrate, combine, compare, export, import_rosbag, plan, report, simulate, solve, watch
+from . import batch, calibrate, combine, compare, export, import_rosbag, inspect, plan, report, simulate, solve, watch
 from .table import format_table
 
 __all__ = ["main", "build_parser", "format_table", "COMMANDS", "DESCRIPTION"]
 
-COMMANDS = (simulate, solve, plan, report, batch, compare, combine, calibrate, import_rosbag, export, watch)
+COMMANDS = (simulate, solve, plan, report, batch, compare, combine, calibrate, import_rosbag, export, watch, inspect)
 
 DESCRIPTION = ("How each electro-optical camera of an aircraft is rotated with respect to its AHRS, with an "
                "honest 1-sigma: static boresighting with RTK GPS target positions and the q-method.")

@@ -66,7 +66,11 @@ __all__ = [
     "NmeaPrecisionWarning",
     "NmeaSolution",
     "nmea_checksum",
+    "date_epochs",
+    "parse_nmea",
     "read_nmea",
+    "MAX_NMEA_BYTES",
+    "STATED_SIGMA",
 ]
 
 #: GGA fix quality -> RTKLIB Q (1 fix, 2 float); any other quality rejects the epoch
@@ -83,6 +87,7 @@ STATED_SIGMA = "[errors] target_sigma_m for the target, camera_sigma_m for a cam
 _DMM = re.compile(r"(\d{2,3})(\d{2}\.(\d+))")
 _DECIMAL = re.compile(r"[+-]?\d+(\.(\d*))?")
 _NS_PER_DAY = 86_400 * 10**9
+_GGA_KEY = (1, 2, 3, 4, 5, 8, 10)   # lat, N/S, lon, E/W, quality, altitude, separation (not numSV, HDOP)
 
 
 class NmeaPrecisionWarning(UserWarning):
@@ -94,7 +99,8 @@ class NmeaSolution(PosSolution):
     """A ``PosSolution`` (layout ``"nmea"``, time scale ``"UTC"``) with what the reader had to say.
 
     ``rejected``: (line, reason) of every GGA epoch not used (fix quality other than RTK fixed/float, or
-    no usable GST sigma).
+    no usable GST sigma), and of the GGA/GST sentences not used: without a time (and without a fix), or
+    repeating the epoch's first for another constellation's talker (``GPGGA`` + ``GLGGA``, same position).
     ``warnings``: the precision warnings also issued through :mod:`warnings`.
     ``minute_decimals``: the fewest decimals of arc minutes of any used latitude/longitude.
     ``comments``: the number of ``#`` comment lines skipped (gpsd and other loggers write them).
@@ -227,16 +233,32 @@ def _date_of(msgid, msg, path, n):
     return msg.date if isinstance(msg.date, _date) else None
 
 
-def _group(path: Path, frames: NmeaFrames) -> list[dict]:
-    """Consecutive used sentences with the same time field -> epochs {stamp, tod_ns, gga, gst, date, line}."""
-    epochs, cur = [], None
+def _same(first: dict, msg, msgid: str) -> bool:
+    """A second GGA/GST of an epoch that repeats the first's position, quality and height (or sigmas): the
+    per-constellation sentences multi-GNSS receivers write (``GPGGA`` + ``GLGGA``, their numSV differ)."""
+    return msg.talker != first["talker"] and first["key"] == _key(msg, msgid)
+
+
+def _key(msg, msgid: str) -> tuple:
+    p = msg.payload
+    return tuple(p[k] for k in _GGA_KEY if k < len(p)) if msgid == "GGA" else tuple(p[5:8])
+
+
+def _group(path: Path, frames: NmeaFrames) -> tuple[list[dict], list[tuple[int, str]]]:
+    """Consecutive used sentences with the same time field -> (epochs {stamp, tod_ns, gga, gst, date, line},
+    (line, reason) of the sentences not used: a GGA without a time and without a fix (receivers print them
+    before the first fix), a GST without a time and sigmas, a GGA/GST repeating its epoch's for another constellation)."""
+    epochs, cur, unused = [], None, []
     for n, text in frames.sentences:
         msgid, msg = _parse_sentence(text, path, n)
         if msg is None:
             continue
         stamp = msg.payload[0] if msg.payload else ""
         if stamp == "" or not hasattr(msg.time, "hour"):
-            if msgid in ("GGA", "GST"):
+            if msgid == "GGA" and msg.quality not in FIX_QUALITY_Q or msgid == "GST" and not any(_key(msg, "GST")):
+                unused.append((n, f"{msgid} without a time" + (f" (fix quality {msg.quality!r}: no fix)"
+                                                               if msgid == "GGA" else "")))
+            elif msgid in ("GGA", "GST"):
                 raise InputError(f"{msgid} without a time", file=path, line=n, field=f"{msgid}.time")
             continue
         if cur is None or cur["stamp"] != stamp:
@@ -246,17 +268,22 @@ def _group(path: Path, frames: NmeaFrames) -> list[dict]:
         if msgid == "GGA" or msgid == "GST":
             key = msgid.lower()
             if cur[key] is not None:
-                raise InputError(f"second {msgid} sentence for the epoch {stamp} (first on line "
-                                 f"{cur[key]['line']})", file=path, line=n, field=msgid)
+                first = cur[key]["line"]
+                if not _same(cur[key], msg, msgid):
+                    raise InputError(f"second {msgid} sentence for the epoch {stamp} (first on line {first})",
+                                     file=path, line=n, field=msgid)
+                unused.append((n, f"{msgid} repeating the one on line {first} (another constellation's talker)"))
+                continue
             cur[key] = _gga(msg, path, n) if msgid == "GGA" else {"line": n, "sigma": _gst(msg, path, n)}
+            cur[key].update(key=_key(msg, msgid), talker=msg.talker)
         else:
             d = _date_of(msgid, msg, path, n)
             if d is not None:
                 cur["date"] = d
-    return epochs
+    return epochs, unused
 
 
-def _date_epochs(path: Path, epochs: list[dict]) -> None:
+def date_epochs(path: Path, epochs: list[dict]) -> None:
     """Give every epoch an absolute UTC time ``t_ns`` (ns since 1970) from the date sentences."""
     dated = [k for k, e in enumerate(epochs) if e["date"] is not None]
     if not dated:
@@ -304,14 +331,15 @@ def _precision_warnings(path, used, sdn, sde, sdu) -> list[str]:
     return out
 
 
-def parse_nmea(path: str | Path, data: bytes | None = None) -> tuple[NmeaFrames, list[dict]]:
+def parse_nmea(path: str | Path, data: bytes | None = None):
     """Frame an NMEA log (``data``: its bytes, else read from ``path``) and group its used sentences into
-    epochs (not dated) -> (frames, epochs). ``InputError`` on a malformed checksum-valid GGA/GST/ZDA/RMC."""
+    epochs (not dated) -> (frames, epochs, unused (line, reason)). ``InputError`` on a malformed
+    checksum-valid GGA/GST/ZDA/RMC."""
     path = Path(path)
     if data is None:
         data = read_regular_file(path, max_bytes=MAX_NMEA_BYTES, what="NMEA file")
     frames = frame_nmea(data)
-    return frames, _group(path, frames)
+    return (frames, *_group(path, frames))
 
 
 def _select(path: Path, epochs: list[dict], sigma_stated: bool):
@@ -358,11 +386,12 @@ def read_nmea(path: str | Path, *, sigma_stated: bool = False, data: bytes | Non
     Issues ``NmeaPrecisionWarning`` when the coordinates are rounded more coarsely than the GST sigma.
     """
     path = Path(path)
-    frames, epochs = parse_nmea(path, data)
+    frames, epochs, unused = parse_nmea(path, data)
     if not any(e["gga"] for e in epochs):
         raise InputError(f"no GGA sentence (positions){_skipped_note(frames)}", file=path)
-    _date_epochs(path, epochs)
+    date_epochs(path, epochs)
     used, rejected, any_gst = _select(path, epochs, sigma_stated)
+    rejected = sorted(rejected + unused)
     t_ns = np.array([e["t_ns"] for e in used], dtype=np.int64)
     bad = np.flatnonzero(np.diff(t_ns) <= 0)
     if bad.size:
