@@ -38,6 +38,7 @@ ARGV = {
                       "cam", "/cam_fix", "/image", "{yaml}", "--windows", "{win}", "--heading-reference", "true"],
     "export": ["export", "{a}", "--format", "urdf", "--out", "{OUT:--out}"],
     "watch": ["watch", "{sess}", "--out", "{OUT:--out}", "--timeout", "1", "--poll-s", "0.5"],
+    "inspect": ["inspect", "{yaml}", "--json", "{OUT:--json}"],
 }
 INPUTS = ("sess", "a", "b", "img", "bag", "yaml", "win")
 RELATIONS = ("is", "link", "inside", "contains")

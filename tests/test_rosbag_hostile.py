@@ -265,3 +265,30 @@ def test_ros1_bag_with_tf_static_rotates_the_imu_into_base_link(tmp_path, intrin
     ahrs = pd.read_csv(tmp_path / "out" / "ahrs.csv")
     np.testing.assert_allclose(ahrs[["heading_deg", "pitch_deg", "roll_deg"]].to_numpy(), [[120, 1, -1]] * len(ahrs),
                                atol=1e-9)
+
+
+def test_the_declination_sigma_option_and_every_error_size_with_its_source(tmp_path, intrinsics):
+    bag = write_bag(tmp_path / "bag", messages(), "sqlite3")
+    summary = _import(bag, tmp_path / "out", intrinsics, declination_sigma_deg=0.25)
+    toml = tomllib.loads((tmp_path / "out" / "session.toml").read_text())
+    assert toml["errors"]["declination_sigma_deg"] == 0.25 and toml["ahrs"]["declination_deg"] == 3.0
+    notes = summary["notes"]
+    assert "[errors] declination_sigma_deg = 0.25 (--declination-sigma-deg)" in notes
+    assert "[errors] ahrs_bias_sigma_deg = [0.1, 0.1, 0.1] (default)" in notes
+    assert "[errors] pixel_sigma_px = 0.2 (default)" in notes
+    # COV = diag(1e-4, 1e-4, 4e-4) m^2 (ENU): sd 0.01, 0.01, 0.02 m, from the bag, for the target and the camera
+    for who, key in (("target", "target"), ("camera cam", "cam")):
+        assert (f"{who} position sigma: gnss/{key}.pos sd columns from the bag's NavSatFix position_covariance (rms "
+                f"sd east 0.01, north 0.01, up 0.02 m) (bag; [errors] "
+                f"{'target' if key == 'target' else 'camera'}_sigma_m overrides it)") in notes
+    # without the option, a numeric declination's sigma is 0, and the summary says so and how to state it
+    summary = _import(bag, tmp_path / "out2", intrinsics)
+    assert "declination_sigma_deg" not in tomllib.loads((tmp_path / "out2" / "session.toml").read_text())["errors"]
+    assert ("[errors] declination_sigma_deg not written: 0 (default with a numeric --declination-deg; state it with "
+            "--declination-sigma-deg)") in summary["notes"]
+    with pytest.raises(InputError, match="--declination-sigma-deg: 31 is outside"):
+        _import(bag, tmp_path / "out3", intrinsics, declination_sigma_deg=31.0)
+    with pytest.raises(InputError, match="--declination-sigma-deg: a true heading takes no declination sigma"):
+        import_rosbag(bag, tmp_path / "out4", imu_topic="/imu", target_fix_topic="/target/fix",
+                      cameras=[("cam", "/cam/fix", "/cam/image", intrinsics)], heading_reference="true",
+                      declination_sigma_deg=0.1)

@@ -25,6 +25,9 @@ def add_parser(subparsers):
                    help="what the IMU quaternion rotates: body FLU into ENU (ROS, default) or FRD into NED")
     p.add_argument("--heading-reference", choices=("magnetic", "true"), default="magnetic")
     p.add_argument("--declination-deg", metavar="X|wmm", help="magnetic declination (deg, east +) or 'wmm'")
+    p.add_argument("--declination-sigma-deg", type=float, metavar="DEG",
+                   help="1-sigma of the declination applied (deg; a magnetic heading only); default WMM's own "
+                        "uncertainty with 'wmm', 0 with a number")
     p.add_argument("--windows", metavar="FILE", help="CSV id,start,end (UTC); default: the target's still periods")
     p.add_argument("--force", action="store_true",
                    help="replace a session folder that boresight import-rosbag wrote (atomically; never another "
@@ -36,7 +39,7 @@ def add_parser(subparsers):
                    help="AHRS absolute accuracy (1-sigma, deg): one value, or heading pitch roll; default [errors]'s")
     p.add_argument("--pixel-sigma-px", type=float, metavar="PX", help="target centre 1-sigma in the image (px)")
     p.add_argument("--errors", metavar="FILE.toml", help="a TOML file with an [errors] table (session.toml's keys); "
-                                                        "the two options above win over it")
+                                                        "the options win over it")
     p.add_argument("--skip-corrupt", action="store_true",
                    help="count and skip messages the bag reader cannot decode instead of refusing the import")
 
@@ -56,7 +59,8 @@ def add_parser(subparsers):
                                 heading_reference=args.heading_reference, declination_deg=d, windows=args.windows,
                                 force=args.force, body_frame=args.body_frame,
                                 ahrs_bias_sigma_deg=args.ahrs_bias_sigma_deg, pixel_sigma_px=args.pixel_sigma_px,
-                                errors_file=args.errors, skip_corrupt=args.skip_corrupt)
+                                errors_file=args.errors, skip_corrupt=args.skip_corrupt,
+                                declination_sigma_deg=args.declination_sigma_deg)
         for note in summary["notes"]:
             print(note)
         print(format_windows(summary))

@@ -2,9 +2,11 @@
 
 Error sizes (:func:`resolve_errors`): an ``--errors FILE.toml`` with an ``[errors]`` table (validated as
 session.toml's; other tables of the file, e.g. a whole session.toml, are ignored), then
-``--ahrs-bias-sigma-deg`` / ``--pixel-sigma-px``, which win over the file. ``ahrs_bias_sigma_deg`` and
-``pixel_sigma_px`` are always written (the session format's defaults when nothing gave them, and the
-import says so); the other keys only when the file gave them. The in-window AHRS noise is not an
+``--ahrs-bias-sigma-deg`` / ``--pixel-sigma-px`` / ``--declination-sigma-deg``, which win over the file.
+``ahrs_bias_sigma_deg`` and ``pixel_sigma_px`` are always written (the session format's defaults when
+nothing gave them, and the import says so); the other keys only when the file or an option gave them, and
+the import says where the solve takes the others from (:func:`sigma_notes`: the declination's default,
+the positions' sd columns from the bag's NavSatFix covariance). The in-window AHRS noise is not an
 ``[errors]`` key: the solve measures it from the samples of each window.
 
 The ``[ros]`` table (docs/session-format.md) records where the session came from: ``bag``,
@@ -59,7 +61,8 @@ def _iso(t_ns, unit="ns"):
     return [str(s) for s in np.datetime_as_string(np.asarray(t_ns, dtype=np.int64).astype("datetime64[ns]"), unit=unit)]
 
 
-def resolve_errors(errors_file=None, ahrs_bias_sigma_deg=None, pixel_sigma_px=None) -> tuple[dict, list[str]]:
+def resolve_errors(errors_file=None, ahrs_bias_sigma_deg=None, pixel_sigma_px=None,
+                   declination_sigma_deg=None) -> tuple[dict, list[str]]:
     """``([errors] table to write, [one note per key: value and where it came from])``; ``InputError``
     for a bad file or an option out of session.toml's bounds (named as the user typed it)."""
     from .session_spec import ErrorSpec
@@ -78,7 +81,8 @@ def resolve_errors(errors_file=None, ahrs_bias_sigma_deg=None, pixel_sigma_px=No
                 values[f.name], source[f.name] = getattr(spec, f.name), f"from {path.name}"
     meta = {f.name: f.metadata for f in fields(ErrorSpec)}
     for key, option, v in (("ahrs_bias_sigma_deg", "--ahrs-bias-sigma-deg", ahrs_bias_sigma_deg),
-                           ("pixel_sigma_px", "--pixel-sigma-px", pixel_sigma_px)):
+                           ("pixel_sigma_px", "--pixel-sigma-px", pixel_sigma_px),
+                           ("declination_sigma_deg", "--declination-sigma-deg", declination_sigma_deg)):
         if v is None:
             continue
         triple = meta[key]["kind"] == "triple"
@@ -101,6 +105,27 @@ def resolve_errors(errors_file=None, ahrs_bias_sigma_deg=None, pixel_sigma_px=No
     notes = [f"{k} = {table[k]} ({source[k]})" for k in table]
     return table, notes
 
+
+def sigma_notes(errors: dict, fixes: dict, heading_reference: str, declination_deg) -> list[str]:
+    """The error sizes :func:`resolve_errors` did not write, with where the solve will take them from: the
+    declination's (WMM's own with ``'wmm'``, 0 with a number unless ``--declination-sigma-deg``) and each
+    position's (the bag's NavSatFix ``position_covariance``, written as the .pos sd columns, unless
+    ``[errors] target_sigma_m`` / ``camera_sigma_m``)."""
+    notes = []
+    if heading_reference == "magnetic" and "declination_sigma_deg" not in errors:
+        notes.append("[errors] declination_sigma_deg not written: WMM's own uncertainty (default with 'wmm')"
+                     if declination_deg == "wmm" else
+                     "[errors] declination_sigma_deg not written: 0 (default with a numeric --declination-deg; "
+                     "state it with --declination-sigma-deg)")
+    for key, fix in fixes.items():
+        stated = "target_sigma_m" if key == "target" else "camera_sigma_m"
+        if stated in errors:
+            continue
+        sd = np.sqrt(np.mean(np.diagonal(fix["cov_enu"], axis1=1, axis2=2), axis=0))   # rms over the epochs
+        notes.append(f"{'target' if key == 'target' else f'camera {key}'} position sigma: gnss/{key}.pos sd columns "
+                     f"from the bag's NavSatFix position_covariance (rms sd east {sd[0]:.4g}, north {sd[1]:.4g}, "
+                     f"up {sd[2]:.4g} m) (bag; [errors] {stated} overrides it)")
+    return notes
 
 
 def write_session(out, *, name, heading_reference, declination_deg, cameras, ahrs, fixes, fix_ecef, wins, frames,

@@ -371,7 +371,7 @@ def _read_bag(bag, reader, imu_topic, target_fix_topic, cameras, intrinsics, win
 def import_rosbag(bag, out, *, imu_topic, target_fix_topic, cameras, imu_frame="enu-flu",
                   heading_reference="magnetic", declination_deg=None, windows=None, force=False,
                   body_frame="base_link", ahrs_bias_sigma_deg=None, pixel_sigma_px=None, errors_file=None,
-                  skip_corrupt=False) -> dict:
+                  skip_corrupt=False, declination_sigma_deg=None) -> dict:
     """Convert a ROS bag into a session folder ``out`` (format v1, ``time_scale = "UTC"``).
 
     ``cameras``: ``[(camera_id, fix_topic, image_topic, intrinsics_yaml_path), ...]``; ``imu_frame``
@@ -379,17 +379,20 @@ def import_rosbag(bag, out, *, imu_topic, target_fix_topic, cameras, imu_frame="
     east positive, or ``"wmm"``, is required) or ``"true"``; ``windows`` the path of a CSV ``id,start,end``
     (UTC) or None to find the target's still periods. ``body_frame``: the tf frame of the body; the IMU
     attitude is rotated into it when /tf_static or /tf hold a transform (:mod:`.bag_frames`).
-    ``ahrs_bias_sigma_deg`` (1 or 3 numbers), ``pixel_sigma_px``, ``errors_file`` (a TOML file with an
-    ``[errors]`` table): the error sizes written into ``[errors]`` (:func:`.bag_session.resolve_errors`).
+    ``ahrs_bias_sigma_deg`` (1 or 3 numbers), ``pixel_sigma_px``, ``declination_sigma_deg`` (magnetic heading
+    only), ``errors_file`` (a TOML file with an ``[errors]`` table): the error sizes written into ``[errors]``
+    (:func:`.bag_session.resolve_errors`); the notes list each with its source (option, file, default, bag).
     ``skip_corrupt``: count and skip messages the reader cannot decode instead of refusing the import.
     Returns a summary dict: ``windows`` (id, start, end (UTC ISO), n_epochs, spread_m, frames {camera:
     stamp or None}), ``rejected_windows``, ``counts``, ``skipped_corrupt``, ``errors``, ``ros``,
     ``warnings``, ``notes``, ``out``; :func:`format_windows` prints it. Raises ``InputError``.
     """
-    from .bag_session import resolve_errors, write_session
+    from .bag_session import resolve_errors, sigma_notes, write_session
     bag, out = Path(bag), Path(out)
     intrinsics = _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force, body_frame)
-    errors, error_notes = resolve_errors(errors_file, ahrs_bias_sigma_deg, pixel_sigma_px)
+    if declination_sigma_deg is not None and heading_reference != "magnetic":
+        raise InputError("a true heading takes no declination sigma", field="--declination-sigma-deg")
+    errors, error_notes = resolve_errors(errors_file, ahrs_bias_sigma_deg, pixel_sigma_px, declination_sigma_deg)
     counter = _Counter(skip_corrupt)
     reader = _open(bag)
     try:
@@ -407,7 +410,8 @@ def import_rosbag(bag, out, *, imu_topic, target_fix_topic, cameras, imu_frame="
         write_session(tmp, name=name, heading_reference=heading_reference, declination_deg=declination_deg,
                       cameras=cameras, ahrs=(t, ypr), fixes=fixes, fix_ecef=_fix_ecef, wins=wins, frames=frames,
                       errors=errors, ros=ros)
-    info = [transform] + [f"[errors] {n}" for n in error_notes]
+    info = [transform] + [f"[errors] {n}" for n in error_notes] + sigma_notes(errors, fixes, heading_reference,
+                                                                              declination_deg)
     if imu_sigma is not None:
         info.append(f"{imu_topic}: orientation_covariance gives 1-sigma x {np.degrees(imu_sigma[0]):.3g}, y "
                     f"{np.degrees(imu_sigma[1]):.3g}, z {np.degrees(imu_sigma[2]):.3g} deg per sample (the solve "
