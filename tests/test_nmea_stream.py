@@ -119,3 +119,41 @@ def test_per_constellation_ggas_and_untimed_no_fix_ggas_are_left_out_with_their_
     p.write_text("\n".join([ZDA, gga(), s(moved[1:-3]), gst()]) + "\n")
     with pytest.raises(InputError, match="second GGA sentence for the epoch 120000.00 \\(first on line 2\\)"):
         read_nmea(p)
+
+
+@pytest.mark.slow
+def test_a_session_whose_target_log_has_no_gst_solves_with_the_stated_sigma(tmp_path):
+    import json
+    import shutil
+
+    from test_nmea import pos_to_nmea
+
+    from boresight.estimate.pipeline import solve_session
+    from boresight.estimate.serialise import result_dict
+    from boresight.formats.session import load_session
+    from boresight.simulate import simulate_session
+    pos_session = tmp_path / "pos"
+    simulate_session(pos_session, preset="paper", seed=3, camera_ids=("pan",), grid=(3, 2))
+    toml = (pos_session / "session.toml").read_text()
+    assert "target_sigma_m" not in toml and "[errors]" in toml
+    (pos_session / "session.toml").write_text(toml.replace("[errors]", "[errors]\ntarget_sigma_m = 0.02", 1))
+    nmea_session = tmp_path / "nmea"
+    shutil.copytree(pos_session, nmea_session)
+    target = nmea_session / "gnss" / "target.pos"
+    nmea = target.with_suffix(".nmea")
+    pos_to_nmea(target, nmea, decimals=8)
+    nmea.write_text("".join(x for x in nmea.read_text().splitlines(True) if "GST," not in x))
+    target.unlink()
+    stated = (pos_session / "session.toml").read_text().replace('"gnss/target.pos"', '"gnss/target.nmea"')
+    assert stated != (pos_session / "session.toml").read_text()
+    (nmea_session / "session.toml").write_text(stated.replace("target_sigma_m = 0.02\n", ""))
+    with pytest.raises(InputError, match=r"no GST sentence.*\[errors\] target_sigma_m for the target"):
+        load_session(nmea_session)
+    (nmea_session / "session.toml").write_text(stated)
+    a, b = solve_session(pos_session), solve_session(nmea_session)
+    assert b.session.target.sigma is None
+    np.testing.assert_allclose(b.cameras["pan"].ypr_deg, a.cameras["pan"].ypr_deg, atol=0.005)
+    # the stated 2 cm replaces the sd columns in both: the same error budget
+    np.testing.assert_allclose(b.cameras["pan"].uncertainty.covariance_deg2,
+                               a.cameras["pan"].uncertainty.covariance_deg2, rtol=1e-2)
+    json.dumps(result_dict(b), allow_nan=False)     # no NaN of the absent sd columns reaches result.json
