@@ -1,5 +1,5 @@
 """``boresight inspect`` on real receivers' logs (gpsd's regression corpus, tests/data/gpsd/, BSD licence in
-its COPYING) and on the other formats. The GGA counts are checked against a count made here: every
+its COPYING; pynmeagps's test logs, tests/data/pynmeagps/, BSD licence in its LICENSE) and on the other formats. The GGA counts are checked against a count made here: every
 ``$..GGA...*hh`` whose checksum (XOR of the bytes between '$' and '*'), computed here, is right."""
 
 import json
@@ -17,7 +17,8 @@ from boresight.formats.inspect import inspect_files
 from boresight.formats.nmea import read_nmea
 
 DATA = Path(__file__).parent / "data" / "gpsd"
-LOGS = sorted(DATA.glob("*.log"))
+PYNMEAGPS = Path(__file__).parent / "data" / "pynmeagps"
+LOGS = sorted(DATA.glob("*.log")) + sorted(PYNMEAGPS.glob("*.log"))
 PRINTABLE = set(range(32, 127)) - {ord("$"), ord("!"), ord("*")}
 
 
@@ -56,11 +57,11 @@ def gga_quality_counts(data: bytes) -> dict:
 
 
 def test_the_corpus_is_many_receivers_and_small():
-    assert len(LOGS) >= 30 and (DATA / "COPYING").is_file()
-    assert sum(p.stat().st_size for p in DATA.iterdir()) < 2_000_000
+    assert len(LOGS) >= 45 and (DATA / "COPYING").is_file() and (PYNMEAGPS / "LICENSE").is_file()
+    assert sum(p.stat().st_size for d in (DATA, PYNMEAGPS) for p in d.iterdir()) < 2_000_000
 
 
-@pytest.mark.parametrize("log", LOGS, ids=[p.name for p in LOGS])
+@pytest.mark.parametrize("log", LOGS, ids=[f"{p.parent.name}/{p.name}" for p in LOGS])
 def test_every_log_is_read_or_refused_in_one_line(log, tmp_path, capsys):
     out = tmp_path / "inspect.json"
     rc = main(["inspect", str(log), "--json", str(out)])
@@ -153,3 +154,17 @@ def test_a_bag_lists_its_topics_types_and_counts(tmp_path):
     assert entry["format"] == "ros-bag" and entry["usable"]
     assert entry["topics"] == [{"topic": "/imu", "type": "sensor_msgs/msg/Imu", "messages": 7}]
     assert entry["duration_s"] == pytest.approx(0.6)
+
+
+def test_a_pos_file_counts_its_q_values(tmp_path):
+    from boresight.formats.rtklib import write_pos
+    from boresight.geometry.geodesy import geodetic_to_ecef
+    q = np.array([2, 1, 1, 5, 1, 2])
+    t = np.datetime64("2026-06-15T08:00:00", "ns") + np.arange(len(q)) * np.timedelta64(1, "s")
+    xyz = np.tile(geodetic_to_ecef(np.radians(41.1), np.radians(14.2), 70.0), (len(q), 1))
+    pos = tmp_path / "target.pos"
+    write_pos(pos, t, xyz, q, 12, np.tile(np.eye(3) * 1e-4, (len(q), 1, 1)))
+    entry = inspect_files([pos])["files"][0]
+    assert entry["format"] == "rtklib-pos" and entry["fix_quality_counts"] == {"1": 3, "2": 2, "5": 1}
+    assert entry["epochs"] == 6 and entry["sigma"] == "sd columns" and entry["usable_as_rtk"]
+    assert entry["first_time"] == "2026-06-15T08:00:00.000" and entry["time_scale"] == "GPST"

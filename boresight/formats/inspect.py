@@ -121,8 +121,10 @@ def _inspect_nmea(path: Path) -> dict:
     from .nmea import STATED_SIGMA, read_nmea
     data = _read(path)
     frames = frame_nmea(data)
-    types = Counter(text[1:].split(",", 1)[0][-3:] for _, text in frames.sentences)
-    quality = Counter(_gga_quality(text) for _, text in frames.sentences if text[1:].split(",", 1)[0][-3:] == "GGA")
+    addresses = [text[1:].split(",", 1)[0] for _, text in frames.sentences]
+    types = Counter(a[2:] if len(a) == 5 else a for a in addresses)        # talker + type; proprietary as written
+    quality = Counter(_gga_quality(text) for (_, text), a in zip(frames.sentences, addresses)
+                      if len(a) == 5 and a.endswith("GGA"))
     first, last, time_why = _nmea_times(path, data)
     out = {"epochs": sum(quality.values()), "time_scale": "UTC", "first_time": first, "last_time": last,
            "fix_quality_counts": dict(sorted(quality.items())), "sentences": dict(sorted(types.items())),
@@ -256,8 +258,9 @@ def _line(entry: dict) -> str:
     head = f"{entry['path']}: {entry['format']}, {'usable' if usable else 'NOT usable'}: {entry.get('why', '')}"
     if entry["format"] in ("nmea", "rtklib-pos") and entry.get("epochs") is not None:
         q = ", ".join(f"{k or '(empty)'}: {v}" for k, v in entry["fix_quality_counts"].items()) or "none"
-        head += (f"\n  {entry['epochs']} epochs {entry['first_time']} .. {entry['last_time']} "
-                 f"{entry['time_scale']}; fix quality {q}; sigma {entry['sigma'] or 'none'}; "
+        span = (f"{entry['first_time']} .. {entry['last_time']} {entry['time_scale']}" if entry["first_time"]
+                else "not dated")
+        head += (f"\n  {entry['epochs']} epochs {span}; fix quality {q}; sigma {entry['sigma'] or 'none'}; "
                  f"{entry['skipped_lines']} lines skipped")
         head += "".join(f"\n  line {s['line']}: {s['reason']}" for s in entry["skipped"][:3])
     return head

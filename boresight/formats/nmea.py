@@ -388,7 +388,9 @@ def read_nmea(path: str | Path, *, sigma_stated: bool = False, data: bytes | Non
     path = Path(path)
     frames, epochs, unused = parse_nmea(path, data)
     if not any(e["gga"] for e in epochs):
-        raise InputError(f"no GGA sentence (positions){_skipped_note(frames)}", file=path)
+        untimed = [(n, r) for n, r in unused if r.startswith("GGA")]
+        note = f" with a time: {len(untimed)} without a time and a fix (first: line {untimed[0][0]})" if untimed else ""
+        raise InputError(f"no GGA sentence (positions){note}{_skipped_note(frames)}", file=path)
     date_epochs(path, epochs)
     used, rejected, any_gst = _select(path, epochs, sigma_stated)
     rejected = sorted(rejected + unused)
