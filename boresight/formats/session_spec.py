@@ -33,10 +33,10 @@ class ErrorSpec:
     pixel_sigma_px: float = _key(0.2, "number", 0.0, 100.0, "px", "target centre error in the image, per axis")
     target_sigma_m: float | None = _key(
         None, "number", 0.0, 10.0, "m", "overrides the target position error (isotropic, per axis); omitted = the "
-        "RTK sd columns", optional=True)
+        "RTK sd columns (required for an NMEA log without GST)", optional=True)
     camera_sigma_m: float | None = _key(
         None, "number", 0.0, 10.0, "m", "overrides the camera survey error (isotropic, per axis); omitted = the "
-        "RTK sd columns", optional=True)
+        "RTK sd columns (required for an NMEA log without GST)", optional=True)
 
 
 @dataclass(frozen=True)
