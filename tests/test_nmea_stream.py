@@ -157,3 +157,12 @@ def test_a_session_whose_target_log_has_no_gst_solves_with_the_stated_sigma(tmp_
     np.testing.assert_allclose(b.cameras["pan"].uncertainty.covariance_deg2,
                                a.cameras["pan"].uncertainty.covariance_deg2, rtol=1e-2)
     json.dumps(result_dict(b), allow_nan=False)     # no NaN of the absent sd columns reaches result.json
+
+
+def test_watch_reads_a_log_without_gst_as_the_session_loader_does(tmp_path):
+    from boresight.watch.growing import WholeGnss
+    p = _no_gst(tmp_path)
+    stated = WholeGnss(p, tmp_path / "scratch", sigma_stated=True)
+    assert stated.update() and stated.solution.sigma is None and len(stated.solution.epochs) == 2
+    with pytest.raises(InputError, match="no GST sentence"):
+        WholeGnss(p, tmp_path / "scratch2").update()

@@ -123,9 +123,11 @@ class Folder:
         self.cfg, self.T, self.intrinsics, self.toml_sha, self.files = cfg, T, intrinsics, sha, dict(R.files)
         self.ahrs = AhrsLog(cfg["ahrs_file"], cfg["time_scale"], cfg["ahrs_layout"])
         target = cfg["target_file"]
+        errors = cfg["errors"]
         self.target = (PosLog(target, self.scratch) if target.suffix.lower() == ".pos"
-                       else WholeGnss(target, self.scratch))
-        self.surveys = {c.id: WholeGnss(c.position_file, self.scratch) for c in cfg["cameras"]}
+                       else WholeGnss(target, self.scratch, errors.target_sigma_m is not None))
+        self.surveys = {c.id: WholeGnss(c.position_file, self.scratch, errors.camera_sigma_m is not None)
+                        for c in cfg["cameras"]}
         self.declination, self.rows, self.closed_at = None, {}, {}
 
     # ---------------------------------------------------------------------------------- acquisitions

@@ -217,10 +217,11 @@ class PosLog(_Log):
 
 
 class WholeGnss:
-    """A small or NMEA GNSS file read whole (its complete lines) whenever it changes."""
+    """A small or NMEA GNSS file read whole (its complete lines) whenever it changes. ``sigma_stated``: the
+    session states this file's sigma (an NMEA log without GST is then read, as the session loader reads it)."""
 
-    def __init__(self, path: Path, scratch: Path):
-        self.path, self.scratch = Path(path), Path(scratch)
+    def __init__(self, path: Path, scratch: Path, sigma_stated: bool = False):
+        self.path, self.scratch, self.sigma_stated = Path(path), Path(scratch), sigma_stated
         self.key, self.solution, self.sha256, self.partial, self.error = None, None, None, False, None
 
     def update(self) -> bool:
@@ -234,7 +235,7 @@ class WholeGnss:
         tmp = self.scratch / ("whole-" + self.path.name)
         tmp.write_bytes(prefix.data)
         try:
-            sol = read_gnss(tmp)
+            sol = read_gnss(tmp, sigma_stated=self.sigma_stated)
         except InputError as err:
             err = _relined(err, self.path, 0)
             if self.solution is None:
