@@ -69,6 +69,10 @@ def detect_format(path: str | Path) -> str:
     suffix = path.suffix.lower()
     if suffix in _BAGS:
         return "ros-bag"
+    from .textfile import file_kind
+    kind = file_kind(path.stat().st_mode)
+    if kind:                                   # a FIFO or a device is never opened (it could block or not end)
+        raise InputError(f"is {kind}, not a regular file: not a known format ({KNOWN})", file=path)
     try:
         with open(path, "rb") as f:
             head = f.read(_SNIFF_BYTES)
@@ -108,10 +112,10 @@ def _nmea_times(path, data) -> tuple[str | None, str | None, str | None]:
     from .nmea import date_epochs, parse_nmea
     try:
         _, epochs, _ = parse_nmea(path, data)
-        epochs = [e for e in epochs if e["gga"] is not None]
-        if not epochs:
+        if not any(e["gga"] is not None for e in epochs):
             return None, None, None
-        date_epochs(path, epochs)
+        date_epochs(path, epochs)          # every epoch: a date sentence may be in one without a GGA
+        epochs = [e for e in epochs if e["gga"] is not None]
     except InputError as e:
         return None, None, e.message if e.line is None else f"line {e.line}: {e.message}"
     return _iso_utc(epochs[0]["t_ns"]), _iso_utc(epochs[-1]["t_ns"]), None
