@@ -28,6 +28,7 @@ from boresight.image.render import render_target_image
 from boresight.simulate import simulate_session
 from boresight.simulate.draw import true_pixel
 from boresight.simulate.live import LiveSession
+from boresight.watch.predict import next_placements
 from boresight.watch.run import EXIT_TIMEOUT, Watcher, watch
 
 ANGLES = ("yaw", "pitch", "roll")
@@ -110,14 +111,14 @@ def test_restarted_watch_rebuilds_the_same_status_and_exits_0_when_done(fed, tmp
     assert again["cameras"] == before["cameras"]
 
 
-def _append_window(folder: Path, truth: dict, target_true_ecef: np.ndarray, acq_id: str) -> None:
-    """A new acquisition 60 s after the last one with the target at ``target_true_ecef``: the AHRS samples and
+def _append_window(folder: Path, truth: dict, target_true_ecef: np.ndarray, acq_id: str, after_s: int = 60) -> None:
+    """A new acquisition ``after_s`` after the truth's last one with the target at ``target_true_ecef``: the AHRS samples and
     the RTK epochs (their errors about the true target) of the first window, shifted in time and place,
     and the IR image rendered at the target's true pixel."""
     a0 = truth["acquisitions"][0]
     start0, end0 = np.datetime64(a0["start"], "ns"), np.datetime64(a0["end"], "ns")
     last_end = np.datetime64(truth["acquisitions"][-1]["end"], "ns")
-    shift = last_end + np.timedelta64(60, "s") - start0
+    shift = last_end + np.timedelta64(after_s, "s") - start0
     lines = (folder / "ahrs.csv").read_text().splitlines()
     rows = [ln for ln in lines[1:] if start0 <= np.datetime64(ln.split(",")[0], "ns") <= end0]
     with open(folder / "ahrs.csv", "a") as f:
@@ -170,6 +171,30 @@ def test_suggested_point_lowers_the_sigma_as_predicted(fed):
     assert after["sigma_deg"][worst] < before[worst]
     for a in ANGLES:
         assert after["sigma_deg"][a] == pytest.approx(nxt["sigma_after_deg"][a], rel=0.15)
+
+
+def test_three_placements_each_with_the_earlier_ones(fed):
+    """Each placement's ``sigma_after_deg`` counts the earlier picks: three picks, the sigma never rising, and
+    the last equal to the solve of the folder with the three windows added (rendered from the truth)."""
+    w, t = fed["watcher"], fed["truth"]
+    picks = next_placements(w.snapshot.session, w.outcome.result, n_next=3, requirement_deg=None)[0]["ir"]
+    assert len(picks) == 3
+    for a in ANGLES:
+        s = [p["sigma_after_deg"][a] for p in picks]
+        assert s[0] >= s[1] >= s[2] and s[0] > s[2]
+    att = t["attitude_true_deg"]
+    cam_ecef = np.array(t["cameras"]["ir"]["position_ecef_m"])
+    lat, lon, _ = ecef_to_geodetic(cam_ecef)
+    M_ecef_body = (M321(*np.radians([att["heading"], att["pitch"], att["roll"]])) @ M_ned_ecef(lat, lon)).T
+    folder = fed["root"] / "plus-three"
+    shutil.copytree(fed["live"], folder)
+    for k, p in enumerate(picks):
+        _append_window(folder, t, cam_ecef + M_ecef_body @ np.array([p["x_m"], p["y_m"], p["z_m"]]), f"N{k + 1:02d}",
+                       after_s=60 * (k + 1))
+    after = result_dict(solve_session(folder))["cameras"][0]
+    assert after["n_used"] == w.status["cameras"][0]["n_used"] + 3
+    for a in ANGLES:
+        assert after["sigma_deg"][a] == pytest.approx(picks[-1]["sigma_after_deg"][a], rel=0.05)
 
 
 def test_index_html_in_headless_chromium(fed):

@@ -1,0 +1,143 @@
+"""Slips in watch's and advice's code that the rest of the suite let pass (issue 36's mutation run), each
+pinned by a test that fails on it:
+
+- a window marked used only when *all* its cameras' points are used (``watch.status``): a window whose
+  point one camera rejected and another used is used;
+- the done check dropped when ``--timeout`` runs out (``watch.run``): requirements met at the timeout exit 0;
+- a log rewritten longer after a logger restart taken as grown (``watch.growing``, the prefix hash): the
+  frame is the new file's rows, read by the session loader's own reader;
+- the advised source size scaled by the variance ratio instead of its square root (``estimate.advice``): the
+  advised size lies within the two-digit rounding below the size at which the re-solving propagation of the
+  error model just meets the limit (found here by bisection).
+"""
+
+from __future__ import annotations
+
+import io
+import re
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from boresight.estimate.align import error_model_weighting
+from boresight.estimate.error_model import analytic_covariance
+from boresight.estimate.pipeline import solve_session
+from boresight.estimate.serialise import result_dict
+from boresight.estimate.verdict import with_requirements
+from boresight.formats.session_files import read_ahrs
+from boresight.formats.session_spec import RequirementsSpec
+from boresight.simulate import simulate_session
+from boresight.watch import run as watch_run
+from boresight.watch.growing import AhrsLog
+from boresight.watch.status import status_dict
+
+
+# -- watch.status: a window is used when any camera uses its point -------------------------------------------
+
+def _window(wid, images):
+    return SimpleNamespace(id=wid, state="ready", reason=None, images=images)
+
+
+def test_a_window_one_camera_used_and_another_rejected_is_used():
+    pts = {
+        "pan": pd.DataFrame({"acquisition": ["A01", "A02"], "used": [True, True], "reasons": [(), ()]}),
+        "ir": pd.DataFrame({"acquisition": ["A01", "A02"], "used": [False, True], "reasons": [(), ()]}),
+    }
+    result = SimpleNamespace(cameras={cid: SimpleNamespace(points=df) for cid, df in pts.items()})
+    acq = pd.DataFrame({"id": ["A01", "A02"], "used": [True, True], "reasons": [(), ()]})
+    outcome = SimpleNamespace(acquisitions=acq, result=result, refused={}, data=None)
+    snap = SimpleNamespace(windows=[_window("A01", {"pan": 1, "ir": 1}), _window("A02", {"pan": 1, "ir": 1})])
+    windows = status_dict("s", snap, outcome, {}, RequirementsSpec(), ["pan", "ir"])["windows"]
+    assert [w["used"] for w in windows] == [True, True]
+    assert windows[0]["reason"].startswith("camera ir")       # the rejection is still said
+    assert windows[1]["reason"] is None
+
+
+# -- watch.run: met requirements at the timeout exit 0 -------------------------------------------------------
+
+class _DoneWatcher:
+    """A watcher whose every update says done (the requirement met)."""
+
+    def __init__(self, *args, **kwargs):
+        self.status = None
+
+    def update(self):
+        self.status = {"done": True}
+        return self.status
+
+
+def test_requirements_met_when_the_timeout_runs_out_exit_0(monkeypatch, tmp_path):
+    monkeypatch.setattr(watch_run, "Watcher", _DoneWatcher)
+    t = iter(np.arange(0.0, 100.0, 10.0))
+    code = watch_run.watch(tmp_path / "s", tmp_path / "o", until_done=False, timeout_s=5.0, echo=io.StringIO(),
+                           sleep=lambda s: None, clock=lambda: float(next(t)))
+    assert code == 0
+
+
+# -- watch.growing: a log rewritten longer after a logger restart is parsed again ----------------------------
+
+def _ahrs_rows(t0, n, heading):
+    times = pd.date_range(t0, periods=n, freq="50ms")
+    return "".join(f"{t.strftime('%Y-%m-%dT%H:%M:%S.%f')[:-3]},{heading + 0.001 * i:.4f},0.5000,-0.2500\n"
+                   for i, t in enumerate(times))
+
+
+def test_a_log_rewritten_longer_after_a_restart_is_read_again(tmp_path):
+    path = tmp_path / "ahrs.csv"
+    head = "time,heading_deg,pitch_deg,roll_deg\n"
+    path.write_text(head + _ahrs_rows("2026-06-15T08:30:00", 20, 119.0))
+    log = AhrsLog(path, "GPST", None)
+    assert log.update() and len(log.frame) == 20
+    # the logger restarted: a new file, longer, with other values from an earlier time
+    new_text = head + _ahrs_rows("2026-06-15T08:29:00", 35, 45.0)
+    path.write_text(new_text)
+    log.update()
+    want = read_ahrs(path, new_text.encode(), "GPST", None)
+    assert len(log.frame) == len(want) == 35
+    np.testing.assert_array_equal(log.frame["heading_deg"].to_numpy(), want["heading_deg"].to_numpy())
+    np.testing.assert_array_equal(log.frame["time"].to_numpy(), want["time"].to_numpy())
+
+
+# -- estimate.advice: the advised size of a source is the one that just passes --------------------------------
+
+def _resolved_sigma_deg(obs, M):
+    cov, _ = analytic_covariance(error_model_weighting(replace(obs, weights=None, information=None), M), M)
+    return np.degrees(np.sqrt(np.diag(cov)))
+
+
+def _scaled_target(obs, k):
+    return replace(obs, target_cov_ecef_m2=obs.target_cov_ecef_m2 * k * k)
+
+
+@pytest.fixture(scope="module")
+def gps_bound(tmp_path_factory):
+    """An IR session whose pitch 1-sigma is dominated by the target's RTK sigma (70 % of its variance)."""
+    path = tmp_path_factory.mktemp("advice-teeth") / "ir"
+    simulate_session(path, preset="paper", seed=5, camera_ids=("ir",), grid=(3, 2))
+    sol = solve_session(path)
+    return sol, sol.cameras["ir"]
+
+
+def test_advised_source_size_just_passes(gps_bound):
+    sol, cam = gps_bound
+    obs, M = cam.observations, cam.M_cam_body
+    budget = {s: v["pitch"] ** 2 for s, v in cam.uncertainty.error_budget_deg.items()}
+    assert max(budget, key=budget.get) == "target_gps"
+    limit = 0.8 * cam.uncertainty.sigma_deg["pitch"]
+    sol = with_requirements(sol, sigma_deg=(5.0, limit, 5.0))
+    check = {c["name"]: c for c in result_dict(sol)["cameras"][0]["verdict"]["checks"]}["sigma_pitch_deg"]
+    action = next(a for a in check["advice"] if a["action"].startswith("target RTK"))
+    now, new = map(float, re.search(r"([\d.]+) -> ([\d.]+)", action["action"]).groups())
+    k = new / now
+    # the exact scale at which the re-solving propagation meets the limit, by bisection (sigma rises with k)
+    lo, hi = 0.0, 1.0
+    for _ in range(30):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if _resolved_sigma_deg(_scaled_target(obs, mid), M)[1] <= limit else (lo, mid)
+    assert _resolved_sigma_deg(_scaled_target(obs, k), M)[1] <= limit * 1.002
+    # two significant digits rounded down lose at most 10 % (the shown sizes are rounded to 3 digits):
+    # the variance ratio instead of its square root would give about k*^2 (0.49 here against k* 0.70)
+    assert 0.88 * lo <= k <= lo * 1.01, (k, lo)
