@@ -14,6 +14,7 @@ pinned by a test that fails on it:
 from __future__ import annotations
 
 import io
+import json
 import re
 from dataclasses import replace
 from types import SimpleNamespace
@@ -71,6 +72,8 @@ class _DoneWatcher:
 
 def test_requirements_met_when_the_timeout_runs_out_exit_0(monkeypatch, tmp_path):
     monkeypatch.setattr(watch_run, "Watcher", _DoneWatcher)
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "session.toml").write_text("")
     t = iter(np.arange(0.0, 100.0, 10.0))
     code = watch_run.watch(tmp_path / "s", tmp_path / "o", until_done=False, timeout_s=5.0, echo=io.StringIO(),
                            sleep=lambda s: None, clock=lambda: float(next(t)))
@@ -141,3 +144,37 @@ def test_advised_source_size_just_passes(gps_bound):
     # two significant digits rounded down lose at most 10 % (the shown sizes are rounded to 3 digits):
     # the variance ratio instead of its square root would give about k*^2 (0.49 here against k* 0.70)
     assert 0.88 * lo <= k <= lo * 1.01, (k, lo)
+
+
+# -- watch waits for session.toml: started together with the loggers ---------------------------------------
+
+def test_watch_waits_for_session_toml_then_watches(tmp_path):
+    full = tmp_path / "full"
+    simulate_session(full, preset="paper", seed=3, camera_ids=("ir",), grid=(3, 2))
+    live = tmp_path / "live"
+    calls = []
+
+    def sleep(s):                       # the session appears at the third look
+        calls.append(s)
+        if len(calls) == 3:
+            import shutil
+            shutil.copytree(full, live)
+
+    t = iter(np.arange(0.0, 1000.0, 1.0))
+    echo = io.StringIO()
+    code = watch_run.watch(live, tmp_path / "out", timeout_s=5.0, poll_s=0.5, echo=echo, sleep=sleep,
+                           clock=lambda: float(next(t)))
+    text = echo.getvalue()
+    assert text.count("waiting:") == 1 and "session.toml is not there yet" in text
+    assert code == 3                    # no requirement stated: never done, the timeout ends it
+    status = json.loads((tmp_path / "out" / "status.json").read_text())
+    assert [c["id"] for c in status["cameras"]] == ["ir"] and len(status["windows"]) == 6
+
+
+def test_watch_timeout_while_waiting_for_session_toml(tmp_path):
+    t = iter(np.arange(0.0, 1000.0, 1.0))
+    echo = io.StringIO()
+    code = watch_run.watch(tmp_path / "never", tmp_path / "out", timeout_s=3.0, echo=echo, sleep=lambda s: None,
+                           clock=lambda: float(next(t)))
+    assert code == 3 and "before" in echo.getvalue() and "session.toml appeared" in echo.getvalue()
+    assert not (tmp_path / "out" / "status.json").exists()

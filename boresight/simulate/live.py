@@ -12,6 +12,7 @@ real time.
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import time
@@ -94,7 +95,9 @@ class LiveSession:
             p = self.out / rel
             p.parent.mkdir(parents=True, exist_ok=True)
             p.write_bytes(data)
-        shutil.copyfile(self.full / "session.toml", self.out / "session.toml")
+        tmp = self.out / ".session.toml.part"                   # whole or absent to a reader (watch)
+        shutil.copyfile(self.full / "session.toml", tmp)
+        os.replace(tmp, self.out / "session.toml")
 
     def advance(self, t) -> bool:
         """Write every event up to data time ``t`` (the next line of each log half-written); False when

@@ -134,19 +134,39 @@ class Watcher:
             self._say(("DONE: " if status["done"] else "") + status["why"])
 
 
+def _wait_for_toml(session: Path, timeout_s, poll_s, echo, sleep, clock, t0) -> bool:
+    """Wait until ``session``/session.toml exists (the folder may be created with it: watch and the loggers
+    are started together); False when ``timeout_s`` ran out first (said on ``echo``)."""
+    toml = session / "session.toml"
+    said = False
+    while not (toml.exists() or toml.is_symlink()):         # a link is judged by the loader, not waited on
+        if not said and echo is not None:
+            print(f"waiting: {toml} is not there yet", file=echo, flush=True)
+        said = True
+        if timeout_s is not None and clock() - t0 >= timeout_s:
+            if echo is not None:
+                print(f"timeout: {timeout_s:g} s passed before {toml} appeared", file=echo)
+            return False
+        sleep(poll_s)
+    return True
+
+
 def watch(session, out, *, until_done: bool = False, timeout_s: float | None = None, poll_s: float = 1.0,
           overrides: dict | None = None, grace_s: float = GRACE_S, n_next: int = 3, echo=sys.stdout,
           sleep=time.sleep, clock=time.monotonic) -> int:
     """Watch ``session`` into ``out`` until interrupted, or with ``until_done`` until every camera meets the
     requirements (returns :data:`EXIT_DONE`), or until ``timeout_s`` runs out (returns :data:`EXIT_TIMEOUT`,
-    a stated requirement not met in time, or :data:`EXIT_DONE` if they are met then). Bad input raises
-    ``InputError``."""
+    a stated requirement not met in time, or :data:`EXIT_DONE` if they are met then). A session folder
+    without its session.toml yet (watch started with the loggers) is waited for, within ``timeout_s``.
+    Bad input raises ``InputError``."""
     if poll_s <= 0 or poll_s > 3600:
         raise InputError(f"{poll_s:g}: expected a poll period in (0, 3600] s", field="--poll-s")
     if timeout_s is not None and timeout_s <= 0:
         raise InputError(f"{timeout_s:g}: expected a positive number of seconds", field="--timeout")
-    w = Watcher(Path(session), Path(out), dict(overrides or {}), grace_s, n_next, echo, clock)
     t0 = clock()
+    if not _wait_for_toml(Path(session), timeout_s, poll_s, echo, sleep, clock, t0):
+        return EXIT_TIMEOUT
+    w = Watcher(Path(session), Path(out), dict(overrides or {}), grace_s, n_next, echo, clock)
     while True:
         status = w.update() or w.status
         if until_done and status is not None and status["done"]:
