@@ -178,3 +178,35 @@ def test_watch_timeout_while_waiting_for_session_toml(tmp_path):
                            clock=lambda: float(next(t)))
     assert code == 3 and "before" in echo.getvalue() and "session.toml appeared" in echo.getvalue()
     assert not (tmp_path / "out" / "status.json").exists()
+
+
+# -- watch: one pod list of placements, each once with the cameras that see it; "repeat" said once ----------
+
+def test_one_pod_list_of_placements_printed_once(tmp_path):
+    folder = tmp_path / "s"
+    simulate_session(folder, preset="paper", seed=4, camera_ids=("pan", "colour"), grid=(3, 2))
+    echo = io.StringIO()
+    w = watch_run.Watcher(folder, tmp_path / "out", echo=echo)
+    status = w.update()
+    assert not status["done"] and 1 <= len(status["next"]) <= 3
+    for k, p in enumerate(status["next"]):
+        assert set(p["cameras"]) == set(p["seen_by"])
+        for cid in p["seen_by"]:                          # the same placement in that camera's own list
+            mine = [q for q in next(c for c in status["cameras"] if c["id"] == cid)["next"]
+                    if (q["x_m"], q["y_m"], q["z_m"]) == (p["x_m"], p["y_m"], p["z_m"])]
+            assert len(mine) == 1 and mine[0]["distance_m"] == p["cameras"][cid]["distance_m"]
+    every = {(q["x_m"], q["y_m"], q["z_m"]) for c in status["cameras"] for q in c["next"]}
+    assert every == {(p["x_m"], p["y_m"], p["z_m"]) for p in status["next"]}
+    lines = echo.getvalue().splitlines()
+    assert sum(ln.strip().startswith("next ") for ln in lines) == len(status["next"])
+    assert not any("next at" in ln for ln in lines)
+
+
+def test_repeat_this_point_said_once():
+    from boresight.estimate.reasons import reason
+    from boresight.watch.status import advice
+    text = advice([reason("ahrs_std", angle="heading", value=0.59, limit=0.2),
+                   reason("rtk_sd", value_cm=5.0, limit_cm=2.0),
+                   reason("target_moved", value_cm=5.0, limit_cm=2.0)])
+    assert text.count("repeat this point") == 1 and text.endswith(" - repeat this point")
+    assert "the aircraft moved during the window" in text and "wait for a better fix" in text

@@ -85,7 +85,7 @@ def test_done_at_the_first_window_meeting_the_requirement(fed):
     assert fed["done_at"] == fed["first"]
     status = json.loads((fed["root"] / "out" / "status.json").read_text())
     assert status["schema"] == "boresight.watch/1" and status["done"] is True
-    assert set(status) == {"schema", "session", "updated", "done", "why", "windows", "cameras"}
+    assert set(status) == {"schema", "session", "updated", "done", "why", "windows", "cameras", "next"}
     assert [win["id"] for win in status["windows"]] == [a["id"] for a in fed["truth"]["acquisitions"]]
     assert all(win["used"] for win in status["windows"])
     cam = status["cameras"][0]
@@ -150,8 +150,10 @@ def _append_window(folder: Path, truth: dict, target_true_ecef: np.ndarray, acq_
 
 
 def test_suggested_point_lowers_the_sigma_as_predicted(fed):
-    status = fed["watcher"].status["cameras"][0]
-    nxt = status["next"][0]
+    w = fed["watcher"]
+    status = w.status["cameras"][0]
+    assert w.status["done"] and w.status["next"] == [] and status["next"] == []     # none once done
+    nxt = next_placements(w.snapshot.session, w.outcome.result, n_next=3, requirement_deg=fed["req"])[0]["ir"][0]
     assert nxt["seen_by"] == ["ir"]
     # the placement back into ECEF from the truth: body axes from the (only) camera's centre
     t = fed["truth"]

@@ -146,7 +146,8 @@ def _candidates(cams) -> np.ndarray:
 def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, shortlist: int = 3):
     """({camera id: [placement dict]}, {camera id: [(u, v) px]}) of the greedy picks each camera sees (module
     docstring), each
-    ``{"x_m", "y_m", "z_m", "distance_m", "azimuth_deg", "elevation_deg", "seen_by", "sigma_after_deg"}``
+    ``{"pick", "x_m", "y_m", "z_m", "distance_m", "azimuth_deg", "elevation_deg", "seen_by", "sigma_after_deg"}``
+    (``pick``: 1 for the first pick of the pod, 2 for the next...)
     (``sigma_after_deg`` {yaw, pitch, roll}: the camera's predicted 1-sigma with this and the earlier picks
     added, None for a camera not solved yet). ``requirement_deg``: the required (yaw, pitch, roll) 1-sigma
     or None. ``result``: the SessionResult of the solved cameras (or None: nothing is solved yet). After
@@ -200,19 +201,19 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
         pool = [j for _, j, _ in scored[1:shortlist + 1]]
     out, pixels = {c.id: [] for c in session.cameras}, {c.id: [] for c in session.cameras}
     for k, c in enumerate(cams):
-        mine = [(j, after) for j, after in picks if seen[k, j]]
-        out[c.id] = [_placement(cand[j], c, [cams[i].id for i in np.flatnonzero(seen[:, j])], after.get(c.id))
-                     for j, after in mine]
+        mine = [(n, j, after) for n, (j, after) in enumerate(picks, 1) if seen[k, j]]
+        out[c.id] = [_placement(cand[j], c, [cams[i].id for i in np.flatnonzero(seen[:, j])], after.get(c.id), n)
+                     for n, j, after in mine]
         if mine:
-            uv = camera_view(c.plan, cand[[j for j, _ in mine]] - c.body_m)[0]
+            uv = camera_view(c.plan, cand[[j for _, j, _ in mine]] - c.body_m)[0]
             pixels[c.id] = [tuple(map(float, p)) for p in uv]
     return out, pixels
 
 
-def _placement(p, cam, seen_by, sigma) -> dict:
+def _placement(p, cam, seen_by, sigma, pick: int) -> dict:
     d = p - cam.body_m
     x, y, z = (float(v) + 0.0 for v in p)
-    return {"x_m": x, "y_m": y, "z_m": z, "distance_m": float(np.linalg.norm(d)),
+    return {"pick": pick, "x_m": x, "y_m": y, "z_m": z, "distance_m": float(np.linalg.norm(d)),
             "azimuth_deg": float(np.degrees(np.arctan2(d[1], d[0]))),
             "elevation_deg": float(np.degrees(np.arctan2(-d[2], np.hypot(d[0], d[1])))), "seen_by": seen_by,
             "sigma_after_deg": None if sigma is None else dict(zip(ANGLES, map(float, sigma)))}

@@ -89,6 +89,11 @@ class Watcher:
                 self._say(f"retrying: {err}")
                 return None
             t2 = time.perf_counter()
+            self.timings.update(solve_s=t2 - t1)
+        ids = [c.id for c in cfg["cameras"]]
+        status = status_dict(cfg["name"], snap, outcome, nxt, req, ids)
+        if session is not None and not status["done"]:     # once done, no more placements
+            t2 = time.perf_counter()
             from threadpoolctl import threadpool_limits
             try:
                 with threadpool_limits(limits=1):       # small linear algebra, many calls: threads only spin
@@ -96,9 +101,8 @@ class Watcher:
                                                   requirement_deg=req.sigma_deg)
             except np.linalg.LinAlgError as err:       # a geometry the linearised model cannot take: said
                 self._say(f"warning: no next placements this time ({err})")
-            self.timings.update(solve_s=t2 - t1, next_s=time.perf_counter() - t2)
-        ids = [c.id for c in cfg["cameras"]]
-        status = status_dict(cfg["name"], snap, outcome, nxt, req, ids)
+            self.timings.update(next_s=time.perf_counter() - t2)
+            status = status_dict(cfg["name"], snap, outcome, nxt, req, ids)
         self._write(status, outcome, pixels)
         self.last_seconds = time.perf_counter() - t0
         self.timings.update(total_s=self.last_seconds, cpu_s=time.process_time() - c0)
@@ -126,11 +130,10 @@ class Watcher:
         if new or self.status is None:
             for c in status["cameras"]:
                 v = verdict_word(c["verdict"])
-                nxt = c["next"][0] if c["next"] else None
-                hint = (f"; next at {nxt['x_m']:+.2f} ahead {nxt['y_m']:+.2f} right {nxt['z_m']:+.2f} down m"
-                        if nxt else "")
-                self._say(f"  {c['id']}: {c['n_used']} points, sigma y/p/r {_sigma_text(c['sigma_deg'])} deg, {v}"
-                          + hint)
+                self._say(f"  {c['id']}: {c['n_used']} points, sigma y/p/r {_sigma_text(c['sigma_deg'])} deg, {v}")
+            for k, p in enumerate(status["next"], 1):
+                self._say(f"  next {k}: {p['x_m']:+.2f} ahead {p['y_m']:+.2f} right {p['z_m']:+.2f} down m "
+                          f"(seen by {', '.join(p['seen_by'])})")
             self._say(("DONE: " if status["done"] else "") + status["why"])
 
 

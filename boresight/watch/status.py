@@ -1,7 +1,7 @@
 """status.json (schema ``boresight.watch/1``): what the crew needs to know now.
 
 ``{"schema", "session", "updated", "done", "why", "windows": [{"id", "used", "reason"}], "cameras":
-[{"id", "n_used", "sigma_deg", "verdict", "next"}]}`` (README "On the test day"):
+[{"id", "n_used", "sigma_deg", "verdict", "next"}], "next"}`` (README "On the test day"):
 
 - ``windows``: every closed window in acquisitions.csv order; ``used`` when its gates pass and at least one
   camera uses its point (or keeps it: a camera not solvable yet); ``reason`` (null when used by every
@@ -9,7 +9,10 @@
   aircraft moved during the window - repeat this point"), and the cameras that rejected its point with their reasons;
 - ``cameras``: ``n_used`` points used, ``sigma_deg`` {yaw, pitch, roll} (the analytic 1-sigma, deg, as
   ``boresight solve`` reports it) or null while the camera cannot be solved, ``verdict`` (result.json's
-  camera verdict against the stated requirements, or null), ``next`` (:mod:`boresight.watch.predict`);
+  camera verdict against the stated requirements, or null), ``next`` (:mod:`boresight.watch.predict`: the
+  placements this camera sees);
+- ``next``: the pod's one list of placements (:func:`pod_next`), each once with the cameras that see it;
+  empty once done;
 - ``done``: every camera's verdict passes; ``why``: one sentence saying why (not) done.
 """
 
@@ -20,7 +23,7 @@ import datetime as dt
 from ..estimate.reasons import TEMPLATES
 from .verdicts import failing_text, stated
 
-__all__ = ["SCHEMA", "ADVICE", "advice", "status_dict"]
+__all__ = ["SCHEMA", "ADVICE", "advice", "pod_next", "status_dict"]
 
 SCHEMA = "boresight.watch/1"
 
@@ -44,12 +47,31 @@ ADVICE = {
 assert set(ADVICE) == set(TEMPLATES), "every reason code needs its advice"
 
 
-def advice(reasons) -> str | None:
-    """Reasons (typed) in words, each followed by what to do; None when there is none."""
-    out = []
+_REPEAT = "repeat this point"
+
+
+def _what_to_do(reasons) -> tuple[list[str], bool]:
+    """Each reason in words with what to do about it, the common "repeat this point" taken off (said once by
+    the caller); and whether any reason asks for it."""
+    out, repeat = [], False
     for r in reasons:
-        out.append(f"{r}: {ADVICE.get(r.code, 'repeat this point')}")
-    return "; ".join(out) or None
+        text = ADVICE.get(r.code, _REPEAT)
+        for sep in (" and ", " - ", ", ", ""):
+            if text.endswith(sep + _REPEAT):
+                text, repeat = text[:len(text) - len(sep + _REPEAT)], True
+                break
+        out.append(f"{r}: {text}" if text else str(r))
+    return out, repeat
+
+
+def _joined(parts: list[str], repeat: bool) -> str | None:
+    return ("; ".join(parts) + (f" - {_REPEAT}" if repeat else "")) if parts else None
+
+
+def advice(reasons) -> str | None:
+    """Reasons (typed) in words, each followed by what to do, "repeat this point" said once at the end when
+    any asks for it; None when there is none."""
+    return _joined(*_what_to_do(reasons))
 
 
 def _now() -> str:
@@ -76,10 +98,15 @@ def _windows(snapshot, outcome) -> list[dict]:
             out.append({"id": w.id, "used": False, "reason": advice(a.reasons)})
             continue
         pts = points.get(w.id, [])
-        bad = [f"camera {cid}: {advice(reasons)}" for cid, used, reasons in pts if not used]
+        bad, repeat = [], False
+        for cid, used, reasons in pts:
+            if not used:
+                parts, again = _what_to_do(reasons)
+                bad.append(f"camera {cid}: " + "; ".join(parts))
+                repeat |= again
         # a camera not solvable yet keeps the point of a window that passed its gates
         pending = outcome is not None and any(cid in outcome.refused for cid in w.images)
-        out.append({"id": w.id, "used": pending or any(used for _, used, _ in pts), "reason": "; ".join(bad) or None})
+        out.append({"id": w.id, "used": pending or any(used for _, used, _ in pts), "reason": _joined(bad, repeat)})
     return out
 
 
@@ -110,4 +137,18 @@ def status_dict(session_name, snapshot, outcome, next_by_camera, requirements, c
         done = not failing
         why = "every camera meets the stated requirements" if done else "not yet: " + "; ".join(failing)
     return {"schema": SCHEMA, "session": session_name, "updated": _now(), "done": done, "why": why,
-            "windows": _windows(snapshot, outcome), "cameras": cameras}
+            "windows": _windows(snapshot, outcome), "cameras": cameras, "next": pod_next(next_by_camera)}
+
+
+def pod_next(next_by_camera: dict) -> list[dict]:
+    """The pod's one list of next placements, in the order they were picked: each placement once, with
+    ``seen_by`` and, per camera that sees it, its ``distance_m``, ``azimuth_deg``, ``elevation_deg`` and
+    ``sigma_after_deg`` (``cameras``)."""
+    picks: dict = {}
+    for cid, placements in next_by_camera.items():
+        for p in placements:
+            key = (p.get("pick", 0), p["x_m"], p["y_m"], p["z_m"])
+            q = picks.setdefault(key, {"x_m": p["x_m"], "y_m": p["y_m"], "z_m": p["z_m"],
+                                       "seen_by": list(p["seen_by"]), "cameras": {}})
+            q["cameras"][cid] = {k: p[k] for k in ("distance_m", "azimuth_deg", "elevation_deg", "sigma_after_deg")}
+    return [picks[k] for k in sorted(picks, key=lambda k: k[0])]
