@@ -210,3 +210,20 @@ def test_repeat_this_point_said_once():
                    reason("target_moved", value_cm=5.0, limit_cm=2.0)])
     assert text.count("repeat this point") == 1 and text.endswith(" - repeat this point")
     assert "the aircraft moved during the window" in text and "wait for a better fix" in text
+
+
+# -- watch: a camera not solvable yet counts the points it uses, as its refusal says --------------------------
+
+def test_a_camera_not_solved_yet_counts_its_usable_points(tmp_path):
+    full = tmp_path / "full"
+    simulate_session(full, preset="paper", seed=3, camera_ids=("ir",), grid=(3, 2))
+    import shutil
+    shutil.copytree(full, tmp_path / "two")
+    lines = (full / "acquisitions.csv").read_text().splitlines(keepends=True)
+    (tmp_path / "two" / "acquisitions.csv").write_text("".join(lines[:3]))          # the header and 2 windows
+    echo = io.StringIO()
+    status = watch_run.Watcher(tmp_path / "two", tmp_path / "out", echo=echo).update()
+    cam = status["cameras"][0]
+    assert cam["sigma_deg"] is None and cam["n_used"] == 2
+    assert cam["not_solved"].startswith("camera ir: only 2 usable points")
+    assert "  ir: 2 points used, not solved yet: only 2 usable points" in echo.getvalue()

@@ -89,7 +89,7 @@ def test_done_at_the_first_window_meeting_the_requirement(fed):
     assert [win["id"] for win in status["windows"]] == [a["id"] for a in fed["truth"]["acquisitions"]]
     assert all(win["used"] for win in status["windows"])
     cam = status["cameras"][0]
-    assert set(cam) == {"id", "n_used", "sigma_deg", "verdict", "next"}
+    assert set(cam) == {"id", "n_used", "not_solved", "sigma_deg", "verdict", "next"}
     assert cam["n_used"] == fed["n"] and cam["verdict"]["pass"] is True
 
 

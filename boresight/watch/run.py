@@ -130,7 +130,12 @@ class Watcher:
         if new or self.status is None:
             for c in status["cameras"]:
                 v = verdict_word(c["verdict"])
-                self._say(f"  {c['id']}: {c['n_used']} points, sigma y/p/r {_sigma_text(c['sigma_deg'])} deg, {v}")
+                if c["sigma_deg"] is None:
+                    why = (c.get("not_solved") or "").removeprefix(f"camera {c['id']}: ")
+                    self._say(f"  {c['id']}: {c['n_used']} points used, not solved yet" + (f": {why}" if why else ""))
+                else:
+                    self._say(f"  {c['id']}: {c['n_used']} points used, sigma y/p/r {_sigma_text(c['sigma_deg'])} deg, "
+                              f"{v}")
             for k, p in enumerate(status["next"], 1):
                 self._say(f"  next {k}: {p['x_m']:+.2f} ahead {p['y_m']:+.2f} right {p['z_m']:+.2f} down m "
                           f"(seen by {', '.join(p['seen_by'])})")

@@ -21,7 +21,7 @@ alignment are recomputed at every update.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from ..errors import SolveError
 from ..estimate.cache import SolveCache, cached_acquisition_table
@@ -41,12 +41,14 @@ def new_cache() -> SolveCache:
 class SolveOutcome:
     """``result``: the SessionResult of the solved cameras (None if none); ``data``: its result.json dict;
     ``refused``: {camera id: why it is not solved yet}; ``acquisitions``: the window table
-    (:func:`~boresight.estimate.windows.acquisition_table`), also when no camera is solved."""
+    (:func:`~boresight.estimate.windows.acquisition_table`), also when no camera is solved;
+    ``refused_n_used``: {camera id: the points a refused camera used so far} (the number its refusal names)."""
 
     result: object
     data: dict | None
     refused: dict
     acquisitions: object = None
+    refused_n_used: dict = field(default_factory=dict)
 
 
 _CAMERA = re.compile(r"camera (\S+?):")
@@ -66,6 +68,7 @@ def solve_ready(session, cache: SolveCache | None, overrides: dict | None = None
     has_image = {c.id: bool((session.acquisitions[c.id].astype(str) != "").any()) for c in session.cameras}
     refused = {cid: f"camera {cid}: no image yet" for cid, ok in has_image.items() if not ok}
     cameras = [c for c in session.cameras if has_image[c.id]]
+    n_used: dict = {}
     while cameras:
         try:
             result = solve_session(replace(session, cameras=tuple(cameras)), cache=cache)
@@ -74,9 +77,11 @@ def solve_ready(session, cache: SolveCache | None, overrides: dict | None = None
             if cid is None:
                 raise
             refused[cid] = str(err)
+            values = getattr(err, "values", {})
+            n_used[cid] = int(values.get("n_used", values.get("n", 0)))
             cameras = [c for c in cameras if c.id != cid]
             continue
         result = judged(result, overrides)
-        return SolveOutcome(result, result_dict(result), refused, result.acquisitions)
+        return SolveOutcome(result, result_dict(result), refused, result.acquisitions, n_used)
     table = cached_acquisition_table(session, cache)
-    return SolveOutcome(None, None, refused, table)
+    return SolveOutcome(None, None, refused, table, n_used)

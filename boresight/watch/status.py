@@ -1,13 +1,14 @@
 """status.json (schema ``boresight.watch/1``): what the crew needs to know now.
 
 ``{"schema", "session", "updated", "done", "why", "windows": [{"id", "used", "reason"}], "cameras":
-[{"id", "n_used", "sigma_deg", "verdict", "next"}], "next"}`` (README "On the test day"):
+[{"id", "n_used", "not_solved", "sigma_deg", "verdict", "next"}], "next"}`` (README "On the test day"):
 
 - ``windows``: every closed window in acquisitions.csv order; ``used`` when its gates pass and at least one
   camera uses its point (or keeps it: a camera not solvable yet); ``reason`` (null when used by every
   camera that has an image of it): why not, with what to do ("AHRS heading std 0.59 deg > 0.20 deg: the
   aircraft moved during the window - repeat this point"), and the cameras that rejected its point with their reasons;
-- ``cameras``: ``n_used`` points used, ``sigma_deg`` {yaw, pitch, roll} (the analytic 1-sigma, deg, as
+- ``cameras``: ``n_used`` points used (so far: for a camera not solvable yet, the number its refusal
+  names), ``not_solved`` (why it cannot be solved yet, or null), ``sigma_deg`` {yaw, pitch, roll} (the analytic 1-sigma, deg, as
   ``boresight solve`` reports it) or null while the camera cannot be solved, ``verdict`` (result.json's
   camera verdict against the stated requirements, or null), ``next`` (:mod:`boresight.watch.predict`: the
   placements this camera sees);
@@ -116,12 +117,14 @@ def status_dict(session_name, snapshot, outcome, next_by_camera, requirements, c
     overrides)."""
     solved = {c["id"]: c for c in (outcome.data["cameras"] if outcome is not None and outcome.data else [])}
     refused = outcome.refused if outcome is not None else {}
+    refused_n = getattr(outcome, "refused_n_used", {}) if outcome is not None else {}
     cameras, whys = [], {}
     for cid in camera_ids:
         c = solved.get(cid)
         whys[cid] = None if c else refused.get(cid, "no window has closed yet")
-        cameras.append({"id": cid, "n_used": int(c["n_used"]) if c else 0,
+        cameras.append({"id": cid, "n_used": int(c["n_used"]) if c else int(refused_n.get(cid, 0)),
                         "sigma_deg": c["sigma_deg"] if c else None, "verdict": c["verdict"] if c else None,
+                        "not_solved": whys[cid],
                         "next": next_by_camera.get(cid, [])})
     if not stated(requirements):
         done, why = False, ("no requirement stated: watch never says done without one (give session.toml "
