@@ -199,6 +199,26 @@ def test_three_placements_each_with_the_earlier_ones(fed):
         assert after["sigma_deg"][a] == pytest.approx(picks[-1]["sigma_after_deg"][a], rel=0.05)
 
 
+def test_a_camera_not_solvable_yet_gets_placements_that_make_it_solvable(fed, tmp_path):
+    """Three windows on one line (the collinear refusal): watch offers placements, and the folder with the
+    first of them added (rendered from the truth) solves."""
+    t = fed["truth"]
+    folder = _prefix_folder(fed["full"], tmp_path / "line", 3)
+    w = Watcher(folder, tmp_path / "out", echo=None)
+    status = w.update()
+    cam = status["cameras"][0]
+    assert cam["sigma_deg"] is None and "collinear" in cam["not_solved"] and cam["n_used"] == 3
+    assert len(status["next"]) == 3 and status["next"][0]["seen_by"] == ["ir"]
+    att = t["attitude_true_deg"]
+    cam_ecef = np.array(t["cameras"]["ir"]["position_ecef_m"])
+    lat, lon, _ = ecef_to_geodetic(cam_ecef)
+    M_ecef_body = (M321(*np.radians([att["heading"], att["pitch"], att["roll"]])) @ M_ned_ecef(lat, lon)).T
+    p = status["next"][0]
+    _append_window(folder, t, cam_ecef + M_ecef_body @ np.array([p["x_m"], p["y_m"], p["z_m"]]), "N01")
+    after = result_dict(solve_session(folder))["cameras"][0]
+    assert after["n_used"] == 4
+
+
 def test_index_html_in_headless_chromium(fed):
     from boresight.reports.pdf import chromium_command, find_chromium
     chromium = find_chromium()

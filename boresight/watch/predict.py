@@ -11,8 +11,11 @@ through every source of the error model (:func:`~boresight.estimate.error_model.
 
 Candidates: per camera a ``GRID`` of pixels spanning ``FILL`` of its frame, at the median range of its
 used points, seen (:func:`~boresight.planning.pod.camera_view`) by every camera whose frame holds the
-target disc with the planner's margin. A camera the solve refused is placed at its ``nominal_ypr_deg``
-(without one it gets no candidates) and counts a point it sees as one it needs. The greedy pick scores a
+target disc with the planner's margin. A camera the solve refused (or a session none of whose cameras is
+solved yet) is placed at its ``nominal_ypr_deg`` (without one it gets no candidates), its candidates at the
+median range of the windows' targets it sees, and counts a point it sees as one it needs, the more the
+further the point lies off the line (or the bunch) of the targets it has: the rise of the smallest
+eigenvalue of their image-plane scatter (the solve's collinear and bunched refusals are what it lacks). The greedy pick scores a
 candidate by how much it lowers, over the cameras that see it and still fail, each camera's worst
 ``sigma / required`` (``sigma / current sigma`` without a requirement; when every camera passes, all
 count, at a twentieth); after the first pick only a short list of the best candidates is scored again;
@@ -39,10 +42,12 @@ from ..planning.cameras import PlanCamera
 from ..planning.model import linear_jacobians, weighted
 from ..planning.pod import camera_view
 
-__all__ = ["GRID", "FILL", "next_placements", "predicted_sigma_deg"]
+__all__ = ["GRID", "FILL", "UNSOLVED_RANGE_M", "next_placements", "predicted_sigma_deg"]
 
 GRID = (3, 3)
 FILL = 0.85
+#: the distance of the placements of a camera not solved yet that sees no window's target yet (m; the paper's)
+UNSOLVED_RANGE_M = 4.0
 _FAILING_WEIGHT, _PASSING_WEIGHT = 1.0, 0.05
 
 
@@ -56,6 +61,15 @@ def predicted_sigma_deg(obs, M, weights: str | None = None) -> np.ndarray:
     C = source_covariances(obs)
     cov = sum(J[k] @ C[k] @ J[k].T for k in J)
     return np.degrees(np.sqrt(np.diag(cov)))
+
+
+class _Nothing:
+    """The SessionResult of a session none of whose cameras is solved yet."""
+
+    cameras: dict = {}
+
+
+_NOTHING = _Nothing()
 
 
 def _error_free(obs, M):
@@ -94,19 +108,52 @@ def _join(obs, new, idx):
 
 
 class _Camera:
-    """One camera of the search: where it is (body, from the pod centre), how it looks, what it has."""
+    """One camera of the search: where it is (body, from the pod centre), how it looks, what it has. A
+    camera not solved yet has ``tangent``: its windows' targets (K, 2) on its image plane at its nominal
+    mounting (b_y / b_x, b_z / b_x), and ``range_m``, their median distance."""
 
     def __init__(self, cid, intr, M, body_m, obs=None, sigma=None, limit=None):
         self.id, self.intr, self.M, self.body_m, self.obs, self.sigma = cid, intr, M, body_m, obs, sigma
         self.limit = limit
         self.plan = PlanCamera(cid, intr, tuple(float(a) for a in np.degrees(euler321_from_matrix(M))))
+        self.tangent, self.range_m = np.zeros((0, 2)), None
 
     def ratio(self, sigma) -> float:
         return float(np.max(sigma / (self.limit if self.limit is not None else self.sigma)))
 
+    def spread_gain(self, rel_body_m) -> float:
+        """How much a target at ``rel_body_m`` (from this camera, body axes) widens the narrowest spread of a
+        camera not solved yet: the rise of the smallest eigenvalue of its points' image-plane scatter, in
+        units of its half field of view squared (0 for a point on the line the others lie on)."""
+        return _narrowest(np.vstack([self.tangent, self._tangent(rel_body_m)])) - _narrowest(self.tangent)
 
-def _cameras(session, result, requirement):
-    acq = result.acquisitions
+    def _tangent(self, rel_body_m) -> np.ndarray:
+        b = np.atleast_2d(rel_body_m) @ self.M.T
+        half = np.array([self.intr.width / 2 / self.intr.K[0, 0], self.intr.height / 2 / self.intr.K[1, 1]])
+        return b[:, 1:] / b[:, :1] / half
+
+
+def _narrowest(t: np.ndarray) -> float:
+    """The smallest eigenvalue of the scatter of points ``t`` (K, 2); 0 for fewer than 3."""
+    if len(t) < 3:
+        return 0.0
+    return float(np.linalg.eigvalsh(np.cov(t.T))[0])
+
+
+def _targets_seen(cam: _Camera, acq, cam_ecef, M_ecef_body) -> np.ndarray:
+    """The used windows' mean target positions (body axes, from ``cam``) inside ``cam``'s frame at its nominal
+    (the frame itself: a point the planner's margin would not place may still have been measured)."""
+    used = acq[acq["used"].astype(bool)]
+    if used.empty:
+        return np.zeros((0, 3))
+    rel = (used[["target_x_m", "target_y_m", "target_z_m"]].to_numpy(float) - cam_ecef) @ M_ecef_body
+    uv = camera_view(cam.plan, rel)[0]
+    ahead = (rel @ cam.M.T)[:, 0] > 0
+    inside = ahead & (uv[:, 0] >= 0) & (uv[:, 0] <= cam.intr.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= cam.intr.height - 1)
+    return rel[inside]
+
+
+def _cameras(session, result, requirement, acq):
     cams, cam_ecef = [], {}
     first = next(iter(session.camera_positions.values())).epochs[["x_m", "y_m", "z_m"]].to_numpy().mean(0)
     lat, lon, _ = ecef_to_geodetic(first)
@@ -123,7 +170,12 @@ def _cameras(session, result, requirement):
             sigma = predicted_sigma_deg(obs, M, session.solve.weights)
             cams.append(_Camera(c.id, session.intrinsics[c.id], M, body, obs, sigma, requirement))
         elif c.nominal_ypr_deg is not None:
-            cams.append(_Camera(c.id, session.intrinsics[c.id], M321(*np.radians(c.nominal_ypr_deg)), body))
+            cam = _Camera(c.id, session.intrinsics[c.id], M321(*np.radians(c.nominal_ypr_deg)), body)
+            seen = _targets_seen(cam, acq, cam_ecef[c.id], M_ecef_body)
+            if len(seen):
+                cam.tangent = cam._tangent(seen)
+                cam.range_m = float(np.median(np.linalg.norm(seen, axis=-1)))
+            cams.append(cam)
     return cams, origin, M_ecef_body
 
 
@@ -138,25 +190,29 @@ def _candidates(cams) -> np.ndarray:
         if c.obs is not None:
             rng = float(np.median(np.linalg.norm(c.obs.target_ecef_m - c.obs.camera_ecef_m, axis=-1)))
         else:
-            rng = 4.0
+            rng = c.range_m or UNSOLVED_RANGE_M
         out.append(c.body_m + rng * (b / b[:, :1]) @ c.M)        # on the plane at that range along its axis
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 
-def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, shortlist: int = 3):
+def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, shortlist: int = 3,
+                    acquisitions=None):
     """({camera id: [placement dict]}, {camera id: [(u, v) px]}) of the greedy picks each camera sees (module
     docstring), each
     ``{"pick", "x_m", "y_m", "z_m", "distance_m", "azimuth_deg", "elevation_deg", "seen_by", "sigma_after_deg"}``
     (``pick``: 1 for the first pick of the pod, 2 for the next...)
     (``sigma_after_deg`` {yaw, pitch, roll}: the camera's predicted 1-sigma with this and the earlier picks
     added, None for a camera not solved yet). ``requirement_deg``: the required (yaw, pitch, roll) 1-sigma
-    or None. ``result``: the SessionResult of the solved cameras (or None: nothing is solved yet). After
-    the first pick only the ``shortlist`` best-scoring candidates of the round before are scored again."""
-    if result is None:
+    or None. ``result``: the SessionResult of the solved cameras (or None: nothing is solved yet);
+    ``acquisitions``: the window table (:func:`~boresight.estimate.windows.acquisition_table`; default
+    ``result.acquisitions``): with it a session none of whose cameras is solved yet gets placements too.
+    After the first pick only the ``shortlist`` best-scoring candidates of the round before are scored again."""
+    acq = acquisitions if acquisitions is not None else (result.acquisitions if result is not None else None)
+    if acq is None or not len(acq):
         return {c.id: [] for c in session.cameras}, {c.id: [] for c in session.cameras}
     limit = None if requirement_deg is None else np.asarray(requirement_deg, float)
     weights = session.solve.weights
-    cams, origin, M_ecef_body = _cameras(session, result, limit)
+    cams, origin, M_ecef_body = _cameras(session, result if result is not None else _NOTHING, limit, acq)
     cand = _candidates(cams)
     seen = np.array([camera_view(c.plan, cand - c.body_m)[1] for c in cams]).reshape(len(cams), -1)
     targets = origin + cand @ M_ecef_body.T
@@ -177,8 +233,8 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
             for k, c in enumerate(cams):
                 if not seen[k, j]:
                     continue
-                if c.obs is None:
-                    score += _FAILING_WEIGHT
+                if c.obs is None:                     # not solvable yet: every point counts, off-line most
+                    score += _FAILING_WEIGHT * (1.0 + c.spread_gain(cand[j] - c.body_m))
                     continue
                 failing = c.ratio(c.sigma) > 1.0 if limit is not None else True
                 if not failing and any_failing:             # scored by the cameras that still fail
@@ -192,6 +248,8 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
             break
         _, best, after = scored[0]
         for k, c in enumerate(cams):
+            if c.obs is None and seen[k, best]:
+                c.tangent = np.vstack([c.tangent, c._tangent(cand[best] - c.body_m)])
             if c.obs is not None and seen[k, best]:
                 joined = _join(c.obs, c.new, [best])
                 c.sigma = after[c.id] if c.id in after else predicted_sigma_deg(joined, c.M)

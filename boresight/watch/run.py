@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, SolveError
 from ..formats.output import atomic_write_text
 from ..formats.paths import check_output_path
 from .folder import GRACE_S, Folder
@@ -98,8 +98,8 @@ class Watcher:
             try:
                 with threadpool_limits(limits=1):       # small linear algebra, many calls: threads only spin
                     nxt, pixels = next_placements(session, outcome.result, n_next=self.n_next,
-                                                  requirement_deg=req.sigma_deg)
-            except np.linalg.LinAlgError as err:       # a geometry the linearised model cannot take: said
+                                                  requirement_deg=req.sigma_deg, acquisitions=outcome.acquisitions)
+            except (np.linalg.LinAlgError, SolveError) as err:   # a geometry the model cannot take, no survey fix
                 self._say(f"warning: no next placements this time ({err})")
             self.timings.update(next_s=time.perf_counter() - t2)
             status = status_dict(cfg["name"], snap, outcome, nxt, req, ids)
