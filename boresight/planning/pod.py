@@ -109,9 +109,12 @@ def _aim(cam: PlanCamera, ref: PlanCamera, points: int) -> int:
     return max(cam.min_points, 4, math.ceil(points * math.sqrt(cam.area / ref.area) - 1e-9))
 
 
-def pod_layout(cameras, *, distance_m: float, points: int, spread: float = 0.8, aims: dict | None = None) -> dict:
+def pod_layout(cameras, *, distance_m: float, points: int, spread: float = 0.8, aims: dict | None = None,
+               grid=None) -> dict:
     """One set of target positions for every camera (module docstring). ``aims``: {camera id: points of its
-    grid} instead of the default aim. Returns ``{"reference_camera", "distance_m", "spread", "targets":
+    grid} instead of the default aim; ``grid``: the grid of one camera, ``grid(cam, n, distance_m, spread)``
+    -> (body positions, tan coordinates, steps) (default the grid over its view: in a hangar,
+    :func:`boresight.planning.hangar.band_grid`). Returns ``{"reference_camera", "distance_m", "spread", "targets":
     [{"point", "designed_for", "distance_m", "azimuth_deg", "elevation_deg", "x_m", "y_m", "z_m",
     "seen_by"}], "cameras": [{"id", "aim", "added", "min_points", "width", "height", "points", "u_px",
     "v_px"}]}``; positions in the body frame from the (common) projection centre, azimuth from the nose
@@ -128,7 +131,7 @@ def pod_layout(cameras, *, distance_m: float, points: int, spread: float = 0.8, 
         if rank > 0 and seen.sum() >= cam.min_points and _spread_over(cam, uv[seen], spread):
             added[cam.id] = False
             continue
-        body, tan, steps = _grid(cam, aim, distance_m, spread)
+        body, tan, steps = (grid or _grid)(cam, aim, distance_m, spread)
         if seen.any():
             v = pos[seen] @ cam.M_cam_body.T
             have = v[:, 1:] / v[:, :1]
