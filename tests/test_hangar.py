@@ -97,3 +97,36 @@ def test_the_chosen_distance_is_the_shortest_within_5_percent_of_the_best():
     want = grid[np.flatnonzero(sigma(grid) <= (1 + WITHIN) * best)[0]]
     assert got["distance_m"] == pytest.approx(want) and want < np.sqrt(a / b)
     assert len(got["sweep"]) == len(grid)
+
+
+@pytest.mark.slow  # plan --session of a recorded session, twice (its solve for the recorded layout)
+def test_plan_of_a_recorded_session_in_a_hangar(paper_session, tmp_path):
+    """The issue's hangar: every target inside it with its height, the distance at most the room, and each
+    camera's predicted sigma per angle at most 1.15 x what the session's own recorded targets give."""
+    import json
+
+    from boresight.cli import main
+    folder = paper_session[0]
+    plan_json, rec_json = tmp_path / "plan.json", tmp_path / "recorded.json"
+    assert main(["plan", "--session", str(folder), "--floor-m", "1.6", "--target-height-m", "0.4", "3.2",
+                 "--room-m", "15", "--json", str(plan_json)]) == 0
+    assert main(["plan", "--session", str(folder), "--as-recorded", "--json", str(rec_json)]) == 0
+    plan, rec = json.loads(plan_json.read_text()), json.loads(rec_json.read_text())
+    assert plan["hangar"] == {"floor_m": 1.6, "target_height_m": [0.4, 3.2], "room_m": 15.0,
+                              "stated": ["floor_m", "target_height_m", "room_m"]}
+    pod = plan["pod"]
+    assert 2.0 <= pod["distance_m"] <= 15.0
+    h = Hangar(floor_m=1.6, target_height_m=(0.4, 3.2), room_m=15.0)
+    # the local level frame of the recorded session: its windows' mean attitude (independently, from the AHRS log)
+    import pandas as pd
+    ahrs = pd.read_csv(folder / "ahrs.csv")
+    M = M321(0.0, np.radians(ahrs["pitch_deg"].mean()), np.radians(ahrs["roll_deg"].mean())).T
+    body = np.array([[t["x_m"], t["y_m"], t["z_m"]] for t in pod["targets"]])
+    heights = np.array([t["height_above_floor_m"] for t in pod["targets"]])
+    np.testing.assert_allclose(heights, 1.6 - (body @ M.T)[:, 2], atol=2e-3)       # mean of windows vs of the log
+    assert (heights >= 0.4 - 2e-3).all() and (heights <= 3.2 + 2e-3).all()
+    assert ((body @ M.T)[:, 0] <= 15.0).all()
+    recorded = {c["id"]: c["sigma_deg"] for c in rec["pod"]["cameras"]}
+    for c in pod["cameras"]:
+        for a in ("yaw", "pitch", "roll"):
+            assert c["sigma_deg"][a] <= 1.15 * recorded[c["id"]][a], (c["id"], a)

@@ -19,6 +19,7 @@ from boresight.geometry.attitude import M321
 from boresight.geometry.camera import cam_to_pixel, pixel_to_cam
 from boresight.geometry.geodesy import M_ned_ecef, geodetic_to_ecef
 from boresight.planning.cameras import camera_from_fov, cameras_from_session
+from boresight.planning.hangar import Hangar
 from boresight.planning.pod import (
     MARGIN_PX,
     PlanCamera,
@@ -235,7 +236,8 @@ def test_cli_plan_for_the_pod_of_a_session(tmp_path, capsys):
     pod = result["pod"]
     assert [c["id"] for c in pod["cameras"]] == ["pan", "ir"] and all(len(c["points"]) >= 4 for c in pod["cameras"])
     assert set(pod["targets"][0]) == {"point", "designed_for", "distance_m", "azimuth_deg", "elevation_deg", "x_m",
-                                      "y_m", "z_m", "seen_by"}
+                                      "y_m", "z_m", "seen_by", "height_above_floor_m"}
+    assert result["hangar"] == {"floor_m": 1.5, "target_height_m": [0.3, 3.0], "room_m": 20.0, "stated": []}
     assert set(pod["relative"][0]) >= {"from", "to", "sigma_deg"}
     assert [h["id"] for h in result["headings"]] == ["pan", "ir"]
     # the session's [errors] pixel 0.3 px is used; an option given wins over it
@@ -243,9 +245,10 @@ def test_cli_plan_for_the_pod_of_a_session(tmp_path, capsys):
     ref = plan_pod([PlanCamera("pan", pan.intrinsics, (-4.0, 0.0, -1.0), 4), PlanCamera(
         "ir", PAPER_POD[2].intrinsics, (1.0, 0.0, -1.0), 4)], planning_inputs(
         hfov_deg=48.6, vfov_deg=37.6, ifov_deg=0.041, gps_sigma_mm=[3, 4.8], gps_ppm=0, pixel_sigma_px=0.3,
-        ahrs_bias_sigma_deg=[0.1, 0.05, 0.05])["model"], distance_m=pod["distance_m"], points=15)
+        ahrs_bias_sigma_deg=[0.1, 0.05, 0.05])["model"], distance_m=pod["distance_m"], points=15, hangar=Hangar())
     assert pod["cameras"][1]["sigma_deg"]["roll"] == pytest.approx(ref["cameras"][1]["sigma_deg"]["roll"], rel=1e-9)
-    assert main(base + ["--pixel-sigma-px", "1.0", "--json", str(out)]) == 0
+    assert main(base + ["--pixel-sigma-px", "1.0", "--layout-distance-m", str(pod["distance_m"]), "--json",
+                        str(out)]) == 0
     roll = json.loads(out.read_text())["pod"]["cameras"][1]["sigma_deg"]["roll"]
     assert roll > 1.5 * ref["cameras"][1]["sigma_deg"]["roll"]
 

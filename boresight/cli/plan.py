@@ -52,6 +52,13 @@ def _what_arguments(p) -> None:
                    help="the estimator planned for, as [solve] weights (default the --session's, error-model)")
     p.add_argument("--target-sigma-deg", type=float,
                    help="say how many sessions on different headings reach this yaw 1-sigma (deg)")
+    p.add_argument("--floor-m", type=float, metavar="D",
+                   help="the hangar: the floor D m below the reference camera (default session.toml [hangar], 1.5)")
+    p.add_argument("--target-height-m", nargs=2, type=float, metavar=("LO", "HI"),
+                   help="the hangar: heights above the floor the target's stands reach (default [hangar], 0.3 3.0)")
+    p.add_argument("--room-m", type=float, metavar="X",
+                   help="the hangar: free distance ahead of the cameras (default [hangar], 20); the pod's distance "
+                        "is chosen within it by the predicted sigma")
 
 
 def _error_arguments(p) -> None:
@@ -131,6 +138,7 @@ def run(args) -> None:
         baseline_m=args.baseline_m, distances_m=distances, points=points, spread=args.spread,
         ahrs_noise_sigma_deg=args.ahrs_noise_sigma_deg, weights=args.weights,
         layout_distance_m=args.layout_distance_m, target_sigma_deg=args.target_sigma_deg,
+        floor_m=args.floor_m, target_height_m=args.target_height_m, room_m=args.room_m,
         mc_trials=args.mc_trials, posterior_steps=args.posterior_steps)
     pod = args.fov_deg is None and args.ifov_deg is None
     option = "--session" if args.session is not None else "--camera"

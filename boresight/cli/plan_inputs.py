@@ -9,10 +9,11 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import InputError
-from ..estimate.windows import acquisition_table
-from ..formats.session import load_session
+from ..estimate.windows import acquisition_table, mean_attitude_rad
+from ..formats.session import load_session, load_session_setup
 from ..formats.session_spec import ErrorSpec
 from ..planning.cameras import PlanCamera, cameras_from_dicts, cameras_from_session
+from ..planning.hangar import hangar_from
 from ..planning.recorded import is_recorded, solved_nominal
 
 __all__ = ["camera_option", "plan_parameters"]
@@ -38,6 +39,7 @@ def _session_pod(session) -> tuple[tuple[PlanCamera, ...], dict]:
     if not is_recorded(session):
         return cameras_from_session(session)
     loaded = load_session(session)
+    level = np.degrees(mean_attitude_rad(acquisition_table(loaded))).tolist()
     nominal = None
     if any(c.nominal_ypr_deg is None for c in loaded.cameras):
         nominal = solved_nominal(loaded)
@@ -47,12 +49,14 @@ def _session_pod(session) -> tuple[tuple[PlanCamera, ...], dict]:
     noise = (used[["heading_std_deg", "pitch_std_deg", "roll_std_deg"]].to_numpy(float)
              / np.sqrt(used["n_ahrs"].to_numpy(float))[:, None])
     return cams, {**sizes, "declination_sigma_deg": loaded.declination.sigma_deg,
-                  "ahrs_noise_sigma_deg": np.median(noise, axis=0).tolist() if len(used) else None}
+                  "ahrs_noise_sigma_deg": np.median(noise, axis=0).tolist() if len(used) else None,
+                  "level_ypr_deg": level}
 
 
 def plan_parameters(*, fov_deg=None, ifov_deg=None, session=None, cameras=None, min_points=None, gps_sigma_mm=None,
                     gps_ppm=0.0, ahrs_bias_sigma_deg=None, pixel_sigma_px=None, declination_sigma_deg=None,
-                    camera_sigma_mm=None, weights=None, **rest) -> dict:
+                    camera_sigma_mm=None, weights=None, floor_m=None, target_height_m=None, room_m=None,
+                    **rest) -> dict:
     """The keywords of :func:`boresight.planning.single.plan` (and the planning notebook's parameters) from
     the command line's: one camera (``fov_deg`` (H, V), ``ifov_deg``) or a pod (``session``: a session folder
     or session.toml, :func:`boresight.planning.cameras.cameras_from_session`; or ``cameras``: ``--camera``
@@ -61,7 +65,10 @@ def plan_parameters(*, fov_deg=None, ifov_deg=None, session=None, cameras=None, 
     session's declination sigma and median AHRS window noise), which wins
     over the session's defaults (:class:`~boresight.formats.session_spec.ErrorSpec`); ``gps_sigma_mm`` may be
     omitted when the session gives the target's sigma; ``min_points`` overrides ``[quality] min_points``.
-    The widest camera's FOV and IFOV are the plan's. ``rest`` (distances, points, ...) passes through."""
+    The widest camera's FOV and IFOV are the plan's. A pod is planned in its hangar (``hangar``: session.toml
+    ``[hangar]`` with ``floor_m``, ``target_height_m``, ``room_m`` winning over it, the rest
+    :data:`boresight.planning.hangar.DEFAULTS`), level or at a recorded session's mean parked attitude
+    (``level_ypr_deg``). ``rest`` (distances, points, ...) passes through."""
     pod, errors = None, {}
     if session is not None and cameras:
         raise InputError("give --session or --camera, not both", field="--camera")
@@ -104,6 +111,19 @@ def plan_parameters(*, fov_deg=None, ifov_deg=None, session=None, cameras=None, 
             values["camera_sigma_mm"] = [1e3 * x for x in widest.survey_sigma_m]
     else:
         (h, v), i = fov_deg, ifov_deg
+    hangar = None
+    if pod is not None:
+        file = load_session_setup(session).hangar if session is not None else {}
+        try:
+            hangar = hangar_from(file, floor_m=floor_m, target_height_m=target_height_m, room_m=room_m).to_dict()
+        except InputError as err:                  # named as the user typed it
+            raise InputError(err.message, field=_HANGAR_OPTIONS.get(err.field, err.field)) from None
+    elif any(v is not None for v in (floor_m, target_height_m, room_m)):
+        raise InputError("the hangar places a pod's targets: give --session or --camera", field="--floor-m")
     return {"hfov_deg": float(h), "vfov_deg": float(v), "ifov_deg": float(i), "gps_sigma_mm": list(gps_sigma_mm),
             "gps_ppm": float(gps_ppm), **values, **rest,
-            "cameras": None if pod is None else [c.to_dict() for c in pod]}
+            "cameras": None if pod is None else [c.to_dict() for c in pod], "hangar": hangar,
+            "level_ypr_deg": errors.get("level_ypr_deg")}
+
+
+_HANGAR_OPTIONS = {"floor_m": "--floor-m", "target_height_m": "--target-height-m", "room_m": "--room-m"}

@@ -20,7 +20,9 @@ def format_plan(result) -> str:
     for r in result["rows"]:
         lines.append(f"{r['distance_m']:12.3g}   {r['width_m']:13.3g}  {r['height_m']:14.3g}  {r['ifov_m']:15.2e}")
     lines.append(f"GPS rms {result['target_sigma_m'] * 1e3:.2f} mm = IFOV length at "
-                 f"{result['recommended_distance_m']:.2f} m (recommended target distance)")
+                 f"{result['recommended_distance_m']:.2f} m ("
+                 + ("the paper's rule of thumb; the pod's distance above is chosen by its predicted sigma in the "
+                    "hangar)" if pod and pod.get("distance_choice") else "recommended target distance)"))
     lines.append("")
     lines.append("distance [m]  points  sigma yaw [deg]  sigma pitch [deg]  sigma roll [deg]  dominant")
     for p in result["predicted"]:
@@ -47,16 +49,34 @@ def _sigma_lines(pod: dict) -> list[str]:
 def format_pod(pod: dict) -> str:
     """The pod plan as ``boresight plan`` prints it, its answer first: each camera's and pair's predicted
     1-sigma with the points it sees, then the positions to mark on the floor."""
+    hangar = pod.get("hangar")
     lines = [f"pod plan: {len(pod['targets'])} target positions at {pod['distance_m']:.2f} m for "
-             f"{len(pod['cameras'])} cameras (reference camera {pod['reference_camera']})", *_sigma_lines(pod), "",
-             "target positions to mark (body frame from the projection centres: x nose, y right, z down; azimuth "
-             "from the nose, positive right)",
-             "point  for        distance [m]  azimuth [deg]  elevation [deg]   x [m]    y [m]    z [m]  seen by"]
+             f"{len(pod['cameras'])} cameras (reference camera {pod['reference_camera']})"]
+    if hangar:
+        lines.append(_hangar_line(hangar))
+    if pod.get("distance_choice"):
+        c = pod["distance_choice"]
+        lines.append(f"distance {c['distance_m']:.2f} m: the shortest at which every camera's worst angle is within "
+                     f"{c['within']:.0%} of the best its layout in this hangar reaches up to the room")
+    lines += [*_sigma_lines(pod), "",
+              "target positions to mark (body frame from the projection centres: x nose, y right, z down; azimuth "
+              "from the nose, positive right" + ("; height above the floor" if hangar else "") + ")",
+              "point  for        distance [m]  azimuth [deg]  elevation [deg]   x [m]    y [m]    z [m]"
+              + ("  height [m]" if hangar else "") + "  seen by"]
     for t in pod["targets"]:
+        h = f"  {t['height_above_floor_m']:10.2f}" if hangar else ""
         lines.append(f"{t['point']:5d}  {t['designed_for']:<10} {t['distance_m']:12.3f}  {t['azimuth_deg']:+13.2f}  "
-                     f"{t['elevation_deg']:+15.2f}  {t['x_m']:+7.3f}  {t['y_m']:+7.3f}  {t['z_m']:+7.3f}  "
+                     f"{t['elevation_deg']:+15.2f}  {t['x_m']:+7.3f}  {t['y_m']:+7.3f}  {t['z_m']:+7.3f}{h}  "
                      f"{' '.join(t['seen_by'])}")
     return "\n".join(lines)
+
+
+def _hangar_line(h: dict) -> str:
+    lo, hi = h["target_height_m"]
+    assumed = [k for k in ("floor_m", "target_height_m", "room_m") if k not in h["stated"]]
+    return (f"hangar: floor {h['floor_m']:g} m below the cameras, targets {lo:g}-{hi:g} m above the floor, "
+            f"{h['room_m']:g} m free ahead" + (f" (assumed: {', '.join(assumed)}; state them in session.toml "
+                                               "[hangar] or --floor-m, --target-height-m, --room-m)" if assumed else ""))
 
 
 def format_recorded(pod: dict) -> str:

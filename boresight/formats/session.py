@@ -11,6 +11,7 @@ or column. Inputs are only read, never modified.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -47,7 +48,7 @@ __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session"
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the top-level keys and tables of session.toml (read by :func:`load_session` and :func:`load_session_setup`)
 SESSION_TABLES = ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
-                  "requirements", "solve", "ros")
+                  "requirements", "solve", "ros", "hangar")
 #: the keys of ``[target]``
 TARGET_KEYS = ("file", "phase_centre_offset_m", "phase_centre_offset_sigma_m", "diameter_m")
 
@@ -240,6 +241,27 @@ def _phase_centre(T: TomlDoc, target_t: dict) -> PhaseCentre:
                        T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0))
 
 
+def _hangar_table(T: TomlDoc, doc: dict) -> dict:
+    """``[hangar]``: the keys stated (``floor_m``, ``target_height_m`` as (lo, hi), ``room_m``; m), checked
+    here and by :class:`boresight.planning.hangar.Hangar` (which gives the defaults of the others)."""
+    t = T.table(doc, "hangar", False)
+    T.check_keys(t, ("floor_m", "target_height_m", "room_m"), (), "hangar")
+    out = {}
+    if "floor_m" in t:
+        out["floor_m"] = T.number(t, "floor_m", "hangar", 0.0, 50.0, lo_open=True)
+    if "room_m" in t:
+        out["room_m"] = T.number(t, "room_m", "hangar", 2.0, 1000.0)
+    if "target_height_m" in t:
+        v = t["target_height_m"]
+        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                            and math.isfinite(x) for x in v)):
+            raise T.error("must be a list of 2 numbers [lo, hi] (m above the floor)", "hangar", "target_height_m")
+        if not 0.0 <= v[0] < v[1] <= 50.0:
+            raise T.error(f"{v} must have 0 <= lo < hi <= 50", "hangar", "target_height_m")
+        out["target_height_m"] = (float(v[0]), float(v[1]))
+    return out
+
+
 def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     """Every key of session.toml, validated (files checked to exist), as keyword arguments."""
     T.check_keys(doc, SESSION_TABLES, ("name", "time_scale", "ahrs", "target", "cameras"), None)
@@ -261,6 +283,7 @@ def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg["quality"] = parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality")
     cfg["requirements"] = parse_table(T, T.table(doc, "requirements", False), RequirementsSpec, "requirements")
     cfg["ros"] = parse_ros_table(T, doc)
+    cfg["hangar"] = _hangar_table(T, doc)
     solve_t = T.table(doc, "solve", False)
     T.check_keys(solve_t, ("weights", "estimate_position"), (), "solve")
     position = solve_t.get("estimate_position", SolveOptions.estimate_position)
@@ -315,8 +338,8 @@ class SessionSetup:
     when not given or not recorded yet), each camera's intrinsics, ``[errors]`` (``declination_sigma_deg`` 0
     unless stated or the declination is ``"wmm"``), ``[quality]``, ``[solve]``, ``[target]``'s phase centre
     and its ``file`` (None when not recorded yet), the line of each ``[[cameras]]`` table; ``recorded``: the
-    acquisitions file, the target's and every camera's GNSS file exist (the session can be loaded).
-    :func:`load_session_setup` reads it; the planner uses it."""
+    acquisitions file, the target's and every camera's GNSS file exist (the session can be loaded);
+    ``hangar``: the ``[hangar]`` keys stated. :func:`load_session_setup` reads it; the planner uses it."""
 
     root: Path
     cameras: tuple[CameraSpec, ...]
@@ -329,6 +352,7 @@ class SessionSetup:
     declination_setting: float | str | None
     camera_lines: tuple[int | None, ...] = ()
     recorded: bool = False
+    hangar: dict = field(default_factory=dict)
 
 
 def load_session_setup(path: str | Path) -> SessionSetup:
@@ -365,7 +389,8 @@ def load_session_setup(path: str | Path) -> SessionSetup:
                         _phase_centre(T, target_t),
                         target if target is not None and target.is_file() else None,
                         setting if isinstance(setting, (int, float, str)) else None,
-                        tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded)
+                        tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded,
+                        _hangar_table(T, doc))
 
 
 def load_session(path: str | Path) -> Session:

@@ -229,12 +229,40 @@ def headings_to_reach(obs, J: dict, target_sigma_deg: float, *, listed: int = 12
             "headings": k, "sigma_yaw_by_headings_deg": np.degrees(np.sqrt(v_h / ks + rest)).tolist()}
 
 
-def plan_pod(cameras, model: dict, *, distance_m: float, points: int, target_sigma_deg: float | None = None) -> dict:
+def plan_pod(cameras, model: dict, *, distance_m: float | None, points: int, target_sigma_deg: float | None = None,
+             hangar=None, M_ned_body=None) -> dict:
     """The pod plan: :func:`pod_layout` at ``distance_m`` with ``points`` for the widest camera (spread
     ``model["spread"]``), each camera's and pair's predicted 1-sigma (:func:`predict_pod`) and, with
-    ``target_sigma_deg``, each camera's :func:`headings_to_reach` (``cameras[].headings``)."""
+    ``target_sigma_deg``, each camera's :func:`headings_to_reach` (``cameras[].headings``). With ``hangar``
+    (:class:`boresight.planning.hangar.Hangar`; ``M_ned_body`` the level frame, default level) every grid lies
+    inside it (:func:`~boresight.planning.hangar.band_grid`), each target gets ``height_above_floor_m``, and
+    ``distance_m`` None is chosen by the predicted sigma (:func:`~boresight.planning.hangar.choose_distance`:
+    ``distance_choice``)."""
     cameras = cameras_from_dicts(cameras)
-    layout = pod_layout(cameras, distance_m=distance_m, points=points, spread=model.get("spread", 0.8))
+    spread, grid, choice = model.get("spread", 0.8), None, None
+    if hangar is not None:
+        from .hangar import band_grid, choose_distance
+
+        def grid(cam, n, d, s):
+            return band_grid(cam, n, d, s, hangar, M_ned_body)
+
+        def predict(d):
+            lay = pod_layout(cameras, distance_m=d, points=points, spread=spread, grid=grid)
+            return {c["id"]: [c["sigma_deg"][a] for a in ANGLES]
+                    for c in predict_pod(pod_cameras(cameras, lay, model))["cameras"]}
+        if distance_m is None:
+            choice = choose_distance(predict, hangar)
+            distance_m = choice["distance_m"]
+    elif distance_m is None:
+        raise InputError("a distance is needed without a hangar", field="distance_m")
+    layout = pod_layout(cameras, distance_m=distance_m, points=points, spread=spread, grid=grid)
+    if hangar is not None:
+        from .hangar import heights_above_floor_m
+        body = np.array([[t["x_m"], t["y_m"], t["z_m"]] for t in layout["targets"]])
+        for t, h in zip(layout["targets"], heights_above_floor_m(body, hangar, M_ned_body)):
+            t["height_above_floor_m"] = float(h) + 0.0
+        layout["hangar"] = hangar.to_dict()
+        layout["distance_choice"] = choice
     pods = pod_cameras(cameras, layout, model)
     pred = predict_pod(pods)
     for c, p, pc in zip(layout["cameras"], pred["cameras"], pods):

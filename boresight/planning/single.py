@@ -186,7 +186,11 @@ def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0
     if inp["cameras"] is None and target is None:
         return out
     if inp["cameras"] is not None:
-        out["pod"] = plan_pod(inp["cameras"], inp["model"], distance_m=d, points=n, target_sigma_deg=target)
+        if inp["hangar"] is not None:                  # in a hangar the predicted sigma chooses the distance
+            d = inp["layout_distance_m"]
+            out["hangar"] = inp["hangar"].to_dict()
+        out["pod"] = plan_pod(inp["cameras"], inp["model"], distance_m=d, points=n, target_sigma_deg=target,
+                              hangar=inp["hangar"], M_ned_body=inp["M_ned_body"])
         if target is not None:
             out["headings"] = [{"id": c["id"], "headings": c["headings"]} for c in out["pod"]["cameras"]]
     else:
@@ -255,7 +259,8 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
                     declination_sigma_deg=0.0, camera_sigma_mm=None,
                     distances_m=(2, 4, 5, 10, 20), points=(15,), spread=0.8, ahrs_noise_sigma_deg=0.0,
                     weights="error-model", cameras=None, layout_distance_m=None, target_sigma_deg=None,
-                    mc_trials=2000, posterior_steps=1000, option_names: bool = False) -> dict:
+                    mc_trials=2000, posterior_steps=1000, hangar=None, level_ypr_deg=None,
+                    option_names: bool = False) -> dict:
     """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter, or the
     command-line option when ``option_names``) and turned into ``{"model": predict_sigma keywords without
     distances/points, "distances_m", "points", "target_sigma_m", "target_sigma_hv_m", "recommended_distance_m",
@@ -264,7 +269,9 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
     (per-sample sd / sqrt(samples)); ``weights`` the estimator (``[solve] weights``); ``cameras``: the pod
     (dicts of :meth:`boresight.planning.cameras.PlanCamera.to_dict`, or None); ``layout_distance_m``: the pod
     layout's distance (None: the recommended one); ``target_sigma_deg``: the yaw 1-sigma the headings must
-    reach; ``mc_trials``, ``posterior_steps``: the report's Monte Carlo trials and emcee steps (0 = off)."""
+    reach; ``mc_trials``, ``posterior_steps``: the report's Monte Carlo trials and emcee steps (0 = off);
+    ``hangar``: the pod's hangar (:meth:`boresight.planning.hangar.Hangar.to_dict`'s keys, None: free space),
+    ``level_ypr_deg``: the parked attitude that defines the local level frame (None: level)."""
     given = dict(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm, gps_ppm=gps_ppm,
                  baseline_m=baseline_m, ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, pixel_sigma_px=pixel_sigma_px,
                  declination_sigma_deg=declination_sigma_deg, camera_sigma_mm=camera_sigma_mm,
@@ -293,7 +300,11 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
         cameras = cameras_from_dicts(cameras, field="--camera" if option_names else "cameras")
     scalar = {k: None if checked[k] is None else float(checked[k][0])
               for k in ("layout_distance_m", "target_sigma_deg")}
-    return {"model": model, "distances_m": checked["distances_m"].tolist(),
+    from .hangar import Hangar
+    room = None if hangar is None else Hangar(**{k: tuple(v) if k in ("target_height_m", "stated") else v
+                                                 for k, v in hangar.items()})
+    level = None if level_ypr_deg is None else M321(*np.radians(np.asarray(level_ypr_deg, float))).T
+    return {"model": model, "distances_m": checked["distances_m"].tolist(), "hangar": room, "M_ned_body": level,
             "points": [int(p) for p in checked["points"]], "target_sigma_m": sigma, "target_sigma_hv_m": hv,
             "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)),
             "ahrs_bias_sigma_deg": three["ahrs_bias_sigma_deg"], "cameras": cameras, **scalar,
