@@ -328,6 +328,53 @@ def plot_camera_views(pod: dict):
     return fig
 
 
+def hangar_words(pod: dict) -> str:
+    """The hangar the pod plan is laid in, and which of it is assumed (``pod["hangar"]``)."""
+    h = pod["hangar"]
+    lo, hi = h["target_height_m"]
+    assumed = [k for k in ("floor_m", "target_height_m", "room_m") if k not in h["stated"]]
+    text = (f"The floor {h['floor_m']:g} m below the reference camera, the target's stands reaching {lo:g} to "
+            f"{hi:g} m above it, {h['room_m']:g} m free ahead. Every position is inside that band and room.")
+    if assumed:
+        text += (f" **Assumed** (not stated: {', '.join(assumed)}): state them in session.toml `[hangar]` or with "
+                 "`--floor-m`, `--target-height-m`, `--room-m`.")
+    c = pod.get("distance_choice")
+    if c:
+        text += (f" The distance, {c['distance_m']:.2f} m, is the shortest at which every camera's worst angle is "
+                 f"within {c['within']:.0%} of the best its layout in this hangar reaches up to the room.")
+    return text
+
+
+def plot_hangar_side(pod: dict):
+    """The hangar seen from the side (``pod["hangar"]``): the floor, the band of reachable heights, the free
+    room, the cameras' projection centre and every planned position (its distance ahead, body x, against its
+    height above the floor), coloured by the camera it was laid out for."""
+    import matplotlib.pyplot as plt
+
+    h = pod["hangar"]
+    lo, hi = h["target_height_m"]
+    xs = [t["x_m"] for t in pod["targets"]]
+    xmax = max(max(xs), h["room_m"]) * 1.08
+    fig, ax = plt.subplots(figsize=(8.0, 3.2), constrained_layout=True)
+    ax.axhspan(lo, hi, color="C2", alpha=0.12, label=f"reachable heights {lo:g}-{hi:g} m")
+    ax.axhline(0.0, color="k", lw=2)
+    ax.text(0.01 * xmax, 0.02 * max(hi, h["floor_m"]), "floor", va="bottom", fontsize=8)
+    ax.axvline(h["room_m"], color="C3", ls="--", lw=1, label=f"free room {h['room_m']:g} m")
+    ax.plot([0], [h["floor_m"]], marker="s", ms=9, color="k", ls="", label="cameras")
+    designers = list(dict.fromkeys(t["designed_for"] for t in pod["targets"]))
+    for k, d in enumerate(designers):
+        ts = [t for t in pod["targets"] if t["designed_for"] == d]
+        ax.scatter([t["x_m"] for t in ts], [t["height_above_floor_m"] for t in ts], s=30, color=f"C{k}",
+                   label=f"positions laid out for {d}", zorder=3)
+    ax.set_xlim(-0.03 * xmax, xmax)
+    ax.set_ylim(-0.1, max(hi, h["floor_m"]) * 1.25)
+    ax.set_xlabel("ahead of the cameras (m, body x)")
+    ax.set_ylabel("height above the floor (m)")
+    ax.set_title(f"side view: {len(pod['targets'])} positions at {pod['distance_m']:.2f} m", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", ncol=2)
+    return fig
+
+
 def pod_layout_html(pod: dict) -> str:
     """The positions to mark on the floor (``<table id="pod_layout">``, ``data-point``): from the reference
     camera's projection centre, distance, azimuth, elevation, and body-frame x, y, z."""
@@ -336,6 +383,7 @@ def pod_layout_html(pod: dict) -> str:
             ("distance_m", "distance (m)", "{:.3f}"),
             ("azimuth_deg", "azimuth (deg)", "{:+.2f}"), ("elevation_deg", "elevation (deg)", "{:+.2f}"),
             ("x_m", "x (m)", "{:+.3f}"), ("y_m", "y (m)", "{:+.3f}"), ("z_m", "z (m)", "{:+.3f}"),
+            *([("height_above_floor_m", "height above the floor (m)", "{:.2f}")] if pod.get("hangar") else []),
             ("seen", "seen by", "{}")]
     return html_table("pod_layout", cols, rows, "Target positions from the projection centre of "
                       f"{pod['reference_camera']} (body frame: x nose, y right, z down; azimuth from the nose, "
