@@ -12,7 +12,12 @@ model with one input changed (the planner's machinery: :func:`boresight.planning
 - how many more points, spread over the frame (corners first, then edge midpoints) at the session's median
   target distance, the smallest number (up to :data:`MAX_EXTRA_POINTS`) that passes;
 - a larger distance: the same targets moved along their lines of sight, the smallest of :data:`DISTANCE_FACTORS`
-  that passes.
+  that passes;
+- sessions on several headings combined: the fewest (up to :data:`MAX_HEADINGS`) over which the AHRS heading
+  bias's part averages enough to pass;
+- reference marks surveyed on the airframe: the camera in the aircraft's axes, the AHRS bias replaced by the
+  marks' attitude error (assumed baselines :data:`MARK_BASELINES_M`);
+- and, when no action reaches the limit, "no lever in reach passes" with the best any of them gives.
 
 For ``rms_deg``: the point of the largest residual and the rms without it; for ``n_used`` and
 ``nominal_distance_deg``: the action, ``predicted_deg`` null. Angles in degrees at the edges.
@@ -28,11 +33,17 @@ from ..geometry.attitude import ANGLES, M321
 from ..geometry.camera import pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef
 
-__all__ = ["MAX_EXTRA_POINTS", "DISTANCE_FACTORS", "weights_of", "predict_sigma_deg", "scaled", "with_extra_points",
-           "at_distance", "check_advice"]
+__all__ = ["MAX_EXTRA_POINTS", "DISTANCE_FACTORS", "MAX_HEADINGS", "MARK_BASELINES_M", "MARK_BODY_SIGMA_M",
+           "weights_of", "predict_sigma_deg", "scaled", "with_extra_points", "at_distance", "check_advice"]
 
 MAX_EXTRA_POINTS = 40
 DISTANCE_FACTORS = (1.25, 1.5, 2.0, 2.5, 3.0)
+#: the most sessions on different headings advised
+MAX_HEADINGS = 12
+#: the reference marks' baselines assumed when advising them (m): nose-tail, wing tips
+MARK_BASELINES_M = (10.0, 8.0)
+#: the 1-sigma of a mark's body coordinates assumed (m: a drawing's tolerance, session.toml's default)
+MARK_BODY_SIGMA_M = 0.001
 _MARGIN = 0.999          # a size found to pass is chosen a little below the exact limit
 
 
@@ -171,7 +182,59 @@ def _sigma_advice(cam, angle: str, limit: float) -> list[dict]:
         pred = float(predict_sigma_deg(scaled(obs, name, new / now), M)[j])
         out.append({"action": f"{words} {now * show:.3g} -> {new * show:.3g} {unit}", "predicted_deg": pred})
     out += _points_advice(obs, M, j, limit, weights_of(obs)) + _distance_advice(obs, M, j, limit)
-    return out
+    out += _headings_advice(obs, M, j, limit) + _marks_advice(obs, M, j, limit)
+    return out + _nothing_passes(out, limit)
+
+
+def _headings_advice(obs, M, j: int, limit: float) -> list[dict]:
+    """Sessions on k different headings combined (``boresight combine``): the AHRS heading bias's part of the
+    angle's variance (its heading column: the bias with its pitch and roll parts kept, heading set to 0,
+    taken off) averages like 1 / k, the rest does not; the smallest k up to :data:`MAX_HEADINGS` that passes."""
+    bias = np.asarray(obs.ahrs_bias_sigma_deg, float)
+    if bias[0] <= 0:
+        return []
+    v = float(predict_sigma_deg(obs, M)[j]) ** 2
+    rest = float(predict_sigma_deg(replace(obs, ahrs_bias_sigma_deg=(0.0, bias[1], bias[2])), M)[j]) ** 2
+    v_h = max(v - rest, 0.0)
+    if v_h < 0.1 * v:                              # the heading bias is not what holds this angle back
+        return []
+    if rest >= limit ** 2:
+        return [{"action": f"sessions on different headings combined (boresight combine) average the AHRS heading "
+                           f"bias, but not the rest: even many give", "predicted_deg": float(np.sqrt(rest))}]
+    k = max(2, int(np.ceil(v_h / (limit ** 2 - rest) - 1e-9)))
+    if k > MAX_HEADINGS:
+        return [{"action": f"even {MAX_HEADINGS} sessions on different headings combined (boresight combine) do "
+                           "not pass", "predicted_deg": float(np.sqrt(v_h / MAX_HEADINGS + rest))}]
+    return [{"action": f"{k} sessions on different headings (spread over 360 deg), combined with boresight combine "
+                       "(plan --target-sigma-deg plans them): the AHRS heading bias averages", "predicted_deg":
+             float(np.sqrt(v_h / k + rest))}]
+
+
+def _marks_advice(obs, M, j: int, limit: float) -> list[dict]:
+    """Reference marks surveyed on the airframe (session.toml ``[[marks]]``): the camera in the aircraft's own
+    axes (result.json ``cameras[].datum``) carries the marks' attitude error instead of the AHRS bias, ~ sqrt(2)
+    x the marks' RTK 1-sigma (the target's, with :data:`MARK_BODY_SIGMA_M`) over their baselines
+    (:data:`MARK_BASELINES_M`: nose-tail for heading and pitch, wing tips for roll)."""
+    if max(obs.ahrs_bias_sigma_deg) <= 0:
+        return []
+    rtk = float(np.sqrt(np.mean(np.trace(obs.target_cov_ecef_m2, axis1=1, axis2=2)) / 3))
+    s = np.hypot(rtk, MARK_BODY_SIGMA_M) * np.sqrt(2.0)
+    long_m, wing_m = MARK_BASELINES_M
+    marks = tuple(float(np.degrees(x)) for x in (s / long_m, s / long_m, s / wing_m))
+    pred = float(predict_sigma_deg(replace(obs, ahrs_bias_sigma_deg=marks), M)[j])
+    if pred >= float(predict_sigma_deg(obs, M)[j]) * 0.97:
+        return []
+    return [{"action": f"reference marks surveyed on the airframe (4 marks, {long_m:g} m nose-tail and {wing_m:g} m "
+                       f"wing-tip baselines at RTK {rtk * 1e3:.1f} mm; session.toml [[marks]]): the camera in the "
+                       "aircraft's axes, free of the AHRS bias", "predicted_deg": pred}]
+
+
+def _nothing_passes(actions: list[dict], limit: float) -> list[dict]:
+    """When no action offered reaches ``limit``: say so, with the best any of them reaches."""
+    got = [a["predicted_deg"] for a in actions[1:] if a["predicted_deg"] is not None]
+    if not got or min(got) <= limit:
+        return []
+    return [{"action": f"no lever in reach passes (limit {limit:g} deg): the floor is", "predicted_deg": min(got)}]
 
 
 def _points_advice(obs, M, j: int, limit: float, weights: str) -> list[dict]:
