@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, SolveError
 from ..formats.output import atomic_write_text
 from ..formats.paths import check_output_path
 from .folder import GRACE_S, Folder
@@ -89,16 +89,20 @@ class Watcher:
                 self._say(f"retrying: {err}")
                 return None
             t2 = time.perf_counter()
+            self.timings.update(solve_s=t2 - t1)
+        ids = [c.id for c in cfg["cameras"]]
+        status = status_dict(cfg["name"], snap, outcome, nxt, req, ids)
+        if session is not None and not status["done"]:     # once done, no more placements
+            t2 = time.perf_counter()
             from threadpoolctl import threadpool_limits
             try:
                 with threadpool_limits(limits=1):       # small linear algebra, many calls: threads only spin
                     nxt, pixels = next_placements(session, outcome.result, n_next=self.n_next,
-                                                  requirement_deg=req.sigma_deg)
-            except np.linalg.LinAlgError as err:       # a geometry the linearised model cannot take: said
+                                                  requirement_deg=req.sigma_deg, acquisitions=outcome.acquisitions)
+            except (np.linalg.LinAlgError, SolveError) as err:   # a geometry the model cannot take, no survey fix
                 self._say(f"warning: no next placements this time ({err})")
-            self.timings.update(solve_s=t2 - t1, next_s=time.perf_counter() - t2)
-        ids = [c.id for c in cfg["cameras"]]
-        status = status_dict(cfg["name"], snap, outcome, nxt, req, ids)
+            self.timings.update(next_s=time.perf_counter() - t2)
+            status = status_dict(cfg["name"], snap, outcome, nxt, req, ids)
         self._write(status, outcome, pixels)
         self.last_seconds = time.perf_counter() - t0
         self.timings.update(total_s=self.last_seconds, cpu_s=time.process_time() - c0)
@@ -126,12 +130,33 @@ class Watcher:
         if new or self.status is None:
             for c in status["cameras"]:
                 v = verdict_word(c["verdict"])
-                nxt = c["next"][0] if c["next"] else None
-                hint = (f"; next at {nxt['x_m']:+.2f} ahead {nxt['y_m']:+.2f} right {nxt['z_m']:+.2f} down m"
-                        if nxt else "")
-                self._say(f"  {c['id']}: {c['n_used']} points, sigma y/p/r {_sigma_text(c['sigma_deg'])} deg, {v}"
-                          + hint)
+                if c["sigma_deg"] is None:
+                    why = (c.get("not_solved") or "").removeprefix(f"camera {c['id']}: ")
+                    self._say(f"  {c['id']}: {c['n_used']} points used, not solved yet" + (f": {why}" if why else ""))
+                else:
+                    self._say(f"  {c['id']}: {c['n_used']} points used, sigma y/p/r {_sigma_text(c['sigma_deg'])} deg, "
+                              f"{v}")
+            for k, p in enumerate(status["next"], 1):
+                self._say(f"  next {k}: {p['x_m']:+.2f} ahead {p['y_m']:+.2f} right {p['z_m']:+.2f} down m "
+                          f"(seen by {', '.join(p['seen_by'])})")
             self._say(("DONE: " if status["done"] else "") + status["why"])
+
+
+def _wait_for_toml(session: Path, timeout_s, poll_s, echo, sleep, clock, t0) -> bool:
+    """Wait until ``session``/session.toml exists (the folder may be created with it: watch and the loggers
+    are started together); False when ``timeout_s`` ran out first (said on ``echo``)."""
+    toml = session / "session.toml"
+    said = False
+    while not (toml.exists() or toml.is_symlink()):         # a link is judged by the loader, not waited on
+        if not said and echo is not None:
+            print(f"waiting: {toml} is not there yet", file=echo, flush=True)
+        said = True
+        if timeout_s is not None and clock() - t0 >= timeout_s:
+            if echo is not None:
+                print(f"timeout: {timeout_s:g} s passed before {toml} appeared", file=echo)
+            return False
+        sleep(poll_s)
+    return True
 
 
 def watch(session, out, *, until_done: bool = False, timeout_s: float | None = None, poll_s: float = 1.0,
@@ -139,14 +164,17 @@ def watch(session, out, *, until_done: bool = False, timeout_s: float | None = N
           sleep=time.sleep, clock=time.monotonic) -> int:
     """Watch ``session`` into ``out`` until interrupted, or with ``until_done`` until every camera meets the
     requirements (returns :data:`EXIT_DONE`), or until ``timeout_s`` runs out (returns :data:`EXIT_TIMEOUT`,
-    a stated requirement not met in time, or :data:`EXIT_DONE` if they are met then). Bad input raises
-    ``InputError``."""
+    a stated requirement not met in time, or :data:`EXIT_DONE` if they are met then). A session folder
+    without its session.toml yet (watch started with the loggers) is waited for, within ``timeout_s``.
+    Bad input raises ``InputError``."""
     if poll_s <= 0 or poll_s > 3600:
         raise InputError(f"{poll_s:g}: expected a poll period in (0, 3600] s", field="--poll-s")
     if timeout_s is not None and timeout_s <= 0:
         raise InputError(f"{timeout_s:g}: expected a positive number of seconds", field="--timeout")
-    w = Watcher(Path(session), Path(out), dict(overrides or {}), grace_s, n_next, echo, clock)
     t0 = clock()
+    if not _wait_for_toml(Path(session), timeout_s, poll_s, echo, sleep, clock, t0):
+        return EXIT_TIMEOUT
+    w = Watcher(Path(session), Path(out), dict(overrides or {}), grace_s, n_next, echo, clock)
     while True:
         status = w.update() or w.status
         if until_done and status is not None and status["done"]:
