@@ -227,3 +227,24 @@ def test_a_camera_not_solved_yet_counts_its_usable_points(tmp_path):
     assert cam["sigma_deg"] is None and cam["n_used"] == 2
     assert cam["not_solved"].startswith("camera ir: only 2 usable points")
     assert "  ir: 2 points used, not solved yet: only 2 usable points" in echo.getvalue()
+
+
+# -- watch: placements inside the hangar ----------------------------------------------------------------------
+
+def test_watch_places_targets_inside_the_hangar(tmp_path):
+    folder = tmp_path / "s"
+    simulate_session(folder, preset="paper", seed=4, camera_ids=("pan",), grid=(3, 2))
+    with open(folder / "session.toml", "a") as f:           # a low band: the upper part of the view unreachable
+        f.write("\n[hangar]\nfloor_m = 1.5\ntarget_height_m = [0.3, 1.55]\nroom_m = 10.0\n")
+    echo = io.StringIO()
+    status = watch_run.Watcher(folder, tmp_path / "out", echo=echo).update()
+    assert status["next"]
+    ahrs = pd.read_csv(folder / "ahrs.csv")                  # the level frame, from the log itself
+    from boresight.geometry.attitude import M321
+    M = M321(np.radians(ahrs["heading_deg"].mean()), np.radians(ahrs["pitch_deg"].mean()),
+             np.radians(ahrs["roll_deg"].mean())).T
+    for p in status["next"]:
+        ned = M @ np.array([p["x_m"], p["y_m"], p["z_m"]])
+        assert 1.5 - ned[2] == pytest.approx(p["height_above_floor_m"], abs=0.01)
+        assert 0.3 - 0.01 <= p["height_above_floor_m"] <= 1.55 + 0.01
+    assert "m above the floor" in echo.getvalue()

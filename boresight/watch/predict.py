@@ -39,6 +39,7 @@ from ..geometry.attitude import ANGLES, M321, euler321_from_matrix
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from ..planning.cameras import PlanCamera
+from ..planning.hangar import fits, heights_above_floor_m
 from ..planning.model import linear_jacobians, weighted
 from ..planning.pod import camera_view
 
@@ -196,7 +197,7 @@ def _candidates(cams) -> np.ndarray:
 
 
 def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, shortlist: int = 3,
-                    acquisitions=None):
+                    acquisitions=None, hangar=None):
     """({camera id: [placement dict]}, {camera id: [(u, v) px]}) of the greedy picks each camera sees (module
     docstring), each
     ``{"pick", "x_m", "y_m", "z_m", "distance_m", "azimuth_deg", "elevation_deg", "seen_by", "sigma_after_deg"}``
@@ -206,7 +207,10 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
     or None. ``result``: the SessionResult of the solved cameras (or None: nothing is solved yet);
     ``acquisitions``: the window table (:func:`~boresight.estimate.windows.acquisition_table`; default
     ``result.acquisitions``): with it a session none of whose cameras is solved yet gets placements too.
-    After the first pick only the ``shortlist`` best-scoring candidates of the round before are scored again."""
+    After the first pick only the ``shortlist`` best-scoring candidates of the round before are scored again.
+    ``hangar`` (:class:`boresight.planning.hangar.Hangar`, None: free space): only candidates inside it (the
+    band of reachable heights, the room ahead; the level frame of the windows' mean attitude) are offered,
+    each with its ``height_above_floor_m``."""
     acq = acquisitions if acquisitions is not None else (result.acquisitions if result is not None else None)
     if acq is None or not len(acq):
         return {c.id: [] for c in session.cameras}, {c.id: [] for c in session.cameras}
@@ -215,6 +219,9 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
     cams, origin, M_ecef_body = _cameras(session, result if result is not None else _NOTHING, limit, acq)
     cand = _candidates(cams)
     seen = np.array([camera_view(c.plan, cand - c.body_m)[1] for c in cams]).reshape(len(cams), -1)
+    M_ned_body = M321(*mean_attitude_rad(acq)).T
+    if hangar is not None:
+        seen &= fits(cand, hangar, M_ned_body)[None, :]
     targets = origin + cand @ M_ecef_body.T
     solved = [c for c in cams if c.obs is not None]
     if solved:
@@ -262,6 +269,9 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
         mine = [(n, j, after) for n, (j, after) in enumerate(picks, 1) if seen[k, j]]
         out[c.id] = [_placement(cand[j], c, [cams[i].id for i in np.flatnonzero(seen[:, j])], after.get(c.id), n)
                      for n, j, after in mine]
+        if hangar is not None:
+            for p, (_, j, _) in zip(out[c.id], mine):
+                p["height_above_floor_m"] = float(heights_above_floor_m(cand[j], hangar, M_ned_body)[0])
         if mine:
             uv = camera_view(c.plan, cand[[j for _, j, _ in mine]] - c.body_m)[0]
             pixels[c.id] = [tuple(map(float, p)) for p in uv]

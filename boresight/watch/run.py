@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import InputError, SolveError
 from ..formats.output import atomic_write_text
 from ..formats.paths import check_output_path
+from ..planning.hangar import hangar_from
 from .folder import GRACE_S, Folder
 from .page import page_html
 from .predict import next_placements
@@ -98,7 +99,8 @@ class Watcher:
             try:
                 with threadpool_limits(limits=1):       # small linear algebra, many calls: threads only spin
                     nxt, pixels = next_placements(session, outcome.result, n_next=self.n_next,
-                                                  requirement_deg=req.sigma_deg, acquisitions=outcome.acquisitions)
+                                                  requirement_deg=req.sigma_deg, acquisitions=outcome.acquisitions,
+                                                  hangar=hangar_from(cfg.get("hangar")))
             except (np.linalg.LinAlgError, SolveError) as err:   # a geometry the model cannot take, no survey fix
                 self._say(f"warning: no next placements this time ({err})")
             self.timings.update(next_s=time.perf_counter() - t2)
@@ -137,7 +139,8 @@ class Watcher:
                     self._say(f"  {c['id']}: {c['n_used']} points used, sigma y/p/r {_sigma_text(c['sigma_deg'])} deg, "
                               f"{v}")
             for k, p in enumerate(status["next"], 1):
-                self._say(f"  next {k}: {p['x_m']:+.2f} ahead {p['y_m']:+.2f} right {p['z_m']:+.2f} down m "
+                h = f", {p['height_above_floor_m']:.2f} m above the floor" if "height_above_floor_m" in p else ""
+                self._say(f"  next {k}: {p['x_m']:+.2f} ahead {p['y_m']:+.2f} right {p['z_m']:+.2f} down m{h} "
                           f"(seen by {', '.join(p['seen_by'])})")
             self._say(("DONE: " if status["done"] else "") + status["why"])
 

@@ -153,5 +153,7 @@ def pod_next(next_by_camera: dict) -> list[dict]:
             key = (p.get("pick", 0), p["x_m"], p["y_m"], p["z_m"])
             q = picks.setdefault(key, {"x_m": p["x_m"], "y_m": p["y_m"], "z_m": p["z_m"],
                                        "seen_by": list(p["seen_by"]), "cameras": {}})
+            if "height_above_floor_m" in p:
+                q["height_above_floor_m"] = p["height_above_floor_m"]
             q["cameras"][cid] = {k: p[k] for k in ("distance_m", "azimuth_deg", "elevation_deg", "sigma_after_deg")}
     return [picks[k] for k in sorted(picks, key=lambda k: k[0])]
