@@ -217,4 +217,4 @@ def test_cameras_in_the_first_sessions_order_and_the_pairwise_test_at_alpha_over
     assert set(cons) == {"test", "level", "comparisons"} and cons["level"] == pytest.approx(0.01)
     assert [(x["old"], x["new"]) for x in cons["comparisons"]] == [("a", "b"), ("a", "c"), ("b", "c")]
     assert all(x["moved"] == [] and isinstance(x["finding"], str) for x in cons["comparisons"])
-    assert cons["test"].startswith("boresight.compare/2")
+    assert cons["test"].startswith("boresight.compare/3")

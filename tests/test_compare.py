@@ -94,8 +94,8 @@ def test_compare_results_schema_and_cameras_in_both():
     out = compare_results(old, new, alpha=0.02)
     assert out["schema"] == SCHEMA and out["old"] == "jan" and out["new"] == "mar" and out["alpha"] == 0.02
     assert [c["id"] for c in out["cameras"]] == ["pan"]
-    assert set(out["cameras"][0]) == {"id", "diff_deg", "sigma_deg", "z", "chi2", "p_value", "changed", "moved",
-                                      "detectable_deg"}
+    assert set(out["cameras"][0]) == {"id", "moved", "diff_deg", "sigma_deg", "z", "fitted_deg", "detectable_deg",
+                                      "evidence"}
     json.dumps(out, allow_nan=False)
     text = format_compare(out)
     assert "pan" in text and "not moved" in text
@@ -122,7 +122,8 @@ def test_cli_compare_result_files(tmp_path, capsys):
     data = json.loads(out.read_text())
     # z = 0.5 / sqrt(0.02) = 3.54; chi2 = 12.5 > 11.34 (alpha 0.01, 3 dof)
     assert data["cameras"][0]["z"]["yaw"] == pytest.approx(0.5 / np.sqrt(0.02))
-    assert data["cameras"][0]["chi2"] == pytest.approx(12.5) and data["cameras"][0]["moved"] is True
+    assert data["cameras"][0]["evidence"]["absolute"]["chi2"] == pytest.approx(12.5)
+    assert data["cameras"][0]["moved"] is True and data["common"]["moved"] is None      # one camera: no common
     (tmp_path / "bad.json").write_text("{not json")
     assert main(["compare", str(tmp_path / "bad.json"), str(tmp_path / "new.json")]) == 2
     assert "bad.json: not a result.json" in capsys.readouterr().err
@@ -141,6 +142,7 @@ def test_cli_compare_session_folder_against_its_result(paper_session, paper_solu
     data = json.loads(out.read_text())
     assert [c["id"] for c in data["cameras"]] == ["pan", "colour", "ir"]
     for c in data["cameras"]:
-        assert c["chi2"] == pytest.approx(0.0, abs=1e-12) and c["moved"] is False and c["p_value"] == pytest.approx(1.0)
+        a = c["evidence"]["absolute"]
+        assert a["chi2"] == pytest.approx(0.0, abs=1e-12) and c["moved"] is False and a["p_value"] == pytest.approx(1.0)
         assert all(abs(v) < 1e-12 for v in c["diff_deg"].values())
     assert "not moved" in capsys.readouterr().out

@@ -1,4 +1,4 @@
-"""`boresight compare` tests the pod (schema boresight.compare/2): a re-mount one camera's absolute angles cannot
+"""`boresight compare` tests the pod (schema boresight.compare/3): a re-mount one camera's absolute angles cannot
 show behind the session's AHRS bias is seen by the relative rotations; a common shift is attributed to the AHRS
 or the whole pod; Holm keeps the family-wise false-alarm rate at alpha; detectable_deg has 80 % power; combine and
 batch use the same test; `simulate --move` makes the re-mounted session (paper seed 5, colour yaw +0.5 deg)."""
@@ -62,15 +62,15 @@ def test_a_remount_behind_the_ahrs_bias_is_found_and_attributed():
     old = drawn("jan", S, None, e=zero)
     new = drawn("mar", S, None, move={"colour": (0.5, 0, 0)}, e=zero)
     cmp = compare_results(old, new)
-    assert cmp["schema"] == SCHEMA == "boresight.compare/2"
+    assert cmp["schema"] == SCHEMA == "boresight.compare/3"
     cams = {c["id"]: c for c in cmp["cameras"]}
     assert cams["colour"]["z"]["yaw"] == pytest.approx(0.5 / np.sqrt(2 * (0.127 ** 2 + 0.06 ** 2)), rel=1e-6)
-    assert cams["colour"]["changed"] is False                      # the per-camera test alone misses it
+    assert cams["colour"]["evidence"]["absolute"]["rejected"] is False                      # the per-camera test alone misses it
     assert [c["moved"] for c in cmp["cameras"]] == [False, True, False]
     rel = {(r["from"], r["to"]): r for r in cmp["relative"]}
-    assert rel["pan", "colour"]["changed"] and rel["colour", "ir"]["changed"] and not rel["pan", "ir"]["changed"]
+    assert rel["pan", "colour"]["rejected"] and rel["colour", "ir"]["rejected"] and not rel["pan", "ir"]["rejected"]
     assert rel["pan", "colour"]["sigma_deg"]["yaw"] == pytest.approx(np.sqrt(4 * 0.06 ** 2), rel=2e-3)
-    assert set(rel["pan", "ir"]) == {"from", "to", "diff_deg", "sigma_deg", "chi2", "p_value", "changed"}
+    assert set(rel["pan", "ir"]) == {"from", "to", "diff_deg", "sigma_deg", "chi2", "p_value", "rejected"}
     assert set(cmp["pod"]) >= {"chi2", "dof", "p_value"} and cmp["pod"]["dof"] == 9
     assert cmp["finding"].startswith("colour moved relative to the other cameras")
     json.dumps(cmp, allow_nan=False)
@@ -81,8 +81,9 @@ def test_a_common_shift_is_the_ahrs_or_the_whole_pod():
     old = drawn("jan", S, None, e=zero)
     new = drawn("mar", S, None, move={i: (1.0, 0, 0) for i in IDS}, e=zero)
     cmp = compare_results(old, new)
-    assert all(not r["changed"] for r in cmp["relative"]) and cmp["pod"]["changed"]
-    assert all(c["moved"] for c in cmp["cameras"])
+    assert all(not r["rejected"] for r in cmp["relative"]) and cmp["pod"]["rejected"]
+    assert all(c["moved"] is False for c in cmp["cameras"]) and cmp["common"]["moved"] is True
+    assert cmp["common"]["change_deg"] == pytest.approx({"yaw": 1.0, "pitch": 0.0, "roll": 0.0}, abs=1e-6)
     assert "AHRS or the whole pod" in cmp["finding"] and "no camera data can tell" in cmp["finding"]
 
 
@@ -105,7 +106,7 @@ def test_family_wise_false_alarm_rate_is_at_most_alpha():
     for _ in range(n):
         cmp = compare_results(drawn("a", S, rng), drawn("b", S, rng), alpha)
         flagged += any_moved(cmp)
-        ps = [c["p_value"] for c in cmp["cameras"]] + [r["p_value"] for r in cmp["relative"]] + [cmp["pod"]["p_value"]]
+        ps = [c["evidence"]["absolute"]["p_value"] for c in cmp["cameras"]] + [r["p_value"] for r in cmp["relative"]] + [cmp["pod"]["p_value"]]
         naive += min(ps) < alpha
     assert flagged / n <= alpha + 3 * np.sqrt(alpha * (1 - alpha) / n), flagged / n
     assert naive > flagged and naive / n > alpha + 2 * np.sqrt(alpha * (1 - alpha) / n)
@@ -126,7 +127,7 @@ def test_detectable_change_has_80_percent_power():
         for j, ang in enumerate(ANG):
             old["cameras"][0][f"{ang}_deg"] = a[j]
             new["cameras"][0][f"{ang}_deg"] = b[j] + (det["yaw"] if ang == "yaw" else 0.0)
-        found += bool(compare_results(old, new, 0.01)["cameras"][0]["moved"])
+        found += compare_results(old, new, 0.01)["cameras"][0]["moved"] is True
     assert found / 1500 == pytest.approx(0.8, abs=0.035)             # binomial sd 0.010
     # the roll sigma is 2.5 x the yaw's (about the axis alone: C diagonal): so is its detectable change
     assert det["roll"] / det["yaw"] == pytest.approx(0.2 / 0.12, rel=1e-6)

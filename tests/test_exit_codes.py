@@ -71,7 +71,7 @@ def test_index_verdict_column_summary_and_counts(ir_session):
     rows = [_row("a", failing), _row("b", passing), _row("c", bare),
             {"name": "d", "session": "d", "ok": False, "result": None, "error": "d/session.toml: [errors]: bad"}]
     html = index_html(rows)
-    assert "4 sessions: 1 pass, 1 fail, 1 not reported, 1 without requirement" in html
+    assert "4 sessions: 1 pass, 1 fail, 1 no requirement, 1 not reported; 0 cameras moved" in html
     page = Page()
     page.feed(html)
     cells = {r["session"]: r for r in page.tables["sessions"] if "session" in r}
@@ -87,7 +87,7 @@ def test_batch_exit_codes(ir_session, tmp_path, capsys):
         main(["batch", str(ir_session), "--out", str(tmp_path / "b"), "--jobs", "1", "--mc", "0", "--quiet",
               "--require-sigma-deg", "0.01", "0.01", "0.01"])
     assert exc.value.code == 3
-    assert "1 session: 0 pass, 1 fail, 0 not reported" in capsys.readouterr().out
+    assert "1 session: 0 pass, 1 fail, 0 no requirement, 0 not reported" in capsys.readouterr().out
     html = (tmp_path / "b" / "index.html").read_text()
     assert "FAIL: 1-sigma of yaw" in html
     with pytest.raises(SystemExit) as exc:                                 # not reported wins over a FAIL

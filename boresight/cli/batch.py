@@ -55,7 +55,7 @@ def add_parser(sub):
         for r in failed:
             print(f"boresight batch: {r['name']}: {r['error']}", file=sys.stderr)
         counts = summary(rows)
-        print(f"wrote {Path(args.out) / 'index.html'}: {summary_text(counts)}")
+        print(f"wrote {Path(args.out) / 'index.html'} and index.json: {summary_text(counts)}")
         if failed:
             raise SystemExit(FAILED_RUN)
         verdict_exit(False if counts["fail"] else None, args)

@@ -116,16 +116,16 @@ def combine_results(results: list[dict], alpha: float = DEFAULT_ALPHA, *, names:
 def pairwise_consistency(results: list[dict], names: list[str], alpha: float) -> dict:
     """``boresight compare``'s test on every pair of sessions at ``alpha / n_pairs``: ``{"test", "level",
     "comparisons": [{"old", "new", "moved": [camera ids], "finding"}]}``."""
-    from .compare import compare_results
+    from .compare import changed_ids, compare_results
 
     pairs = [(i, j) for i in range(len(results)) for j in range(i + 1, len(results))]
     level = alpha / len(pairs)
     comparisons = []
     for i, j in pairs:
         cmp = compare_results(results[i], results[j], level, old_name=names[i], new_name=names[j])
-        comparisons.append({"old": names[i], "new": names[j], "moved": [c["id"] for c in cmp["cameras"] if c["moved"]],
+        comparisons.append({"old": names[i], "new": names[j], "moved": changed_ids(cmp),
                             "finding": cmp["finding"]})
-    return {"test": "boresight.compare/2 (per camera, per pair of cameras, the pod; Holm) on every pair of sessions",
+    return {"test": "boresight.compare/3 (per camera, per pair of cameras, the pod; Holm) on every pair of sessions",
             "level": level, "comparisons": comparisons}
 
 

@@ -21,7 +21,12 @@ from ..geometry.attitude import ANGLES
 from .html import STYLE, escape, figure_png_base64, fmt, plural, table
 from .session_report import run_report
 
-__all__ = ["run_batch", "session_date", "ordered", "changes", "summary", "summary_text", "index_html", "write_index"]
+__all__ = ["INDEX_SCHEMA", "VERDICTS", "run_batch", "session_date", "ordered", "changes", "index_data", "summary",
+           "summary_text", "index_html", "write_index"]
+
+INDEX_SCHEMA = "boresight.batch/1"
+#: a session's verdict in index.json and index.html, one word per meaning
+VERDICTS = ("PASS", "FAIL", "no requirement", "not reported")
 
 
 def _one_line(err: Exception) -> str:
@@ -90,9 +95,10 @@ def ordered(rows: list[dict]) -> list[dict]:
 
 
 def changes(rows: list[dict], alpha: float = 0.01) -> dict:
-    """{(session name, camera id): that camera's entry of the comparison (schema ``boresight.compare/2``,
+    """{(session name, camera id): that camera's entry of the comparison (schema ``boresight.compare/3``,
     :func:`boresight.estimate.compare.compare_results`) with the previous successful session holding it, plus
-    ``"previous"`` (that session's name) and ``"finding"`` (the comparison's sentence)}."""
+    ``"previous"`` (that session's name), ``"finding"`` (the comparison's sentence) and ``"common"`` (the
+    comparison's common change: AHRS or whole pod)}."""
     from ..estimate.compare import compare_results
 
     last, out = {}, {}
@@ -109,22 +115,57 @@ def changes(rows: list[dict], alpha: float = 0.01) -> dict:
             cmp = compare_results(prev["result"], r["result"], alpha)
             for c in cmp["cameras"]:
                 if c["id"] in ids:
-                    out[(r["name"], c["id"])] = {**c, "previous": prev_name, "finding": cmp["finding"]}
+                    out[(r["name"], c["id"])] = {**c, "previous": prev_name, "finding": cmp["finding"],
+                                                 "common": cmp["common"]["moved"]}
     return out
 
 
-def summary(rows: list[dict]) -> dict:
-    """Session counts: ``n`` (all), ``pass``, ``fail`` (result.json ``verdict.pass``), ``no_requirement``
-    (verdict null) and ``not_reported`` (failed rows)."""
-    verdicts = [(r["result"].get("verdict") or {}).get("pass") for r in rows if r["ok"]]
-    return {"n": len(rows), "pass": sum(v is True for v in verdicts), "fail": sum(v is False for v in verdicts),
-            "no_requirement": sum(v is None for v in verdicts), "not_reported": sum(not r["ok"] for r in rows)}
+def _session_entry(r: dict, ch: dict) -> dict:
+    """One ``sessions[]`` entry of index.json (:func:`index_data`)."""
+    from ..estimate.verdict import check_text
+
+    base = {"name": r["name"], "path": r["session"], "report": None, "date": None, "verdict": "not reported",
+            "reason": r["error"], "failing_checks": [], "moved_cameras": [], "undecided_cameras": [],
+            "common_change": None}
+    if not r["ok"]:
+        return base
+    res = r["result"]
+    v = res.get("verdict") or {}
+    mine = [(cid, c) for (name, cid), c in ch.items() if name == r["name"]]
+    common = {c["common"] for _, c in mine} - {None, False}
+    return {**base, "report": f"{r['name']}/report.html", "date": session_date(res) or None,
+            "verdict": {True: "PASS", False: "FAIL"}.get(v.get("pass"), "no requirement"), "reason": v.get("reason"),
+            "failing_checks": [{"camera": c["id"], "check": check_text(k)} for c in res.get("cameras", [])
+                               for k in (c.get("verdict") or {}).get("checks", []) if not k["pass"]],
+            "moved_cameras": [cid for cid, c in mine if c["moved"] is True],
+            "undecided_cameras": [cid for cid, c in mine if c["moved"] == "undecided"],
+            "common_change": (True if True in common else "undecided") if common else (False if mine else None)}
 
 
-def summary_text(s: dict) -> str:
-    """``N sessions: P pass, F fail, E not reported`` (and ``, R without requirement`` when some are)."""
-    text = f"{plural(s['n'], 'session')}: {s['pass']} pass, {s['fail']} fail, {s['not_reported']} not reported"
-    return text + (f", {s['no_requirement']} without requirement" if s["no_requirement"] else "")
+def index_data(rows: list[dict], alpha: float = 0.01) -> dict:
+    """index.json (schema ``boresight.batch/1``): ``{"schema", "alpha", "sessions": [{"name", "path",
+    "report", "date", "verdict" (PASS, FAIL, no requirement, not reported), "reason", "failing_checks",
+    "moved_cameras", "undecided_cameras", "common_change"}], "counts": {"sessions", "pass", "fail",
+    "no_requirement", "not_reported", "moved_cameras"}}``; index.html states these counts and no others."""
+    ch = changes(rows, alpha)
+    sessions = [_session_entry(r, ch) for r in rows]
+    n = {v: sum(s["verdict"] == v for s in sessions) for v in VERDICTS}
+    counts = {"sessions": len(sessions), "pass": n["PASS"], "fail": n["FAIL"], "no_requirement": n["no requirement"],
+              "not_reported": n["not reported"], "moved_cameras": sum(len(s["moved_cameras"]) for s in sessions)}
+    return {"schema": INDEX_SCHEMA, "alpha": alpha, "sessions": sessions, "counts": counts}
+
+
+def summary(rows: list[dict], alpha: float = 0.01) -> dict:
+    """The ``counts`` of :func:`index_data`."""
+    return index_data(rows, alpha)["counts"]
+
+
+def summary_text(counts: dict) -> str:
+    """``N sessions: P pass, F fail, R no requirement, E not reported; M cameras moved`` (the words of the
+    verdict column)."""
+    return (f"{plural(counts['sessions'], 'session')}: {counts['pass']} pass, {counts['fail']} fail, "
+            f"{counts['no_requirement']} no requirement, {counts['not_reported']} not reported; "
+            f"{plural(counts['moved_cameras'], 'camera')} moved")
 
 
 def _verdict_cell(camera: dict) -> tuple:
@@ -151,33 +192,37 @@ def _change_cell(ch) -> tuple:
     if ch["z"] is None:
         return ("change", f"vs {escape(ch['previous'])}: no covariance")
     z = " / ".join(f"{ch['z'][a]:+.1f}" for a in ANGLES)
-    if ch["moved"]:
-        return ("moved change", f"moved (z {z}) vs {escape(ch['previous'])}: {escape(ch['finding'])}")
+    word = {True: "moved", "undecided": "undecided"}.get(ch["moved"])
+    if word is None and ch.get("common") not in (None, False):
+        word = "AHRS or pod moved" if ch["common"] is True else "AHRS or pod undecided"
+    if word:
+        return ("moved change", f"{word} (z {z}) vs {escape(ch['previous'])}: {escape(ch['finding'])}")
     return ("change", f"z {z} vs {escape(ch['previous'])}")
 
 
-def index_html(rows: list[dict], alpha: float = 0.01) -> str:
+def index_html(rows: list[dict], alpha: float = 0.01, index: dict | None = None) -> str:
     """The batch index: the angles figure and one table, sessions in the order given (see :func:`ordered`),
     a row per camera with a link to the report, the date, the rejected counts and the change from the
     previous session ("moved" and its z per angle), a failed session as one row with its reason."""
     from .figures import plot_batch_angles
 
     good = [r for r in rows if r["ok"]]
+    index = index or index_data(rows, alpha)
     ch = changes(rows, alpha)
-    n_moved = sum(1 for c in ch.values() if c["moved"])
-    counts = summary(rows)
+    counts = index["counts"]
     parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>boresight batch: "
-             f"{plural(len(rows), 'session')}</title>", STYLE,
+             f"{plural(counts['sessions'], 'session')}</title>", STYLE,
              "<style>body {font-family: sans-serif; margin: 2em;} td.reason {max-width: 50em; white-space: normal;}"
              "</style></head><body>",
-             f"<h1>boresight batch: {plural(len(rows), 'session')}, {len(rows) - len(good)} failed, "
-             f"{plural(n_moved, 'camera')} moved</h1>",
-             f"<p class='summary'><b>{escape(summary_text(counts))}</b></p>",
+             f"<h1>boresight batch: {plural(counts['sessions'], 'session')}</h1>",
+             f"<p class='summary' id='counts'><b>{escape(summary_text(counts))}</b> (index.json: the same "
+             f"counts, one entry per session)</p>",
              f"<p>Sessions in date order (first acquisition). Each camera is compared with the previous session "
-             f"that has it: z = change / 1-sigma per angle (yaw / pitch / roll); <b>moved</b> by the pod test of "
+             f"that has it: z = change / 1-sigma per angle (yaw / pitch / roll); <b>moved</b> by "
              f"<code>boresight compare</code> (every camera's change, every pair's relative change and the pod "
-             f"jointly, family-wise false-alarm rate {alpha:g}, Holm). The verdict is the camera's against the "
-             f"session's requirements.</p>"]
+             f"jointly, family-wise false-alarm rate {alpha:g}, Holm; the simplest explanation the data do not "
+             f"reject). The verdict is the session's against its requirements: PASS, FAIL, no requirement, or "
+             f"not reported (the session could not be reported; its reason).</p>"]
     if good:
         parts.append(f'<img class="figure" alt="angles per camera across sessions" '
                      f'src="data:image/png;base64,{figure_png_base64(plot_batch_angles(good))}">')
@@ -209,6 +254,11 @@ def index_html(rows: list[dict], alpha: float = 0.01) -> str:
     return "\n".join(parts)
 
 
-def write_index(rows: list[dict], path) -> None:
-    """Write :func:`index_html` of ``rows`` to ``path`` (atomically)."""
-    atomic_write_text(path, index_html(rows))
+def write_index(rows: list[dict], path, alpha: float = 0.01) -> None:
+    """Write :func:`index_html` of ``rows`` to ``path`` and :func:`index_data`, the object its counts are drawn
+    from, to ``index.json`` next to it (both atomically)."""
+    import json
+
+    index = index_data(rows, alpha)
+    atomic_write_text(Path(path).with_name("index.json"), json.dumps(index, indent=1, allow_nan=False) + "\n")
+    atomic_write_text(path, index_html(rows, alpha, index))
