@@ -1,11 +1,12 @@
 """A FAIL is visible: `solve`, `report` and `batch` exit 3 when a stated requirement failed (0 with --exit-zero),
 batch 1 when a session could not be reported (before 3); the batch index has a verdict column, the summary line
-"N sessions: P pass, F fail, E not reported", plurals, each camera's own rejected acquisitions and no Python class
-names."""
+"N sessions: P pass, F fail, R no requirement, E not reported; M cameras moved", plurals, each camera's own rejected
+acquisitions and no Python class names; index.json's counts equal its rows and the page states the same."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -96,3 +97,69 @@ def test_batch_exit_codes(ir_session, tmp_path, capsys):
     assert exc.value.code == 1
     err = capsys.readouterr().err
     assert "session folder not found" in err and "InputError" not in err
+
+
+@pytest.fixture(scope="module")
+def verdict_rows(ir_session):
+    """A failing session (Jan), a passing one whose ir camera yaw moved by 0.5 deg (Feb, z ~ 3.5 and more: its
+    1-sigma is about 0.1 deg) and a session not reported: rows as run_batch returns them."""
+    sol = solve_session(ir_session)
+    failing = json.loads(json.dumps(result_dict(with_requirements(sol, sigma_deg=(0.01, 0.01, 0.01)))))
+    passing = json.loads(json.dumps(result_dict(with_requirements(sol, sigma_deg=(5.0, 5.0, 5.0)))))
+    passing["acquisitions"][0]["start"] = "2999" + passing["acquisitions"][0]["start"][4:]     # the later one
+    passing["cameras"][0]["yaw_deg"] += 10 * passing["cameras"][0]["sigma_deg"]["yaw"]
+    return [_row("jan", failing), _row("feb", passing),
+            {"name": "broken", "session": "s/broken", "ok": False, "result": None, "error": "s/broken: no session.toml"}]
+
+
+def test_index_json_counts_equal_its_rows_and_the_page_states_them(verdict_rows, tmp_path):
+    from test_report import Page
+
+    from boresight.reports.batch import ordered, write_index
+
+    write_index(ordered(verdict_rows), tmp_path / "index.html")
+    idx = json.loads((tmp_path / "index.json").read_text())
+    assert idx["schema"] == "boresight.batch/1"
+    rows = idx["sessions"]
+    assert [(r["name"], r["verdict"]) for r in rows] == [("jan", "FAIL"), ("feb", "PASS"), ("broken", "not reported")]
+    assert rows[0]["failing_checks"] and all(c["camera"] == "ir" and "required" in c["check"]
+                                             for c in rows[0]["failing_checks"])
+    assert rows[1]["moved_cameras"] == ["ir"] and rows[0]["moved_cameras"] == [] and rows[1]["report"] == "feb/report.html"
+    assert rows[2]["reason"] == "s/broken: no session.toml" and rows[2]["report"] is None and rows[2]["path"] == "s/broken"
+    # the counts against a hand count of the rows (one passing, one failing, one broken, one camera moved)
+    assert idx["counts"] == {"sessions": 3, "pass": 1, "fail": 1, "no_requirement": 0, "not_reported": 1,
+                             "moved_cameras": 1}
+    assert idx["counts"]["sessions"] == len(rows) == sum(idx["counts"][k] for k in
+                                                         ("pass", "fail", "no_requirement", "not_reported"))
+    html = (tmp_path / "index.html").read_text()
+    page = Page()
+    page.feed(html)
+    text = " ".join(html.split())
+    assert "3 sessions: 1 pass, 1 fail, 0 no requirement, 1 not reported; 1 camera moved" in text
+    assert page.headings[0] == "boresight batch: 3 sessions" and "failed" not in page.headings[0]
+    cells = page.tables["sessions"]
+    assert sum(1 for r in cells if r.get("failed") == "not reported") == idx["counts"]["not_reported"]
+    assert sum(1 for r in cells if r.get("verdict", "").startswith("FAIL")) == idx["counts"]["fail"]
+    assert sum(1 for r in cells if r.get("change", "").startswith("moved")) == idx["counts"]["moved_cameras"]
+
+
+def test_batch_exit_not_reported_before_fail(verdict_rows, tmp_path, capsys, monkeypatch):
+    # a FAIL (exit 3) and a session not reported (exit 1) in one batch: 1, with and without --exit-zero
+    import boresight.reports.batch as batch
+
+    def fake_run_batch(sessions, out, **kw):
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        rows = batch.ordered([dict(r) for r in verdict_rows])
+        batch.write_index(rows, out / "index.html")
+        return rows
+
+    monkeypatch.setattr(batch, "run_batch", fake_run_batch)
+    (tmp_path / "s").mkdir()
+    for extra in ([], ["--exit-zero"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["batch", str(tmp_path / "s"), "--out", str(tmp_path / f"b{len(extra)}"), "--quiet"] + extra)
+        assert exc.value.code == 1, extra
+        out = capsys.readouterr()
+        assert "broken: s/broken: no session.toml" in out.err
+        assert "3 sessions: 1 pass, 1 fail, 0 no requirement, 1 not reported; 1 camera moved" in out.out

@@ -15,8 +15,10 @@ __all__ = ["add_parser"]
 
 def add_parser(sub):
     p = sub.add_parser("batch", help="report many sessions in parallel and compare them in index.html",
-                       description="Reports every session into OUT/<name>/ and writes OUT/index.html: sessions "
-                                   "in date order, 'N sessions: P pass, F fail, E not reported', each camera's "
+                       description="Reports every session into OUT/<name>/ and writes OUT/index.html and "
+                                   "OUT/index.json (schema boresight.batch/1, the same counts): sessions in date "
+                                   "order, 'N sessions: P pass, F fail, R no requirement, E not reported; M "
+                                   "cameras moved', each camera's "
                                    "verdict against the requirements (PASS, FAIL with the failing checks, or no "
                                    "requirement) and its change from the previous session tested as boresight "
                                    "compare does (the pod, family-wise p < 0.01). Exit codes: 0 every session "

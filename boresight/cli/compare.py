@@ -19,7 +19,7 @@ def add_parser(sub):
     p.add_argument("old", help="the earlier session folder or result.json")
     p.add_argument("new", help="the later session folder or result.json")
     output_argument(p, "--json", kind="file", metavar="FILE",
-                    help="write the comparison (schema boresight.compare/2) here")
+                    help="write the comparison (schema boresight.compare/3) here")
     p.add_argument("--alpha", type=float, default=0.01,
                    help="family-wise false-alarm probability: two sessions of the same mounting called moved "
                         "(default 0.01)")
