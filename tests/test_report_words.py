@@ -42,7 +42,8 @@ def test_long_table_prints_counts_and_first_rows_and_writes_the_whole_csv(tmp_pa
         assert f'<td class="count">{n}</td><td class="reason">{reason}</td>' in html
     first = html[html.index('id="cands-first"'):html.index("</table>", html.index('id="cands-first"'))]
     assert first.count("<tr>") == FIRST_ROWS + 1                     # header + the first rows
-    assert f"37 candidates: counted by reason (numbers written #) and the first {FIRST_ROWS} below." in html
+    assert (f"37 candidates: how many of each reason (reasons that differ only in their numbers counted together, "
+            f"the numbers shown as #), then the first {FIRST_ROWS} below.") in html
     assert 'href="cands.csv"' in html
     whole = html[html.index('<details class="appendix"'):]
     assert whole.count("<tr>") == 37 + 1 and 'id="cands"' in whole

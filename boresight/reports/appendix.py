@@ -76,7 +76,8 @@ def long_table_html(table_id: str, header: list[str], rows: list[list[tuple]], c
         write_csv(Path(appendix_dir) / csv_name, header, records)
         link = (f' The whole table is the CSV appendix <a class="appendix-link" href="{escape(csv_name)}">'
                 f"{escape(csv_name)}</a> next to this report.")
-    counted = "counted by reason (numbers written #) and " if reasons is not None else ""
+    counted = ("how many of each reason (reasons that differ only in their numbers counted together, the numbers "
+               "shown as #), then " if reasons is not None else "")
     parts.insert(0, f'<p class="note" id="{table_id}-summary">{noun}: {counted}the first {first} below.{link}</p>')
     parts.append(table(f"{table_id}-first", header, rows[:first], caption))   # "the first N" said above
     parts.append(f'<details class="appendix" id="{table_id}-details"><summary>All {noun} (on screen only; '

@@ -38,8 +38,8 @@ from .runner import run_notebook
 from .uncertainty_tables import DECIMALS
 
 __all__ = ["NOTEBOOK_NAME", "OUTPUTS", "APPENDICES", "title_text", "heading_html", "verdict_html", "summary_html",
-           "rejected_list_html", "provenance_html", "rejections", "rejections_html", "window_rtk_sd",
-           "acquisitions_html", "rejected_candidates_html", "run_report"]
+           "use_counts", "use_counts_text", "rejected_list_html", "provenance_html", "rejections", "rejections_html",
+           "window_rtk_sd", "acquisitions_html", "rejected_candidates_html", "run_report"]
 
 NOTEBOOK_NAME = "session_report.ipynb"
 OUTPUTS = ("result.json", NOTEBOOK_NAME, "report.html")   # report.html last: it is what a reader opens
@@ -161,9 +161,39 @@ def summary_html(sol, nominal: dict | None = None) -> str:
                  "nominal_ypr_deg", attrs)
 
 
+def use_counts(sol) -> dict:
+    """The counts the report states about what was used, from the tables it draws (``sol.acquisitions``, each
+    camera's ``points``): ``{"acquisitions", "acquisitions_used", "acquisitions_rejected", "cameras": {id:
+    {"seen", "used", "rejected"}}}``; a camera's points are the acquisitions whose image of it shows the target
+    (``seen``), the others outside its view."""
+    acq = sol.acquisitions
+    n_bad = int((~acq["used"].astype(bool)).sum())
+    cams = {}
+    for c in sol.cameras.values():
+        used = int(c.points["used"].astype(bool).sum())
+        cams[c.id] = {"seen": len(c.points), "used": used, "rejected": len(c.points) - used}
+    return {"acquisitions": len(acq), "acquisitions_used": len(acq) - n_bad, "acquisitions_rejected": n_bad,
+            "cameras": cams}
+
+
+def use_counts_text(counts: dict) -> str:
+    """``38 acquisitions, 38 used. Target seen by pan in 35 (35 used), ...; the other acquisitions have no image of
+    that camera (the target outside its view).`` from :func:`use_counts`."""
+    n, cams = counts["acquisitions"], counts["cameras"]
+    text = f"{plural(n, 'acquisition')}, {counts['acquisitions_used']} used"
+    if counts["acquisitions_rejected"]:
+        text += f", {counts['acquisitions_rejected']} rejected (for every camera)"
+    per = ", ".join(f"{escape(i)} in {c['seen']} ({c['used']} used"
+                    + (f", {c['rejected']} rejected)" if c["rejected"] else ")") for i, c in cams.items())
+    text += f". Target seen by {per}" if cams else ""
+    if any(c["seen"] < n for c in cams.values()):
+        text += "; the other acquisitions have no image of that camera (the target outside its view)"
+    return text + "."
+
+
 def rejected_list_html(sol) -> str:
-    """A short list of what was not used and why: each rejected acquisition (every camera) and each
-    rejected point of an otherwise used acquisition."""
+    """What was seen and used (:func:`use_counts_text`), then a short list of what was not used and why: each
+    rejected acquisition (every camera) and each rejected point of an otherwise used acquisition."""
     acq = sol.acquisitions
     rejected = {a.id: _text(a.reason) for a in acq.itertuples(index=False) if not a.used}
     items = [f"<li>acquisition <b>{escape(i)}</b> (every camera): {escape(r)}</li>" for i, r in rejected.items()]
@@ -172,12 +202,11 @@ def rejected_list_html(sol) -> str:
             if not p.used and p.acquisition not in rejected:
                 items.append(f"<li>point <b>{escape(p.acquisition)}</b> of {escape(c.id)}: "
                              f"{escape(_text(p.reason) or 'not usable')}</li>")
+    counts = use_counts_text(use_counts(sol))
     if not items:
-        return '<p class="note" id="rejected-summary">Every acquisition and every point was used.</p>'
-    n_points = sum(len(c.points) - c.n_used for c in sol.cameras.values())
-    head = (f"Not used: {plural(len(rejected), 'acquisition')} of {len(acq)}, "
-            f"{plural(n_points, 'point')} over all cameras (details under <i>AHRS and RTK stability</i>):")
-    return f'<p class="note">{head}</p><ul class="rejected" id="rejected-summary">{"".join(items)}</ul>'
+        return f'<p class="note" id="rejected-summary">{counts} Nothing was rejected.</p>'
+    return (f'<p class="note" id="use-counts">{counts} Not used (details under <i>AHRS and RTK stability</i>):</p>'
+            f'<ul class="rejected" id="rejected-summary">{"".join(items)}</ul>')
 
 
 def provenance_html(sol, session_path=None, appendix_dir=None) -> str:
