@@ -1,5 +1,5 @@
 """The planning report of a pod (issue 20): the pod's answer (each camera's sigma, its points, the floor marks)
-comes first on page 1, the single-camera tables after it; the title's IFOV is rounded; the layout figure
+comes first on page 1, the single-camera tables after it; the title names the session; the layout figure
 states the camera's real frame size (the paper's pan camera: 1280 x 960 px, where the pinhole of its FOV and
 IFOV would say 1280 x 965)."""
 
@@ -49,9 +49,9 @@ def test_the_pods_answer_comes_first(html):
 
 
 @pytest.mark.slow
-def test_the_title_rounds_the_ifov(html):
+def test_the_title_names_the_session(html):
     title = re.search(r"<title>(.*?)</title>", html).group(1)
-    assert "IFOV 0.0404 deg" in title and "FOV 48.6 x 37.6 deg" in title
+    assert title == "Boresight test plan: plan (pan, ir)"         # the single camera's title: test_printed_paths.py
 
 
 def test_the_layout_figure_states_the_real_frame_size():

@@ -6,6 +6,8 @@ scipy, pandas) is imported when the command runs, so that ``--help`` stays fast.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..errors import InputError
 from .common import guard, output_argument, report_error, session_folder
 
@@ -147,11 +149,24 @@ def run(args) -> None:
         from ..reports.planning_report import run_planning_report  # papermill, nbconvert: only when asked
         from ..reports.runner import ReportError
         try:
-            print(f"wrote {run_planning_report(args.report, params)}")
+            run_planning_report(args.report, params, session=_session_name(args.session))
+            print(f"wrote {Path(args.report) / 'planning.html'}")                 # as given, like --json
         except ReportError as err:
             raise report_error(args, err) from None
         from ..formats.paths import write_marker
         write_marker(args.report, command="plan")
+
+
+def _session_name(session) -> str | None:
+    """``--session``'s name (session.toml ``name``, else its folder's), for the planning page's title."""
+    if session is None:
+        return None
+    import tomllib
+
+    toml = Path(session) if Path(session).suffix == ".toml" else Path(session) / "session.toml"
+    with open(toml, "rb") as f:
+        name = tomllib.load(f).get("name")
+    return str(name) if name else toml.resolve().parent.name
 
 
 def _check_work(args, distances, points) -> None:

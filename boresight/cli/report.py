@@ -59,7 +59,8 @@ def add_parser(sub):
         if args.pdf:
             from ..reports.pdf import print_pdf
             try:
-                print(f"wrote {print_pdf(out / 'report.html', out / 'report.pdf')}")
+                print_pdf(out / 'report.html', out / 'report.pdf')
+                print(f"wrote {out / 'report.pdf'}")                     # as given, like report.html
             except ReportError as err:
                 raise report_error(args, err) from None
         verdict_exit((result.get("verdict") or {}).get("pass"), args)

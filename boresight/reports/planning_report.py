@@ -13,7 +13,7 @@ from .runner import run_notebook
 
 __all__ = ["PLANNING_NOTEBOOK", "PLANNING_OUTPUTS", "SOURCE_COLOURS", "plot_sweep",
            "plot_dominance_map", "plot_variance_shares", "plot_layout", "html_table", "table2_html",
-           "predicted_html", "budget_html", "layout_html", "run_planning_report", "overlay_checks", "checks_html",
+           "predicted_html", "budget_html", "layout_html", "plan_title", "run_planning_report", "overlay_checks", "checks_html",
            "plot_camera_views", "pod_layout_html", "pod_sigma_html", "headings_html", "sweep_legend",
            "plot_log_ticks"]
 
@@ -229,14 +229,27 @@ def layout_html(layout) -> str:
 
 
 
-def run_planning_report(out, parameters: dict, *, timeout_s: float | None = 600):
+def plan_title(parameters: dict, session: str | None = None) -> str:
+    """The planning page's title: the session and its cameras (``Boresight test plan: jan (pan, ir)``), a pod
+    given camera by camera (``... cameras pan, ir``), or ``... single camera FOV 48.6 x 37.6 deg, IFOV 0.0404
+    deg`` when there is no pod."""
+    ids = [c["id"] for c in parameters.get("cameras") or []]
+    if session:
+        return f"Boresight test plan: {session}" + (f" ({', '.join(ids)})" if ids else "")
+    if ids:
+        return f"Boresight test plan: cameras {', '.join(ids)}"
+    return (f"Boresight test plan: single camera FOV {parameters['hfov_deg']:.1f} x {parameters['vfov_deg']:.1f} "
+            f"deg, IFOV {parameters['ifov_deg']:.3g} deg")
+
+
+def run_planning_report(out, parameters: dict, *, timeout_s: float | None = 600, session: str | None = None):
     """Execute planning.ipynb with papermill (``parameters`` = the notebook's parameters, see
     :func:`boresight.planning.single.planning_inputs`) and write ``out/planning.html`` (code hidden, figures
-    embedded) and the executed ``out/planning.ipynb`` (staging folder, atomic moves). Returns the path of
-    planning.html. A failing cell raises ``InputError`` (bad parameter) or ``ReportError``."""
+    embedded, titled by :func:`plan_title` with ``session``'s name) and the executed ``out/planning.ipynb``
+    (staging folder, atomic moves). Returns the path of planning.html. A failing cell raises ``InputError``
+    (bad parameter) or ``ReportError``."""
     planning_inputs(**parameters)                                       # fail fast, before a kernel starts
-    title = (f"Boresight test plan: FOV {parameters['hfov_deg']:.1f} x {parameters['vfov_deg']:.1f} deg, "
-             f"IFOV {parameters['ifov_deg']:.3g} deg")
+    title = plan_title(parameters, session)
     return run_notebook(PLANNING_NOTEBOOK, parameters, out, "planning.html", PLANNING_OUTPUTS,
                         timeout_s=timeout_s, title=title)
 
