@@ -109,7 +109,8 @@ def verdict_rows(ir_session):
     passing["acquisitions"][0]["start"] = "2999" + passing["acquisitions"][0]["start"][4:]     # the later one
     passing["cameras"][0]["yaw_deg"] += 10 * passing["cameras"][0]["sigma_deg"]["yaw"]
     return [_row("jan", failing), _row("feb", passing),
-            {"name": "broken", "session": "s/broken", "ok": False, "result": None, "error": "s/broken: no session.toml"}]
+            {"name": "broken", "session": "s/broken", "ok": False, "result": None,
+             "error": "s/broken: no session.toml"}]
 
 
 def test_index_json_counts_equal_its_rows_and_the_page_states_them(verdict_rows, tmp_path):
@@ -124,8 +125,10 @@ def test_index_json_counts_equal_its_rows_and_the_page_states_them(verdict_rows,
     assert [(r["name"], r["verdict"]) for r in rows] == [("jan", "FAIL"), ("feb", "PASS"), ("broken", "not reported")]
     assert rows[0]["failing_checks"] and all(c["camera"] == "ir" and "required" in c["check"]
                                              for c in rows[0]["failing_checks"])
-    assert rows[1]["moved_cameras"] == ["ir"] and rows[0]["moved_cameras"] == [] and rows[1]["report"] == "feb/report.html"
-    assert rows[2]["reason"] == "s/broken: no session.toml" and rows[2]["report"] is None and rows[2]["path"] == "s/broken"
+    assert rows[1]["moved_cameras"] == ["ir"] and rows[0]["moved_cameras"] == []
+    assert rows[1]["report"] == "feb/report.html" and rows[1]["path"] == "feb"
+    assert rows[2]["reason"] == "s/broken: no session.toml" and rows[2]["report"] is None
+    assert rows[2]["path"] == "s/broken"
     # the counts against a hand count of the rows (one passing, one failing, one broken, one camera moved)
     assert idx["counts"] == {"sessions": 3, "pass": 1, "fail": 1, "no_requirement": 0, "not_reported": 1,
                              "moved_cameras": 1}

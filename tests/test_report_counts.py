@@ -58,7 +58,8 @@ def test_stated_counts_equal_the_tables_and_result_json(solved, tmp_path):
     rej_html = sr.rejections_html(sol, tmp_path)
     rej_rows = [r for r in _page(rej_html).tables.get("rejections", []) if "camera" in r]
     caption = " ".join(re.sub("<[^>]+>", " ", rej_html).split())
-    assert _number(caption, r"(\d+) of \d+ acquisitions? rejected") == n_bad == sum(r["camera"] == "all" for r in rej_rows)
+    n_acq_rejected = _number(caption, r"(\d+) of \d+ acquisitions? rejected")
+    assert n_acq_rejected == n_bad == sum(r["camera"] == "all" for r in rej_rows)
     n_pts = _number(caption, r"(\d+) points? rejected in total")
     assert n_pts == sum(r["camera"] != "all" for r in rej_rows) == sum(len(c["points"]) - c["n_used"]
                                                                         for c in res["cameras"])

@@ -13,9 +13,11 @@ def add_parser(sub):
                                    "report folders holding one). Tests every camera's change (3 dof, its two "
                                    "covariances added), every pair's relative change (where the session's common "
                                    "errors cancel) and the pod jointly (3K dof), with the false-alarm rate "
-                                   "controlled over all of them (Holm at alpha); attributes the change (one camera "
-                                   "relative to the others, or all alike: the AHRS or the whole pod) and prints "
-                                   "each camera's detectable change (80 % power). Exit code 0, 2 on bad input.")
+                                   "controlled over all of them (Holm at alpha); then names what moved as the "
+                                   "simplest explanation the data do not reject (sets of re-mounted cameras, with "
+                                   "or without a common change of the AHRS or whole pod, each fitted to every "
+                                   "change at once): per camera moved, not moved or undecided, and each camera's "
+                                   "detectable change (80 % power). Exit code 0, 2 on bad input.")
     p.add_argument("old", help="the earlier session folder or result.json")
     p.add_argument("new", help="the later session folder or result.json")
     output_argument(p, "--json", kind="file", metavar="FILE",

@@ -272,7 +272,8 @@ def _common_entry(choice: dict, pod: dict) -> dict:
 
     e = choice["chosen"]
     fitted = e is not None and e["common"]
-    return {"moved": choice["common"] if len(choice["moved"]) > 1 else None, "change_deg": angles(e["change_deg"]["common"]) if fitted else None,
+    return {"moved": choice["common"] if len(choice["moved"]) > 1 else None,
+            "change_deg": angles(e["change_deg"]["common"]) if fitted else None,
             "sigma_deg": angles(e["sigma_deg"]["common"]) if fitted else None,
             "evidence": {"pod": dict(pod), "explanation": e["label"] if e else None}}
 
@@ -376,7 +377,8 @@ def format_compare(cmp: dict) -> str:
     if common["moved"] is not None and len(cmp["cameras"]) > 1:
         text = f"common change (AHRS or whole pod): {_verdict_word(common['moved'])}"
         if common["change_deg"]:
-            text += f", fitted {_triple(common['change_deg'])} deg (1-sigma {_triple(common['sigma_deg'], '{:>6.3f}', 6)})"
+            sigma = _triple(common["sigma_deg"], "{:>6.3f}", 6)
+            text += f", fitted {_triple(common['change_deg'])} deg (1-sigma {sigma})"
         lines.append(text)
     if not cmp["cameras"]:
         lines.append("(no camera in both sessions)")

@@ -17,8 +17,9 @@ common change); a fit with no dof left is never rejected. The simplest explanati
 rejected either is one the data cannot separate from it, and a camera (or the common change) the two disagree
 on is ``"undecided"``. Common plus all but one camera spans the same changes as every camera moved; both are
 listed (neither identifies which camera stayed). With one camera there is no relative rotation to tell a
-common change by: only "it moved" is fitted (with respect to the AHRS, however it happened). The caller decides whether anything changed at all (Holm's
-family in :func:`boresight.estimate.compare.compare_results`), which keeps the false-alarm rate at alpha.
+common change by: only "it moved" is fitted (with respect to the AHRS, however it happened). The caller
+decides whether anything changed at all (Holm's family in :func:`boresight.estimate.compare.compare_results`),
+which keeps the false-alarm rate at alpha.
 """
 
 from __future__ import annotations
