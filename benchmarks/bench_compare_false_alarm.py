@@ -6,7 +6,8 @@ in at most alpha of comparisons, over all the tests of the pod together (Holm).
 2. Estimates drawn from the solves' covariances: for each of ``N_DRAWN`` pairs two of those results, each
    camera's angles replaced by the truth plus an error drawn from its session's joint covariance
    (``session_covariance_deg2``), compared. The same draws with the colour camera's yaw moved by +0.5 deg in
-   the new session give the detection rate.
+   the new session give the detection rate; with IR yaw +0.6 and pan pitch -0.5 deg (colour untouched), how
+   often exactly pan and IR are named, and how often colour is called moved.
 3. The demo (paper, seed 16, the full grid): its ``detectable_deg`` against a session like it (the demo
    compared with itself: the sum of the two covariances is twice its own), and the issue's check (paper seed 5
    against the same seed with the colour yaw +0.5 deg: colour moved).
@@ -73,7 +74,7 @@ def main() -> int:
         print(f"real solves: {k} of {len(pairs)} same-mounting pairs called moved", flush=True)
 
         rng = np.random.default_rng(20)
-        false, found = 0, 0
+        false, found, exact, colour_called = 0, 0, 0, 0
         for _ in range(N_DRAWN):
             i, j = rng.choice(N_REAL, 2, replace=False)
             old = _drawn(*real[i], rng)
@@ -81,12 +82,20 @@ def main() -> int:
             new = _drawn(*real[j], rng)
             rng.bit_generator.state = e_new                    # the same draw, the colour camera moved
             moved = _drawn(*real[j], rng, move={"colour": (0.5, 0.0, 0.0)})
+            rng.bit_generator.state = e_new                    # the same draw, IR yaw +0.6 and pan pitch -0.5
+            two = _drawn(*real[j], rng, move={"ir": (0.6, 0.0, 0.0), "pan": (0.0, -0.5, 0.0)})
             false += any_moved(compare_results(old, new, ALPHA))
             cmp = compare_results(old, moved, ALPHA)
-            found += bool(next(c for c in cmp["cameras"] if c["id"] == "colour")["moved"])
+            found += next(c for c in cmp["cameras"] if c["id"] == "colour")["moved"] is True
+            verdicts = {c["id"]: c["moved"] for c in compare_results(old, two, ALPHA)["cameras"]}
+            exact += verdicts == {"pan": True, "colour": False, "ir": True}
+            colour_called += verdicts["colour"] is True
         out["drawn_from_covariances"] = {"pairs": N_DRAWN, **_rate(false, N_DRAWN),
-                                         "colour_yaw_0.5_deg_detected": _rate(found, N_DRAWN)}
-        print(f"drawn: {false} of {N_DRAWN} called moved; colour +0.5 deg yaw found in {found}", flush=True)
+                                         "colour_yaw_0.5_deg_detected": _rate(found, N_DRAWN),
+                                         "two_of_three_named_exactly": _rate(exact, N_DRAWN),
+                                         "two_of_three_colour_called_moved": _rate(colour_called, N_DRAWN)}
+        print(f"drawn: {false} of {N_DRAWN} called moved; colour +0.5 deg yaw found in {found}; IR yaw +0.6 and "
+              f"pan pitch -0.5 named exactly in {exact}, colour called moved in {colour_called}", flush=True)
 
         demo, _ = _solve(Path(tmp) / "demo", preset="paper", seed=16)
         cmp = compare_results(demo, demo, ALPHA)
