@@ -160,5 +160,9 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
                                               seed=seed, progress=bar)
         warnings = ident.warnings + tuple(u.warnings) + ((warn,) if warn else ())
         cameras[cid] = CameraResult(alignment, u, ident, warnings, post)
-    return SessionResult(session, acq, cameras, session.declination, pod)
+    datum = None
+    if session.marks:                # the body axes the reference marks define (estimate.datum)
+        from .datum import solve_datum
+        datum = solve_datum(session, acq, pod_cams, session.quality.outlier_sigma)
+    return SessionResult(session, acq, cameras, session.declination, pod, datum)
 

@@ -37,6 +37,11 @@ TEMPLATES = {
                       "{outside:.1f} px of its {radius:.1f} px radius outside the frame, and no disc was found there"),
     # alignment (estimate.align)
     "outlier": "outlier: normalised residual {value:.1f} > {limit:.1f} sigma of the error model",
+    # reference marks (estimate.datum)
+    "mark_no_fix": "no fixed (Q=1) RTK epoch in the mark's survey ({n_epochs} epochs of {file})",
+    "mark_residual": ("mark off by {value_mm:.1f} mm ({z:.1f} sigma > [quality] outlier_sigma {limit:.1f}) from where "
+                      "the other marks put it: the antenna on another point (the wrong rivet?), a wrong body_m or "
+                      "antenna_height_m"),
 }
 
 

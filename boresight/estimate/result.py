@@ -12,6 +12,7 @@ import pandas as pd
 
 from ..formats.session import Declination, Session
 from .align import Alignment
+from .datum import DatumResult
 from .identify import Identification
 from .observations import CameraObservations
 from .pod import PodUncertainty
@@ -76,10 +77,12 @@ class SessionResult:
     """A solved session: the loaded ``session``, the ``acquisitions`` table
     (:func:`boresight.estimate.windows.acquisition_table`), the ``cameras`` in session order and the
     ``declination`` applied; ``pod``: the cameras' joint uncertainty and relative rotations (``None``
-    without uncertainty)."""
+    without uncertainty); ``datum``: the cameras and the AHRS in the body axes the session's ``[[marks]]``
+    define (:mod:`boresight.estimate.datum`; ``None`` without marks or without uncertainty)."""
 
     session: Session
     acquisitions: pd.DataFrame
     cameras: Mapping[str, CameraResult]
     declination: Declination
     pod: PodUncertainty | None = None
+    datum: DatumResult | None = None

@@ -101,9 +101,9 @@ def result_dict(result: SessionResult) -> dict:
                         "source": result.declination.source},
         "time_scale": s.time_scale, "files": dict(s.files),
         "quality": {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(s.quality).items()},
-        "cameras": [_camera(c) for c in result.cameras.values()],
+        "cameras": [_camera(c) | _camera_datum(result.datum, c.id) for c in result.cameras.values()],
         "acquisitions": [_acquisition(a) for a in result.acquisitions.itertuples(index=False)],
-    } | _pod(result.pod), result)   # result.json verdict: estimate.verdict, judged on the SessionResult
+    } | _pod(result.pod) | _datum(result.datum), result)   # result.json verdict: estimate.verdict, judged on the SessionResult
 
 
 def _pod(pod) -> dict:
@@ -111,6 +111,30 @@ def _pod(pod) -> dict:
         return {}
     return {"session_covariance_deg2": np.asarray(pod.covariance_deg2).tolist(),
             "relative": [_relative(r) for r in pod.relative]}
+
+
+def _attitude(a, name: str) -> dict:
+    return {"yaw_deg": a.ypr_deg[0], "pitch_deg": a.ypr_deg[1], "roll_deg": a.ypr_deg[2],
+            "sigma_deg": dict(zip(ANGLES, a.sigma_deg)), "covariance_deg2": np.asarray(a.covariance_deg2).tolist(),
+            name: np.asarray(a.M).tolist()}
+
+
+def _camera_datum(datum, camera_id: str) -> dict:
+    """``cameras[].datum``: the camera in the body axes the marks define (none without marks)."""
+    if datum is None or camera_id not in datum.cameras:
+        return {}
+    return {"datum": _attitude(datum.cameras[camera_id], "M_cam_datum")}
+
+
+def _datum(datum) -> dict:
+    """``datum``: the marks, the AHRS in the body axes, where roll comes from (no key without marks)."""
+    if datum is None:
+        return {}
+    return {"datum": {
+        "marks": [{"id": m.id, "used": m.used, "reason": None if m.reason is None else str(m.reason),
+                   "residual_mm": _num(m.residual_mm)} for m in datum.marks],
+        "ahrs": None if datum.ahrs is None else _attitude(datum.ahrs, "M_ahrs_datum"),
+        "roll_from": datum.roll_from, "warnings": list(datum.warnings)}}
 
 
 def write_result(result: SessionResult | dict, path) -> None:

@@ -25,6 +25,7 @@ from ..geometry.geodesy import ecef_to_geodetic
 from .bag_session import RosSource, parse_ros_table
 from .gnss import read_gnss
 from .intrinsics import read_intrinsics
+from .marks import MarkSpec, parse_marks, read_mark_surveys
 from .paths import resolve_inside
 from .rtklib import PosSolution
 from .session_files import (
@@ -47,7 +48,7 @@ __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session"
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the top-level keys and tables of session.toml (read by :func:`load_session` and :func:`load_session_setup`)
 SESSION_TABLES = ("name", "time_scale", "ahrs", "target", "cameras", "acquisitions", "errors", "quality",
-                  "requirements", "solve", "ros")
+                  "requirements", "solve", "ros", "marks")
 #: the keys of ``[target]``
 TARGET_KEYS = ("file", "phase_centre_offset_m", "phase_centre_offset_sigma_m", "diameter_m")
 
@@ -132,6 +133,8 @@ class Session:
     ros: RosSource | None = None  # [ros]: the bag the session was imported from (formats.bag_session)
     target_diameter_m: float | None = None  # [target] diameter_m: the target disc's size the images see
     image_bytes: dict[str, bytes] = field(default_factory=dict, repr=False, compare=False)
+    marks: tuple[MarkSpec, ...] = ()   # [[marks]]: the airframe's reference marks (formats.marks)
+    mark_positions: dict[str, PosSolution] = field(default_factory=dict)   # each mark's RTK survey, by id
 
 
 # ------------------------------------------------------------------------------------- session.toml
@@ -261,6 +264,7 @@ def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg["quality"] = parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality")
     cfg["requirements"] = parse_table(T, T.table(doc, "requirements", False), RequirementsSpec, "requirements")
     cfg["ros"] = parse_ros_table(T, doc)
+    cfg["marks"] = parse_marks(T, root, doc)
     solve_t = T.table(doc, "solve", False)
     T.check_keys(solve_t, ("weights", "estimate_position"), (), "solve")
     position = solve_t.get("estimate_position", SolveOptions.estimate_position)
@@ -390,6 +394,7 @@ def load_session(path: str | Path) -> Session:
         camera_positions[c.id] = read_gnss(c.position_file)
         R.read(c.intrinsics_file)
         intrinsics[c.id] = read_intrinsics(c.intrinsics_file)
+    mark_positions = read_mark_surveys(cfg["marks"], R.read)
     acquisitions = read_acquisitions(R, cfg["acquisitions_file"], cfg["time_scale"], cfg["cameras"], intrinsics)
     check_windows(R, cfg["acquisitions_file"], acquisitions, ahrs, cfg["ahrs_file"], target, cfg["target_file"])
     pixels = None
@@ -403,4 +408,4 @@ def load_session(path: str | Path) -> Session:
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
                    intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"], ros=cfg["ros"], target_diameter_m=cfg["target_diameter_m"],
-                   image_bytes=R.images)
+                   image_bytes=R.images, marks=cfg["marks"], mark_positions=mark_positions)
