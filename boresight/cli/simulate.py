@@ -41,6 +41,10 @@ def add_parser(sub):
     p.add_argument("--state-diameter", action="store_true",
                    help="state the target antenna's diameter in session.toml ([target] diameter_m): the solve's "
                         "first search looks only for discs of that size")
+    p.add_argument("--marks", action="store_true",
+                   help="add four reference marks of the airframe ([[marks]], their RTK surveys gnss/mark-*.pos) and "
+                        "mount the AHRS 0.4/-0.25/0.2 deg off the airframe's axes with a 0.3 deg heading bias "
+                        "(truth.json datum)")
     p.add_argument("--force", action="store_true",
                    help="replace a session folder that boresight simulate wrote (atomically; never another folder)")
     p.add_argument("--live", action="store_true",
@@ -50,6 +54,8 @@ def add_parser(sub):
 
     def run(args):
         guard(args, inputs=[], outputs={"OUT": args.out})
+        if args.live and args.marks:
+            raise InputError("not written live (simulate the session with marks without --live)", field="--marks")
         if args.live:
             import sys
 
@@ -60,9 +66,13 @@ def add_parser(sub):
             return
         from ..simulate import simulate_session
         move = parse_move(args.move)
+        extra = {}
+        if args.marks:
+            from ..simulate.marks import MARKS_OVERRIDES
+            extra = MARKS_OVERRIDES
         try:
             simulate_session(args.out, preset=args.preset, seed=args.seed, overwrite=args.force, move=move,
-                             state_diameter=args.state_diameter)
+                             state_diameter=args.state_diameter, **extra)
         except InputError as err:
             if err.field == "move":
                 raise InputError(err.message, field="--move") from None

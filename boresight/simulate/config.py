@@ -99,6 +99,14 @@ class SimConfig:
     camera_white_sigma_m: float = 0.001
     ahrs_bias_sigma_deg: tuple[float, float, float] = (0.1, 0.05, 0.05)
     ahrs_noise_sigma_deg: tuple[float, float, float] = (0.05, 0.01, 0.01)
+    ahrs_bias_deg: tuple[float, float, float] | None = None  # the AHRS's bias as given (None: drawn from its sigma)
+    # reference marks (simulate.marks): four marks surveyed by RTK, the AHRS mounted off the airframe's axes
+    marks: bool = False
+    ahrs_mount_deg: tuple[float, float, float] = (0.4, -0.25, 0.2)   # M_ahrs_datum = M321(yaw, pitch, roll)
+    mark_sigma_enu_m: tuple[float, float, float] = (0.003, 0.003, 0.006)
+    mark_body_sigma_m: float = 0.001
+    mark_antenna_height_m: float = 0.12
+    mark_survey_s: float = 60.0
     declination_sigma_deg: float = 0.05
     pixel_sigma_px: float = 0.1
     # images (render.render_target_image)

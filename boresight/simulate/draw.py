@@ -192,6 +192,8 @@ def _draw_ahrs(cfg, tl, fault_of, rng_decl, rng_ahrs, rng_fault, in_window) -> d
     decl_true = float(decl_true)
     decl_stated = round(decl_true + cfg.declination_sigma_deg * rng_decl.standard_normal(), 3)
     bias_deg = np.asarray(cfg.ahrs_bias_sigma_deg, float) * rng_ahrs.standard_normal(3)
+    if cfg.ahrs_bias_deg is not None:        # the bias as given (the draw still made: the same streams after it)
+        bias_deg = np.asarray(cfg.ahrs_bias_deg, float)
     n_ahrs = len(tl["ahrs_t"])
     noise_deg = np.asarray(cfg.ahrs_noise_sigma_deg, float) * rng_ahrs.standard_normal((n_ahrs, 3))
     for i, category in sorted(fault_of.items()):
@@ -416,5 +418,9 @@ def draw_session(cfg: SimConfig, *, seed: int = 0, preset: str = "paper") -> Sim
     nominal = {c.id: _nominal(c.ypr_deg, cfg.nominal_round_deg) for c in cfg.cameras}
     truth = _truth(cfg, preset, seed, geo, tl, acq_ids, fault_of, ahrs, target, cam_err, intrs, image_truth, nominal)
     toml = session_toml(cfg, preset, seed, ahrs["decl_stated"], nominal, stated_offsets(cfg, rng_offsets))
+    if cfg.marks:                            # reference marks (simulate.marks), from their own stream
+        from .marks import draw_marks
+        mark_surveys, toml["marks"], truth["datum"] = draw_marks(cfg, geo, tl, seed, ahrs["bias_deg"], cfg.cameras)
+        surveys = {**surveys, **mark_surveys}
     return SimulatedSession(cfg, cfg.time_scale, ahrs, target, surveys, {c.id: i for c, i in zip(cfg.cameras, intrs)},
                             tuple(jobs), rows, toml, truth)
