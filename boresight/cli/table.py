@@ -57,7 +57,29 @@ def format_table(sol) -> str:
             ypr = r.ypr_deg
             lines.append(f"  {r.from_id + ' -> ' + r.to_id:<20} {ypr[0]:>9.3f} {ypr[1]:>9.3f} {ypr[2]:>9.3f}"
                          f"   {sd[0]:>7.3f} {sd[1]:>7.3f} {sd[2]:>7.3f}")
+    lines += datum_lines(getattr(sol, "datum", None))
     return "\n".join(lines + verdict_lines(session_result_verdict(sol)))
+
+
+def datum_lines(datum) -> list[str]:
+    """The aircraft's axes ([[marks]]): the marks and their residuals, the AHRS and each camera in the body axes
+    the marks define (``estimate.datum``); none without marks."""
+    if datum is None:
+        return []
+    lines = ["aircraft axes from the reference marks (deg, 3-2-1; M = M321 maps body-axes vectors into the frame):"]
+    for m in datum.marks:
+        res = "no survey fix" if m.residual_mm is None else f"residual {m.residual_mm:.1f} mm"
+        lines.append(f"  mark {m.id:<12} {'used' if m.used else 'NOT USED':<8} {res}"
+                     + (f": {m.reason}" if m.reason is not None else ""))
+    rows = ([("AHRS (as read)", datum.ahrs)] if datum.ahrs is not None else []) + list(datum.cameras.items())
+    for name, a in rows:
+        s = a.sigma_deg
+        lines.append(f"  {name:<20} {a.ypr_deg[0]:>9.3f} {a.ypr_deg[1]:>9.3f} {a.ypr_deg[2]:>9.3f}"
+                     f"   {s[0]:>7.3f} {s[1]:>7.3f} {s[2]:>7.3f}")
+    if datum.roll_from is not None:
+        lines.append(f"  roll from the {datum.roll_from}")
+    lines += [f"  warning: {w}" for w in datum.warnings]
+    return lines
 
 
 def posterior_lines(post: dict | None) -> list[str]:
