@@ -110,6 +110,13 @@ def _toml(tmp_path, marks_text: str):
     return parse_toml(tmp_path / "session.toml", text)
 
 
+def test_no_marks_no_section():
+    from types import SimpleNamespace
+
+    from boresight.reports.datum_tables import datum_html
+    assert datum_html(SimpleNamespace(datum=None)) == ""
+
+
 def test_marks_tables_are_read_with_their_defaults(tmp_path):
     doc, T = _toml(tmp_path, '[[marks]]\nid = "nose"\nbody_m = [3.6, 0, 0.6]\nposition = "gnss/a.pos"\n'
                              'antenna_height_m = 0.12\n\n[[marks]]\nid = "tail"\nbody_m = [-6, 0, 0]\n'
@@ -142,10 +149,11 @@ def test_bad_marks_name_their_key(tmp_path, text, field):
 
 # ------------------------------------------------------------------------------------- end to end (slow)
 
-def _solve(folder):
+def _solve(folder, with_result=False):
     from boresight.estimate.pipeline import solve_session
     from boresight.estimate.serialise import result_dict
-    return result_dict(solve_session(folder))
+    sol = solve_session(folder)
+    return (result_dict(sol), sol) if with_result else result_dict(sol)
 
 
 def _angles(d):
@@ -165,8 +173,11 @@ def marked(simulated):
 
 @pytest.mark.slow
 def test_cameras_and_ahrs_in_the_body_axes(marked):
+    from boresight.reports.datum_tables import datum_html
     folder, truth = marked
-    r = _solve(folder)
+    r, sol = _solve(folder, with_result=True)
+    html = datum_html(sol)                              # the report's "Aircraft axes" section
+    assert "Aircraft axes" in html and html.count("data-frame=") == 1 + len(r["cameras"])
     assert r["datum"]["roll_from"] == "marks" and all(m["used"] for m in r["datum"]["marks"])
     for c in r["cameras"]:
         d = c["datum"]
