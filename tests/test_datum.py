@@ -210,3 +210,46 @@ def test_wrong_rivet_and_two_marks_end_to_end(marked, tmp_path):
     r = _solve(folder)
     assert r["datum"]["roll_from"] == "ahrs" and any("roll_from" in w for w in r["datum"]["warnings"])
     assert len(r["datum"]["marks"]) == 2 and json.dumps(r, allow_nan=False)
+
+
+# ------------------------------------------------------------------------------------------ export --frame datum
+
+def _datum_result():
+    """A result with one camera and a datum: the AHRS yawed 0.5 deg right of the nose in the body axes, the camera
+    looking forward in the body axes (M_cam_datum = I) and so yawed 0.5 deg left in the AHRS's."""
+    M_ahrs = M321(np.radians(0.5), 0.0, 0.0)
+    cam = {"id": "fwd", "M_cam_body": M_ahrs.T.tolist(), "covariance_deg2": np.eye(3).tolist(),
+           "datum": {"M_cam_datum": np.eye(3).tolist(), "covariance_deg2": (0.01 * np.eye(3)).tolist()}}
+    return {"cameras": [cam], "datum": {"ahrs": {"M_ahrs_datum": M_ahrs.tolist()}}}
+
+
+def test_export_in_the_body_axes(tmp_path):
+    import yaml
+
+    from boresight.formats.exports import export
+    export(_datum_result(), "ros-tf", tmp_path, frame="datum")
+    entries = {e["child"]: e for e in yaml.safe_load((tmp_path / "static_transforms.yaml").read_text())}
+    q = entries["imu_link"]["rotation"]
+    # a yaw of 0.5 deg to the right (FRD) is -0.5 deg about FLU's z (up): q = (0, 0, sin(-0.25 deg), cos(0.25 deg))
+    np.testing.assert_allclose([q["x"], q["y"], q["z"], q["w"]],
+                               [0, 0, -np.sin(np.radians(0.25)), np.cos(np.radians(0.25))], atol=1e-12)
+    # the camera looks along the body axes' nose: its optical z (forward) is base_link's x (forward)
+    q = entries["fwd_optical"]["rotation"]
+    x, y, z, w = q["x"], q["y"], q["z"], q["w"]
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    np.testing.assert_allclose(R @ [0, 0, 1], [1, 0, 0], atol=1e-12)
+    export(_datum_result(), "urdf", tmp_path / "u", frame="datum")
+    assert 'child link="imu_link"' in (tmp_path / "u" / "boresight.urdf").read_text()
+    export(_datum_result(), "urdf", tmp_path / "b")           # the AHRS's axes: no imu_link
+    assert "imu_link" not in (tmp_path / "b" / "boresight.urdf").read_text()
+
+
+def test_export_in_the_body_axes_needs_marks(tmp_path):
+    from boresight.formats.exports import export
+    r = _datum_result()
+    del r["datum"]
+    with pytest.raises(InputError) as e:
+        export(r, "urdf", tmp_path, frame="datum")
+    assert e.value.field == "--frame" and "[[marks]]" in str(e.value)

@@ -17,6 +17,10 @@ def add_parser(subparsers):
     p.add_argument("--format", required=True, choices=FORMATS)
     output_argument(p, "--out", kind="folder", required=True, metavar="DIR",
                     help="output folder (replaced atomically; only a folder boresight export wrote)")
+    p.add_argument("--frame", choices=("body", "datum"), default="body",
+                   help="the parent's axes: body = the AHRS's (default); datum = the airframe's body axes from the "
+                        "session's reference marks ([[marks]]): each camera's M_cam_datum, and the AHRS as the child "
+                        "imu_link (URDF, tf)")
     p.add_argument("--parent", help="ROS parent frame (the AHRS body, FLU; default: the body frame a session imported "
                                     "from a bag used, [ros] body_frame, else base_link)")
 
@@ -36,7 +40,8 @@ def add_parser(subparsers):
             warnings.simplefilter("always", ExportWarning)
             ros = session_ros(args.result)
             parent = args.parent or ros.get("body_frame") or "base_link"
-            paths = export(result, args.format, tmp, parent=parent, image_topics=ros.get("image_topics"))
+            paths = export(result, args.format, tmp, parent=parent, image_topics=ros.get("image_topics"),
+                           frame=args.frame)
         for w in caught:
             print(f"warning: {w.message}")
         for path in paths:          # a refused export leaves nothing behind: the folder appears whole or not at all

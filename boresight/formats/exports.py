@@ -148,12 +148,15 @@ def _num(x) -> str:
     return repr(float(x))
 
 
-def _urdf(cams, out_dir, parent, **_):
+def _urdf(cams, out_dir, parent, imu=None, **_):
     from scipy.spatial.transform import Rotation
     lines = ['<?xml version="1.0"?>',
              "<!-- boresight export: camera mountings. Parent = the AHRS body frame in ROS axes (FLU: x forward,",
              "     y left, z up); child <id>_optical = the camera's optical frame (x right, y down, z forward). -->",
              '<robot name="boresight">', f'  <link name="{parent}"/>']
+    if imu is not None:
+        lines.insert(3, "<!-- frame datum: the parent is the airframe's body axes from its reference marks, not the "
+                        "AHRS's; imu_link = the AHRS. -->")
     for c in cams:
         rpy = Rotation.from_matrix(c.R_flu_cv).as_euler("xyz")  # fixed axes: R = Rz(yaw) Ry(pitch) Rx(roll)
         child = f"{c.id}_optical"
@@ -164,20 +167,27 @@ def _urdf(cams, out_dir, parent, **_):
                   f'    <child link="{child}"/>',
                   f'    <origin xyz="{" ".join(map(_num, c.t_flu_m))}" rpy="{" ".join(map(_num, rpy))}"/>',
                   "  </joint>"]
+    if imu is not None:         # --frame datum: the parent is the airframe's body axes, the AHRS one more child
+        rpy = Rotation.from_matrix(imu).as_euler("xyz")
+        lines += ['  <link name="imu_link"/>', "  <!-- imu_link: the AHRS (FLU) in the body axes; position not known: "
+                  "xyz = 0 0 0 -->", f'  <joint name="{parent}_to_imu_link" type="fixed">',
+                  f'    <parent link="{parent}"/>', '    <child link="imu_link"/>',
+                  f'    <origin xyz="0.0 0.0 0.0" rpy="{" ".join(map(_num, rpy))}"/>', "  </joint>"]
     lines.append("</robot>")
     path = Path(out_dir) / "boresight.urdf"
     atomic_write_text(path, "\n".join(lines) + "\n")
     return [path]
 
 
-def _ros_tf(cams, out_dir, parent, **_):
+def _ros_tf(cams, out_dir, parent, imu=None, **_):
     from scipy.spatial.transform import Rotation
     entries, flags, positional = [], [], []
-    for c in cams:
-        q = Rotation.from_matrix(c.R_flu_cv).as_quat()  # x, y, z, w
+    children = [(f"{c.id}_optical", c.R_flu_cv, c.t_flu_m) for c in cams]
+    if imu is not None:         # --frame datum: the AHRS (imu_link, FLU) a child of the airframe's body axes
+        children.append(("imu_link", imu, np.zeros(3)))
+    for child, R, t in children:
+        q = Rotation.from_matrix(R).as_quat()  # x, y, z, w
         q = q if q[3] >= 0 else -q
-        t = c.t_flu_m
-        child = f"{c.id}_optical"
         entries.append({"parent": parent, "child": child, "translation": dict(zip("xyz", map(float, t))),
                         "rotation": dict(zip("xyzw", map(float, q)))})
         cmd = "ros2 run tf2_ros static_transform_publisher "
@@ -189,6 +199,9 @@ def _ros_tf(cams, out_dir, parent, **_):
             "# in the parent.\n")
     head += "".join(f"# {c.id}: projection centre not known in the body frame: translation = 0.\n"
                     for c in cams if c.position_body_m is None)
+    if imu is not None:
+        head += ("# --frame datum: the parent is the airframe's body axes from its reference marks, not the AHRS's;\n"
+                 "# imu_link = the AHRS (FLU), its position not known: translation = 0.\n")
     y = Path(out_dir) / "static_transforms.yaml"
     atomic_write_text(y, head + yaml.safe_dump(entries, sort_keys=False))
     sh = Path(out_dir) / "static_transforms.sh"
@@ -223,7 +236,7 @@ def cam_overlaps(result, ids) -> dict:
     return {a: [n for n, b in enumerate(ids) if b != a and seen[a] & seen[b]] for a in ids}
 
 
-def _kalibr(cams, out_dir, parent, overlaps=None, image_topics=None):
+def _kalibr(cams, out_dir, parent, overlaps=None, image_topics=None, M_ahrs_datum=None):
     chain = {}
     overlaps, image_topics = overlaps or {}, image_topics or {}
     for n, c in enumerate(cams):
@@ -252,12 +265,15 @@ def _kalibr(cams, out_dir, parent, overlaps=None, image_topics=None):
     for c in cams:
         if c.position_body_m is None:
             head += f"# {c.id}: projection centre not known in the body frame: T_cam_imu translation = 0.\n"
+    if M_ahrs_datum is not None:
+        head += ("# --frame datum: the IMU in the airframe's body axes (FRD) that the reference marks define:\n"
+                 f"# M_ahrs_datum = {np.asarray(M_ahrs_datum).tolist()}\n")
     path = Path(out_dir) / "camchain.yaml"
     atomic_write_text(path, head + yaml.safe_dump(chain, sort_keys=False, default_flow_style=None))
     return [path]
 
 
-def _opencv(cams, out_dir, parent, **_):
+def _opencv(cams, out_dir, parent, frame="body", **_):
     import cv2
     paths = []
     for c in cams:
@@ -265,7 +281,9 @@ def _opencv(cams, out_dir, parent, **_):
         path = Path(out_dir) / f"{c.id}.yaml"
         tmp = path.with_name(path.name + ".tmp.yaml")
         fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
-        fs.writeComment("boresight export: body = AHRS frame (FRD); cv = optical frame (x right, y down, z forward).")
+        fs.writeComment("boresight export: body = AHRS frame (FRD); cv = optical frame (x right, y down, z forward)."
+                        if frame == "body" else "boresight export --frame datum: body = the airframe's body axes "
+                        "from its reference marks (FRD), not the AHRS's; cv = optical frame.")
         fs.writeComment("p_cv = R_cv_body @ p_body + tvec; cv2.projectPoints(points_body, rvec, tvec, K, dist).")
         fs.write("camera_id", c.id)
         fs.write("image_width", int(intr.width))
@@ -288,22 +306,30 @@ _WRITERS = {"urdf": _urdf, "ros-tf": _ros_tf, "kalibr": _kalibr, "opencv": _open
 
 
 def export(result: dict, fmt: str, out_dir, *, parent: str = "base_link", intrinsics: dict | None = None,
-           positions: dict | None = None, image_topics: dict | None = None) -> list[Path]:
+           positions: dict | None = None, image_topics: dict | None = None, frame: str = "body") -> list[Path]:
     """Write ``result`` (the result.json dict) in format ``fmt`` (urdf, ros-tf, kalibr, opencv) into
     ``out_dir``; returns the files written. ``intrinsics={id: Intrinsics}`` and ``positions={id: (x, y, z)}``
     (body frame, m) override or complete the result's camera entries; ``image_topics={id: topic}`` gives
     Kalibr's ``rostopic`` (default ``/<id>/image_raw``; a session imported from a bag records its topics in
     ``[ros] image_topics``, :func:`session_ros`). Raises ``InputError``; issues ``ExportWarning`` for what
-    the format cannot represent."""
+    the format cannot represent. ``frame``: ``"body"`` (the AHRS's axes) or ``"datum"`` (the airframe's body axes
+    of the reference marks, :mod:`boresight.formats.export_datum`)."""
     if fmt not in _WRITERS:
         raise InputError(f"{fmt!r} is not one of {', '.join(FORMATS)}", field="--format")
     if not _FRAME.fullmatch(parent or ""):
         raise InputError(f"{parent!r} is not a ROS frame name", field="--parent")
+    from .export_datum import FRAMES, R_flu_imu, datum_frame
+    if frame not in FRAMES:
+        raise InputError(f"{frame!r} is not one of {', '.join(FRAMES)}", field="--frame")
+    M_ahrs = None
+    if frame == "datum":
+        in_datum, M_ahrs = datum_frame(result)
+        result = result if fmt == "kalibr" else in_datum     # Kalibr's T_cam_imu: the camera to the IMU, unchanged
     cams = _cameras(result, intrinsics, positions, None)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     if fmt == "kalibr":
-        return _kalibr(cams, out_dir, parent, cam_overlaps(result, [c.id for c in cams]), image_topics)
-    return _WRITERS[fmt](cams, out_dir, parent)
+        return _kalibr(cams, out_dir, parent, cam_overlaps(result, [c.id for c in cams]), image_topics, M_ahrs)
+    return _WRITERS[fmt](cams, out_dir, parent, imu=None if M_ahrs is None else R_flu_imu(M_ahrs), frame=frame)
 
 
 def session_ros(path) -> dict:
