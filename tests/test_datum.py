@@ -253,3 +253,30 @@ def test_export_in_the_body_axes_needs_marks(tmp_path):
     with pytest.raises(InputError) as e:
         export(r, "urdf", tmp_path, frame="datum")
     assert e.value.field == "--frame" and "[[marks]]" in str(e.value)
+
+
+def test_simulate_marks_is_not_written_live(tmp_path, capsys):
+    from boresight.cli import main
+    assert main(["simulate", str(tmp_path / "x"), "--marks", "--live"]) == 2
+    assert "--marks" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+def test_simulated_marks_lie_where_the_mounting_puts_them():
+    """truth.json's marks against the configuration: each mark's ECEF position minus the AHRS origin, in NED at the
+    site, is M_ned_datum @ body_m_true, M_ned_datum = (M321(mount)^T M321(attitude))^T; the stated body_m within
+    5 body sigmas of the true one."""
+    from boresight.geometry.geodesy import M_ned_ecef
+    from boresight.simulate import draw_session, make_config
+    from boresight.simulate.marks import MARKS_OVERRIDES, SIM_MARKS
+    cfg = make_config("paper", grid=(2, 2), camera_ids=("pan",), **MARKS_OVERRIDES)
+    sim = draw_session(cfg, seed=4)
+    t = sim.truth["datum"]
+    M_nd = (M321(*np.radians(cfg.ahrs_mount_deg)).T @ M321(*np.radians([cfg.heading_deg, cfg.pitch_deg,
+                                                                         cfg.roll_deg]))).T
+    R = M_ned_ecef(np.radians(cfg.lat_deg), np.radians(cfg.lon_deg))
+    origin = np.array(sim.truth["ahrs_origin_ecef_m"])
+    for mid, m in t["marks"].items():
+        np.testing.assert_allclose(R @ (np.array(m["mark_ecef_m"]) - origin), M_nd @ m["body_m_true"], atol=1e-6)
+        assert np.all(np.abs(np.subtract(m["body_m_true"], SIM_MARKS[mid])) < 5 * cfg.mark_body_sigma_m)
+    assert [e["id"] for e in sim.session_toml["marks"]] == list(SIM_MARKS)
+    assert sim.truth["ahrs_bias_deg"]["heading"] == 0.3 and set(sim.surveys) == {"pan"} | {f"mark-{k}" for k in SIM_MARKS}
