@@ -109,8 +109,10 @@ def combine_results(results: list[dict], alpha: float = DEFAULT_ALPHA, *, names:
     consistency = pairwise_consistency(results, names, alpha)
     moved = {i for c in consistency["comparisons"] for i in c["moved"]}
     cameras = [{**c, "consistent": c["id"] not in moved} for c in cameras]
+    from .deviation import heading_deviation    # the AHRS's deviation card (sessions with marks on several headings)
+    deviation = heading_deviation(results, names)
     return {"schema": SCHEMA, "sessions": names, "alpha": alpha, "note": CAVEAT, "cameras": cameras,
-            "consistency": consistency}
+            "consistency": consistency, **({"ahrs_heading_deviation": deviation} if deviation else {})}
 
 
 def pairwise_consistency(results: list[dict], names: list[str], alpha: float) -> dict:
@@ -147,5 +149,7 @@ def format_combine(cmb: dict) -> str:
     for c in cmb.get("consistency", {}).get("comparisons", []):
         if c["moved"]:
             lines.append(f"{c['new']} vs {c['old']}: {c['finding']}")
+    from .deviation import card_lines
+    lines += card_lines(cmb.get("ahrs_heading_deviation"))
     lines.append("note: " + cmb["note"])
     return "\n".join(lines)
