@@ -76,3 +76,50 @@ def test_no_card_without_enough_headings_or_marks():
     eight = [_result(H, rng) for H in np.arange(0.0, 360.0, 45.0)]
     del eight[3]["datum"]
     assert heading_deviation(eight, list("abcdefgh")) is None                 # a session without marks
+
+
+# ------------------------------------------------------------------------------------------- end to end (slow)
+
+SIM_CARD = (0.15, 0.30, -0.20, 0.10, -0.12)
+
+
+def _simulated_with_marks(folder, heading_deg, seed):
+    """A session with marks and the card SIM_CARD (one camera, 6 windows, blank images: the target pixels in
+    pixels.csv as the true pixel + N(0, declared sigma), the error model under test here, not the extractor)."""
+    from boresight.simulate import simulate_session
+    from boresight.simulate.marks import MARKS_OVERRIDES
+    truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",), blank_images=True,
+                             grid={"pan": (3, 2)}, ahrs_rate_hz=5.0, heading_deg=float(heading_deg),
+                             ahrs_card_deg=SIM_CARD, **MARKS_OVERRIDES)
+    rng = np.random.default_rng(500 + seed)
+    sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
+    rows = ["acquisition,camera,u_px,v_px"]
+    for acq in truth["acquisitions"]:
+        img = acq["images"].get("pan")
+        if img:
+            u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
+            rows.append(f"{acq['id']},pan,{u:.4f},{v:.4f}")
+    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+    return truth
+
+
+@pytest.mark.slow
+def test_eight_simulated_sessions_with_marks_give_the_card(tmp_path):
+    from boresight.estimate.combine import combine_results, format_combine
+    from boresight.estimate.pipeline import solve_session
+    from boresight.estimate.serialise import result_dict
+    results, names = [], []
+    for k, H in enumerate(np.arange(0.0, 360.0, 45.0)):
+        folder = tmp_path / f"h{int(H)}"
+        truth = _simulated_with_marks(folder, H, 20 + k)
+        results.append(result_dict(solve_session(folder)))
+        names.append(folder.name)
+    mount_yaw = truth["datum"]["ahrs_mount_deg"][0]
+    cmb = combine_results(results, names=names)
+    dev = cmb["ahrs_heading_deviation"]
+    expected = np.array(SIM_CARD) + [mount_yaw, 0, 0, 0, 0]
+    coef = np.array([dev["coefficients_deg"][k] for k in "ABCDE"])
+    sig = np.array([dev["sigma_deg"][k] for k in "ABCDE"])
+    assert np.all(np.abs(coef - expected) < 3 * sig), (coef, expected, sig)
+    assert np.all(sig[1:] <= 0.06)
+    assert "AHRS deviation card" in format_combine(cmb)

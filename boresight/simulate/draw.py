@@ -194,6 +194,9 @@ def _draw_ahrs(cfg, tl, fault_of, rng_decl, rng_ahrs, rng_fault, in_window) -> d
     bias_deg = np.asarray(cfg.ahrs_bias_sigma_deg, float) * rng_ahrs.standard_normal(3)
     if cfg.ahrs_bias_deg is not None:        # the bias as given (the draw still made: the same streams after it)
         bias_deg = np.asarray(cfg.ahrs_bias_deg, float)
+    if cfg.ahrs_card_deg is not None:        # the heading error of the card at the heading read (simulate.marks)
+        from .marks import card_heading_error_deg
+        bias_deg = np.array([card_heading_error_deg(cfg, decl_true, bias_deg[0]), bias_deg[1], bias_deg[2]])
     n_ahrs = len(tl["ahrs_t"])
     noise_deg = np.asarray(cfg.ahrs_noise_sigma_deg, float) * rng_ahrs.standard_normal((n_ahrs, 3))
     for i, category in sorted(fault_of.items()):

@@ -20,7 +20,7 @@ import numpy as np
 from ..geometry.attitude import M321, euler321_from_matrix
 from ..geometry.geodesy import M_ned_ecef, enu_cov_to_ecef
 
-__all__ = ["SIM_MARKS", "MARKS_OVERRIDES", "draw_marks"]
+__all__ = ["SIM_MARKS", "MARKS_OVERRIDES", "card_heading_error_deg", "draw_marks"]
 
 #: the simulated airframe's marks: id -> body_m (m; x nose, y right wing, z down; origin near the AHRS)
 SIM_MARKS = {"nose": (6.2, 0.0, 0.55), "tail": (-6.8, 0.0, -0.35), "left-wing": (-0.6, -5.6, -0.25),
@@ -32,6 +32,17 @@ _SEC = np.timedelta64(1, "s")
 
 def _ypr(M) -> list[float]:
     return [float(np.degrees(a)) for a in euler321_from_matrix(M)]
+
+
+def card_heading_error_deg(cfg, decl_true_deg: float, start_deg: float = 0.0) -> float:
+    """The heading error (deg) of the AHRS's card ``cfg.ahrs_card_deg`` at the magnetic heading it reads, ``h =
+    heading_true - declination + error`` (solved by fixed-point iteration: the card is a function of what it reads)."""
+    A, B, C, D, E = (float(x) for x in cfg.ahrs_card_deg)
+    err = float(start_deg)
+    for _ in range(50):
+        h = np.radians(cfg.heading_deg - decl_true_deg + err)
+        err = A + B * np.sin(h) + C * np.cos(h) + D * np.sin(2 * h) + E * np.cos(2 * h)
+    return float(err)
 
 
 def draw_marks(cfg, geo: dict, tl: dict, seed: int, bias_deg, cameras) -> tuple[dict, list, dict]:
