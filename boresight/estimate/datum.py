@@ -36,7 +36,7 @@ import numpy as np
 from ..geometry.attitude import M321, circular_mean, euler321_from_matrix
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from .datum_fit import MarkFit, MarkInputs, collinear, mark_fit, mark_weights
-from .pod import PodCamera, _global_jacobian, _global_parameters, _quadratic, euler_from_axes_jacobian
+from .pod import PodCamera, block_quadratic, euler_from_axes_jacobian, joint_parameters
 from .reasons import Reason, reason
 
 __all__ = ["DatumAttitude", "MarkRow", "DatumResult", "mark_inputs", "ahrs_reading", "fit_with_rejection",
@@ -158,14 +158,13 @@ def _reading_jacobian(blocks: dict, size: int, acquisition_ids, bias: bool = Tru
 
 def _joint(cams: list[PodCamera], inputs: MarkInputs, fit: MarkFit, M_body_ned: np.ndarray, acquisition_ids):
     """{camera id: DatumAttitude}, the AHRS's DatumAttitude: the covariance of the pod and the marks together."""
-    blocks, size, use = _global_parameters(cams)
-    Ga = _global_jacobian(cams, "J_axes", blocks, size, use)
+    blocks, size, Ga = joint_parameters(cams, "J_axes")
     A = np.linalg.inv(euler_from_axes_jacobian(M_body_ned))          # d phi_body_ned / d(heading, pitch, roll)
     C_marks = inputs.covariance()
     M_ned_datum = fit.M_ned_datum
 
     def cov(G_theta, G_marks):
-        return _quadratic(G_theta, blocks) + G_marks @ C_marks @ G_marks.T
+        return block_quadratic(G_theta, blocks) + G_marks @ C_marks @ G_marks.T
 
     def datum_of(phi_reading):                     # phi_ned_datum's dependence on the pod's parameters
         return fit.J_prior @ (-M_body_ned.T @ phi_reading)

@@ -24,7 +24,7 @@ from . import error_model as em
 from .observations import CameraObservations
 
 __all__ = ["PodCamera", "RelativeRotation", "PodUncertainty", "pod_uncertainty", "monte_carlo_pod",
-           "euler_from_axes_jacobian"]
+           "euler_from_axes_jacobian", "joint_parameters", "block_quadratic"]
 
 
 @dataclass(frozen=True)
@@ -130,6 +130,19 @@ def _quadratic(G: np.ndarray, blocks: dict, H: np.ndarray | None = None) -> np.n
     for sl, C in blocks.values():
         out += G[:, sl] @ C @ H[:, sl].T
     return out
+
+
+def joint_parameters(cams: list[PodCamera], which: str = "J_axes"):
+    """The session's error parameters, each once, and the cameras' Jacobian with respect to them: ({key: (slice,
+    covariance)} as :func:`_global_parameters`'s, their number P, the (3K, P) Jacobian of the cameras' ``which``
+    angles). :mod:`boresight.estimate.datum` extends the problem with the reference marks."""
+    blocks, size, use = _global_parameters(cams)
+    return blocks, size, _global_jacobian(cams, which, blocks, size, use)
+
+
+def block_quadratic(G: np.ndarray, blocks: dict, H: np.ndarray | None = None) -> np.ndarray:
+    """``G C H^T`` for the block-diagonal parameter covariance C of :func:`joint_parameters`."""
+    return _quadratic(G, blocks, H)
 
 
 def pod_uncertainty(cams: list[PodCamera]) -> PodUncertainty:
