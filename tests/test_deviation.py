@@ -123,3 +123,50 @@ def test_eight_simulated_sessions_with_marks_give_the_card(tmp_path):
     assert np.all(np.abs(coef - expected) < 3 * sig), (coef, expected, sig)
     assert np.all(sig[1:] <= 0.06)
     assert "AHRS deviation card" in format_combine(cmb)
+
+
+def _simulated_without_marks(folder, heading_deg, seed):
+    """A session without marks whose magnetic AHRS (heading bias sigma 0.3 deg stated) has the card SIM_CARD: three
+    cameras, 3 x 2 targets each, blank images with the true pixels + N(0, declared sigma) in pixels.csv."""
+    from boresight.simulate import simulate_session
+    truth = simulate_session(folder, preset="paper", seed=seed, blank_images=True, grid=(3, 2), ahrs_rate_hz=5.0,
+                             heading_deg=float(heading_deg), ahrs_card_deg=SIM_CARD,
+                             ahrs_bias_sigma_deg=(0.3, 0.05, 0.05))
+    rng = np.random.default_rng(900 + seed)
+    sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
+    rows = ["acquisition,camera,u_px,v_px"]
+    for acq in truth["acquisitions"]:
+        for cid, img in acq["images"].items():
+            u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
+            rows.append(f"{acq['id']},{cid},{u:.4f},{v:.4f}")
+    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+    return truth
+
+
+@pytest.mark.slow
+def test_eight_simulated_sessions_without_marks_give_b_to_e_and_consistent_cameras(tmp_path):
+    from boresight.estimate.combine import combine_results, format_combine
+    from boresight.estimate.pipeline import solve_session
+    from boresight.estimate.serialise import result_dict
+    results, names = [], []
+    for k, H in enumerate(np.arange(0.0, 360.0, 45.0)):
+        folder = tmp_path / f"h{int(H)}"
+        truth = _simulated_without_marks(folder, H, 40 + k)
+        results.append(result_dict(solve_session(folder)))
+        names.append(folder.name)
+    cmb = combine_results(results, names=names)
+    dev = cmb["ahrs_heading_deviation"]
+    assert dev["source"] == "cameras" and dev["coefficients_deg"]["A"] is None
+    coef = np.array([dev["coefficients_deg"][k] for k in "BCDE"])
+    sig = np.array([dev["sigma_deg"][k] for k in "BCDE"])
+    assert np.all(np.abs(coef - np.array(SIM_CARD[1:])) < 3 * sig), (coef, sig)
+    assert np.all(sig <= 0.06)
+    assert all(c["consistent"] for c in cmb["cameras"]), format_combine(cmb)
+    # the card applied: each camera's combined angles within 3 sigma of its truth; the card's constant A stays in
+    # every camera's yaw (it cannot be told from the mountings) and in its sigma (the AHRS heading-bias sigma)
+    for c in cmb["cameras"]:
+        t = truth["cameras"][c["id"]]
+        err = np.array([c[f"{a}_deg"] - t[f"{a}_deg"] for a in ("yaw", "pitch", "roll")])
+        assert np.all(np.abs(err) < 3 * np.array(list(c["sigma_deg"].values()))), (c["id"], err, c["sigma_deg"])
+        assert c["sigma_deg"]["yaw"] > 0.2                      # the constant's 0.3 deg prior, not averaged down
+    assert "A null" in format_combine(cmb)

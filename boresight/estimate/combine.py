@@ -103,16 +103,31 @@ def combine_results(results: list[dict], alpha: float = DEFAULT_ALPHA, *, names:
     if len(results) < 2:
         raise InputError(f"give at least two sessions to combine, got {len(results)}", field="sessions")
     names = [str(n) for n in names] if names else [str(r.get("session")) for r in results]
+    deviation, results, finish = _deviation_card(results, names)
     by_id = [{c["id"]: c for c in r.get("cameras", [])} for r in results]
     ids = [c["id"] for c in results[0].get("cameras", []) if all(c["id"] in b for b in by_id)]
-    cameras = [combine_camera([b[i] for b in by_id], alpha, names=names) for i in ids]
+    cameras = finish([combine_camera([b[i] for b in by_id], alpha, names=names) for i in ids])
     consistency = pairwise_consistency(results, names, alpha)
     moved = {i for c in consistency["comparisons"] for i in c["moved"]}
     cameras = [{**c, "consistent": c["id"] not in moved} for c in cameras]
-    from .deviation import heading_deviation    # the AHRS's deviation card (sessions with marks on several headings)
-    deviation = heading_deviation(results, names)
     return {"schema": SCHEMA, "sessions": names, "alpha": alpha, "note": CAVEAT, "cameras": cameras,
             "consistency": consistency, **({"ahrs_heading_deviation": deviation} if deviation else {})}
+
+
+def _deviation_card(results: list[dict], names: list[str]):
+    """(the AHRS's deviation card or None, the results the cameras are combined from, what finishes the combined
+    cameras): from the sessions' marks (:mod:`boresight.estimate.deviation`), else from the cameras, whose
+    estimates it is then applied to, the card's constant put back into the combined covariance
+    (:mod:`boresight.estimate.deviation_cameras`)."""
+    from .deviation import heading_deviation
+    from .deviation_cameras import apply_card, camera_card, with_constant_term
+    deviation = heading_deviation(results, names)
+    if deviation is not None:
+        return deviation, results, list
+    deviation, pieces = camera_card(results, names)
+    if deviation is None:
+        return None, results, list
+    return deviation, apply_card(results, pieces), lambda cams: with_constant_term(cams, pieces)
 
 
 def pairwise_consistency(results: list[dict], names: list[str], alpha: float) -> dict:

@@ -12,8 +12,8 @@ errors independent), given when the sessions' headings take at least five distin
 spanning 180 deg or more and every session has a datum. The card a crew reads is the correction to add to
 the heading read, ``-delta(h)``, every 30 deg, with its 1-sigma.
 
-Left out (documented in docs/result-format.md): sessions without marks (the card from the cameras' common yaw
-shift, ``A`` null) and applying the card to the cameras before they are combined.
+Sessions without marks: :mod:`boresight.estimate.deviation_cameras` (the card from the cameras' common rotation
+about the local down, ``A`` null), which ``combine`` also applies to the cameras before combining them.
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def heading_deviation(results: list[dict], names: list[str]) -> dict | None:
         g = _design([hc])[0]
         card.append({"heading_deg": float(hc), "correction_deg": float(-g @ coef),
                      "sigma_deg": float(np.sqrt(g @ cov @ g))})
-    return {"model": MODEL, "heading": "magnetic as read",
+    return {"model": MODEL, "heading": "magnetic as read", "source": "marks",
             "coefficients_deg": dict(zip(COEFFICIENTS, coef.tolist())), "sigma_deg": dict(zip(COEFFICIENTS, sig.tolist())),
             "covariance_deg2": cov.tolist(), "chi2": float(np.sum((residual / s) ** 2)), "dof": int(len(h) - 5),
             "sessions": [{"name": n, "heading_deg": float(a), "deviation_deg": float(b), "sigma_deg": float(c),
@@ -91,8 +91,11 @@ def card_lines(dev: dict | None) -> list[str]:
     if not dev:
         return []
     c, s = dev["coefficients_deg"], dev["sigma_deg"]
-    lines = [f"AHRS deviation card ({dev['model']}, h the magnetic heading read; from the sessions' marks):",
-             "  " + "  ".join(f"{k} {c[k]:+.3f} +- {s[k]:.3f}" for k in COEFFICIENTS),
+    source = "the cameras; A not told from their mountings, applied to them" if dev.get("source") == "cameras" \
+        else "the sessions' marks"
+    lines = [f"AHRS deviation card ({dev['model']}, h the magnetic heading read; from {source}):",
+             "  " + "  ".join(f"{k} {c[k]:+.3f} +- {s[k]:.3f}" if c[k] is not None else f"{k} null"
+                              for k in COEFFICIENTS),
              "  heading read  " + " ".join(f"{e['heading_deg']:>6.0f}" for e in dev["card"]),
              "  add (deg)     " + " ".join(f"{e['correction_deg']:>+6.2f}" for e in dev["card"]),
              "  1-sigma       " + " ".join(f"{e['sigma_deg']:>6.2f}" for e in dev["card"])]
