@@ -280,3 +280,23 @@ def test_simulated_marks_lie_where_the_mounting_puts_them():
         assert np.all(np.abs(np.subtract(m["body_m_true"], SIM_MARKS[mid])) < 5 * cfg.mark_body_sigma_m)
     assert [e["id"] for e in sim.session_toml["marks"]] == list(SIM_MARKS)
     assert sim.truth["ahrs_bias_deg"]["heading"] == 0.3 and set(sim.surveys) == {"pan"} | {f"mark-{k}" for k in SIM_MARKS}
+
+
+def test_one_mark_with_a_fix_gives_no_body_axes(tmp_path):
+    import pandas as pd
+
+    from boresight.estimate.datum import solve_datum
+    from boresight.formats.marks import MarkSpec
+    from types import SimpleNamespace
+
+    def survey(q):
+        epochs = pd.DataFrame({"Q": [q] * 3, "x_m": [4.5e6] * 3, "y_m": [1.1e6] * 3, "z_m": [4.3e6] * 3})
+        return SimpleNamespace(epochs=epochs, cov_ecef_m2=np.broadcast_to(np.eye(3) * 1e-5, (3, 3, 3)), path="a.pos")
+
+    marks = (MarkSpec("nose", (5.0, 0, 0), tmp_path / "a.pos"), MarkSpec("tail", (-5.0, 0, 0), tmp_path / "b.pos"))
+    session = SimpleNamespace(marks=marks, mark_positions={"nose": survey(2), "tail": survey(1)})
+    d = solve_datum(session, None, [], 4.0)
+    assert d.ahrs is None and d.cameras == {} and d.roll_from is None
+    assert [(m.id, m.used, m.reason.code) for m in d.marks] == [("nose", False, "mark_no_fix"),
+                                                                 ("tail", False, "mark_alone")]
+    assert "need two or more" in d.warnings[0]

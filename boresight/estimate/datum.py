@@ -184,11 +184,13 @@ def solve_datum(session, acq, cams: list[PodCamera], outlier_sigma: float) -> Da
     """The session's marks -> :class:`DatumResult` (see the module docstring). ``cams``: the pod's cameras
     (their observations, estimates and Jacobians)."""
     inputs, rows = mark_inputs(session)
+    if len(inputs.ids) < 2:
+        rows += [MarkRow(mid, False, reason("mark_alone"), None) for mid in inputs.ids]
+        warn = (f"{len(inputs.ids)} mark with a fixed RTK survey: the body axes need two or more; no camera is given "
+                "in them")
+        return DatumResult(_ordered(session, rows), None, {}, None, (warn,))
     ids = sorted({a for c in cams for a in c.observations.acquisition_ids})
     M_body_ned = M321(*ahrs_reading(acq, ids))
-    if len(inputs.ids) < 2:
-        warn = f"{len(inputs.ids)} usable mark: the body axes need two or more; no camera is given in them"
-        return DatumResult(_ordered(session, rows), None, {}, None, (warn,))
     fit, used, reasons, residual = fit_with_rejection(inputs, M_body_ned.T, outlier_sigma)
     sub = inputs.subset(used)
     for i, mid in enumerate(inputs.ids):

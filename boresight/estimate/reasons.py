@@ -39,6 +39,7 @@ TEMPLATES = {
     "outlier": "outlier: normalised residual {value:.1f} > {limit:.1f} sigma of the error model",
     # reference marks (estimate.datum)
     "mark_no_fix": "no fixed (Q=1) RTK epoch in the mark's survey ({n_epochs} epochs of {file})",
+    "mark_alone": "the only mark with a fixed RTK survey: the body axes need two or more",
     "mark_residual": ("mark off by {value_mm:.1f} mm ({z:.1f} sigma > [quality] outlier_sigma {limit:.1f}) from where "
                       "the other marks put it: the antenna on another point (the wrong rivet?), a wrong body_m or "
                       "antenna_height_m"),
