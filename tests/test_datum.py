@@ -186,7 +186,8 @@ def test_cameras_and_ahrs_in_the_body_axes(marked):
         assert np.all(np.abs(_angles(d) - t["ypr_deg"]) < 3 * np.array(list(d["sigma_deg"].values())))
         assert d["sigma_deg"]["yaw"] <= 0.4 * c["sigma_deg"]["yaw"]
     a = r["datum"]["ahrs"]
-    assert np.all(np.abs(_angles(a) - truth["datum"]["ahrs_as_read"]["ypr_deg"]) < 3 * np.array(list(a["sigma_deg"].values())))
+    sigma = np.array(list(a["sigma_deg"].values()))
+    assert np.all(np.abs(_angles(a) - truth["datum"]["ahrs_as_read"]["ypr_deg"]) < 3 * sigma)
     # z^2 of this session's estimates (each camera and the AHRS, 3 dof each; they share the marks' errors)
     z2 = [_z2(c["datum"], truth["datum"]["cameras"][c["id"]]["ypr_deg"]) for c in r["cameras"]]
     assert np.mean(z2 + [_z2(a, truth["datum"]["ahrs_as_read"]["ypr_deg"])]) < 3 * 3
@@ -279,15 +280,17 @@ def test_simulated_marks_lie_where_the_mounting_puts_them():
         np.testing.assert_allclose(R @ (np.array(m["mark_ecef_m"]) - origin), M_nd @ m["body_m_true"], atol=1e-6)
         assert np.all(np.abs(np.subtract(m["body_m_true"], SIM_MARKS[mid])) < 5 * cfg.mark_body_sigma_m)
     assert [e["id"] for e in sim.session_toml["marks"]] == list(SIM_MARKS)
-    assert sim.truth["ahrs_bias_deg"]["heading"] == 0.3 and set(sim.surveys) == {"pan"} | {f"mark-{k}" for k in SIM_MARKS}
+    assert sim.truth["ahrs_bias_deg"]["heading"] == 0.3
+    assert set(sim.surveys) == {"pan"} | {f"mark-{k}" for k in SIM_MARKS}
 
 
 def test_one_mark_with_a_fix_gives_no_body_axes(tmp_path):
+    from types import SimpleNamespace
+
     import pandas as pd
 
     from boresight.estimate.datum import solve_datum
     from boresight.formats.marks import MarkSpec
-    from types import SimpleNamespace
 
     def survey(q):
         epochs = pd.DataFrame({"Q": [q] * 3, "x_m": [4.5e6] * 3, "y_m": [1.1e6] * 3, "z_m": [4.3e6] * 3})

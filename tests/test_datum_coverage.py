@@ -98,7 +98,8 @@ def test_datum_sigmas_cover_the_errors_and_the_ahrs_bias_cancels():
                                o.lat_rad, o.lon_rad)
         M_cd = q_method(pixel_to_cam(uv, o.intrinsics), r) @ M_ad
         e = wrap_pi(_angles(M_cd) - _angles(cam.M_cam_body() @ M_ahrs_datum))
-        z2[cam.id] = np.einsum("si,ij,sj->s", e, np.linalg.inv(np.radians(np.radians(cov_cam[cam.id].covariance_deg2))), e)
+        C = np.radians(np.radians(cov_cam[cam.id].covariance_deg2))
+        z2[cam.id] = np.einsum("si,ij,sj->s", e, np.linalg.inv(C), e)
     M_read_true = M321(*(ypr_true[:, None] + bias.T)) @ M_ned_datum          # the AHRS as it read: bias included
     e = wrap_pi(_angles(M_ad) - _angles(M_read_true))
     z2["ahrs"] = np.einsum("si,ij,sj->s", e, np.linalg.inv(np.radians(np.radians(cov_ahrs.covariance_deg2))), e)

@@ -29,7 +29,8 @@ def _result(H_deg, rng, pitch=0.8, roll=-0.4):
     noise = matrix_from_rotvec(np.radians(SIGMA_DEG * rng.standard_normal()) * M_read[:, 2])
     M_ahrs_datum = noise @ M_read @ M_datum_ned.T
     return {"declination": {"deg": DECL_DEG},
-            "acquisitions": [{"used": True, "heading_deg": float(np.mod(h_read, 360)), "pitch_deg": p_a, "roll_deg": r_a}],
+            "acquisitions": [{"used": True, "heading_deg": float(np.mod(h_read, 360)), "pitch_deg": p_a,
+                              "roll_deg": r_a}],
             "datum": {"ahrs": {"M_ahrs_datum": M_ahrs_datum.tolist(), "sigma_deg": {"yaw": SIGMA_DEG}}}}
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..geometry.attitude import M321, circular_mean, euler321_from_matrix, wrap_deg
 
-__all__ = ["MODEL", "COEFFICIENTS", "session_deviation", "heading_deviation", "card_lines"]
+__all__ = ["MODEL", "COEFFICIENTS", "session_deviation", "headings_span", "heading_deviation", "card_lines"]
 
 MODEL = "delta(h) = A + B sin h + C cos h + D sin 2h + E cos 2h"
 COEFFICIENTS = ("A", "B", "C", "D", "E")
@@ -44,7 +44,7 @@ def session_deviation(result: dict) -> tuple[float, float, float] | None:
     return float(np.mod(h - decl, 360.0)), delta, float(ahrs["sigma_deg"]["yaw"])
 
 
-def _spans(headings_deg) -> bool:
+def headings_span(headings_deg) -> bool:
     """At least :data:`MIN_HEADINGS` headings :data:`DISTINCT_DEG` apart, spanning :data:`MIN_SPAN_DEG` or more (the
     largest gap between neighbours at most 360 - span)."""
     h = np.sort(np.mod(np.asarray(headings_deg, float), 360.0))
@@ -65,7 +65,7 @@ def heading_deviation(results: list[dict], names: list[str]) -> dict | None:
     """``ahrs_heading_deviation`` of ``boresight combine`` (module docstring), or None when the sessions do not
     all have a datum or their headings do not span enough."""
     per = [session_deviation(r) for r in results]
-    if any(p is None for p in per) or not _spans([p[0] for p in per]):
+    if any(p is None for p in per) or not headings_span([p[0] for p in per]):
         return None
     h, d, s = (np.array(x) for x in zip(*per))
     X = _design(h) / s[:, None]
@@ -79,7 +79,8 @@ def heading_deviation(results: list[dict], names: list[str]) -> dict | None:
         card.append({"heading_deg": float(hc), "correction_deg": float(-g @ coef),
                      "sigma_deg": float(np.sqrt(g @ cov @ g))})
     return {"model": MODEL, "heading": "magnetic as read", "source": "marks",
-            "coefficients_deg": dict(zip(COEFFICIENTS, coef.tolist())), "sigma_deg": dict(zip(COEFFICIENTS, sig.tolist())),
+            "coefficients_deg": dict(zip(COEFFICIENTS, coef.tolist())),
+            "sigma_deg": dict(zip(COEFFICIENTS, sig.tolist())),
             "covariance_deg2": cov.tolist(), "chi2": float(np.sum((residual / s) ** 2)), "dof": int(len(h) - 5),
             "sessions": [{"name": n, "heading_deg": float(a), "deviation_deg": float(b), "sigma_deg": float(c),
                           "residual_deg": float(e)} for n, a, b, c, e in zip(names, h, d, s, residual)],

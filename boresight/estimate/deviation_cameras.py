@@ -24,8 +24,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.attitude import ANGLES, M321, circular_mean, euler321_from_matrix, matrix_from_rotvec, rotvec_from_matrix
-from .deviation import COEFFICIENTS, MODEL, _spans
+from ..geometry.attitude import (
+    ANGLES,
+    M321,
+    circular_mean,
+    euler321_from_matrix,
+    matrix_from_rotvec,
+    rotvec_from_matrix,
+)
+from .deviation import COEFFICIENTS, MODEL, headings_span
 from .pod import euler_from_axes_jacobian
 
 __all__ = ["camera_card", "apply_card", "with_constant_term"]
@@ -77,11 +84,11 @@ def _harmonics(h_deg) -> np.ndarray:
 
 def camera_card(results: list[dict], names: list[str]):
     """(``ahrs_heading_deviation`` with ``A`` null, the per-session pieces :func:`apply_card` needs) of sessions
-    without marks on headings spanning enough (:func:`boresight.estimate.deviation._spans`), else (None, None).
+    without marks on headings spanning enough (:func:`boresight.estimate.deviation.headings_span`), else (None, None).
     Every session must hold the same cameras in the same order."""
     sess = [_session(r) for r in results]
     ids = [tuple(c["id"] for c in r.get("cameras", [])) for r in results]
-    if any(s is None for s in sess) or len(set(ids)) != 1 or not _spans([s[0] for s in sess]):
+    if any(s is None for s in sess) or len(set(ids)) != 1 or not headings_span([s[0] for s in sess]):
         return None, None
     K = len(ids[0])
     n = 3 * K + 4
@@ -104,9 +111,11 @@ def camera_card(results: list[dict], names: list[str]):
         info = float(u @ W @ u)
         shift = float(np.degrees(u @ W @ (phi - x[:3 * K]) / info))
         per.append({"name": name, "heading_deg": h, "deviation_deg": shift,
-                    "sigma_deg": float(np.degrees(1 / np.sqrt(info))), "residual_deg": shift - float(_harmonics(h) @ coef)})
+                    "sigma_deg": float(np.degrees(1 / np.sqrt(info))),
+                    "residual_deg": shift - float(_harmonics(h) @ coef)})
     card = [{"heading_deg": float(hc), "correction_deg": float(-_harmonics(hc) @ coef),
-             "sigma_deg": float(np.sqrt(_harmonics(hc) @ cov_c @ _harmonics(hc)))} for hc in np.arange(0.0, 360.0, 30.0)]
+             "sigma_deg": float(np.sqrt(_harmonics(hc) @ cov_c @ _harmonics(hc)))}
+            for hc in np.arange(0.0, 360.0, 30.0)]
     dev = {"model": MODEL, "heading": "magnetic as read", "source": "cameras",
            "coefficients_deg": {"A": None, **dict(zip(COEFFICIENTS[1:], coef.tolist()))},
            "sigma_deg": {"A": None, **dict(zip(COEFFICIENTS[1:], np.sqrt(np.diag(cov_c)).tolist()))},
@@ -152,5 +161,6 @@ def with_constant_term(cameras: list[dict], pieces) -> list[dict]:
         M = M321(*np.radians([c[f"{a}_deg"] for a in ANGLES]))
         g = euler_from_axes_jacobian(M) @ (M @ d)
         cov = np.asarray(c["covariance_deg2"], float) + np.degrees(np.degrees(sigma2_h)) * np.outer(g, g)
-        out.append({**c, "covariance_deg2": cov.tolist(), "sigma_deg": dict(zip(ANGLES, np.sqrt(np.diag(cov)).tolist()))})
+        out.append({**c, "covariance_deg2": cov.tolist(),
+                    "sigma_deg": dict(zip(ANGLES, np.sqrt(np.diag(cov)).tolist()))})
     return out

@@ -103,7 +103,7 @@ def result_dict(result: SessionResult) -> dict:
         "quality": {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(s.quality).items()},
         "cameras": [_camera(c) | _camera_datum(result.datum, c.id) for c in result.cameras.values()],
         "acquisitions": [_acquisition(a) for a in result.acquisitions.itertuples(index=False)],
-    } | _pod(result.pod) | _datum(result.datum), result)   # result.json verdict: estimate.verdict, judged on the SessionResult
+    } | _pod(result.pod) | _datum(result.datum), result)   # verdict: estimate.verdict, judged on the SessionResult
 
 
 def _pod(pod) -> dict:

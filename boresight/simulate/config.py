@@ -100,8 +100,8 @@ class SimConfig:
     ahrs_bias_sigma_deg: tuple[float, float, float] = (0.1, 0.05, 0.05)
     ahrs_noise_sigma_deg: tuple[float, float, float] = (0.05, 0.01, 0.01)
     ahrs_bias_deg: tuple[float, float, float] | None = None  # the AHRS's bias as given (None: drawn from its sigma)
-    # the AHRS's deviation card (A, B, C, D, E) deg: its heading error A + B sin h + C cos h + D sin 2h + E cos 2h at the
-    # magnetic heading h it reads, in place of the heading bias (None: the bias alone)
+    # the AHRS's deviation card (A, B, C, D, E) deg: its heading error A + B sin h + C cos h + D sin 2h + E cos 2h
+    # at the magnetic heading h it reads, in place of the heading bias (None: the bias alone)
     ahrs_card_deg: tuple[float, float, float, float, float] | None = None
     # reference marks (simulate.marks): four marks surveyed by RTK, the AHRS mounted off the airframe's axes
     marks: bool = False

@@ -69,7 +69,8 @@ def draw_marks(cfg, geo: dict, tl: dict, seed: int, bias_deg, cameras) -> tuple[
         surveys[f"mark-{mid}"] = dict(time=t, xyz_m=xyz, Q=np.ones(n_sv, int), ns=np.full(n_sv, 14),
                                       cov_ecef_m2=np.broadcast_to(C_ecef, (n_sv, 3, 3)), ratio=30.0)
         toml.append({"id": mid, "body_m": [float(x) for x in body], "position": f"gnss/mark-{mid}.pos",
-                     "antenna_height_m": float(cfg.mark_antenna_height_m), "body_sigma_m": float(cfg.mark_body_sigma_m)})
+                     "antenna_height_m": float(cfg.mark_antenna_height_m),
+                     "body_sigma_m": float(cfg.mark_body_sigma_m)})
         marks_truth[mid] = {"body_m_true": true_body.tolist(), "mark_ecef_m": mark.tolist()}
     M_read = M321(*np.radians(np.array([cfg.heading_deg, cfg.pitch_deg, cfg.roll_deg]) + np.asarray(bias_deg)))
     M_ahrs_datum_read = M_read @ M_ned_datum
