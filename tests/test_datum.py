@@ -73,6 +73,7 @@ def test_mark_on_the_wrong_rivet_is_rejected_with_its_reason():
     assert used.tolist() == [True, True, False, True]
     assert reasons[2].code == "mark_residual" and "wrong rivet" in str(reasons[2])
     assert 30 < 1000 * np.linalg.norm(residual[2]) < 50      # measured against the three good marks
+    assert reasons[2].get("value_mm") == pytest.approx(1000 * np.linalg.norm(residual[2]))
     angle = np.degrees(np.linalg.norm(rotvec_from_matrix(fit.M_ned_datum @ M_TRUE.T)))
     assert angle < 0.2
 

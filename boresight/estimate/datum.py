@@ -131,10 +131,12 @@ def fit_with_rejection(inputs: MarkInputs, M_prior: np.ndarray, limit: float):
         if z[worst] <= limit or used.sum() <= 2:
             break
         k = int(np.flatnonzero(used)[worst])
-        reasons[k] = reason("mark_residual", value_mm=1000 * float(np.linalg.norm(fit.residual_m[worst])),
-                            z=float(z[worst]), limit=float(limit))
+        reasons[k] = float(z[worst])
         used[k] = False
     residual = inputs.ned_m - fit.t_ned_m - inputs.body_m @ fit.M_ned_datum.T
+    # each rejected mark: how far from where the used marks put it (the final fit), and its z when rejected
+    reasons = {k: reason("mark_residual", value_mm=1000 * float(np.linalg.norm(residual[k])), z=z_k, limit=float(limit))
+               for k, z_k in reasons.items()}
     return fit, used, reasons, residual
 
 
