@@ -100,6 +100,10 @@ mutate_src_compare := boresight/estimate/compare.py
 mutate_tests_compare := $(FAST) tests/test_compare.py tests/test_compare_pod.py tests/test_combine.py
 mutate_src_combine := boresight/estimate/combine.py
 mutate_tests_combine := $(FAST) tests/test_combine.py
+mutate_src_datum := boresight/estimate/datum_fit.py,boresight/estimate/datum.py
+mutate_tests_datum := $(FAST) tests/test_datum.py tests/test_datum_coverage.py
+mutate_src_deviation := boresight/estimate/deviation.py,boresight/estimate/deviation_cameras.py
+mutate_tests_deviation := $(FAST) tests/test_deviation.py
 mutate_src_planning := boresight/planning/single.py,boresight/planning/model.py,boresight/planning/pod.py,boresight/planning/checks.py
 mutate_tests_planning := $(FAST) tests/test_planning.py tests/test_plan_pod.py tests/test_mutation_guards.py
 
