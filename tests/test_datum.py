@@ -169,7 +169,7 @@ def _z2(d, truth_ypr):
 @pytest.fixture(scope="module")
 def marked(simulated):
     from boresight.simulate.marks import MARKS_OVERRIDES
-    return simulated(preset="paper", seed=5, grid=(4, 3), **MARKS_OVERRIDES)
+    return simulated(preset="paper", seed=5, grid=(4, 3), camera_ids=("pan", "colour"), **MARKS_OVERRIDES)
 
 
 @pytest.mark.slow
