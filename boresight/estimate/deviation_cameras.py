@@ -97,6 +97,8 @@ def camera_card(results: list[dict], names: list[str]):
     for h, axes, Ms, C, sigma2 in sess:
         u = np.concatenate([M @ axes[:, 0] for M in Ms])                           # (3K,) per unit heading error
         C_free = C - sigma2[0] * np.outer(u, u)
+        if np.linalg.eigvalsh((C_free + C_free.T) / 2).min() <= 0:     # the budget does not match the covariance
+            return None, None
         W = np.linalg.inv(C_free)
         phi = np.concatenate([rotvec_from_matrix(M @ R.T) for M, R in zip(Ms, M_ref)])
         J = np.concatenate([np.eye(3 * K), np.outer(u, _harmonics(h))], 1)         # (3K, 3K + 4)
