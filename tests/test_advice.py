@@ -1,5 +1,5 @@
 """A failed check says what to do: each action's predicted value, computed by the planner's linearised
-propagation, against the error model's own re-solving propagation (estimate.error_model.analytic_covariance) of the
+propagation, against the error model's own re-solving propagation (estimate.predict.analytic_covariance) of the
 changed observations; the dominant source's share against result.json's error budget; advice in result.json and in
 solve's output; verdicts judged on the SessionResult."""
 
@@ -11,10 +11,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from boresight.estimate.advice import predict_sigma_deg, scaled, with_extra_points
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.error_model import analytic_covariance
+from boresight.estimate.error_model import source
 from boresight.estimate.pipeline import solve_session
+from boresight.estimate.predict import analytic_covariance, predicted_sigma_deg, with_frame_points
 from boresight.estimate.serialise import result_dict
 from boresight.estimate.verdict import session_result_verdict, with_requirements
 from boresight.simulate import simulate_session
@@ -59,21 +59,21 @@ def test_advice_of_a_failed_sigma_check(failing):
         name = next(k for k, w in (("target_gps", "target RTK"), ("camera_gps", "camera survey"),
                                    ("ahrs_bias", "AHRS bias"), ("pixel", "pixel")) if a["action"].startswith(w))
         obs = cam.observations
-        from boresight.estimate.advice import _SIZES
-        k = new / (_SIZES[name][3](obs) * _SIZES[name][2])
-        want = resolved_sigma_deg(scaled(obs, name, k), cam.M_cam_body)[2]
+        size = source(name).size
+        k = new / (size.of(obs) * size.show)
+        want = resolved_sigma_deg(source(name).scaled(obs, k), cam.M_cam_body)[2]
         assert a["predicted_deg"] == pytest.approx(want, rel=0.02) and a["predicted_deg"] <= limit * 1.001
     # more points: the fewest that pass, checked by the re-solving propagation
     assert cam.observations.information is not None              # the default estimator: error-model weights
     points = next(a for a in advice if "more point" in a["action"])
     n = int(points["action"].split()[0])
-    more = with_extra_points(cam.observations, cam.M_cam_body, n)
+    more = with_frame_points(cam.observations, cam.M_cam_body, n)
     assert points["predicted_deg"] == pytest.approx(resolved_sigma_deg(more, cam.M_cam_body)[2], rel=0.02)
     assert points["predicted_deg"] <= limit
-    fewer = with_extra_points(cam.observations, cam.M_cam_body, n - 1)
-    assert predict_sigma_deg(fewer, cam.M_cam_body, "error-model")[2] > limit
+    fewer = with_frame_points(cam.observations, cam.M_cam_body, n - 1)
+    assert predicted_sigma_deg(fewer, cam.M_cam_body, "error-model")[2] > limit
     # the session itself: the linearised propagation agrees with the solve's 1-sigma
-    assert predict_sigma_deg(cam.observations, cam.M_cam_body)[2] == pytest.approx(cam.uncertainty.sigma_deg["roll"],
+    assert predicted_sigma_deg(cam.observations, cam.M_cam_body, "error-model")[2] == pytest.approx(cam.uncertainty.sigma_deg["roll"],
                                                                                    rel=0.02)
     assert any(a["action"].startswith("the targets at ") or "larger distance" in a["action"] for a in advice)
 

@@ -10,7 +10,7 @@ The analytic sigma of each angle must give normalised errors with mean square ~1
 import numpy as np
 import pytest
 
-from boresight.estimate.error_model import analytic_covariance
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.observations import CameraObservations, line_of_sight_body
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.attitude import euler321_from_matrix, wrap_pi

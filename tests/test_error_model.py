@@ -11,7 +11,8 @@ import pytest
 from test_uncertainty import make_obs
 
 from boresight.estimate import error_model
-from boresight.estimate.error_model import Source, analytic_covariance, monte_carlo
+from boresight.estimate.error_model import Source, monte_carlo
+from boresight.estimate.predict import analytic_covariance, jacobians_with_axes
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.geodesy import M_ned_ecef
 from boresight.planning.single import predict_sigma
@@ -266,9 +267,9 @@ def test_the_camera_position_follows_its_survey_as_the_prior_tightens():
     for sigma_m, expected in ((1e-5, np.eye(3)), (10.0, np.zeros((3, 3)))):
         o = dataclasses.replace(error_model_weighting(obs, M), camera_cov_ecef_m2=np.eye(3) * sigma_m ** 2,
                                 estimate_position=True)
-        _, _, J_pos = error_model.jacobians_with_axes(o, M, position=True)
+        _, _, J_pos = jacobians_with_axes(o, M, position=True)
         np.testing.assert_allclose(J_pos["camera_gps"], expected, atol=0.02)
-    _, _, none = error_model.jacobians_with_axes(error_model_weighting(obs, M), M, position=True)
+    _, _, none = jacobians_with_axes(error_model_weighting(obs, M), M, position=True)
     assert none is None                                                     # not estimated: no position
 
 

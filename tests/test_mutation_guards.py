@@ -14,7 +14,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 from test_uncertainty import errors, make_obs
 
-from boresight.estimate.error_model import analytic_covariance, jacobians_with_axes, tangent_basis
+from boresight.estimate.error_model import tangent_basis
+from boresight.estimate.predict import analytic_covariance, jacobians_with_axes
 from boresight.estimate.pod import PodCamera, monte_carlo_pod, pod_uncertainty
 from boresight.estimate.six_dof import refine_pose
 from boresight.estimate.verdict import camera_verdict

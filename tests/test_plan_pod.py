@@ -11,7 +11,7 @@ import pytest
 from boresight.cli import main
 from boresight.errors import InputError
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.error_model import jacobians_with_axes
+from boresight.estimate.predict import jacobians_with_axes
 from boresight.estimate.observations import CameraObservations
 from boresight.estimate.pod import PodCamera, pod_uncertainty
 from boresight.formats.intrinsics import write_intrinsics

@@ -264,8 +264,8 @@ def test_planner_predicts_the_sigma_a_solved_session_gives(tmp_path, case):
 @pytest.mark.parametrize("weights", ["equal", "error-model"])
 @pytest.mark.parametrize("nominal", [(0.0, 0.0, 0.0), (55.0, -20.0, 3.0), (10.0, -80.0, 5.0)])
 def test_linear_jacobians_equal_the_error_models_re_solved_ones(weights, nominal):
-    from boresight.estimate.error_model import jacobians_with_axes
-    from boresight.planning.model import linear_jacobians
+    from boresight.estimate.predict import jacobians_with_axes
+    from boresight.estimate.predict import linear_jacobians
     from boresight.planning.single import layout_observations
 
     obs, M, _ = layout_observations(distance_m=4.0, points=15, target_sigma_m=(3e-3, 5e-3), pixel_sigma_px=0.3,

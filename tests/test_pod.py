@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from test_uncertainty import errors, make_obs
 
-from boresight.estimate.error_model import jacobians_with_axes
+from boresight.estimate.predict import jacobians_with_axes
 from boresight.estimate.pod import PodCamera, monte_carlo_pod, pod_uncertainty
 from boresight.estimate.uncertainty import camera_uncertainty
 from boresight.geometry.attitude import ANGLES, M321

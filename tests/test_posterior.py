@@ -10,7 +10,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from test_uncertainty import errors, make_obs  # noqa: E402
 
-from boresight.estimate.error_model import analytic_covariance  # noqa: E402
+from boresight.estimate.predict import analytic_covariance  # noqa: E402
 from boresight.estimate.posterior import posterior_samples, posterior_summary  # noqa: E402
 from boresight.geometry.attitude import ANGLES  # noqa: E402
 from boresight.reports.uncertainty_figures import plot_posterior  # noqa: E402

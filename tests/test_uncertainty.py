@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from boresight.estimate.error_model import analytic_covariance, chi_square, monte_carlo, normalised_residuals
+from boresight.estimate.error_model import chi_square, monte_carlo, normalised_residuals
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.observations import CameraObservations
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.attitude import M321

@@ -10,7 +10,8 @@ import pytest
 from test_uncertainty import LAT, LON, errors, make_obs
 
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.error_model import analytic_covariance, monte_carlo, tangent_basis
+from boresight.estimate.error_model import monte_carlo, tangent_basis
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.qmethod import q_method, refine_gls
 from boresight.geometry.attitude import M321
 from boresight.geometry.geodesy import enu_cov_to_ecef

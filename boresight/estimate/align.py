@@ -20,6 +20,7 @@ from ..geometry.camera import pixel_to_cam
 from .error_model import intrinsics_sigma, normalised_residuals, point_covariances, tangent_basis
 from .identify import CameraGeometry
 from .observations import CameraObservations, line_of_sight_body
+from .predict import WEIGHTS, error_model_weighting
 from .qmethod import q_method, refine_gls, residuals
 from .reasons import reason, refusal, text, too_few_points
 from .six_dof import MIN_RANGE_RATIO, range_ratio, refine_pose
@@ -41,20 +42,6 @@ class AlignContext:
     weights: str = "error-model"
     antenna_offset_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     estimate_position: bool | str = False      # True, False or "auto" (targets at two or more distances)
-
-
-#: the q-method weightings: "equal" (the paper's) or "error-model" (1 / each line of sight's modelled variance)
-WEIGHTS = ("equal", "error-model")
-
-
-def error_model_weighting(obs: CameraObservations, M: np.ndarray) -> CameraObservations:
-    """``obs`` with the weighting the error model implies at ``M``: the per-point residual covariances
-    ``C_i`` (per-point sources) give the information ``C_i^-1`` of the generalised least-squares estimate and
-    the q-method weights ``1 / (tr C_i / 2)`` (mean 1) of its starting point. Fixed once computed: the error
-    model's re-solves use the same weighting, so the uncertainty is that of this estimator."""
-    C = point_covariances(obs, M)
-    w = 2.0 / np.trace(C, axis1=-2, axis2=-1)
-    return replace(obs, weights=w / w.mean(), information=np.linalg.inv(C))
 
 
 def _estimate(obs: CameraObservations, b: np.ndarray, r: np.ndarray) -> np.ndarray:

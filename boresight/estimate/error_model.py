@@ -28,8 +28,8 @@ centre``        visual centre ([target] phase_centre_offset_sigma_m)
 ==============  ==========================================================  ============================
 
 The chain ``inputs -> (b_cam, r_body) -> q-method -> M_cam_body -> (yaw, pitch, roll)`` is differentiated
-numerically (central differences, all perturbations solved in one batched q-method call), so the analytic
-covariance follows the whole chain, common-mode terms included -- unlike Shuster's Wahba covariance, which
+numerically in :mod:`boresight.estimate.predict` (central differences, all perturbations solved in one
+batched q-method call, :func:`solve_pose_perturbed`), so the analytic covariance follows the whole chain, common-mode terms included -- unlike Shuster's Wahba covariance, which
 only sees the per-point scatter. The Monte Carlo re-draws every source and re-solves, vectorised over
 trials. Angles in radians, positions in metres, pixels in px.
 """
@@ -42,17 +42,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.special import gammaincc
 
-from ..geometry.attitude import euler321_from_matrix, rotvec_from_matrix, wrap_pi
+from ..geometry.attitude import euler321_from_matrix, wrap_pi
 from ..geometry.camera import pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef
 from ..progress import progress_bar
 from .observations import CameraObservations, line_of_sight_body
 from .qmethod import q_method, refine_gls
 
-__all__ = ["Source", "SOURCES", "source_names", "COMMON_SCOPES", "INTRINSICS", "ChainInputs", "source",
+__all__ = ["Size", "Source", "SOURCES", "source_names", "COMMON_SCOPES", "INTRINSICS", "ChainInputs", "source",
            "common_sources", "per_point_sources", "body_rotations", "intrinsics_sigma", "zero_deltas", "perturb",
-           "lines_of_sight", "solve_perturbed", "source_covariances", "jacobians", "jacobians_with_axes",
-           "analytic_covariance",
+           "lines_of_sight", "solve_pose_perturbed", "solve_perturbed", "angle_errors", "source_covariances",
            "draw_errors", "monte_carlo", "tangent_basis", "point_covariances", "residual_vectors",
            "normalised_residuals", "chi_square"]
 
@@ -77,6 +76,21 @@ class ChainInputs:
 
 
 @dataclass(frozen=True)
+class Size:
+    """A source's size as a person reads it and changes it: ``words`` and ``unit`` (e.g. "camera survey
+    1-sigma (rms per axis)", "mm"), ``show`` (the shown number = ``show`` x the size), ``of(obs)`` the
+    observations' size as one number, and where it lives: the observations' ``field`` holding a 1-sigma
+    (``power`` 1) or a covariance (``power`` 2)."""
+
+    words: str
+    unit: str
+    show: float
+    of: Callable[[CameraObservations], float]
+    field: str
+    power: int = 1
+
+
+@dataclass(frozen=True)
 class Source:
     """One error source. ``shape(obs)``: the shape of one draw of its parameters; ``covariance(obs)``: the
     (P, P) covariance of the flattened parameters; ``draw(obs, n, rng)``: n draws (n, *shape);
@@ -84,7 +98,7 @@ class Source:
     Per-point sources (scope acquisition or image) also give ``point_covariance(obs)``: the (N, p, p)
     covariance of each point's own p parameters, as ``kind`` "full" (N, p, p), "diagonal" (N, p) sigmas or
     "isotropic" (a scalar sigma). ``rotates_body``: it rotates the body frame alike for every camera (cancels in
-    relative rotations); ``colour``: its colour in the figures."""
+    relative rotations); ``colour``: its colour in the figures; ``size``: its :class:`Size`."""
 
     name: str
     label: str
@@ -97,10 +111,21 @@ class Source:
     point_covariance: Callable[[CameraObservations], tuple[str, np.ndarray]] | None = None
     rotates_body: bool = False
     colour: str = "tab:olive"
+    size: Size | None = None
 
     @property
     def common(self) -> bool:
         return self.scope in COMMON_SCOPES
+
+    def scaled(self, obs: CameraObservations, k: float) -> CameraObservations:
+        """``obs`` with this source's 1-sigma multiplied by ``k`` (its covariance by ``k^2``)."""
+        value = getattr(obs, self.size.field)
+        if isinstance(value, tuple):
+            value = np.asarray(value, float)
+        for _ in range(self.size.power):
+            value = value * k
+        return replace(obs, **{self.size.field: tuple(value) if isinstance(getattr(obs, self.size.field), tuple)
+                               else value})
 
 
 def intrinsics_sigma(intr) -> np.ndarray:
@@ -152,59 +177,77 @@ SOURCES: tuple[Source, ...] = (
                                             rng.standard_normal((t, o.n, 3))),
            perturb=lambda o, x, d: replace(x, target_ecef_m=x.target_ecef_m + d),
            point_covariance=lambda o: ("full", o.target_cov_ecef_m2),
-           colour="tab:blue"),
+           colour="tab:blue",
+           size=Size("target RTK 1-sigma (rms per axis)", "mm", 1e3,
+                     lambda o: float(np.sqrt(np.mean(np.trace(o.target_cov_ecef_m2, axis1=1, axis2=2)) / 3)),
+                     "target_cov_ecef_m2", 2)),
     Source("camera_gps", "camera survey", "camera", 1e-3,
            shape=lambda o: (3,),
            covariance=lambda o: np.asarray(o.camera_cov_ecef_m2, float),
            draw=lambda o, t, rng: rng.standard_normal((t, 3)) @ np.linalg.cholesky(
                np.asarray(o.camera_cov_ecef_m2, float) + 1e-30 * np.eye(3)).T,
            perturb=lambda o, x, d: replace(x, camera_ecef_m=x.camera_ecef_m + d),
-           colour="tab:green"),
+           colour="tab:green",
+           size=Size("camera survey 1-sigma (rms per axis)", "mm", 1e3,
+                     lambda o: float(np.sqrt(np.trace(o.camera_cov_ecef_m2) / 3)), "camera_cov_ecef_m2", 2)),
     Source("ahrs_bias", "AHRS bias", "session", 1e-5,
            shape=lambda o: (3,),
            covariance=lambda o: np.diag(np.radians(np.asarray(o.ahrs_bias_sigma_deg, float)) ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, 3)) * np.radians(np.asarray(o.ahrs_bias_sigma_deg, float)),
            perturb=lambda o, x, d: _add_ypr(x, d[:, None, :]),
-           rotates_body=True, colour="tab:red"),
+           rotates_body=True, colour="tab:red",
+           size=Size("AHRS bias 1-sigma (largest of heading, pitch, roll)", "deg", 1.0,
+                     lambda o: float(max(o.ahrs_bias_sigma_deg)), "ahrs_bias_sigma_deg")),
     Source("ahrs_noise", "AHRS in-window noise", "acquisition", 1e-5,
            shape=lambda o: (o.n, 3),
            covariance=lambda o: np.diag(o.ypr_noise_sigma_rad.ravel() ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, o.n, 3)) * o.ypr_noise_sigma_rad,
            perturb=lambda o, x, d: _add_ypr(x, d),
            point_covariance=lambda o: ("diagonal", o.ypr_noise_sigma_rad),
-           colour="tab:brown"),
+           colour="tab:brown",
+           size=Size("AHRS window-mean noise (rms)", "deg", 1.0,
+                     lambda o: float(np.degrees(np.sqrt(np.mean(o.ypr_noise_sigma_rad ** 2)))), "ypr_noise_sigma_rad")),
     Source("declination", "declination", "session", 1e-5,
            shape=lambda o: (),
            covariance=lambda o: np.array([[np.radians(o.declination_sigma_deg) ** 2]]),
            draw=lambda o, t, rng: rng.standard_normal(t) * np.radians(o.declination_sigma_deg),
            perturb=_perturb_declination,
-           rotates_body=True, colour="tab:purple"),
+           rotates_body=True, colour="tab:purple",
+           size=Size("declination 1-sigma", "deg", 1.0, lambda o: float(o.declination_sigma_deg),
+                     "declination_sigma_deg")),
     Source("pixel", "pixel extraction", "image", 1e-2,
            shape=lambda o: (o.n, 2),
            covariance=lambda o: np.eye(2 * o.n) * float(o.pixel_sigma_px) ** 2,
            draw=lambda o, t, rng: rng.standard_normal((t, o.n, 2)) * float(o.pixel_sigma_px),
            perturb=_perturb_pixel,
            point_covariance=lambda o: ("isotropic", float(o.pixel_sigma_px)),
-           colour="tab:orange"),
+           colour="tab:orange",
+           size=Size("pixel extraction 1-sigma", "px", 1.0, lambda o: float(o.pixel_sigma_px), "pixel_sigma_px")),
     Source("intrinsics", "intrinsics", "camera", 1e-3,
            shape=lambda o: (len(INTRINSICS),),
            covariance=lambda o: np.diag(np.asarray(o.intrinsics_sigma, float) ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, len(INTRINSICS))) * np.asarray(o.intrinsics_sigma, float),
            perturb=_perturb_intrinsics,
-           colour="tab:gray"),
+           colour="tab:gray",
+           size=Size("intrinsic calibration 1-sigma (fx)", "px", 1.0, lambda o: float(o.intrinsics_sigma[0]),
+                     "intrinsics_sigma")),
     Source("antenna_offset", "camera antenna offset", "camera", 1e-3,
            shape=lambda o: (3,),
            covariance=lambda o: np.diag(np.asarray(o.antenna_offset_sigma_m, float) ** 2),
            draw=lambda o, t, rng: rng.standard_normal((t, 3)) * np.asarray(o.antenna_offset_sigma_m, float),
            perturb=lambda o, x, d: replace(x, camera_ecef_m=x.camera_ecef_m + d @ np.asarray(o.M_ecef_body).T),
-           colour="tab:cyan"),
+           colour="tab:cyan",
+           size=Size("camera antenna offset 1-sigma (largest axis)", "mm", 1e3,
+                     lambda o: float(max(o.antenna_offset_sigma_m)), "antenna_offset_sigma_m")),
     Source("phase_centre", "target phase centre", "session", 1e-3,
            shape=lambda o: (1,),
            covariance=lambda o: np.array([[float(o.phase_centre_sigma_m) ** 2]]),
            draw=lambda o, t, rng: rng.standard_normal((t, 1)) * float(o.phase_centre_sigma_m),
            perturb=lambda o, x, d: replace(x, target_ecef_m=x.target_ecef_m
                                            + d[:, None, :1] * M_ned_ecef(o.lat_rad, o.lon_rad)[2]),
-           colour="tab:pink"),
+           colour="tab:pink",
+           size=Size("target phase-centre 1-sigma", "mm", 1e3, lambda o: float(o.phase_centre_sigma_m),
+                     "phase_centre_sigma_m")),
 )
 
 
@@ -290,74 +333,17 @@ def solve_perturbed(obs: CameraObservations, deltas: dict) -> np.ndarray:
     return solve_pose_perturbed(obs, deltas)[0]
 
 
-def _angles(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:
+def angle_errors(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:
     """Euler angle differences (B, 3) in rad of M with respect to M_ref."""
     ref = np.array(euler321_from_matrix(M_ref))
     return wrap_pi(np.stack(euler321_from_matrix(M), -1) - ref)
 
 
-# ------------------------------------------------------------------------------ analytic covariance
+# ------------------------------------------------------------------------------ the sources' covariances
 
 def source_covariances(obs: CameraObservations) -> dict:
     """{source: (P, P) covariance of its flattened parameters}."""
     return {s.name: s.covariance(obs) for s in SOURCES}
-
-
-def _rotation_vectors(M: np.ndarray, M_ref: np.ndarray) -> np.ndarray:
-    """(B, 3) rad: the small rotations phi about the cam frame's own axes with ``M = exp([phi x]) M_ref``
-    (x = the optical axis); defined at any mounting, unlike the 3-2-1 angles near pitch +-90 deg."""
-    return rotvec_from_matrix(M @ np.asarray(M_ref).T)
-
-
-def _fd_batch(obs: CameraObservations):
-    """The central-difference batch: ({source: deltas (2 P, *shape)}, {source: P}), +-step per parameter."""
-    sizes = {s.name: int(np.prod(s.shape(obs), dtype=int)) for s in SOURCES}
-    total = sum(sizes.values())
-    d = zero_deltas(obs, 2 * total)
-    col = 0
-    for s in SOURCES:
-        flat = d[s.name].reshape(2 * total, -1)
-        for j in range(sizes[s.name]):
-            flat[2 * (col + j), j] = s.step
-            flat[2 * (col + j) + 1, j] = -s.step
-        col += sizes[s.name]
-    return d, sizes
-
-
-def _fd_split(f: np.ndarray, sizes: dict) -> dict:
-    """{source: (k, P)} central differences of the batch values ``f`` (2 P, k)."""
-    diff = (f[0::2] - f[1::2]).T
-    J, col = {}, 0
-    for s in SOURCES:
-        J[s.name] = diff[:, col:col + sizes[s.name]] / (2 * s.step)
-        col += sizes[s.name]
-    return J
-
-
-def jacobians_with_axes(obs: CameraObservations, M_ref: np.ndarray, *, position: bool = False):
-    """({source: d(yaw, pitch, roll)/d(parameters)}, {source: d(phi_x, phi_y, phi_z)/d(parameters)}), each
-    (3, P), by central differences of the whole chain (all 2 P perturbations re-solved in one batch);
-    ``phi`` are the small rotations about the camera's own axes (:func:`_rotation_vectors`). With
-    ``position`` (6-DoF observations) also {source: d(camera ECEF)/d(parameters)}."""
-    d, sizes = _fd_batch(obs)
-    M, c = solve_pose_perturbed(obs, d)
-    out = (_fd_split(_angles(M, M_ref), sizes), _fd_split(_rotation_vectors(M, M_ref), sizes))
-    if position:
-        return out + (_fd_split(c, sizes) if c is not None else None,)
-    return out
-
-
-def jacobians(obs: CameraObservations, M_ref: np.ndarray) -> dict:
-    """{source: d(yaw, pitch, roll)/d(parameters), (3, P)} (see :func:`jacobians_with_axes`)."""
-    return jacobians_with_axes(obs, M_ref)[0]
-
-
-def analytic_covariance(obs: CameraObservations, M_ref: np.ndarray) -> tuple[np.ndarray, dict]:
-    """(covariance (3, 3) rad^2 of yaw, pitch, roll; {source: its contribution (3, 3)})."""
-    J = jacobians(obs, M_ref)
-    C = source_covariances(obs)
-    parts = {s.name: J[s.name] @ C[s.name] @ J[s.name].T for s in SOURCES}
-    return sum(parts.values()), parts
 
 
 # -------------------------------------------------------------------------------------- Monte Carlo
@@ -377,7 +363,7 @@ def monte_carlo(obs: CameraObservations, M_ref: np.ndarray, n_trials: int, *, se
     with progress_bar(progress, total=n_trials, desc=f"Monte Carlo {obs.camera_id}", unit="trial") as bar:
         for start in range(0, n_trials, chunk):
             m = min(chunk, n_trials - start)
-            out[start:start + m] = _angles(solve_perturbed(obs, draw_errors(obs, m, rng)), M_ref)
+            out[start:start + m] = angle_errors(solve_perturbed(obs, draw_errors(obs, m, rng)), M_ref)
             bar.update(m)
     return out
 

@@ -9,8 +9,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..geometry.attitude import ANGLES
-from .error_model import chi_square, jacobians_with_axes, monte_carlo, source_covariances
+from .error_model import chi_square, monte_carlo, source_covariances
 from .observations import CameraObservations
+from .predict import covariance, jacobians_with_axes, propagate
 from .qmethod import q_method_eigenvalues
 
 __all__ = ["GIMBAL_WARNING_DEG", "CameraUncertainty", "camera_uncertainty", "with_monte_carlo", "observability"]
@@ -78,14 +79,12 @@ def _warnings(sigma: dict, chi: dict, pitch_deg: float) -> tuple[str, ...]:
 def _position(obs, M, J_pos, C) -> dict:
     """The 6-DoF position block: offset from the survey and its covariance in the body frame, and the angles'
     sigma of the rotation-only estimate from the surveyed position (for comparison)."""
-    cov = sum(J_pos[k] @ C[k] @ J_pos[k].T for k in J_pos)
+    cov = covariance(J_pos, C)
     M_body_ecef = np.asarray(obs.M_ecef_body).T
     cov_body = M_body_ecef @ cov @ M_body_ecef.T
     offset = M_body_ecef @ (np.asarray(obs.camera_estimate_ecef_m) - np.asarray(obs.camera_ecef_m))
     fixed = replace(obs, estimate_position=False, camera_estimate_ecef_m=None)
-    J0 = jacobians_with_axes(fixed, M)[0]
-    C0 = source_covariances(fixed)
-    cov0 = np.degrees(np.degrees(sum(J0[k] @ C0[k] @ J0[k].T for k in J0)))
+    cov0 = np.degrees(np.degrees(covariance(jacobians_with_axes(fixed, M)[0], source_covariances(fixed))))
     return {"estimated": True, "offset_body_m": offset.tolist(), "sigma_body_m": np.sqrt(np.diag(cov_body)).tolist(),
             "covariance_body_m2": cov_body.tolist(),
             "sigma_deg_without_position": dict(zip(ANGLES, np.sqrt(np.diag(cov0)).tolist()))}
@@ -108,9 +107,9 @@ def camera_uncertainty(obs: CameraObservations, M: np.ndarray, *, mc_trials: int
     of ``mc_trials`` trials when asked for (draws made elsewhere are added by :func:`with_monte_carlo`)."""
     J, J_axes, J_pos = jacobians_with_axes(obs, M, position=True)
     C = source_covariances(obs)
-    parts = {k: J[k] @ C[k] @ J[k].T for k in J}
+    parts = propagate(J, C)
     cov = sum(parts.values())
-    cov_axes_deg2 = np.degrees(np.degrees(sum(J_axes[k] @ C[k] @ J_axes[k].T for k in J_axes)))
+    cov_axes_deg2 = np.degrees(np.degrees(covariance(J_axes, C)))
     cov_deg2 = np.degrees(np.degrees(cov))
     sigma = dict(zip(ANGLES, np.sqrt(np.diag(cov_deg2)).tolist()))
     chi = chi_square(obs, M)

@@ -24,10 +24,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..estimate.error_model import analytic_covariance, draw_errors, lines_of_sight, monte_carlo, perturb, tangent_basis
+from ..estimate.error_model import draw_errors, lines_of_sight, monte_carlo, perturb, tangent_basis
+from ..estimate.predict import analytic_covariance, weighted
 from ..estimate.qmethod import q_method, refine_gls
 from ..geometry.attitude import ANGLES
-from .single import layout_observations, varied, weighted
+from .single import layout_observations, varied
 
 __all__ = ["PART_SD", "check_values", "sd_standard_error", "monte_carlo_sweep", "noisy_session",
            "posterior_widths", "parted"]

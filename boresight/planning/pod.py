@@ -45,12 +45,13 @@ from ..errors import InputError
 from ..estimate.align import point_spread_deg
 from ..estimate.error_model import source_covariances
 from ..estimate.pod import PodCamera, pod_uncertainty
+from ..estimate.predict import FRAME_FILL, covariance, linear_jacobians, weighted
 from ..formats.session_spec import QualitySpec
 from ..geometry.attitude import ANGLES
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from .cameras import PlanCamera, cameras_from_dicts
 from .layout import carrying_order, grid_directions, grid_shape
-from .model import linear_jacobians, site_observations, weighted, with_errors
+from .model import site_observations, with_errors
 
 __all__ = ["MARGIN_PX", "ANTENNA_DIAMETER_M", "DUPLICATE_STEP", "PlanCamera", "camera_view", "pod_layout",
            "pod_cameras", "predict_pod", "plan_pod", "headings_to_reach"]
@@ -109,7 +110,7 @@ def _aim(cam: PlanCamera, ref: PlanCamera, points: int) -> int:
     return max(cam.min_points, 4, math.ceil(points * math.sqrt(cam.area / ref.area) - 1e-9))
 
 
-def pod_layout(cameras, *, distance_m: float, points: int, spread: float = 0.8, aims: dict | None = None) -> dict:
+def pod_layout(cameras, *, distance_m: float, points: int, spread: float = FRAME_FILL, aims: dict | None = None) -> dict:
     """One set of target positions for every camera (module docstring). ``aims``: {camera id: points of its
     grid} instead of the default aim. Returns ``{"reference_camera", "distance_m", "spread", "targets":
     [{"point", "designed_for", "distance_m", "azimuth_deg", "elevation_deg", "x_m", "y_m", "z_m",
@@ -210,7 +211,7 @@ def headings_to_reach(obs, J: dict, target_sigma_deg: float, *, listed: int = 12
     ``{"sigma_yaw_deg" (k = 1), "heading_part_deg", "floor_deg" (k -> infinity), "headings" (the smallest
     k, None when the floor is above the target), "sigma_yaw_by_headings_deg" (k = 1 .. listed)}``."""
     C = source_covariances(obs)
-    v = float(sum(J[k] @ C[k] @ J[k].T for k in J)[0, 0])
+    v = float(covariance(J, C)[0, 0])
     v_h = float(J["ahrs_bias"][0, 0] ** 2 * C["ahrs_bias"][0, 0])          # the heading column's part
     rest = max(v - v_h, 0.0)
     x = np.radians(target_sigma_deg) ** 2
@@ -231,7 +232,7 @@ def plan_pod(cameras, model: dict, *, distance_m: float, points: int, target_sig
     ``model["spread"]``), each camera's and pair's predicted 1-sigma (:func:`predict_pod`) and, with
     ``target_sigma_deg``, each camera's :func:`headings_to_reach` (``cameras[].headings``)."""
     cameras = cameras_from_dicts(cameras)
-    layout = pod_layout(cameras, distance_m=distance_m, points=points, spread=model.get("spread", 0.8))
+    layout = pod_layout(cameras, distance_m=distance_m, points=points, spread=model.get("spread", FRAME_FILL))
     pods = pod_cameras(cameras, layout, model)
     pred = predict_pod(pods)
     for c, p, pc in zip(layout["cameras"], pred["cameras"], pods):

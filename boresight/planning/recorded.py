@@ -24,12 +24,12 @@ from ..estimate.identify import CameraGeometry
 from ..estimate.observations import CameraObservations, line_of_sight_body
 from ..estimate.pipeline import solve_session
 from ..estimate.pod import PodCamera
+from ..estimate.predict import linear_jacobians, weighted
 from ..estimate.windows import acquisition_table, camera_position, mean_attitude_rad
 from ..formats.session import Session, load_session, load_session_setup
 from ..geometry.attitude import M321
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
-from .model import linear_jacobians, weighted
 from .pod import predict_pod
 
 __all__ = ["is_recorded", "solved_nominal", "recorded_observations", "predict_recorded"]

@@ -15,7 +15,7 @@ line of sight, ``sqrt((H^2 + V^2) / 2)``.
 of the image, on the plane at ``d`` along the optical axis of a camera at its nominal mounting, the
 aircraft level at a mid-latitude site) and propagated through the same error model as a solved session
 (:mod:`boresight.estimate.error_model`: one vocabulary of sources, the same chain) and the same estimator
-(``weights``: "error-model", a solve's default, or "equal", the paper's q-method; :mod:`boresight.planning.model`),
+(``weights``: "error-model", a solve's default, or "equal", the paper's q-method; :mod:`boresight.estimate.predict`),
 so the prediction holds for any mounting (nadir included) and anisotropic RTK errors, and matches the analytic
 sigma of a solved session of the same set-up (tests/test_planning.py: within 1 % per angle). The per-point
 sources shrink like 1/sqrt(N) (target GPS also like 1/d); the common-mode ones (camera survey ~ 1/d, AHRS
@@ -36,20 +36,13 @@ import numpy as np
 from ..errors import InputError
 from ..estimate.align import WEIGHTS
 from ..estimate.error_model import common_sources, source_covariances, source_names
+from ..estimate.predict import FRAME_FILL, linear_jacobians, propagate, weighted
 from ..formats.session_spec import ErrorSpec, QualitySpec
 from ..geometry.attitude import ANGLES, M321
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from .cameras import cameras_from_dicts
 from .layout import grid_directions
-from .model import (
-    hv_pair,
-    linear_jacobians,
-    planned_intrinsics,
-    site_observations,
-    three,
-    weighted,
-    with_errors,
-)
+from .model import hv_pair, planned_intrinsics, site_observations, three, with_errors
 from .pod import headings_to_reach, plan_pod
 
 __all__ = ["common_mode_names", "SWEEP_POINTS", "SWEEPS", "LIMITS", "fov_table", "rtk_sigma_m",
@@ -113,12 +106,12 @@ def _layout(geometry, gps_hv, noise3, pixel, weights, sources):
 def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, target_sigma_m,
                         pixel_sigma_px=_E.pixel_sigma_px, camera_sigma_m=None,
                         ahrs_bias_sigma_deg=_E.ahrs_bias_sigma_deg, ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
-                        declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0),
+                        declination_sigma_deg=0.0, spread=FRAME_FILL, nominal_ypr_deg=(0.0, 0.0, 0.0),
                         weights="error-model"):
     """(CameraObservations, M_cam_body, Jacobians) of a planned layout with the given error sizes (see
     :func:`boresight.planning.model.with_errors`), weighted as a session solved with ``weights`` is
-    (:func:`boresight.planning.model.weighted`; the Jacobians are that estimator's,
-    :func:`boresight.planning.model.linear_jacobians`)."""
+    (:func:`boresight.estimate.predict.weighted`; the Jacobians are that estimator's,
+    :func:`boresight.estimate.predict.linear_jacobians`)."""
     geometry = (float(hfov_deg), float(vfov_deg), float(ifov_deg), float(distance_m), int(points), float(spread),
                 tuple(float(a) for a in nominal_ypr_deg))
     noise3 = tuple(three(ahrs_noise_sigma_deg).tolist())
@@ -133,7 +126,7 @@ def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, tar
 def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), target_sigma_m,
                   pixel_sigma_px=_E.pixel_sigma_px, camera_sigma_m=None,
                   ahrs_bias_sigma_deg=_E.ahrs_bias_sigma_deg, ahrs_noise_sigma_deg=(0.0, 0.0, 0.0),
-                  declination_sigma_deg=0.0, spread=0.8, nominal_ypr_deg=(0.0, 0.0, 0.0),
+                  declination_sigma_deg=0.0, spread=FRAME_FILL, nominal_ypr_deg=(0.0, 0.0, 0.0),
                   weights="error-model") -> list[dict]:
     """Predicted 1-sigma (deg) of yaw, pitch, roll for every (points, distance), points-major, with the
     per-source split (``sigma_by_source_deg``: {source: [yaw, pitch, roll]}, the error model's sources) and
@@ -148,8 +141,8 @@ def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), ta
                 ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
                 declination_sigma_deg=declination_sigma_deg, spread=spread, nominal_ypr_deg=nominal_ypr_deg,
                 weights=weights)
-            C = source_covariances(obs)
-            var = {k: np.clip(np.diag(J[k] @ C[k] @ J[k].T), 0.0, None) for k in source_names()}
+            parts = propagate(J, source_covariances(obs))
+            var = {k: np.clip(np.diag(parts[k]), 0.0, None) for k in source_names()}
             total = np.degrees(np.sqrt(sum(var.values())))
             rows.append({
                 "distance_m": float(dist), "points": int(n),
@@ -253,7 +246,7 @@ def _checked(name, value, option_names) -> np.ndarray:
 def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0,
                     ahrs_bias_sigma_deg=_E.ahrs_bias_sigma_deg, pixel_sigma_px=_E.pixel_sigma_px,
                     declination_sigma_deg=0.0, camera_sigma_mm=None,
-                    distances_m=(2, 4, 5, 10, 20), points=(15,), spread=0.8, ahrs_noise_sigma_deg=0.0,
+                    distances_m=(2, 4, 5, 10, 20), points=(15,), spread=FRAME_FILL, ahrs_noise_sigma_deg=0.0,
                     weights="error-model", cameras=None, layout_distance_m=None, target_sigma_deg=None,
                     mc_trials=2000, posterior_steps=1000, option_names: bool = False) -> dict:
     """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter, or the

@@ -1,15 +1,17 @@
 """The next placements that help most: a grid of candidate target positions inside the cameras' views,
 each camera's 1-sigma predicted with each candidate added (the planner's machinery), picked greedily.
 
-This is the one adapter between watch and the planner (:mod:`boresight.planning.model`,
-:mod:`boresight.planning.pod`). For each solved camera the observations of its used points are made
-error-free at its estimated mounting (its measured pixels replaced by the ones the rotation predicts, so
-that :func:`~boresight.planning.model.linear_jacobians` applies); a candidate adds one observation with the
-mean RTK covariance, attitude and window noise of the session's windows, at the camera's surveyed position;
-the pair is weighted as the solve weights (:func:`~boresight.planning.model.weighted`) and propagated
-through every source of the error model (:func:`~boresight.estimate.error_model.source_covariances`).
+This is the one adapter between watch and the prediction (:mod:`boresight.estimate.predict`) and the
+planner's view of a camera (:func:`boresight.planning.pod.camera_view`). For each solved camera the
+observations of its used points are made error-free at its estimated mounting (its measured pixels replaced
+by the ones the rotation predicts, so that :func:`~boresight.estimate.predict.linear_jacobians` applies); a
+candidate adds one observation (:func:`~boresight.estimate.predict.points_of`) with the mean RTK covariance,
+attitude and window noise of the session's windows, at the camera's surveyed position; the pair is weighted
+as the solve weights (:func:`~boresight.estimate.predict.weighted`) and propagated through every source of
+the error model (:func:`~boresight.estimate.predict.predicted_sigma_deg`).
 
-Candidates: per camera a ``GRID`` of pixels spanning ``FILL`` of its frame, at the median range of its
+Candidates: per camera a ``GRID`` of pixels spanning :data:`~boresight.estimate.predict.FRAME_FILL` of its
+frame (:func:`~boresight.estimate.predict.grid_pixels`), at the median range of its
 used points, seen (:func:`~boresight.planning.pod.camera_view`) by every camera whose frame holds the
 target disc with the planner's margin. A camera the solve refused is placed at its ``nominal_ypr_deg``
 (without one it gets no candidates) and counts a point it sees as one it needs. The greedy pick scores a
@@ -29,68 +31,23 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..estimate.error_model import source_covariances
-from ..estimate.observations import line_of_sight_body
+from ..estimate.predict import grid_pixels, joined, points_of, predicted_sigma_deg, weighted
 from ..estimate.windows import camera_position, mean_attitude_rad
 from ..geometry.attitude import ANGLES, M321, euler321_from_matrix
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from ..planning.cameras import PlanCamera
-from ..planning.model import linear_jacobians, weighted
 from ..planning.pod import camera_view
 
-__all__ = ["GRID", "FILL", "next_placements", "predicted_sigma_deg"]
+__all__ = ["GRID", "next_placements"]
 
 GRID = (3, 3)
-FILL = 0.85
 _FAILING_WEIGHT, _PASSING_WEIGHT = 1.0, 0.05
-
-
-def predicted_sigma_deg(obs, M, weights: str | None = None) -> np.ndarray:
-    """(yaw, pitch, roll) 1-sigma (deg) of observations ``obs`` at their solution ``M``: the linearised
-    estimator of the solve's ``weights`` (None: ``obs`` is weighted already) and every source of the error
-    model."""
-    if weights is not None:
-        obs = weighted(obs, M, weights)
-    J, _ = linear_jacobians(obs, M)
-    C = source_covariances(obs)
-    cov = sum(J[k] @ C[k] @ J[k].T for k in J)
-    return np.degrees(np.sqrt(np.diag(cov)))
 
 
 def _error_free(obs, M):
     b = obs.r_body() @ M.T
     return replace(obs, b_cam=b, uv_px=cam_to_pixel(b, obs.intrinsics), weights=None, information=None)
-
-
-def _points(obs, M, targets_ecef, ypr, cov, noise):
-    """Error-free observations of ``targets_ecef`` (K, 3) by the camera of ``obs`` at ``M``."""
-    k = len(targets_ecef)
-    yprs = np.tile(ypr, (k, 1))
-    b = line_of_sight_body(targets_ecef, obs.camera_ecef_m, yprs, obs.lat_rad, obs.lon_rad) @ M.T
-    uv = cam_to_pixel(b, obs.intrinsics)
-    return replace(obs, acquisition_ids=tuple(f"next{i}" for i in range(k)), uv_px=uv,
-                   b_cam=pixel_to_cam(uv, obs.intrinsics), target_ecef_m=np.asarray(targets_ecef, float),
-                   target_cov_ecef_m2=np.tile(cov, (k, 1, 1)), ypr_body_ned_rad=yprs,
-                   ypr_noise_sigma_rad=np.tile(noise, (k, 1)), weights=None, information=None)
-
-
-def _join(obs, new, idx):
-    """``obs`` (weighted) with the points ``idx`` of ``new`` (weighted) appended."""
-    cat = np.concatenate
-    fields = ("uv_px", "b_cam", "target_ecef_m", "target_cov_ecef_m2", "ypr_body_ned_rad", "ypr_noise_sigma_rad",
-              "information")
-    if obs.information is None:                                  # equal weights
-        fields = fields[:-1]
-    joined = {f: cat([getattr(obs, f), getattr(new, f)[idx]]) for f in fields}
-    if obs.weights is not None:
-        w = cat([obs.weights, new.weights[idx]])
-        joined["weights"] = w / w.mean()
-    out = replace(obs, acquisition_ids=obs.acquisition_ids + tuple(new.acquisition_ids[i] for i in idx), **joined)
-    # d b / d intrinsics is per point: the two parts' (cached on each) joined, not recomputed for every candidate
-    out.__dict__["b_cam_jacobian_intrinsics"] = cat([obs.b_cam_jacobian_intrinsics,
-                                                     new.b_cam_jacobian_intrinsics[idx]])
-    return out
 
 
 class _Camera:
@@ -130,11 +87,7 @@ def _cameras(session, result, requirement):
 def _candidates(cams) -> np.ndarray:
     out = []
     for c in cams:
-        w, h = c.intr.width, c.intr.height
-        nx, ny = GRID
-        u, v = np.meshgrid((w - 1) / 2 + np.linspace(-1, 1, nx) * FILL * w / 2,
-                           (h - 1) / 2 + np.linspace(-1, 1, ny) * FILL * h / 2)
-        b = pixel_to_cam(np.stack([u.ravel(), v.ravel()], -1), c.intr)
+        b = pixel_to_cam(grid_pixels(c.intr, GRID), c.intr)
         if c.obs is not None:
             rng = float(np.median(np.linalg.norm(c.obs.target_ecef_m - c.obs.camera_ecef_m, axis=-1)))
         else:
@@ -166,7 +119,8 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
         noise = np.concatenate([c.obs.ypr_noise_sigma_rad for c in solved]).mean(0)
     for c in solved:
         c.obs = weighted(c.obs, c.M, weights)
-        c.new = weighted(_points(c.obs, c.M, targets, ypr, cov, noise), c.M, weights)
+        c.new = weighted(points_of(c.obs, c.M, targets, ypr_rad=ypr, target_cov_ecef_m2=cov,
+                                   ypr_noise_sigma_rad=noise), c.M, weights)
     picks, pool = [], np.flatnonzero(seen.any(0))
     any_failing = any(c.obs is None or c.ratio(c.sigma) > 1.0 for c in cams) if limit is not None else True
     for _ in range(n_next):
@@ -182,7 +136,7 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
                 failing = c.ratio(c.sigma) > 1.0 if limit is not None else True
                 if not failing and any_failing:             # scored by the cameras that still fail
                     continue
-                s = predicted_sigma_deg(_join(c.obs, c.new, [j]), c.M)
+                s = predicted_sigma_deg(joined(c.obs, c.new, [j]), c.M)
                 score += (_FAILING_WEIGHT if failing else _PASSING_WEIGHT) * max(c.ratio(c.sigma) - c.ratio(s), 0.0)
                 after[c.id] = s
             scored.append((score, j, after))
@@ -192,9 +146,9 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
         _, best, after = scored[0]
         for k, c in enumerate(cams):
             if c.obs is not None and seen[k, best]:
-                joined = _join(c.obs, c.new, [best])
-                c.sigma = after[c.id] if c.id in after else predicted_sigma_deg(joined, c.M)
-                after[c.id], c.obs = c.sigma, joined
+                grown = joined(c.obs, c.new, [best])
+                c.sigma = after[c.id] if c.id in after else predicted_sigma_deg(grown, c.M)
+                after[c.id], c.obs = c.sigma, grown
         any_failing = any(c.obs is None or c.ratio(c.sigma) > 1.0 for c in cams) if limit is not None else True
         picks.append((best, after))
         pool = [j for _, j, _ in scored[1:shortlist + 1]]
