@@ -1,11 +1,12 @@
-"""The house's structure (docs/architecture.md), read statically from the source: no import cycle, arrows
-pointing down (``formats`` and ``geometry`` never import ``estimate``), argument parsers only in the CLI,
-modules and functions small enough to read in one sitting (the numerical kernels excepted, each named with
-its reason). Every failure lists every offender."""
+"""The house's structure (docs/architecture.md), read statically from the source: no import cycle between
+modules nor between packages, every package arrow pointing down the layer list of docs/architecture.md
+("Layers"), argument parsers only in the CLI, modules and functions small enough to read in one sitting (the
+numerical kernels excepted, each named with its reason). Every failure lists every offender."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -112,6 +113,67 @@ def test_no_import_cycle():
     cycles = _cycles(GRAPH)
     assert not cycles, "import cycles (each a set of modules importing one another):\n" + "\n".join(
         " <-> ".join(c) for c in cycles)
+
+
+def _layers(text: str) -> list[list[str]]:
+    """The layer list of docs/architecture.md: the code block under "## Layers", one layer a line, top first."""
+    block = re.search(r"^## Layers\n.*?^```\n(.*?)^```", text, re.S | re.M)
+    assert block, "docs/architecture.md has no ## Layers code block"
+    return [line.split() for line in block.group(1).splitlines() if line.strip()][::-1]
+
+
+#: the package's face (``boresight/__init__.py``: ``__version__``, imported by any layer, and ``q_method``'s lazy
+#: re-export) stands outside the layers
+FACE = "boresight"
+LAYERS = _layers((ROOT / "docs" / "architecture.md").read_text(encoding="utf-8"))
+
+
+def _package(module: str) -> str | None:
+    """``boresight.estimate.align`` -> ``estimate``; ``boresight.errors`` -> ``errors``; the face -> None."""
+    return None if module == FACE else module.split(".")[1]
+
+
+def _package_graph(graph) -> dict[str, dict[str, list[str]]]:
+    """{package: {package it imports: ["module -> module", ...]}}."""
+    out = {}
+    for name, targets in graph.items():
+        a = _package(name)
+        if a is None:
+            continue
+        out.setdefault(a, {})
+        for t in sorted(targets):
+            b = _package(t)
+            if b is not None and b != a:
+                out[a].setdefault(b, []).append(f"{name} -> {t}")
+    return out
+
+
+PACKAGES = _package_graph(GRAPH)
+
+
+def test_the_layers_name_every_package_once():
+    named = [p for layer in LAYERS for p in layer]
+    assert len(named) == len(set(named)), f"a package on two layers: {named}"
+    assert set(named) == set(PACKAGES), (f"not in the layers: {sorted(set(PACKAGES) - set(named))}; "
+                                         f"no such package: {sorted(set(named) - set(PACKAGES))}")
+    assert _layers("## Layers\n\n```\ncli\nestimate planning\ngeometry\n```\n") == [
+        ["geometry"], ["estimate", "planning"], ["cli"]]
+
+
+def test_no_package_cycle():
+    graph = {a: set(bs) for a, bs in PACKAGES.items()}
+    assert {"estimate", "planning", "formats"} <= set(graph) and "estimate" in graph["planning"]
+    cycles = _cycles(graph)
+    assert not cycles, "package cycles:\n" + "\n".join(
+        " <-> ".join(c) + ": " + "; ".join(m for a in c for b in c for m in PACKAGES[a].get(b, [])[:2])
+        for c in cycles)
+
+
+def test_package_arrows_point_down_the_layers():
+    floor = {p: k for k, layer in enumerate(LAYERS) for p in layer}
+    bad = [f"{a} (layer {floor[a]}) imports {b} (layer {floor[b]}): {', '.join(how[:3])}"
+           for a, bs in sorted(PACKAGES.items()) for b, how in sorted(bs.items()) if floor[b] >= floor[a]]
+    assert not bad, "package arrows not pointing down (docs/architecture.md, Layers):\n" + "\n".join(bad)
 
 
 @pytest.mark.parametrize("floor", ["formats", "geometry"])

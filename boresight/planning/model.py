@@ -23,7 +23,7 @@ from ..geometry.attitude import M321
 from ..geometry.camera import Intrinsics, pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef, enu_cov_to_ecef, geodetic_to_ecef
 
-__all__ = ["SITE", "hv_pair", "three", "planned_intrinsics", "site_observations", "with_errors"]
+__all__ = ["SITE", "ERROR_KEYWORDS", "hv_pair", "three", "planned_intrinsics", "site_observations", "with_errors"]
 
 #: the site (lat, lon rad; h m) and parked attitude of a planned layout (they barely matter: level, mid-latitude)
 SITE = (np.radians(45.0), 0.0, 100.0)
@@ -72,6 +72,11 @@ def site_observations(camera_id, acquisition_ids, uv_px, intr, target_body_m, *,
         b_cam=pixel_to_cam(uv_px, intr), target_ecef_m=target, target_cov_ecef_m2=np.zeros((n, 3, 3)),
         camera_ecef_m=cam, camera_cov_ecef_m2=np.zeros((3, 3)), ypr_body_ned_rad=np.tile(ypr, (n, 1)),
         ypr_noise_sigma_rad=np.zeros((n, 3)), lat_rad=lat, lon_rad=lon, intrinsics=intr, M_ecef_body=M_ecef_body)
+
+
+#: the error sizes :func:`with_errors` puts into a planned layout's observations (its keywords)
+ERROR_KEYWORDS = ("target_sigma_m", "camera_sigma_m", "pixel_sigma_px", "ahrs_bias_sigma_deg", "ahrs_noise_sigma_deg",
+                  "declination_sigma_deg")
 
 
 def with_errors(obs: CameraObservations, *, target_sigma_m, camera_sigma_m=None,

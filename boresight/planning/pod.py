@@ -51,7 +51,7 @@ from ..geometry.attitude import ANGLES
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from .cameras import PlanCamera, cameras_from_dicts
 from .layout import carrying_order, grid_directions, grid_shape
-from .model import site_observations, with_errors
+from .model import ERROR_KEYWORDS, site_observations, with_errors
 
 __all__ = ["MARGIN_PX", "ANTENNA_DIAMETER_M", "DUPLICATE_STEP", "PlanCamera", "camera_view", "pod_layout",
            "pod_cameras", "predict_pod", "plan_pod", "headings_to_reach"]
@@ -162,10 +162,6 @@ def pod_layout(cameras, *, distance_m: float, points: int, spread: float = FRAME
 
 # ------------------------------------------------------------------------------------------- prediction
 
-_ERRORS = ("target_sigma_m", "camera_sigma_m", "pixel_sigma_px", "ahrs_bias_sigma_deg", "ahrs_noise_sigma_deg",
-           "declination_sigma_deg")
-
-
 def pod_cameras(cameras, layout: dict, model: dict) -> list[PodCamera]:
     """Each camera's :class:`~boresight.estimate.pod.PodCamera` of the positions it sees in ``layout``, with
     the error sizes of ``model`` (:func:`boresight.planning.single.planning_inputs`' model), weighted as ``model
@@ -176,7 +172,7 @@ def pod_cameras(cameras, layout: dict, model: dict) -> list[PodCamera]:
         idx = np.array(view["points"], int) - 1
         uv = np.stack([view["u_px"], view["v_px"]], -1)
         obs = site_observations(cam.id, [f"P{i + 1:02d}" for i in idx], uv, cam.intrinsics, body[idx])
-        sizes = {k: model[k] for k in _ERRORS if k in model}
+        sizes = {k: model[k] for k in ERROR_KEYWORDS if k in model}
         if cam.survey_sigma_m is not None:
             sizes["camera_sigma_m"] = cam.survey_sigma_m
         obs = replace(with_errors(obs, **sizes), antenna_offset_sigma_m=tuple(cam.antenna_offset_sigma_m))
