@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["InputError", "SolveError"]
+__all__ = ["InputError", "FileChangedError", "SolveError"]
 
 
 class InputError(Exception):
@@ -32,6 +32,19 @@ class InputError(Exception):
         return f"{where}{field}{self.message}"
 
 
+class FileChangedError(InputError):
+    """An input file changed after it was read and hashed (e.g. an image rewritten while a session is
+    watched): reading it again later may succeed."""
+
+
 class SolveError(Exception):
     """The data are valid but no trustworthy answer exists (too few points, degenerate geometry,
-    an estimate implausibly far from the nominal mounting). Also exit code 2, one line."""
+    an estimate implausibly far from the nominal mounting). Also exit code 2, one line.
+
+    ``camera``: the id of the camera refused (None: not one camera's); ``code`` and ``values``: the
+    refusal's code and values (:mod:`boresight.estimate.reasons`), when it is one."""
+
+    def __init__(self, message: str, *, camera: str | None = None, code: str | None = None,
+                 values: dict | None = None):
+        super().__init__(message)
+        self.camera, self.code, self.values = camera, code, dict(values or {})

@@ -28,7 +28,7 @@ from boresight.image.render import render_target_image
 from boresight.simulate import simulate_session
 from boresight.simulate.draw import true_pixel
 from boresight.simulate.live import LiveSession
-from boresight.watch.run import EXIT_TIMEOUT, Watcher, watch
+from boresight.watch.run import Watcher, watch
 
 ANGLES = ("yaw", "pitch", "roll")
 
@@ -100,10 +100,10 @@ def test_final_status_equals_the_solve(fed):
     assert (got["yaw_deg"], got["pitch_deg"], got["roll_deg"]) == (ref["yaw_deg"], ref["pitch_deg"], ref["roll_deg"])
 
 
-def test_restarted_watch_rebuilds_the_same_status_and_exits_0_when_done(fed, tmp_path):
-    code = watch(fed["live"], tmp_path / "again", until_done=True, timeout_s=60, overrides={"sigma_deg": fed["req"]},
+def test_restarted_watch_rebuilds_the_same_status_and_ends_done(fed, tmp_path):
+    done = watch(fed["live"], tmp_path / "again", until_done=True, timeout_s=60, overrides={"sigma_deg": fed["req"]},
                  echo=None, sleep=lambda s: None)
-    assert code == 0
+    assert done is True
     again = json.loads((tmp_path / "again" / "status.json").read_text())
     before = fed["watcher"].status
     assert again["windows"] == before["windows"]
@@ -188,12 +188,12 @@ def test_index_html_in_headless_chromium(fed):
     assert "http://" not in dom.replace('xmlns="http://www.w3.org/2000/svg"', "")   # nothing to fetch
 
 
-def test_timeout_exits_3_without_requirement_and_refuses_output_inside(fed, tmp_path):
+def test_timeout_ends_not_done_without_requirement_and_refuses_output_inside(fed, tmp_path):
     out = io.StringIO()
     ticks = iter(range(100))
-    code = watch(fed["live"], tmp_path / "o", until_done=True, timeout_s=2, poll_s=1, echo=out,
+    done = watch(fed["live"], tmp_path / "o", until_done=True, timeout_s=2, poll_s=1, echo=out,
                  sleep=lambda s: None, clock=lambda: float(next(ticks)))
-    assert code == EXIT_TIMEOUT
+    assert done is False
     status = json.loads((tmp_path / "o" / "status.json").read_text())
     assert status["done"] is False and "no requirement stated" in status["why"]
     with pytest.raises(InputError, match="--out"):
@@ -244,3 +244,42 @@ def test_live_simulation_ends_byte_identical_to_the_session(tmp_path):
     assert slept and all(s == pytest.approx(5e-6) for s in slept)
     with pytest.raises(InputError, match="not empty"):
         simulate_live(tmp_path / "live", rate=10, **kw)
+
+
+def test_cli_watch_timeout_exits_with_the_requirement_failed_code(fed, tmp_path):
+    from boresight.cli import main
+    from boresight.cli.exit_codes import REQUIREMENT_FAILED
+
+    with pytest.raises(SystemExit) as stop:
+        main(["watch", str(fed["live"]), "--out", str(tmp_path / "o"), "--timeout", "0.01", "--poll-s", "0.01"])
+    assert stop.value.code == REQUIREMENT_FAILED == 3               # the code --help and the README state
+    assert json.loads((tmp_path / "o" / "status.json").read_text())["done"] is False
+
+
+def test_a_refused_camera_is_known_by_its_field_not_by_its_words(fed, monkeypatch):
+    import boresight.watch.solve as ws
+    from boresight.errors import SolveError
+
+    session = fed["watcher"].snapshot.session
+    monkeypatch.setattr(ws, "solve_session", lambda s, cache=None: (_ for _ in ()).throw(
+        SolveError("no word of this names it", camera=s.cameras[0].id)))
+    out = ws.solve_ready(session, None)
+    assert out.result is None and out.refused == {"ir": "no word of this names it"}
+    monkeypatch.setattr(ws, "solve_session", lambda s, cache=None: (_ for _ in ()).throw(
+        SolveError("camera ir: a refusal of the session, not of one camera")))
+    with pytest.raises(SolveError, match="of the session"):
+        ws.solve_ready(session, None)
+
+
+def test_only_a_changed_file_is_retried_at_the_next_poll(fed, monkeypatch, tmp_path):
+    import boresight.watch.run as wr
+    from boresight.errors import FileChangedError
+
+    w = Watcher(fed["live"], tmp_path / "o", echo=None)
+    monkeypatch.setattr(wr, "solve_ready", lambda *a, **k: (_ for _ in ()).throw(
+        FileChangedError("rewritten", file="images/ir/a.png")))
+    assert w.update() is None and w.folder.last_key is None            # retried, not raised
+    monkeypatch.setattr(wr, "solve_ready", lambda *a, **k: (_ for _ in ()).throw(
+        InputError("the image changed since the session was loaded", file="images/ir/a.png")))
+    with pytest.raises(InputError):                                     # the same words, not that type: raised
+        w.update(force=True)

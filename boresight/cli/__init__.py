@@ -21,6 +21,7 @@ import sys
 from .. import __version__
 from ..errors import InputError, SolveError
 from . import batch, calibrate, combine, compare, export, import_rosbag, plan, report, simulate, solve, watch
+from .exit_codes import BAD_INPUT, DONE, INTERRUPTED
 from .table import format_table
 
 __all__ = ["main", "build_parser", "format_table", "COMMANDS", "DESCRIPTION"]
@@ -72,15 +73,15 @@ def _run(args) -> int:
         args.func(args)
     except (InputError, SolveError) as err:
         print(f"boresight {args.command}: error: {err}", file=sys.stderr)
-        return 2
+        return BAD_INPUT
     except OSError as err:  # a file that cannot be written (permissions, full disk): no traceback
         where = f"{err.filename}: " if err.filename else ""
         print(f"boresight {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
-        return 2
+        return BAD_INPUT
     except KeyboardInterrupt:
         print(f"boresight {args.command}: interrupted", file=sys.stderr)
-        return 130
-    return 0
+        return INTERRUPTED
+    return DONE
 
 
 if __name__ == "__main__":

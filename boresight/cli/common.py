@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from .exit_codes import BAD_INPUT
 
 __all__ = ["load_result", "report_error", "output_argument", "guard", "session_folder", "OUTPUT_KINDS"]
 
@@ -36,7 +37,7 @@ def load_result(path, *, mc_trials: int = 0) -> dict:
 
 def report_error(args, err) -> SystemExit:
     print(f"boresight {args.command}: error: {err}", file=sys.stderr)
-    return SystemExit(2)
+    return SystemExit(BAD_INPUT)
 
 
 def output_argument(parser, *flags, kind: str, **kw):

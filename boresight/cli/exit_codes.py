@@ -1,11 +1,13 @@
-"""The exit codes of ``solve``, ``report`` and ``batch``, stated once for their ``--help`` and the README."""
+"""The exit codes of every command, stated once (``boresight`` itself, ``solve``, ``report``, ``batch``, ``watch``)
+for their ``--help`` and the README: 0 done; 1 ``batch``: sessions not reported; 2 bad input or a refused solve;
+3 a stated requirement failed (``watch --timeout``: not met in time); 130 interrupted."""
 
 from __future__ import annotations
 
-__all__ = ["DONE", "FAILED_RUN", "BAD_INPUT", "REQUIREMENT_FAILED", "EXIT_HELP", "EXIT_ZERO_HELP",
+__all__ = ["DONE", "FAILED_RUN", "BAD_INPUT", "REQUIREMENT_FAILED", "INTERRUPTED", "EXIT_HELP", "EXIT_ZERO_HELP",
            "add_exit_zero", "verdict_exit"]
 
-DONE, FAILED_RUN, BAD_INPUT, REQUIREMENT_FAILED = 0, 1, 2, 3
+DONE, FAILED_RUN, BAD_INPUT, REQUIREMENT_FAILED, INTERRUPTED = 0, 1, 2, 3, 130
 
 EXIT_HELP = ("Exit codes: 0 done and no stated requirement failed; 3 a stated requirement failed (verdict FAIL); "
              "2 bad input")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .common import guard, output_argument, session_folder
+from .exit_codes import REQUIREMENT_FAILED
 from .requirements import add_requirement_options, requirement_overrides
 
 __all__ = ["add_parser"]
@@ -40,8 +41,8 @@ def add_parser(sub):
             raise InputError(f"{args.n_next}: expected 0 to 20", field="--next")
         if not 0 <= args.grace_s <= 86400:
             raise InputError(f"{args.grace_s:g}: expected 0 to 86400 s", field="--grace-s")
-        code = watch(args.session, args.out, until_done=args.until_done, timeout_s=args.timeout,
+        done = watch(args.session, args.out, until_done=args.until_done, timeout_s=args.timeout,
                      poll_s=args.poll_s, overrides=overrides, grace_s=args.grace_s, n_next=args.n_next)
-        if code:
-            sys.exit(code)
+        if not done:                                # the --timeout ran out before the requirements were met
+            sys.exit(REQUIREMENT_FAILED)
     p.set_defaults(func=run)

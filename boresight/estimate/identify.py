@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError, SolveError
+from ..errors import FileChangedError, SolveError
 from ..formats.images import MAX_IMAGE_FILE_BYTES, decode_image
 from ..formats.textfile import read_regular_file
 from ..geometry.attitude import M321
@@ -166,7 +166,7 @@ class _Identifier:
         if data is None:
             data = read_regular_file(path, max_bytes=MAX_IMAGE_FILE_BYTES, what="image")
             if hashlib.sha256(data).hexdigest() != self.session.files.get(key):
-                raise InputError("the image changed since the session was loaded", file=path)
+                raise FileChangedError("the image changed since the session was loaded", file=path)
         intr = self.geo.intrinsics
         # the loader's image_header accepted these bytes (the same SHA-256): their PNG CRCs are not summed again
         return decode_image(data, path, expected_size=(intr.width, intr.height), header_checked=True)
@@ -394,7 +394,7 @@ def _ambiguity(camera_id, result) -> SolveError:
                      f"({h.n_inliers} images, score {h.score:.1f})")
     return SolveError(f"camera {camera_id}: target identification is ambiguous: two assignments of the candidates "
                       f"explain the data alike: {fmt(b)} and {fmt(r)}; state nominal_ypr_deg (and nominal_sigma_deg) "
-                      "or pick the pixels in pixels.csv")
+                      "or pick the pixels in pixels.csv", camera=camera_id)
 
 
 def _n_chosen(rows) -> int:

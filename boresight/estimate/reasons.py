@@ -95,9 +95,7 @@ def refusal(code: str, **values) -> SolveError:
     headings look like radians, or None)."""
     if code == "implausible":
         values["hint"] = values.pop("radians_hint", None) or _FRAME_HINT
-    err = SolveError(_REFUSALS[code].format(**values))
-    err.code, err.values = code, values
-    return err
+    return SolveError(_REFUSALS[code].format(**values), camera=values.get("camera"), code=code, values=values)
 
 
 def too_few_points(camera: str, n_used: int, need: int, points, *, time_scale: str,
@@ -122,9 +120,8 @@ def too_few_points(camera: str, n_used: int, need: int, points, *, time_scale: s
                      "images: a unit, declination, time or frame mistake in the GPS/AHRS lines of sight?")
     if radians_hint and (n_pred or n_unexplained):
         hints.append(radians_hint)
-    err = SolveError("; ".join([msg] + hints) + "; " + rejection_summary(points))
-    err.code, err.values = "too_few_points", {"camera": camera, "n_used": n_used, "need": need}
-    return err
+    return SolveError("; ".join([msg] + hints) + "; " + rejection_summary(points), camera=camera,
+                      code="too_few_points", values={"camera": camera, "n_used": n_used, "need": need})
 
 
 def rejection_summary(points, limit: int = 4) -> str:

@@ -42,7 +42,7 @@ from .toml import TomlDoc, parse_toml
 
 __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec",
            "RequirementsSpec", "SessionSetup", "load_session", "load_session_setup", "session_config",
-           "session_declination"]
+           "session_declination", "session_of"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the top-level keys and tables of session.toml (read by :func:`load_session` and :func:`load_session_setup`)
@@ -396,11 +396,22 @@ def load_session(path: str | Path) -> Session:
     if (root / "pixels.csv").is_file():
         pixels = read_pixels(R, root / "pixels.csv", acquisitions, [c.id for c in cfg["cameras"]], intrinsics)
     declination = session_declination(T, cfg, camera_positions, acquisitions)
+    return session_of(cfg, root=root, declination=declination, acquisitions=acquisitions, ahrs=ahrs, target=target,
+                      camera_positions=camera_positions, intrinsics=intrinsics, pixels=pixels, files=R.files,
+                      image_bytes=R.images)
+
+
+def session_of(cfg: dict, *, root: Path, declination: Declination, acquisitions, ahrs, target, camera_positions,
+               intrinsics, pixels, files: dict, image_bytes: dict | None = None) -> Session:
+    """The one constructor of a :class:`Session`: session.toml's settings ``cfg`` (:func:`session_config`) with
+    the data read from the folder (``image_bytes``: each image's bytes as read and hashed, or None: read again
+    when decoded, checked against ``files``). :func:`load_session` and ``boresight watch`` (the Session of the
+    ready windows) build it here."""
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],
                    heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
                    declination=declination, cameras=cfg["cameras"], errors=cfg["errors"], quality=cfg["quality"],
                    requirements=cfg["requirements"], solve=cfg["solve"], phase_centre=cfg["phase_centre"],
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
-                   intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
+                   intrinsics=intrinsics, pixels=pixels, files=files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"], ros=cfg["ros"], target_diameter_m=cfg["target_diameter_m"],
-                   image_bytes=R.images)
+                   image_bytes={} if image_bytes is None else image_bytes)

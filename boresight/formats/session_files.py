@@ -20,7 +20,7 @@ from .paths import resolve_inside
 from .textfile import read_regular_file
 
 __all__ = ["MAX_TEXT_BYTES", "AHRS_COLUMNS", "FileReader", "decimal_ns", "read_ahrs", "read_acquisitions",
-           "acquisitions_header_rule", "check_windows", "read_pixels"]
+           "acquisitions_header_rule", "check_acquisition_ids", "acquisition_times", "check_windows", "read_pixels"]
 
 #: the largest text input read (session.toml, the CSV files, .pos, intrinsics YAML), bytes
 MAX_TEXT_BYTES = 200_000_000
@@ -117,6 +117,27 @@ def acquisitions_header_rule(path: Path, cam_ids):
     return check
 
 
+def check_acquisition_ids(path: Path, lines, ids) -> None:
+    """Every acquisition id of acquisitions.csv (rows on ``lines``) given, and once."""
+    seen = {}
+    for n, a in zip(lines, ids):
+        if not a:
+            raise InputError("empty acquisition id", file=path, line=n, field="id")
+        if a in seen:
+            raise InputError(f"acquisition id {a!r} already used on line {seen[a]}", file=path, line=n, field="id")
+        seen[a] = n
+
+
+def acquisition_times(path: Path, lines, starts, ends, time_scale: str) -> tuple[np.ndarray, np.ndarray]:
+    """(start, end) GPST of acquisitions.csv's rows on ``lines``, each start before its end."""
+    start = parse_times(starts, lines, path, "start", time_scale)
+    end = parse_times(ends, lines, path, "end", time_scale)
+    bad = np.flatnonzero(start >= end)
+    if bad.size:
+        raise InputError("start is not before end", file=path, line=lines[bad[0]], field="end")
+    return start, end
+
+
 def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intrinsics) -> pd.DataFrame:
     """acquisitions.csv: ids, windows (GPST) and one image column per camera; every image's header is
     checked against its camera's intrinsics."""
@@ -124,18 +145,8 @@ def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intri
     header, rows = read_csv(path, acquisitions_header_rule(path, cam_ids), "acquisitions", R.read(path))
     lines = [n for n, _ in rows]
     col = dict(zip(header, zip(*(r for _, r in rows))))
-    seen = {}
-    for n, a in zip(lines, col["id"]):
-        if not a:
-            raise InputError("empty acquisition id", file=path, line=n, field="id")
-        if a in seen:
-            raise InputError(f"acquisition id {a!r} already used on line {seen[a]}", file=path, line=n, field="id")
-        seen[a] = n
-    start = parse_times(col["start"], lines, path, "start", time_scale)
-    end = parse_times(col["end"], lines, path, "end", time_scale)
-    bad = np.flatnonzero(start >= end)
-    if bad.size:
-        raise InputError("start is not before end", file=path, line=lines[bad[0]], field="end")
+    check_acquisition_ids(path, lines, col["id"])
+    start, end = acquisition_times(path, lines, col["start"], col["end"], time_scale)
     acquisitions = pd.DataFrame({"id": list(col["id"]), "start": start, "end": end, "line": np.array(lines, dtype=int)})
     for c in cameras:
         images = list(col[c.id])

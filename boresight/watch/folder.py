@@ -24,12 +24,18 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..formats.csvfile import parse_times, read_csv
+from ..formats.csvfile import read_csv
 from ..formats.images import MAX_IMAGE_FILE_BYTES, image_header
 from ..formats.intrinsics import read_intrinsics
 from ..formats.paths import resolve_inside
-from ..formats.session import Session, session_config, session_declination
-from ..formats.session_files import FileReader, acquisitions_header_rule, read_pixels
+from ..formats.session import Session, session_config, session_declination, session_of
+from ..formats.session_files import (
+    FileReader,
+    acquisition_times,
+    acquisitions_header_rule,
+    check_acquisition_ids,
+    read_pixels,
+)
 from ..formats.textfile import read_regular_file
 from ..formats.toml import parse_toml
 from .growing import AhrsLog, PosLog, WholeGnss, read_prefix, stat_key
@@ -147,26 +153,17 @@ class Folder:
         self.files[path.relative_to(self.root).as_posix()] = hashlib.sha256(prefix.data).hexdigest()
         return [(n, dict(zip(header, r))) for n, r in rows]
 
-    def _window(self, path: Path, n: int, row: dict, seen: dict):
+    def _window(self, path: Path, n: int, row: dict):
+        """A row's id, start, end and images, checked by the loader's own rules (cached per row)."""
         key = (n, tuple(row.items()))
         if key not in self.rows:
-            a = row["id"]
-            if not a:
-                raise InputError("empty acquisition id", file=path, line=n, field="id")
-            start = parse_times([row["start"]], [n], path, "start", self.cfg["time_scale"])[0]
-            end = parse_times([row["end"]], [n], path, "end", self.cfg["time_scale"])[0]
-            if start >= end:
-                raise InputError("start is not before end", file=path, line=n, field="end")
+            (start,), (end,) = acquisition_times(path, [n], [row["start"]], [row["end"]], self.cfg["time_scale"])
             images = {}
             for c in self.cfg["cameras"]:
                 if row[c.id]:
                     images[c.id] = (row[c.id], resolve_inside(self.root, row[c.id], file=path, line=n, field=c.id))
-            self.rows[key] = (a, start, end, images)
-        a, start, end, images = self.rows[key]
-        if a in seen:
-            raise InputError(f"acquisition id {a!r} already used on line {seen[a]}", file=path, line=n, field="id")
-        seen[a] = n
-        return a, start, end, images
+            self.rows[key] = (row["id"], start, end, images)
+        return self.rows[key]
 
     def _state(self, a, n, start, end, images, now) -> Window:
         logs = (self.ahrs, self.target)
@@ -216,9 +213,10 @@ class Folder:
                   for log in logs if log.error]
         path = self.cfg["acquisitions_file"]
         now = self.clock()
-        windows, seen = [], {}
-        for n, row in self._rows():
-            a, start, end, images = self._window(path, n, row, seen)
+        windows, rows = [], self._rows()
+        check_acquisition_ids(path, [n for n, _ in rows], [row["id"] for _, row in rows])
+        for n, row in rows:
+            a, start, end, images = self._window(path, n, row)
             windows.append(self._state(a, n, start, end, images, now))
         self.pixels_note = None
         session = self._session(windows) if not notes else None
@@ -257,11 +255,6 @@ class Folder:
                 files.update(R.files)
             except InputError as err:                   # e.g. a pixel of a window not in yet: said, not used
                 self.pixels_note = f"{err} (pixels.csv not used until it matches the windows in)"
-        return Session(root=self.root, name=cfg["name"], time_scale=cfg["time_scale"],
-                       heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
-                       declination=self.declination[1], cameras=cfg["cameras"], errors=cfg["errors"],
-                       quality=cfg["quality"], requirements=cfg["requirements"], solve=cfg["solve"],
-                       phase_centre=cfg["phase_centre"], acquisitions=acq, ahrs=self.ahrs.frame,
-                       target=self.target.solution, camera_positions=positions, intrinsics=self.intrinsics,
-                       pixels=pixels, files=files, acquisitions_file=cfg["acquisitions_file"],
-                       ahrs_file=cfg["ahrs_file"], target_diameter_m=cfg["target_diameter_m"])
+        return session_of(cfg, root=self.root, declination=self.declination[1], acquisitions=acq, ahrs=self.ahrs.frame,
+                          target=self.target.solution, camera_positions=positions, intrinsics=self.intrinsics,
+                          pixels=pixels, files=files)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FileChangedError, InputError
 from ..formats.output import atomic_write_text
 from ..formats.paths import check_output_path
 from .folder import GRACE_S, Folder
@@ -26,9 +26,7 @@ from .solve import new_cache, solve_ready
 from .status import status_dict
 from .verdicts import requirements, verdict_word
 
-__all__ = ["EXIT_DONE", "EXIT_TIMEOUT", "Watcher", "watch"]
-
-EXIT_DONE, EXIT_TIMEOUT = 0, 3
+__all__ = ["Watcher", "watch"]
 
 
 def _sigma_text(s) -> str:
@@ -82,9 +80,7 @@ class Watcher:
             t1 = time.perf_counter()
             try:
                 outcome = solve_ready(session, self.cache)
-            except InputError as err:
-                if "changed since the session was loaded" not in err.message:
-                    raise
+            except FileChangedError as err:
                 self.folder.last_key = None              # an image rewritten while being read: next poll
                 self._say(f"retrying: {err}")
                 return None
@@ -136,11 +132,11 @@ class Watcher:
 
 def watch(session, out, *, until_done: bool = False, timeout_s: float | None = None, poll_s: float = 1.0,
           overrides: dict | None = None, grace_s: float = GRACE_S, n_next: int = 3, echo=sys.stdout,
-          sleep=time.sleep, clock=time.monotonic) -> int:
+          sleep=time.sleep, clock=time.monotonic) -> bool:
     """Watch ``session`` into ``out`` until interrupted, or with ``until_done`` until every camera meets the
-    requirements (returns :data:`EXIT_DONE`), or until ``timeout_s`` runs out (returns :data:`EXIT_TIMEOUT`,
-    a stated requirement not met in time, or :data:`EXIT_DONE` if they are met then). Bad input raises
-    ``InputError``."""
+    requirements (returns True), or until ``timeout_s`` runs out (returns whether they are met then: False, a
+    stated requirement not met in time; the exit codes are the CLI's, :mod:`boresight.cli.exit_codes`). Bad
+    input raises ``InputError``."""
     if poll_s <= 0 or poll_s > 3600:
         raise InputError(f"{poll_s:g}: expected a poll period in (0, 3600] s", field="--poll-s")
     if timeout_s is not None and timeout_s <= 0:
@@ -150,11 +146,11 @@ def watch(session, out, *, until_done: bool = False, timeout_s: float | None = N
     while True:
         status = w.update() or w.status
         if until_done and status is not None and status["done"]:
-            return EXIT_DONE
+            return True
         if timeout_s is not None and clock() - t0 >= timeout_s:
             if status is not None and status["done"]:
-                return EXIT_DONE
+                return True
             if echo is not None:
                 print(f"timeout: {timeout_s:g} s passed before every camera met the requirements", file=echo)
-            return EXIT_TIMEOUT
+            return False
         sleep(poll_s)

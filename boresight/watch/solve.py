@@ -20,7 +20,6 @@ alignment are recomputed at every update.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, replace
 
 from ..errors import SolveError
@@ -49,17 +48,6 @@ class SolveOutcome:
     acquisitions: object = None
 
 
-_CAMERA = re.compile(r"camera (\S+?):")
-
-
-def _refused_camera(err: SolveError, ids) -> str | None:
-    cid = getattr(err, "values", {}).get("camera")
-    if cid is None:
-        m = _CAMERA.search(str(err))
-        cid = m.group(1) if m else None
-    return cid if cid in ids else None
-
-
 def solve_ready(session, cache: SolveCache | None, overrides: dict | None = None) -> SolveOutcome:
     """Solve the Session of the ready windows (see the module docstring); ``cache``: kept between updates
     (:func:`new_cache`; None: nothing kept)."""
@@ -70,8 +58,8 @@ def solve_ready(session, cache: SolveCache | None, overrides: dict | None = None
         try:
             result = solve_session(replace(session, cameras=tuple(cameras)), cache=cache)
         except SolveError as err:
-            cid = _refused_camera(err, [c.id for c in cameras])
-            if cid is None:
+            cid = err.camera                          # the camera refused (None: not one camera's)
+            if cid not in [c.id for c in cameras]:
                 raise
             refused[cid] = str(err)
             cameras = [c for c in cameras if c.id != cid]
