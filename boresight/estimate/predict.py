@@ -41,7 +41,7 @@ from .observations import CameraObservations, line_of_sight_body
 from .pod import euler_from_axes_jacobian
 
 __all__ = ["WEIGHTS", "FRAME_FILL", "error_model_weighting", "jacobians_with_axes", "jacobians", "linear_jacobians",
-           "weighted", "weights_of", "propagate", "covariance", "analytic_covariance", "predicted_sigma_deg", "frame_pixels", "grid_pixels",
+           "weighted", "linearised", "weights_of", "propagate", "contributions", "covariance", "analytic_covariance", "predicted_sigma_deg", "frame_pixels", "grid_pixels",
            "points_of", "joined", "with_frame_points"]
 
 #: the fraction of the frame (each way, from the centre) that planned and added points span: the planner's
@@ -171,6 +171,19 @@ def weighted(obs: CameraObservations, M: np.ndarray, weights: str = "error-model
         return obs
     per_point = (np.any(obs.target_cov_ecef_m2) or np.any(obs.ypr_noise_sigma_rad) or obs.pixel_sigma_px > 0)
     return error_model_weighting(obs, M) if per_point else obs
+
+
+def linearised(obs: CameraObservations, M: np.ndarray, weights: str = "error-model"):
+    """(``obs`` :func:`weighted` as ``weights``, {source: d(yaw, pitch, roll)/d(parameters)}, {source:
+    d(phi)/d(parameters)}) of error-free observations at their solution ``M``: a planned layout's estimator,
+    linearised (:func:`linear_jacobians`)."""
+    obs = weighted(obs, M, weights)
+    return (obs,) + linear_jacobians(obs, M)
+
+
+def contributions(obs: CameraObservations, J: dict) -> dict:
+    """{source: its (3, 3) contribution} of the Jacobians ``J`` with the error sizes of ``obs``."""
+    return propagate(J, source_covariances(obs))
 
 
 def weights_of(obs: CameraObservations) -> str:

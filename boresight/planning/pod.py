@@ -45,7 +45,7 @@ from ..errors import InputError
 from ..estimate.align import point_spread_deg
 from ..estimate.error_model import source_covariances
 from ..estimate.pod import PodCamera, pod_uncertainty
-from ..estimate.predict import FRAME_FILL, covariance, linear_jacobians, weighted
+from ..estimate.predict import FRAME_FILL, contributions, linearised
 from ..formats.session_spec import QualitySpec
 from ..geometry.attitude import ANGLES
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
@@ -176,10 +176,8 @@ def pod_cameras(cameras, layout: dict, model: dict) -> list[PodCamera]:
         if cam.survey_sigma_m is not None:
             sizes["camera_sigma_m"] = cam.survey_sigma_m
         obs = replace(with_errors(obs, **sizes), antenna_offset_sigma_m=tuple(cam.antenna_offset_sigma_m))
-        M = cam.M_cam_body
-        obs = weighted(obs, M, model.get("weights", "error-model"))
-        J, Ja = linear_jacobians(obs, M)
-        out.append(PodCamera(cam.id, obs, M, J, Ja))
+        obs, J, Ja = linearised(obs, cam.M_cam_body, model.get("weights", "error-model"))
+        out.append(PodCamera(cam.id, obs, cam.M_cam_body, J, Ja))
     return out
 
 
@@ -207,7 +205,7 @@ def headings_to_reach(obs, J: dict, target_sigma_deg: float, *, listed: int = 12
     ``{"sigma_yaw_deg" (k = 1), "heading_part_deg", "floor_deg" (k -> infinity), "headings" (the smallest
     k, None when the floor is above the target), "sigma_yaw_by_headings_deg" (k = 1 .. listed)}``."""
     C = source_covariances(obs)
-    v = float(covariance(J, C)[0, 0])
+    v = float(sum(contributions(obs, J).values())[0, 0])
     v_h = float(J["ahrs_bias"][0, 0] ** 2 * C["ahrs_bias"][0, 0])          # the heading column's part
     rest = max(v - v_h, 0.0)
     x = np.radians(target_sigma_deg) ** 2

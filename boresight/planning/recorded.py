@@ -24,7 +24,7 @@ from ..estimate.identify import CameraGeometry
 from ..estimate.observations import CameraObservations, line_of_sight_body
 from ..estimate.pipeline import solve_session
 from ..estimate.pod import PodCamera
-from ..estimate.predict import linear_jacobians, weighted
+from ..estimate.predict import linearised
 from ..estimate.windows import acquisition_table, camera_position, mean_attitude_rad
 from ..formats.session import Session, load_session, load_session_setup
 from ..geometry.attitude import M321
@@ -93,8 +93,7 @@ def predict_recorded(path, *, weights: str | None = None, nominal: dict | None =
         looks[cam.id] = (tuple(float(a) for a in ypr), "nominal_ypr_deg" if cam.nominal_ypr_deg is not None
                          else "solve")
         M = M321(*np.radians(ypr))
-        obs = weighted(recorded_observations(session, acq, cam.id, M), M, weights or session.solve.weights)
-        J, Ja = linear_jacobians(obs, M)
+        obs, J, Ja = linearised(recorded_observations(session, acq, cam.id, M), M, weights or session.solve.weights)
         pods.append(PodCamera(cam.id, obs, M, J, Ja))
     out = predict_pod(pods)
     for c, p in zip(out["cameras"], pods):

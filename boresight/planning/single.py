@@ -35,8 +35,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..estimate.align import WEIGHTS
-from ..estimate.error_model import common_sources, source_covariances, source_names
-from ..estimate.predict import FRAME_FILL, linear_jacobians, propagate, weighted
+from ..estimate.error_model import common_sources, source_names
+from ..estimate.predict import FRAME_FILL, contributions, linearised
 from ..formats.session_spec import ErrorSpec, QualitySpec
 from ..geometry.attitude import ANGLES, M321
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
@@ -93,14 +93,15 @@ def _geometry(hfov_deg, vfov_deg, ifov_deg, distance_m, n_points, spread, nomina
 
 
 @lru_cache(maxsize=512)
-def _layout(geometry, gps_hv, noise3, pixel, weights, sources):
+def _layout(geometry, target_sigma_hv_m, ahrs_noise_sigma_deg, pixel_sigma_px, weights, sources):
     """(observations with the per-point errors and the estimator's weighting, M_cam_body, Jacobians) of a
     planned layout (cached: the weighting and the Jacobians depend on the geometry and the per-point error
     sizes only; ``sources``, the names of the error model's sources, is part of the key)."""
     obs, M = _geometry(*geometry)
-    obs = weighted(with_errors(obs, target_sigma_m=gps_hv, camera_sigma_m=0.0, pixel_sigma_px=pixel,
-                               ahrs_noise_sigma_deg=noise3), M, weights)
-    return obs, M, linear_jacobians(obs, M)[0]
+    obs = with_errors(obs, target_sigma_m=target_sigma_hv_m, camera_sigma_m=0.0, pixel_sigma_px=pixel_sigma_px,
+                      ahrs_noise_sigma_deg=ahrs_noise_sigma_deg)
+    obs, J, _ = linearised(obs, M, weights)
+    return obs, M, J
 
 
 def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, target_sigma_m,
@@ -114,12 +115,12 @@ def layout_observations(*, hfov_deg, vfov_deg, ifov_deg, distance_m, points, tar
     :func:`boresight.estimate.predict.linear_jacobians`)."""
     geometry = (float(hfov_deg), float(vfov_deg), float(ifov_deg), float(distance_m), int(points), float(spread),
                 tuple(float(a) for a in nominal_ypr_deg))
-    noise3 = tuple(three(ahrs_noise_sigma_deg).tolist())
-    obs, M, J = _layout(geometry, hv_pair(target_sigma_m), noise3, float(pixel_sigma_px), weights, source_names())
-    obs = replace(obs, **{k: getattr(with_errors(obs, target_sigma_m=target_sigma_m, camera_sigma_m=camera_sigma_m,
-                                                 ahrs_bias_sigma_deg=ahrs_bias_sigma_deg,
-                                                 declination_sigma_deg=declination_sigma_deg), k)
-                          for k in ("camera_cov_ecef_m2", "ahrs_bias_sigma_deg", "declination_sigma_deg")})
+    common = with_errors(_geometry(*geometry)[0], target_sigma_m=target_sigma_m, camera_sigma_m=camera_sigma_m,
+                         ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, declination_sigma_deg=declination_sigma_deg)
+    obs, M, J = _layout(geometry, hv_pair(target_sigma_m), tuple(three(ahrs_noise_sigma_deg).tolist()),
+                        float(pixel_sigma_px), weights, source_names())
+    obs = replace(obs, **{k: getattr(common, k) for k in ("camera_cov_ecef_m2", "ahrs_bias_sigma_deg",
+                                                          "declination_sigma_deg")})
     return obs, M, J
 
 
@@ -141,7 +142,7 @@ def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), ta
                 ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
                 declination_sigma_deg=declination_sigma_deg, spread=spread, nominal_ypr_deg=nominal_ypr_deg,
                 weights=weights)
-            parts = propagate(J, source_covariances(obs))
+            parts = contributions(obs, J)
             var = {k: np.clip(np.diag(parts[k]), 0.0, None) for k in source_names()}
             total = np.degrees(np.sqrt(sum(var.values())))
             rows.append({
