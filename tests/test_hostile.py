@@ -241,7 +241,7 @@ def test_a_covariance_with_correlation_above_one_is_an_input_error(sess, capsys)
 @pytest.mark.parametrize("argv,option", [
     (["--points", "100000000"], "--points"), (["--gps-sigma-mm", "nan"], "--gps-sigma-mm"),
     (["--ifov-deg", "-1"], "--ifov-deg"), (["--points", "2"], "--points"), (["--distances", "0,4"], "--distances"),
-    (["--spread", "1.5"], "--spread"), (["--ahrs-sigma-deg", "1", "2"], "--ahrs-sigma-deg"),
+    (["--spread", "1.5"], "--spread"), (["--ahrs-bias-sigma-deg", "1", "2"], "--ahrs-bias-sigma-deg"),
 ])
 def test_plan_options_are_bounded_and_named(capsys, argv, option):
     base = {"--fov-deg": ["48.6", "37.6"], "--ifov-deg": ["0.041"], "--gps-sigma-mm": ["3"], "--gps-ppm": ["1"]}

@@ -173,7 +173,7 @@ def test_a_position_is_one_acquisition_for_every_camera_that_sees_it():
 def test_headings_reach_the_target_like_the_closed_form():
     # level camera: the heading bias passes 1:1 into yaw; k headings give sqrt(b^2 / k + rest^2)
     m = model(ahrs_bias_sigma_deg=[0.2, 0.0, 0.0])
-    pod = plan_pod(PAPER_POD[:1], m, distance_m=4.0, points=15, target_sigma_deg=0.1)
+    pod = plan_pod(PAPER_POD[:1], m, distance_m=4.0, points=15, required_yaw_sigma_deg=0.1)
     h = pod["cameras"][0]["headings"]
     sigma, rest = h["sigma_yaw_deg"], np.sqrt(h["sigma_yaw_deg"] ** 2 - 0.2 ** 2)
     assert h["heading_part_deg"] == pytest.approx(0.2, rel=1e-6)
@@ -225,7 +225,7 @@ def test_cameras_and_errors_from_a_session_toml(tmp_path):
 def test_cli_plan_for_the_pod_of_a_session(tmp_path, capsys):
     folder = planning_session(tmp_path / "s")
     out = tmp_path / "plan.json"
-    base = ["plan", "--session", str(folder), "--gps-sigma-mm", "3", "4.8", "--target-sigma-deg", "0.08"]
+    base = ["plan", "--session", str(folder), "--gps-sigma-mm", "3", "4.8", "--required-yaw-sigma-deg", "0.08"]
     assert main(base + ["--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert "target positions to mark" in text and "ir from pan" in text
@@ -293,7 +293,7 @@ def test_report_tables_and_figures_of_the_pod(layout):
 
     from boresight.reports import planning_report as R
 
-    pod = plan_pod(PAPER_POD, model(), distance_m=4.0, points=15, target_sigma_deg=0.08)
+    pod = plan_pod(PAPER_POD, model(), distance_m=4.0, points=15, required_yaw_sigma_deg=0.08)
     html = R.pod_layout_html(pod)
     assert html.count("<tr data-point=") == len(pod["targets"]) and 'data-point="23"' in html
     sigma = R.pod_sigma_html(pod)
@@ -305,3 +305,38 @@ def test_report_tables_and_figures_of_the_pod(layout):
     plt.close(fig)
     heads = R.headings_html([{"id": c["id"], "headings": c["headings"]} for c in pod["cameras"]])
     assert heads.count("<li>") == 3 and "re-levelled" in heads
+
+
+def test_a_target_disc_is_seen_only_inside_the_frame_by_its_own_size():
+    """The frame margin of a target at range r is MARGIN_PX + f * diameter / 2 / r px (f = 1 / IFOV rad)."""
+    from boresight.planning.pod import ANTENNA_DIAMETER_M, MARGIN_PX, camera_view
+
+    cam = camera_from_fov("ir", 24.0, 18.0, 0.08, (0.0, 0.0, 0.0))
+    f, r = cam.intrinsics.K[0, 0], 4.0
+    cx = cam.intrinsics.K[0, 2]
+    for diameter in (None, 0.6):
+        margin = MARGIN_PX + f * (ANTENNA_DIAMETER_M if diameter is None else diameter) / 2 / r
+        # two targets on the frame's left edge side, 1 px inside and 1 px outside that margin (v at the centre)
+        u = np.array([margin + 1.0, margin - 1.0])
+        b = pixel_to_cam(np.stack([u, np.full(2, cam.intrinsics.K[1, 2])], -1), cam.intrinsics)
+        _, seen = camera_view(cam, r * b / np.linalg.norm(b, axis=-1, keepdims=True), diameter)
+        assert seen.tolist() == [True, False], (diameter, margin, cx)
+
+
+def test_the_plan_takes_the_sessions_target_diameter(tmp_path):
+    from boresight.cli.plan_inputs import plan_parameters
+    from boresight.planning.single import plan
+
+    folder = planning_session(tmp_path / "s")
+    toml = folder / "session.toml"
+    assert "target_diameter_m" not in plan_parameters(session=folder, gps_sigma_mm=[3.0])
+    toml.write_text(toml.read_text().replace('[target]\nfile = "gnss/target.pos"\n',
+                                             '[target]\nfile = "gnss/target.pos"\ndiameter_m = 0.9\n'))
+    params = plan_parameters(session=folder, gps_sigma_mm=[3.0], points=[24])
+    assert params["target_diameter_m"] == 0.9
+    # the widest camera alone: a 0.9 m disc at 4 m needs 8 + f 0.45 / 4 ~ 165 px of margin, more than the
+    # 126 px the grid leaves at its edge, so its edge positions are not seen; the 0.15 m disc's 34 px are
+    pan = [c for c in params["cameras"] if c["id"] == "pan"]
+    stated = plan(**{**params, "cameras": pan, "layout_distance_m": 4.0})["pod"]["cameras"][0]
+    default = plan(**{**params, "cameras": pan, "layout_distance_m": 4.0, "target_diameter_m": None})
+    assert len(stated["points"]) < len(default["pod"]["cameras"][0]["points"]) == 24

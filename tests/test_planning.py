@@ -326,12 +326,30 @@ def test_ahrs_window_noise_and_weights_are_planning_inputs(tmp_path, capsys):
 def test_cli_plan_says_how_many_headings_reach_a_target_sigma(tmp_path, capsys):
     out = tmp_path / "p.json"
     assert main(["plan", "--fov-deg", "48.6", "37.6", "--ifov-deg", "0.041", "--gps-sigma-mm", "3", "--gps-ppm", "1",
-                 "--ahrs-sigma-deg", "0.2", "0", "0", "--target-sigma-deg", "0.1", "--json", str(out)]) == 0
+                 "--ahrs-bias-sigma-deg", "0.2", "0", "0", "--required-yaw-sigma-deg", "0.1", "--json", str(out)]) == 0
     assert "session(s) on different headings reach yaw 1-sigma 0.1 deg" in capsys.readouterr().out
     (h,) = json.loads(out.read_text())["headings"]
     k, rest = h["headings"]["headings"], h["headings"]["floor_deg"]
     assert h["headings"]["heading_part_deg"] == pytest.approx(0.2, rel=1e-6)
     assert k == int(np.ceil(0.04 / (0.01 - rest ** 2)))
+    assert h["headings"]["required_yaw_sigma_deg"] == 0.1
+
+
+def test_cli_plan_old_option_spellings_warn_and_mean_the_same(tmp_path, capsys):
+    """--ahrs-sigma-deg and --target-sigma-deg, renamed --ahrs-bias-sigma-deg (as import-rosbag and [errors]
+    ahrs_bias_sigma_deg) and --required-yaw-sigma-deg, still work for one release, with a warning."""
+    base = ["plan", "--fov-deg", "48.6", "37.6", "--ifov-deg", "0.041", "--gps-sigma-mm", "3"]
+    new, old = tmp_path / "new.json", tmp_path / "old.json"
+    assert main(base + ["--ahrs-bias-sigma-deg", "0.2", "--required-yaw-sigma-deg", "0.1", "--json", str(new)]) == 0
+    assert "deprecated" not in capsys.readouterr().err
+    assert main(base + ["--ahrs-sigma-deg", "0.2", "--target-sigma-deg", "0.1", "--json", str(old)]) == 0
+    err = capsys.readouterr().err
+    assert "--ahrs-sigma-deg is deprecated, use --ahrs-bias-sigma-deg" in err
+    assert "--target-sigma-deg is deprecated, use --required-yaw-sigma-deg" in err
+    assert json.loads(old.read_text()) == json.loads(new.read_text())
+    assert "--target-sigma-deg" not in capsys.readouterr().out
+    assert main(base + ["--ahrs-sigma-deg", "-1"]) == 2               # checked under the new name
+    assert "--ahrs-bias-sigma-deg" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -40,7 +40,7 @@ def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("plan") / "planning"
     argv = ["plan", "--fov-deg", str(IR["hfov"]), str(IR["vfov"]), "--ifov-deg", str(IR["ifov"]),
             "--gps-sigma-mm", "3", "--gps-ppm", "1", "--distances", ",".join(f"{d:g}" for d in DISTANCES),
-            "--points", ",".join(map(str, POINTS)), "--ahrs-sigma-deg", "0.1", "0.05", "0.05",
+            "--points", ",".join(map(str, POINTS)), "--ahrs-bias-sigma-deg", "0.1", "0.05", "0.05",
             "--declination-sigma-deg", "0.05", "--spread", "0.9", "--report", str(out),
             "--mc-trials", "200", "--posterior-steps", "200"]     # the checks' sections at a tenth of the default
     assert main(argv) == 0

@@ -10,7 +10,8 @@ from pathlib import Path
 from ..errors import InputError
 from .exit_codes import BAD_INPUT
 
-__all__ = ["load_result", "report_error", "output_argument", "guard", "session_folder", "OUTPUT_KINDS"]
+__all__ = ["load_result", "report_error", "output_argument", "deprecated_alias", "guard", "session_folder",
+           "OUTPUT_KINDS"]
 
 OUTPUT_KINDS = ("file", "folder")
 
@@ -38,6 +39,20 @@ def load_result(path, *, mc_trials: int = 0) -> dict:
 def report_error(args, err) -> SystemExit:
     print(f"boresight {args.command}: error: {err}", file=sys.stderr)
     return SystemExit(BAD_INPUT)
+
+
+def deprecated_alias(parser, old: str, new: str, **kw) -> None:
+    """``old``, a renamed option's spelling kept for one release: hidden from ``--help``, it sets ``new``'s
+    value and warns on stderr (``kw``: the option's ``nargs``, ``type``, as ``new``'s)."""
+    import argparse
+
+    class Renamed(argparse.Action):
+        def __call__(self, p, namespace, values, option_string=None):
+            print(f"{p.prog}: warning: {old} is deprecated, use {new} (the old spelling goes in the next "
+                  "release)", file=sys.stderr)
+            setattr(namespace, self.dest, values)
+
+    parser.add_argument(old, dest=new.lstrip("-").replace("-", "_"), action=Renamed, help=argparse.SUPPRESS, **kw)
 
 
 def output_argument(parser, *flags, kind: str, **kw):

@@ -7,7 +7,7 @@ scipy, pandas) is imported when the command runs, so that ``--help`` stays fast.
 from __future__ import annotations
 
 from ..errors import InputError
-from .common import guard, output_argument, report_error, session_folder
+from .common import deprecated_alias, guard, output_argument, report_error, session_folder
 
 __all__ = ["add_parser", "run", "MAX_CELLS", "MAX_MC_TRIALS", "MAX_POSTERIOR_STEPS"]
 
@@ -50,8 +50,9 @@ def _what_arguments(p) -> None:
     p.add_argument("--spread", type=float, default=0.8, help="fraction of the FOV covered by the grid")
     p.add_argument("--weights", choices=("error-model", "equal"),
                    help="the estimator planned for, as [solve] weights (default the --session's, error-model)")
-    p.add_argument("--target-sigma-deg", type=float,
+    p.add_argument("--required-yaw-sigma-deg", type=float,
                    help="say how many sessions on different headings reach this yaw 1-sigma (deg)")
+    deprecated_alias(p, "--target-sigma-deg", "--required-yaw-sigma-deg", type=float)
 
 
 def _error_arguments(p) -> None:
@@ -62,9 +63,10 @@ def _error_arguments(p) -> None:
     p.add_argument("--gps-ppm", type=float, default=0.0,
                    help="RTK rms, part proportional to the baseline (ppm, default 0)")
     p.add_argument("--baseline-m", type=float, default=10.0, help="RTK base to target (default 10 m)")
-    p.add_argument("--ahrs-sigma-deg", nargs="+", type=float, metavar="DEG",
+    p.add_argument("--ahrs-bias-sigma-deg", nargs="+", type=float, metavar="DEG",
                    help="AHRS absolute attitude error (bias): one value or yaw pitch roll (default [errors] "
                         "ahrs_bias_sigma_deg, 0.1)")
+    deprecated_alias(p, "--ahrs-sigma-deg", "--ahrs-bias-sigma-deg", nargs="+", type=float)
     p.add_argument("--ahrs-noise-sigma-deg", nargs="+", type=float, metavar="DEG",
                    help="AHRS noise of a window's mean angles (per-sample sd / sqrt(samples per window)): one value "
                         "or yaw pitch roll (default: a recorded --session's median window, else 0)")
@@ -117,20 +119,20 @@ def run(args) -> None:
     _check_work(args, distances, points)
     if args.as_recorded and args.session is None:
         raise InputError("predicts for a recorded session: give --session", field="--as-recorded")
-    if args.as_recorded and args.target_sigma_deg is not None:
-        raise InputError("the headings are planned for a layout: give --target-sigma-deg without --as-recorded",
-                         field="--target-sigma-deg")
+    if args.as_recorded and args.required_yaw_sigma_deg is not None:
+        raise InputError("the headings are planned for a layout: give --required-yaw-sigma-deg without "
+                         "--as-recorded", field="--required-yaw-sigma-deg")
     if args.as_recorded and not is_recorded(args.session):
         raise InputError("the session has no recorded data yet (acquisitions, the target's and each camera's GNSS "
                          "file): plan it without --as-recorded", file=args.session, field="--as-recorded")
     params = plan_parameters(
         fov_deg=args.fov_deg, ifov_deg=args.ifov_deg, session=args.session, cameras=args.camera,
         min_points=args.min_points, gps_sigma_mm=args.gps_sigma_mm, gps_ppm=args.gps_ppm,
-        ahrs_bias_sigma_deg=args.ahrs_sigma_deg, pixel_sigma_px=args.pixel_sigma_px,
+        ahrs_bias_sigma_deg=args.ahrs_bias_sigma_deg, pixel_sigma_px=args.pixel_sigma_px,
         declination_sigma_deg=args.declination_sigma_deg, camera_sigma_mm=args.camera_sigma_mm,
         baseline_m=args.baseline_m, distances_m=distances, points=points, spread=args.spread,
         ahrs_noise_sigma_deg=args.ahrs_noise_sigma_deg, weights=args.weights,
-        layout_distance_m=args.layout_distance_m, target_sigma_deg=args.target_sigma_deg,
+        layout_distance_m=args.layout_distance_m, required_yaw_sigma_deg=args.required_yaw_sigma_deg,
         mc_trials=args.mc_trials, posterior_steps=args.posterior_steps)
     pod = args.fov_deg is None and args.ifov_deg is None
     option = "--session" if args.session is not None else "--camera"
@@ -170,11 +172,18 @@ def _check_work(args, distances, points) -> None:
 def _plan(plan, params, *, pod: bool, option: str):
     """``plan(**params)``, the inputs checked there once; the FOV and IFOV of a pod (its widest camera) are
     named for the option that gave them (--session, --camera), not for --fov-deg/--ifov-deg."""
+    from ..planning.single import LIMITS
+    from .plan_inputs import option_of
+
     try:
-        return plan(**params, option_names=True)
+        return plan(**params)
     except InputError as err:
-        if pod and err.field in ("--fov-deg", "--ifov-deg"):
-            what = "FOV" if err.field == "--fov-deg" else "IFOV"
-            raise InputError(f"the widest camera's {what} {err.message}", file=err.file, field=option) from None
-        raise
+        name = (err.field or "").partition("[")[0]
+        if err.file is not None or (name not in LIMITS and name not in ("weights", "cameras")):
+            raise
+        field = option_of(err.field)
+        if pod and field in ("--fov-deg", "--ifov-deg"):
+            what = "FOV" if field == "--fov-deg" else "IFOV"
+            raise InputError(f"the widest camera's {what} {err.message}", field=option) from None
+        raise InputError(err.message, line=err.line, field=field) from None
 

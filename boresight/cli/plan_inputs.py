@@ -15,7 +15,17 @@ from ..formats.session_spec import ErrorSpec
 from ..planning.cameras import PlanCamera, cameras_from_dicts, cameras_from_session
 from ..planning.recorded import is_recorded, solved_nominal
 
-__all__ = ["camera_option", "plan_parameters"]
+__all__ = ["OPTIONS", "option_of", "camera_option", "plan_parameters"]
+
+#: the command-line option of a planning input (:func:`boresight.planning.single.planning_inputs`) whose name
+#: is not the option's spelled with dashes (users type the options)
+OPTIONS = {"hfov_deg": "--fov-deg", "vfov_deg": "--fov-deg", "distances_m": "--distances", "cameras": "--camera"}
+
+
+def option_of(field: str) -> str:
+    """The option of a planning input named ``field`` (``cameras[2]`` -> ``--camera[2]``)."""
+    name, bracket, rest = field.partition("[")
+    return OPTIONS.get(name, "--" + name.replace("_", "-")) + bracket + rest
 
 
 def camera_option(values) -> PlanCamera:
@@ -91,6 +101,8 @@ def plan_parameters(*, fov_deg=None, ifov_deg=None, session=None, cameras=None, 
               "weights": errors.get("weights", "error-model"),
               "ahrs_noise_sigma_deg": errors.get("ahrs_noise_sigma_deg") or [0.0]}
     values = {k: stated[k] if v is None else v for k, v in values.items()}
+    if errors.get("target_diameter_m") is not None:                     # the disc each camera must hold
+        values["target_diameter_m"] = errors["target_diameter_m"]
     if gps_sigma_mm is None:
         if errors.get("target_sigma_m") is None:
             raise InputError("required (or a --session stating the target's sigma: [errors] target_sigma_m or its "

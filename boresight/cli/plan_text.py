@@ -74,11 +74,11 @@ def format_headings(cameras: list[dict]) -> str:
         h = c["headings"]
         if h["headings"] is None:
             lines.append(f"{c['id']}: yaw 1-sigma {h['sigma_yaw_deg']:.4f} deg cannot reach "
-                         f"{h['target_sigma_deg']:g} deg by more headings: what does not average "
+                         f"{h['required_yaw_sigma_deg']:g} deg by more headings: what does not average "
                          f"({h['floor_deg']:.4f} deg) is above it")
         else:
             lines.append(f"{c['id']}: {h['headings']} session(s) on different headings reach yaw 1-sigma "
-                         f"{h['target_sigma_deg']:g} deg (one: {h['sigma_yaw_deg']:.4f} deg, heading bias part "
+                         f"{h['required_yaw_sigma_deg']:g} deg (one: {h['sigma_yaw_deg']:.4f} deg, heading bias part "
                          f"{h['heading_part_deg']:.4f} deg averaging like 1/sqrt(k), floor {h['floor_deg']:.4f} deg)")
     return "\n".join(lines + ["(assumes the AHRS heading bias changes with the heading; a constant bias in the body "
                               "frame repeats unless the aircraft is re-levelled and re-headed)"])

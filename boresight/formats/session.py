@@ -240,6 +240,11 @@ def _phase_centre(T: TomlDoc, target_t: dict) -> PhaseCentre:
                        T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0))
 
 
+def _target_diameter_m(T: TomlDoc, target_t: dict) -> float | None:
+    """``[target] diameter_m`` (None when not stated)."""
+    return T.number(target_t, "diameter_m", "target", 0.0, 5.0, None, lo_open=True)
+
+
 def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     """Every key of session.toml, validated (files checked to exist), as keyword arguments."""
     T.check_keys(doc, SESSION_TABLES, ("name", "time_scale", "ahrs", "target", "cameras"), None)
@@ -248,7 +253,7 @@ def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     target_t = T.table(doc, "target", True)
     T.check_keys(target_t, TARGET_KEYS, ("file",), "target")
     cfg["target_file"] = _file_key(T, root, target_t, "file", "target")
-    cfg["target_diameter_m"] = T.number(target_t, "diameter_m", "target", 0.0, 5.0, None, lo_open=True)
+    cfg["target_diameter_m"] = _target_diameter_m(T, target_t)
     cfg["phase_centre"] = _phase_centre(T, target_t)
     cfg["cameras"] = _cameras(T, root, doc)
     acq_t = T.table(doc, "acquisitions", False)
@@ -313,8 +318,8 @@ def session_declination(T: TomlDoc, cfg: dict, camera_positions: dict, acquisiti
 class SessionSetup:
     """What a session states before (or without) its data: session.toml's cameras (``position_file`` None
     when not given or not recorded yet), each camera's intrinsics, ``[errors]`` (``declination_sigma_deg`` 0
-    unless stated or the declination is ``"wmm"``), ``[quality]``, ``[solve]``, ``[target]``'s phase centre
-    and its ``file`` (None when not recorded yet), the line of each ``[[cameras]]`` table; ``recorded``: the
+    unless stated or the declination is ``"wmm"``), ``[quality]``, ``[solve]``, ``[target]``'s phase centre,
+    its ``file`` (None when not recorded yet) and its ``diameter_m`` (None when not stated), the line of each ``[[cameras]]`` table; ``recorded``: the
     acquisitions file, the target's and every camera's GNSS file exist (the session can be loaded).
     :func:`load_session_setup` reads it; the planner uses it."""
 
@@ -329,6 +334,7 @@ class SessionSetup:
     declination_setting: float | str | None
     camera_lines: tuple[int | None, ...] = ()
     recorded: bool = False
+    target_diameter_m: float | None = None
 
 
 def load_session_setup(path: str | Path) -> SessionSetup:
@@ -365,7 +371,8 @@ def load_session_setup(path: str | Path) -> SessionSetup:
                         _phase_centre(T, target_t),
                         target if target is not None and target.is_file() else None,
                         setting if isinstance(setting, (int, float, str)) else None,
-                        tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded)
+                        tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded,
+                        _target_diameter_m(T, target_t))
 
 
 def load_session(path: str | Path) -> Session:

@@ -56,7 +56,8 @@ from .model import ERROR_KEYWORDS, site_observations, with_errors
 __all__ = ["MARGIN_PX", "ANTENNA_DIAMETER_M", "DUPLICATE_STEP", "PlanCamera", "camera_view", "pod_layout",
            "pod_cameras", "predict_pod", "plan_pod", "headings_to_reach"]
 
-#: a target is seen when its disc (``ANTENNA_DIAMETER_M`` at its range) plus this margin is inside the frame
+#: a target is seen when its disc (``[target] diameter_m``, else ``ANTENNA_DIAMETER_M``, at its range) plus this
+#: margin is inside the frame
 MARGIN_PX = 8.0
 ANTENNA_DIAMETER_M = 0.15
 #: a camera's grid position this close (in grid steps, both ways) to a position it already sees is not added
@@ -65,10 +66,13 @@ DUPLICATE_STEP = 0.4
 
 # ----------------------------------------------------------------------------------------------- layout
 
-def camera_view(cam: PlanCamera, target_body_m) -> tuple[np.ndarray, np.ndarray]:
+def camera_view(cam: PlanCamera, target_body_m, target_diameter_m: float | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
     """(pixels (N, 2), seen (N,)) of body-frame positions (N, 3, m, from the projection centre) in ``cam``
     at its nominal mounting: seen = in front, within the undistorted FOV (x 1.05, no fold-back of the
-    distortion far outside) and inside the frame by the target disc plus :data:`MARGIN_PX`."""
+    distortion far outside) and inside the frame by the target disc (``target_diameter_m``, the session's
+    ``[target] diameter_m``; None: :data:`ANTENNA_DIAMETER_M`) plus :data:`MARGIN_PX`."""
+    diameter_m = ANTENNA_DIAMETER_M if target_diameter_m is None else float(target_diameter_m)
     intr = cam.intrinsics
     v = np.asarray(target_body_m, float).reshape(-1, 3) @ cam.M_cam_body.T
     rng = np.linalg.norm(v, axis=-1)
@@ -77,7 +81,7 @@ def camera_view(cam: PlanCamera, target_body_m) -> tuple[np.ndarray, np.ndarray]
     with np.errstate(divide="ignore", invalid="ignore"):
         in_fov = ((b[:, 0] > 0) & (np.abs(b[:, 1] / b[:, 0]) < 1.05 * intr.width / 2 / intr.K[0, 0])
                   & (np.abs(b[:, 2] / b[:, 0]) < 1.05 * intr.height / 2 / intr.K[1, 1]))
-        margin = MARGIN_PX + intr.K[0, 0] * ANTENNA_DIAMETER_M / 2 / rng
+        margin = MARGIN_PX + intr.K[0, 0] * diameter_m / 2 / rng
         inside = ((uv[:, 0] >= margin) & (uv[:, 0] <= intr.width - 1 - margin)
                   & (uv[:, 1] >= margin) & (uv[:, 1] <= intr.height - 1 - margin))
     return uv, in_fov & inside
@@ -110,9 +114,11 @@ def _aim(cam: PlanCamera, ref: PlanCamera, points: int) -> int:
     return max(cam.min_points, 4, math.ceil(points * math.sqrt(cam.area / ref.area) - 1e-9))
 
 
-def pod_layout(cameras, *, distance_m: float, points: int, spread: float = FRAME_FILL, aims: dict | None = None) -> dict:
+def pod_layout(cameras, *, distance_m: float, points: int, spread: float = FRAME_FILL, aims: dict | None = None,
+               target_diameter_m: float | None = None) -> dict:
     """One set of target positions for every camera (module docstring). ``aims``: {camera id: points of its
-    grid} instead of the default aim. Returns ``{"reference_camera", "distance_m", "spread", "targets":
+    grid} instead of the default aim; ``target_diameter_m``: the target disc each camera must hold in its frame
+    (:func:`camera_view`). Returns ``{"reference_camera", "distance_m", "spread", "targets":
     [{"point", "designed_for", "distance_m", "azimuth_deg", "elevation_deg", "x_m", "y_m", "z_m",
     "seen_by"}], "cameras": [{"id", "aim", "added", "min_points", "width", "height", "points", "u_px",
     "v_px"}]}``; positions in the body frame from the (common) projection centre, azimuth from the nose
@@ -125,7 +131,7 @@ def pod_layout(cameras, *, distance_m: float, points: int, spread: float = FRAME
         cam = cams[k]
         aim = points if rank == 0 else int((aims or {}).get(cam.id, _aim(cam, ref, points)))
         aim_of[cam.id] = aim
-        uv, seen = camera_view(cam, pos) if len(pos) else (np.zeros((0, 2)), np.zeros(0, bool))
+        uv, seen = camera_view(cam, pos, target_diameter_m) if len(pos) else (np.zeros((0, 2)), np.zeros(0, bool))
         if rank > 0 and seen.sum() >= cam.min_points and _spread_over(cam, uv[seen], spread):
             added[cam.id] = False
             continue
@@ -138,7 +144,7 @@ def pod_layout(cameras, *, distance_m: float, points: int, spread: float = FRAME
         pos = np.concatenate([pos, body])
         designed += [cam.id] * len(body)
         added[cam.id] = True
-    views = [camera_view(c, pos) for c in cams]
+    views = [camera_view(c, pos, target_diameter_m) for c in cams]
     for c, (_, seen) in zip(cams, views):
         if seen.sum() < c.min_points:
             raise InputError(f"camera {c.id} sees {int(seen.sum())} of the planned positions, fewer than its "
@@ -198,9 +204,9 @@ def predict_pod(pods: list[PodCamera]) -> dict:
     return {"cameras": cams, "relative": rel}
 
 
-def headings_to_reach(obs, J: dict, target_sigma_deg: float, *, listed: int = 12) -> dict:
+def headings_to_reach(obs, J: dict, required_yaw_sigma_deg: float, *, listed: int = 12) -> dict:
     """How many sessions on different headings bring the yaw 1-sigma of their combined estimate to
-    ``target_sigma_deg``: of one session's yaw variance ``v`` the AHRS heading bias's part ``v_h`` (its
+    ``required_yaw_sigma_deg``: of one session's yaw variance ``v`` the AHRS heading bias's part ``v_h`` (its
     heading column of the Jacobian) averages like 1/k over k headings, the rest ``v - v_h`` does not.
     ``{"sigma_yaw_deg" (k = 1), "heading_part_deg", "floor_deg" (k -> infinity), "headings" (the smallest
     k, None when the floor is above the target), "sigma_yaw_by_headings_deg" (k = 1 .. listed)}``."""
@@ -208,7 +214,7 @@ def headings_to_reach(obs, J: dict, target_sigma_deg: float, *, listed: int = 12
     v = float(sum(contributions(obs, J).values())[0, 0])
     v_h = float(J["ahrs_bias"][0, 0] ** 2 * C["ahrs_bias"][0, 0])          # the heading column's part
     rest = max(v - v_h, 0.0)
-    x = np.radians(target_sigma_deg) ** 2
+    x = np.radians(required_yaw_sigma_deg) ** 2
     if v <= x:
         k = 1
     elif rest < x:
@@ -216,22 +222,26 @@ def headings_to_reach(obs, J: dict, target_sigma_deg: float, *, listed: int = 12
     else:
         k = None
     ks = np.arange(1, listed + 1)
-    return {"target_sigma_deg": float(target_sigma_deg), "sigma_yaw_deg": float(np.degrees(np.sqrt(v))),
+    return {"required_yaw_sigma_deg": float(required_yaw_sigma_deg),
+            "target_sigma_deg": float(required_yaw_sigma_deg),            # its old name: deprecated, one release
+            "sigma_yaw_deg": float(np.degrees(np.sqrt(v))),
             "heading_part_deg": float(np.degrees(np.sqrt(v_h))), "floor_deg": float(np.degrees(np.sqrt(rest))),
             "headings": k, "sigma_yaw_by_headings_deg": np.degrees(np.sqrt(v_h / ks + rest)).tolist()}
 
 
-def plan_pod(cameras, model: dict, *, distance_m: float, points: int, target_sigma_deg: float | None = None) -> dict:
+def plan_pod(cameras, model: dict, *, distance_m: float, points: int, required_yaw_sigma_deg: float | None = None,
+             target_diameter_m: float | None = None) -> dict:
     """The pod plan: :func:`pod_layout` at ``distance_m`` with ``points`` for the widest camera (spread
     ``model["spread"]``), each camera's and pair's predicted 1-sigma (:func:`predict_pod`) and, with
-    ``target_sigma_deg``, each camera's :func:`headings_to_reach` (``cameras[].headings``)."""
+    ``required_yaw_sigma_deg``, each camera's :func:`headings_to_reach` (``cameras[].headings``)."""
     cameras = cameras_from_dicts(cameras)
-    layout = pod_layout(cameras, distance_m=distance_m, points=points, spread=model.get("spread", FRAME_FILL))
+    layout = pod_layout(cameras, distance_m=distance_m, points=points, spread=model.get("spread", FRAME_FILL),
+                        target_diameter_m=target_diameter_m)
     pods = pod_cameras(cameras, layout, model)
     pred = predict_pod(pods)
     for c, p, pc in zip(layout["cameras"], pred["cameras"], pods):
         c.update({k: p[k] for k in ("n_points", "sigma_deg", "covariance_deg2", "sigma_axes_deg")})
         c["nominal_ypr_deg"] = list(next(k.nominal_ypr_deg for k in cameras if k.id == c["id"]))
-        if target_sigma_deg is not None:
-            c["headings"] = headings_to_reach(pc.observations, pc.J_euler, target_sigma_deg)
+        if required_yaw_sigma_deg is not None:
+            c["headings"] = headings_to_reach(pc.observations, pc.J_euler, required_yaw_sigma_deg)
     return {**layout, "relative": pred["relative"]}

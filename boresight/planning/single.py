@@ -47,7 +47,7 @@ from .pod import headings_to_reach, plan_pod
 
 __all__ = ["common_mode_names", "SWEEP_POINTS", "SWEEPS", "LIMITS", "fov_table", "rtk_sigma_m",
            "recommended_distance_m", "layout_observations", "predict_sigma",
-           "plan", "planning_inputs", "OPTIONS", "varied", "sweep", "variance_shares", "dominance_map",
+           "plan", "planning_inputs", "varied", "sweep", "variance_shares", "dominance_map",
            "common_mode_split"]
 
 #: the session's error sizes (``[errors]``): their defaults and bounds are the planner's
@@ -155,18 +155,17 @@ def predict_sigma(*, hfov_deg, vfov_deg, ifov_deg, distances_m, points=(15,), ta
 
 
 def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0, distances_m=(2, 4, 5, 10, 20),
-         points=(15,), option_names: bool = False, **inputs) -> dict:
+         points=(15,), **inputs) -> dict:
     """Everything ``boresight plan`` prints: ``{"hfov_deg", "vfov_deg", "ifov_deg", "rows",
     "recommended_distance_m", "target_sigma_m" (the RTK rms across a level line of sight), "target_sigma_hv_m",
     "weights", "predicted", "pod", "headings"}``. The inputs are checked by
     :func:`planning_inputs` (``gps_sigma_mm`` and ``camera_sigma_mm`` a scalar or (horizontal, vertical); the
     other keywords are its own). ``pod``: with ``cameras``, :func:`boresight.planning.pod.plan_pod` at
     ``layout_distance_m`` (default the recommended distance) with the first of ``points``, else None;
-    ``headings``: with ``target_sigma_deg``, the sessions on different headings that reach it in yaw
+    ``headings``: with ``required_yaw_sigma_deg``, the sessions on different headings that reach it in yaw
     (:func:`boresight.planning.pod.headings_to_reach`; per pod camera, or of this camera's layout), else None."""
     inp = planning_inputs(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm,
-                          gps_ppm=gps_ppm, baseline_m=baseline_m, distances_m=distances_m, points=points,
-                          option_names=option_names, **inputs)
+                          gps_ppm=gps_ppm, baseline_m=baseline_m, distances_m=distances_m, points=points, **inputs)
     out = {
         "hfov_deg": float(hfov_deg), "vfov_deg": float(vfov_deg), "ifov_deg": float(ifov_deg),
         "rows": fov_table(hfov_deg, vfov_deg, ifov_deg, inp["distances_m"]),
@@ -176,11 +175,12 @@ def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0
         "predicted": predict_sigma(**inp["model"], distances_m=inp["distances_m"], points=inp["points"]),
         "pod": None, "headings": None,
     }
-    d, n, target = inp["layout_distance_m"] or inp["recommended_distance_m"], inp["points"][0], inp["target_sigma_deg"]
+    d, n, target = inp["layout_distance_m"] or inp["recommended_distance_m"], inp["points"][0], inp["required_yaw_sigma_deg"]
     if inp["cameras"] is None and target is None:
         return out
     if inp["cameras"] is not None:
-        out["pod"] = plan_pod(inp["cameras"], inp["model"], distance_m=d, points=n, target_sigma_deg=target)
+        out["pod"] = plan_pod(inp["cameras"], inp["model"], distance_m=d, points=n, required_yaw_sigma_deg=target,
+                              target_diameter_m=inp["target_diameter_m"])
         if target is not None:
             out["headings"] = [{"id": c["id"], "headings": c["headings"]} for c in out["pod"]["cameras"]]
     else:
@@ -191,11 +191,6 @@ def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0
 
 
 # ------------------------------------------------------------------------------------------ inputs
-
-#: the command-line option of a planning input whose name differs from the option's (users type the options)
-OPTIONS = {"ahrs_bias_sigma_deg": "--ahrs-sigma-deg", "hfov_deg": "--fov-deg", "vfov_deg": "--fov-deg",
-           "distances_m": "--distances"}   # as typed
-
 
 def _spec_bounds(key: str, count: int) -> tuple:
     m = next(f for f in fields(ErrorSpec) if f.name == key).metadata
@@ -212,7 +207,8 @@ LIMITS = {
     "camera_sigma_mm": (0.0, 1000.0, False, "mm", 2),
     "distances_m": (0.0, 1000.0, True, "m", 100), "points": (QualitySpec().min_points, 1000, False, "", 50),
     "spread": (0.0, 1.0, True, "", 1), "ahrs_noise_sigma_deg": (0.0, 10.0, False, "deg", 3),
-    "target_sigma_deg": (0.0, 90.0, True, "deg", 1), "layout_distance_m": (0.0, 1000.0, True, "m", 1),
+    "required_yaw_sigma_deg": (0.0, 90.0, True, "deg", 1), "layout_distance_m": (0.0, 1000.0, True, "m", 1),
+    "target_diameter_m": (0.0, 5.0, True, "m", 1),
     "mc_trials": (0, 1_000_000, False, "", 1), "posterior_steps": (0, 1_000_000, False, "", 1),
 }
 _WHOLE = ("points", "mc_trials", "posterior_steps")       # whole numbers
@@ -220,10 +216,10 @@ _TRIPLES = ("ahrs_bias_sigma_deg", "ahrs_noise_sigma_deg")      # one value (eve
 _HI_OPEN = ("hfov_deg", "vfov_deg")                         # a FOV of 180 deg has no finite width
 
 
-def _checked(name, value, option_names) -> np.ndarray:
-    """``value`` as a flat float array, checked against ``LIMITS[name]`` (``InputError`` naming the field)."""
+def _checked(name, value) -> np.ndarray:
+    """``value`` as a flat float array, checked against ``LIMITS[name]`` (``InputError`` naming the input)."""
     lo, hi, lo_open, unit, count = LIMITS[name]
-    field = OPTIONS.get(name, "--" + name.replace("_", "-")) if option_names else name
+    field = name
     try:
         v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
     except (TypeError, ValueError):
@@ -248,34 +244,33 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
                     ahrs_bias_sigma_deg=_E.ahrs_bias_sigma_deg, pixel_sigma_px=_E.pixel_sigma_px,
                     declination_sigma_deg=0.0, camera_sigma_mm=None,
                     distances_m=(2, 4, 5, 10, 20), points=(15,), spread=FRAME_FILL, ahrs_noise_sigma_deg=0.0,
-                    weights="error-model", cameras=None, layout_distance_m=None, target_sigma_deg=None,
-                    mc_trials=2000, posterior_steps=1000, option_names: bool = False) -> dict:
-    """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter, or the
-    command-line option when ``option_names``) and turned into ``{"model": predict_sigma keywords without
+                    weights="error-model", cameras=None, layout_distance_m=None, required_yaw_sigma_deg=None,
+                    target_diameter_m=None, mc_trials=2000, posterior_steps=1000) -> dict:
+    """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter: the command
+    line names its option, :func:`boresight.cli.plan_inputs.option_of`) and turned into ``{"model": predict_sigma keywords without
     distances/points, "distances_m", "points", "target_sigma_m", "target_sigma_hv_m", "recommended_distance_m",
-    "ahrs_bias_sigma_deg", "cameras", "layout_distance_m", "target_sigma_deg", "mc_trials", "posterior_steps"}``.
+    "ahrs_bias_sigma_deg", "cameras", "layout_distance_m", "required_yaw_sigma_deg", "mc_trials", "posterior_steps"}``.
     ``ahrs_bias_sigma_deg`` is the AHRS bias, ``ahrs_noise_sigma_deg`` the noise of a window's mean AHRS angles
     (per-sample sd / sqrt(samples)); ``weights`` the estimator (``[solve] weights``); ``cameras``: the pod
     (dicts of :meth:`boresight.planning.cameras.PlanCamera.to_dict`, or None); ``layout_distance_m``: the pod
-    layout's distance (None: the recommended one); ``target_sigma_deg``: the yaw 1-sigma the headings must
+    layout's distance (None: the recommended one); ``required_yaw_sigma_deg``: the yaw 1-sigma the headings must
     reach; ``mc_trials``, ``posterior_steps``: the report's Monte Carlo trials and emcee steps (0 = off)."""
     given = dict(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm, gps_ppm=gps_ppm,
                  baseline_m=baseline_m, ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, pixel_sigma_px=pixel_sigma_px,
                  declination_sigma_deg=declination_sigma_deg, camera_sigma_mm=camera_sigma_mm,
                  distances_m=distances_m, points=points, spread=spread, ahrs_noise_sigma_deg=ahrs_noise_sigma_deg,
-                 layout_distance_m=layout_distance_m, target_sigma_deg=target_sigma_deg, mc_trials=mc_trials,
+                 layout_distance_m=layout_distance_m, required_yaw_sigma_deg=required_yaw_sigma_deg,
+                 target_diameter_m=target_diameter_m, mc_trials=mc_trials,
                  posterior_steps=posterior_steps)
-    checked = {name: None if value is None else _checked(name, value, option_names) for name, value in given.items()}
+    checked = {name: None if value is None else _checked(name, value) for name, value in given.items()}
     if weights not in WEIGHTS:
-        raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="--weights" if option_names
-                         else "weights")
+        raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="weights")
     h_mm, v_mm = hv_pair(checked["gps_sigma_mm"])
     hv = (rtk_sigma_m(h_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])),
           rtk_sigma_m(v_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])))
     sigma = float(np.sqrt((hv[0] ** 2 + hv[1] ** 2) / 2))
     if sigma <= 0:
-        raise InputError("the GPS rms is zero: give gps_sigma_mm or gps_ppm > 0",
-                         field="--gps-sigma-mm" if option_names else "gps_sigma_mm")
+        raise InputError("the GPS rms is zero: give gps_sigma_mm or gps_ppm > 0", field="gps_sigma_mm")
     three = {k: tuple(np.broadcast_to(checked[k], (3,)).astype(float).tolist()) for k in _TRIPLES}
     cam = None if checked["camera_sigma_mm"] is None else tuple(1e-3 * x for x in hv_pair(checked["camera_sigma_mm"]))
     model = dict(hfov_deg=float(hfov_deg), vfov_deg=float(vfov_deg), ifov_deg=float(ifov_deg), target_sigma_m=hv,
@@ -284,9 +279,9 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
                  declination_sigma_deg=float(checked["declination_sigma_deg"][0]), spread=float(checked["spread"][0]),
                  weights=weights)
     if cameras is not None:
-        cameras = cameras_from_dicts(cameras, field="--camera" if option_names else "cameras")
+        cameras = cameras_from_dicts(cameras, field="cameras")
     scalar = {k: None if checked[k] is None else float(checked[k][0])
-              for k in ("layout_distance_m", "target_sigma_deg")}
+              for k in ("layout_distance_m", "required_yaw_sigma_deg", "target_diameter_m")}
     return {"model": model, "distances_m": checked["distances_m"].tolist(),
             "points": [int(p) for p in checked["points"]], "target_sigma_m": sigma, "target_sigma_hv_m": hv,
             "recommended_distance_m": float(recommended_distance_m(sigma, ifov_deg)),

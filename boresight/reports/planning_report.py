@@ -365,7 +365,7 @@ def headings_html(headings: list[dict]) -> str:
                  f"{h['floor_deg']:.4f} deg")
         items.append(f"<li>{escape(c['id'])}: yaw 1-sigma {h['sigma_yaw_deg']:.4f} deg from one session, of which the "
                      f"AHRS heading bias {h['heading_part_deg']:.4f} deg; {reach}.</li>")
-    target = headings[0]["headings"]["target_sigma_deg"]
+    target = headings[0]["headings"]["required_yaw_sigma_deg"]
     return (f"<p>Target yaw 1-sigma {target:g} deg, assuming the AHRS heading bias averages down like 1/sqrt(k) over "
             "k sessions on different headings (combined with <code>boresight combine</code>) and nothing else does:"
             f"</p><ul>{''.join(items)}</ul><p>A constant AHRS bias in the <i>body</i> frame repeats in every session "

@@ -110,7 +110,8 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
     weights = session.solve.weights
     cams, origin, M_ecef_body = _cameras(session, result, limit)
     cand = _candidates(cams)
-    seen = np.array([camera_view(c.plan, cand - c.body_m)[1] for c in cams]).reshape(len(cams), -1)
+    seen = np.array([camera_view(c.plan, cand - c.body_m, session.target_diameter_m)[1]
+                     for c in cams]).reshape(len(cams), -1)
     targets = origin + cand @ M_ecef_body.T
     solved = [c for c in cams if c.obs is not None]
     if solved:
@@ -158,7 +159,7 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
         out[c.id] = [_placement(cand[j], c, [cams[i].id for i in np.flatnonzero(seen[:, j])], after.get(c.id))
                      for j, after in mine]
         if mine:
-            uv = camera_view(c.plan, cand[[j for j, _ in mine]] - c.body_m)[0]
+            uv = camera_view(c.plan, cand[[j for j, _ in mine]] - c.body_m, session.target_diameter_m)[0]
             pixels[c.id] = [tuple(map(float, p)) for p in uv]
     return out, pixels
 
