@@ -73,8 +73,8 @@ def test_advice_of_a_failed_sigma_check(failing):
     fewer = with_frame_points(cam.observations, cam.M_cam_body, n - 1)
     assert predicted_sigma_deg(fewer, cam.M_cam_body, "error-model")[2] > limit
     # the session itself: the linearised propagation agrees with the solve's 1-sigma
-    assert predicted_sigma_deg(cam.observations, cam.M_cam_body, "error-model")[2] == pytest.approx(cam.uncertainty.sigma_deg["roll"],
-                                                                                   rel=0.02)
+    assert predicted_sigma_deg(cam.observations, cam.M_cam_body, "error-model")[2] == pytest.approx(
+        cam.uncertainty.sigma_deg["roll"], rel=0.02)
     assert any(a["action"].startswith("the targets at ") or "larger distance" in a["action"] for a in advice)
 
 

@@ -11,7 +11,8 @@ solve's estimator linearised):
   :class:`~boresight.estimate.error_model.Size`), when reducing it alone can pass; ``predicted_deg``: the
   1-sigma with that size;
 - how many more points, spread over the frame (corners first, then edge midpoints,
-  :func:`~boresight.estimate.predict.with_frame_points`) at the session's median target distance, the smallest number (up to :data:`MAX_EXTRA_POINTS`) that passes;
+  :func:`~boresight.estimate.predict.with_frame_points`) at the session's median target distance, the
+  smallest number (up to :data:`MAX_EXTRA_POINTS`) that passes;
 - a larger distance: the same targets moved along their lines of sight, the smallest of :data:`DISTANCE_FACTORS`
   that passes.
 
@@ -61,8 +62,9 @@ def _sigma_advice(cam, angle: str, limit: float) -> list[dict]:
     sources = {s.name: s for s in em.SOURCES}
     ranked = sorted(budget, key=budget.get, reverse=True)
     top = ranked[0]
-    out = [{"action": f"dominant source: {sources[top].label if top in sources else top} ({budget[top] / total:.0%} of the variance of "
-                      f"{angle}); without it the 1-sigma would be",
+    label = sources[top].label if top in sources else top
+    out = [{"action": f"dominant source: {label} ({budget[top] / total:.0%} of the variance of {angle}); without it "
+                      "the 1-sigma would be",
             "predicted_deg": float(np.sqrt(total - budget[top]))}]
     for name in ranked[:3]:
         rest = total - budget[name]

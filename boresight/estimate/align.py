@@ -17,7 +17,7 @@ import pandas as pd
 from ..errors import InputError
 from ..geometry.attitude import euler321_from_matrix, rotation_angle, wrap_pi
 from ..geometry.camera import pixel_to_cam
-from .error_model import intrinsics_sigma, normalised_residuals, point_covariances, tangent_basis
+from .error_model import intrinsics_sigma, normalised_residuals, tangent_basis
 from .identify import CameraGeometry
 from .observations import CameraObservations, line_of_sight_body
 from .predict import WEIGHTS, error_model_weighting

@@ -41,8 +41,8 @@ from .observations import CameraObservations, line_of_sight_body
 from .pod import euler_from_axes_jacobian
 
 __all__ = ["WEIGHTS", "FRAME_FILL", "error_model_weighting", "jacobians_with_axes", "jacobians", "linear_jacobians",
-           "weighted", "linearised", "weights_of", "propagate", "contributions", "covariance", "analytic_covariance", "predicted_sigma_deg", "frame_pixels", "grid_pixels",
-           "points_of", "joined", "with_frame_points"]
+           "weighted", "linearised", "weights_of", "propagate", "contributions", "covariance", "analytic_covariance",
+           "predicted_sigma_deg", "frame_pixels", "grid_pixels", "points_of", "joined", "with_frame_points"]
 
 #: the fraction of the frame (each way, from the centre) that planned and added points span: the planner's
 #: default ``spread``, verdict advice's extra points and watch's candidate grid

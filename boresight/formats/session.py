@@ -319,8 +319,8 @@ class SessionSetup:
     """What a session states before (or without) its data: session.toml's cameras (``position_file`` None
     when not given or not recorded yet), each camera's intrinsics, ``[errors]`` (``declination_sigma_deg`` 0
     unless stated or the declination is ``"wmm"``), ``[quality]``, ``[solve]``, ``[target]``'s phase centre,
-    its ``file`` (None when not recorded yet) and its ``diameter_m`` (None when not stated), the line of each ``[[cameras]]`` table; ``recorded``: the
-    acquisitions file, the target's and every camera's GNSS file exist (the session can be loaded).
+    its ``file`` (None when not recorded yet) and its ``diameter_m`` (None when not stated), the line of each
+    ``[[cameras]]`` table; ``recorded``: the acquisitions file, the target's and every camera's GNSS file exist (the session can be loaded).
     :func:`load_session_setup` reads it; the planner uses it."""
 
     root: Path

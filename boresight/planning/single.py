@@ -175,7 +175,8 @@ def plan(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, baseline_m=10.0
         "predicted": predict_sigma(**inp["model"], distances_m=inp["distances_m"], points=inp["points"]),
         "pod": None, "headings": None,
     }
-    d, n, target = inp["layout_distance_m"] or inp["recommended_distance_m"], inp["points"][0], inp["required_yaw_sigma_deg"]
+    d, n = inp["layout_distance_m"] or inp["recommended_distance_m"], inp["points"][0]
+    target = inp["required_yaw_sigma_deg"]
     if inp["cameras"] is None and target is None:
         return out
     if inp["cameras"] is not None:
@@ -247,14 +248,16 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
                     weights="error-model", cameras=None, layout_distance_m=None, required_yaw_sigma_deg=None,
                     target_diameter_m=None, mc_trials=2000, posterior_steps=1000) -> dict:
     """The planning inputs checked against :data:`LIMITS` (``InputError`` naming the parameter: the command
-    line names its option, :func:`boresight.cli.plan_inputs.option_of`) and turned into ``{"model": predict_sigma keywords without
-    distances/points, "distances_m", "points", "target_sigma_m", "target_sigma_hv_m", "recommended_distance_m",
-    "ahrs_bias_sigma_deg", "cameras", "layout_distance_m", "required_yaw_sigma_deg", "mc_trials", "posterior_steps"}``.
+    line names its option, :func:`boresight.cli.plan_inputs.option_of`) and turned into ``{"model":
+    predict_sigma keywords without distances/points, "distances_m", "points", "target_sigma_m",
+    "target_sigma_hv_m", "recommended_distance_m", "ahrs_bias_sigma_deg", "cameras", "layout_distance_m",
+    "required_yaw_sigma_deg", "target_diameter_m", "mc_trials", "posterior_steps"}``.
     ``ahrs_bias_sigma_deg`` is the AHRS bias, ``ahrs_noise_sigma_deg`` the noise of a window's mean AHRS angles
     (per-sample sd / sqrt(samples)); ``weights`` the estimator (``[solve] weights``); ``cameras``: the pod
     (dicts of :meth:`boresight.planning.cameras.PlanCamera.to_dict`, or None); ``layout_distance_m``: the pod
     layout's distance (None: the recommended one); ``required_yaw_sigma_deg``: the yaw 1-sigma the headings must
-    reach; ``mc_trials``, ``posterior_steps``: the report's Monte Carlo trials and emcee steps (0 = off)."""
+    reach; ``target_diameter_m``: the target disc the pod's cameras must hold in frame (the session's ``[target]
+    diameter_m``; None: :data:`boresight.planning.pod.ANTENNA_DIAMETER_M`); ``mc_trials``, ``posterior_steps``: the report's Monte Carlo trials and emcee steps (0 = off)."""
     given = dict(hfov_deg=hfov_deg, vfov_deg=vfov_deg, ifov_deg=ifov_deg, gps_sigma_mm=gps_sigma_mm, gps_ppm=gps_ppm,
                  baseline_m=baseline_m, ahrs_bias_sigma_deg=ahrs_bias_sigma_deg, pixel_sigma_px=pixel_sigma_px,
                  declination_sigma_deg=declination_sigma_deg, camera_sigma_mm=camera_sigma_mm,
