@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["InputError", "FileChangedError", "SolveError"]
+__all__ = ["InputError", "FileChangedError", "NoRowsError", "SolveError"]
 
 
 class InputError(Exception):
@@ -35,6 +35,10 @@ class InputError(Exception):
 class FileChangedError(InputError):
     """An input file changed after it was read and hashed (e.g. an image rewritten while a session is
     watched): reading it again later may succeed."""
+
+
+class NoRowsError(InputError):
+    """A table file (CSV) holds its header but no row (e.g. a log a test day has only begun to write)."""
 
 
 class SolveError(Exception):

@@ -283,3 +283,17 @@ def test_only_a_changed_file_is_retried_at_the_next_poll(fed, monkeypatch, tmp_p
         InputError("the image changed since the session was loaded", file="images/ir/a.png")))
     with pytest.raises(InputError):                                     # the same words, not that type: raised
         w.update(force=True)
+
+
+def test_a_log_with_its_header_only_is_typed_as_having_no_rows(tmp_path):
+    from boresight.errors import NoRowsError
+    from boresight.formats.csvfile import read_csv
+
+    path = tmp_path / "acquisitions.csv"
+    path.write_text("id,start,end,ir\n")
+    with pytest.raises(NoRowsError):                   # what watch waits on, known by its type
+        read_csv(path, ("id", "start", "end", "ir"), "acquisitions")
+    path.write_text("id,start,end\n")
+    with pytest.raises(InputError) as bad:             # a wrong header is another error
+        read_csv(path, ("id", "start", "end", "ir"), "acquisitions")
+    assert not isinstance(bad.value, NoRowsError)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, NoRowsError
 from ..geometry import timescales
 from .textfile import decode_text
 
@@ -49,7 +49,7 @@ def read_csv_columns(path: Path, columns, what: str, data: bytes | None = None):
     header, flat, n_rows = split
     _check_header(header, 1, columns, path)
     if not n_rows:
-        raise InputError(f"{what} file has no rows", file=path)
+        raise NoRowsError(f"{what} file has no rows", file=path)
     k = len(header)
     return header, list(range(2, n_rows + 2)), {name: flat[k + j::k] for j, name in enumerate(header)}
 
@@ -108,7 +108,7 @@ def _text_rows(text: str, path: Path, columns, what: str):
             raise InputError(f"{len(fields_)} fields, the header has {len(header)}", file=path, line=n)
         rows.append((n, fields_))
     if not rows:
-        raise InputError(f"{what} file has no rows", file=path)
+        raise NoRowsError(f"{what} file has no rows", file=path)
     return header, rows
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, NoRowsError
 from ..formats.csvfile import read_csv
 from ..formats.images import MAX_IMAGE_FILE_BYTES, image_header
 from ..formats.intrinsics import read_intrinsics
@@ -146,10 +146,8 @@ class Folder:
             return []
         try:
             header, rows = read_csv(path, self._header_rule(path), "acquisitions", prefix.data)
-        except InputError as err:
-            if "has no rows" in err.message:
-                return []
-            raise
+        except NoRowsError:                                   # the header only, so far
+            return []
         self.files[path.relative_to(self.root).as_posix()] = hashlib.sha256(prefix.data).hexdigest()
         return [(n, dict(zip(header, r))) for n, r in rows]
 
