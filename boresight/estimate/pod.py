@@ -30,7 +30,7 @@ __all__ = ["PodCamera", "RelativeRotation", "PodUncertainty", "pod_uncertainty",
 @dataclass(frozen=True)
 class PodCamera:
     """One camera as the pod sees it: its observations, estimate and the Jacobians of its angles
-    (``J_euler``, ``J_axes``: {source: (3, P)}, :func:`~boresight.estimate.error_model.jacobians_with_axes`)."""
+    (``J_euler``, ``J_axes``: {source: (3, P)}, :func:`~boresight.estimate.predict.jacobians_with_axes`)."""
 
     camera_id: str
     observations: CameraObservations
