@@ -226,3 +226,25 @@ def test_the_kernels_listed_exist_and_are_long():
         sizes = [n.end_lineno - n.lineno + 1 for n in ast.walk(tree)
                  if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.name == func]
         assert sizes and max(sizes) > MAX_FUNCTION_LINES, key
+
+
+def test_exit_codes_are_stated_once():
+    """``SystemExit``/``sys.exit`` take the names of ``cli.exit_codes``, never a number written out there."""
+    bad = []
+    for name, tree in TREES.items():
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Call) and (getattr(node.func, "id", None) == "SystemExit"
+                                                or getattr(node.func, "attr", None) == "exit")
+                    and node.args and isinstance(node.args[0], ast.Constant) and node.args[0].value):
+                bad.append(f"{MODULES[name].relative_to(ROOT)}:{node.lineno}: exit code {node.args[0].value!r}")
+    assert not bad, "exit codes written out (use boresight.cli.exit_codes):\n" + "\n".join(bad)
+
+
+def test_no_logic_on_an_error_messages_words():
+    """An error is told apart by its type or fields (``InputError.file/line/field``, ``SolveError.camera``,
+    ``FileChangedError``, ``NoRowsError``), never by the English of its message."""
+    words = re.compile(r"""["'][^"']*["']\s+(not\s+)?in\s+(str\(\w+\)|\w+\.message)|\.(search|match)\(str\(\w+\)""")
+    bad = [f"{path.relative_to(ROOT)}:{n}: {line.strip()}" for path in MODULES.values()
+           for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1) if words.search(line)]
+    assert not bad, "logic on an error message's words:\n" + "\n".join(bad)
+    assert words.search('if "has no rows" in err.message:') and words.search("m = _CAMERA.search(str(err))")
