@@ -1,7 +1,7 @@
 """The advice under a failed yaw check held back by a magnetic AHRS's heading bias (0.3 deg) names the levers
 that work: sessions on several headings combined (their number, the predicted 1-sigma) and reference marks
 (the camera in the aircraft's axes); each predicted value against the error model's re-solving propagation
-(estimate.error_model.analytic_covariance) of the changed error sizes, not the advice's own linearisation;
+(estimate.predict.analytic_covariance) of the changed error sizes, not the advice's own linearisation;
 and when nothing in reach passes, one line says so with the floor."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pytest
 
 from boresight.estimate.advice import MARK_BASELINES_M, MARK_BODY_SIGMA_M
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.error_model import analytic_covariance
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.pipeline import solve_session
 from boresight.estimate.serialise import result_dict
 from boresight.estimate.verdict import with_requirements

@@ -24,7 +24,7 @@ import pandas as pd
 import pytest
 
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.error_model import analytic_covariance
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.pipeline import solve_session
 from boresight.estimate.serialise import result_dict
 from boresight.estimate.verdict import with_requirements
@@ -77,7 +77,7 @@ def test_requirements_met_when_the_timeout_runs_out_exit_0(monkeypatch, tmp_path
     t = iter(np.arange(0.0, 100.0, 10.0))
     code = watch_run.watch(tmp_path / "s", tmp_path / "o", until_done=False, timeout_s=5.0, echo=io.StringIO(),
                            sleep=lambda s: None, clock=lambda: float(next(t)))
-    assert code == 0
+    assert code is True                  # met: the CLI exits 0
 
 
 # -- watch.growing: a log rewritten longer after a logger restart is parsed again ----------------------------
@@ -166,7 +166,7 @@ def test_watch_waits_for_session_toml_then_watches(tmp_path):
                            clock=lambda: float(next(t)))
     text = echo.getvalue()
     assert text.count("waiting:") == 1 and "session.toml is not there yet" in text
-    assert code == 3                    # no requirement stated: never done, the timeout ends it
+    assert code is False                # no requirement stated: never done, the timeout ends it (exit 3)
     status = json.loads((tmp_path / "out" / "status.json").read_text())
     assert [c["id"] for c in status["cameras"]] == ["ir"] and len(status["windows"]) == 6
 
@@ -176,7 +176,7 @@ def test_watch_timeout_while_waiting_for_session_toml(tmp_path):
     echo = io.StringIO()
     code = watch_run.watch(tmp_path / "never", tmp_path / "out", timeout_s=3.0, echo=echo, sleep=lambda s: None,
                            clock=lambda: float(next(t)))
-    assert code == 3 and "before" in echo.getvalue() and "session.toml appeared" in echo.getvalue()
+    assert code is False and "before" in echo.getvalue() and "session.toml appeared" in echo.getvalue()
     assert not (tmp_path / "out" / "status.json").exists()
 
 

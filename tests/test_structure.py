@@ -1,11 +1,12 @@
-"""The house's structure (docs/architecture.md), read statically from the source: no import cycle, arrows
-pointing down (``formats`` and ``geometry`` never import ``estimate``), argument parsers only in the CLI,
-modules and functions small enough to read in one sitting (the numerical kernels excepted, each named with
-its reason). Every failure lists every offender."""
+"""The house's structure (docs/architecture.md), read statically from the source: no import cycle between
+modules nor between packages, every package arrow pointing down the layer list of docs/architecture.md
+("Layers"), argument parsers only in the CLI, modules and functions small enough to read in one sitting (the
+numerical kernels excepted, each named with its reason). Every failure lists every offender."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -114,6 +115,67 @@ def test_no_import_cycle():
         " <-> ".join(c) for c in cycles)
 
 
+def _layers(text: str) -> list[list[str]]:
+    """The layer list of docs/architecture.md: the code block under "## Layers", one layer a line, top first."""
+    block = re.search(r"^## Layers\n.*?^```\n(.*?)^```", text, re.S | re.M)
+    assert block, "docs/architecture.md has no ## Layers code block"
+    return [line.split() for line in block.group(1).splitlines() if line.strip()][::-1]
+
+
+#: the package's face (``boresight/__init__.py``: ``__version__``, imported by any layer, and ``q_method``'s lazy
+#: re-export) stands outside the layers
+FACE = "boresight"
+LAYERS = _layers((ROOT / "docs" / "architecture.md").read_text(encoding="utf-8"))
+
+
+def _package(module: str) -> str | None:
+    """``boresight.estimate.align`` -> ``estimate``; ``boresight.errors`` -> ``errors``; the face -> None."""
+    return None if module == FACE else module.split(".")[1]
+
+
+def _package_graph(graph) -> dict[str, dict[str, list[str]]]:
+    """{package: {package it imports: ["module -> module", ...]}}."""
+    out = {}
+    for name, targets in graph.items():
+        a = _package(name)
+        if a is None:
+            continue
+        out.setdefault(a, {})
+        for t in sorted(targets):
+            b = _package(t)
+            if b is not None and b != a:
+                out[a].setdefault(b, []).append(f"{name} -> {t}")
+    return out
+
+
+PACKAGES = _package_graph(GRAPH)
+
+
+def test_the_layers_name_every_package_once():
+    named = [p for layer in LAYERS for p in layer]
+    assert len(named) == len(set(named)), f"a package on two layers: {named}"
+    assert set(named) == set(PACKAGES), (f"not in the layers: {sorted(set(PACKAGES) - set(named))}; "
+                                         f"no such package: {sorted(set(named) - set(PACKAGES))}")
+    assert _layers("## Layers\n\n```\ncli\nestimate planning\ngeometry\n```\n") == [
+        ["geometry"], ["estimate", "planning"], ["cli"]]
+
+
+def test_no_package_cycle():
+    graph = {a: set(bs) for a, bs in PACKAGES.items()}
+    assert {"estimate", "planning", "formats"} <= set(graph) and "estimate" in graph["planning"]
+    cycles = _cycles(graph)
+    assert not cycles, "package cycles:\n" + "\n".join(
+        " <-> ".join(c) + ": " + "; ".join(m for a in c for b in c for m in PACKAGES[a].get(b, [])[:2])
+        for c in cycles)
+
+
+def test_package_arrows_point_down_the_layers():
+    floor = {p: k for k, layer in enumerate(LAYERS) for p in layer}
+    bad = [f"{a} (layer {floor[a]}) imports {b} (layer {floor[b]}): {', '.join(how[:3])}"
+           for a, bs in sorted(PACKAGES.items()) for b, how in sorted(bs.items()) if floor[b] >= floor[a]]
+    assert not bad, "package arrows not pointing down (docs/architecture.md, Layers):\n" + "\n".join(bad)
+
+
 @pytest.mark.parametrize("floor", ["formats", "geometry"])
 def test_formats_and_geometry_never_import_estimate(floor):
     bad = [f"{name} imports {t}" for name in sorted(GRAPH) if name.startswith(f"boresight.{floor}")
@@ -164,3 +226,25 @@ def test_the_kernels_listed_exist_and_are_long():
         sizes = [n.end_lineno - n.lineno + 1 for n in ast.walk(tree)
                  if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.name == func]
         assert sizes and max(sizes) > MAX_FUNCTION_LINES, key
+
+
+def test_exit_codes_are_stated_once():
+    """``SystemExit``/``sys.exit`` take the names of ``cli.exit_codes``, never a number written out there."""
+    bad = []
+    for name, tree in TREES.items():
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Call) and (getattr(node.func, "id", None) == "SystemExit"
+                                                or getattr(node.func, "attr", None) == "exit")
+                    and node.args and isinstance(node.args[0], ast.Constant) and node.args[0].value):
+                bad.append(f"{MODULES[name].relative_to(ROOT)}:{node.lineno}: exit code {node.args[0].value!r}")
+    assert not bad, "exit codes written out (use boresight.cli.exit_codes):\n" + "\n".join(bad)
+
+
+def test_no_logic_on_an_error_messages_words():
+    """An error is told apart by its type or fields (``InputError.file/line/field``, ``SolveError.camera``,
+    ``FileChangedError``, ``NoRowsError``), never by the English of its message."""
+    words = re.compile(r"""["'][^"']*["']\s+(not\s+)?in\s+(str\(\w+\)|\w+\.message)|\.(search|match)\(str\(\w+\)""")
+    bad = [f"{path.relative_to(ROOT)}:{n}: {line.strip()}" for path in MODULES.values()
+           for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1) if words.search(line)]
+    assert not bad, "logic on an error message's words:\n" + "\n".join(bad)
+    assert words.search('if "has no rows" in err.message:') and words.search("m = _CAMERA.search(str(err))")

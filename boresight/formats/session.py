@@ -11,7 +11,6 @@ or column. Inputs are only read, never modified.
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -38,13 +37,13 @@ from .session_files import (
     read_ahrs,
     read_pixels,
 )
-from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
+from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_hangar_table, parse_table
 from .textfile import read_regular_file
 from .toml import TomlDoc, parse_toml
 
 __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec",
            "RequirementsSpec", "SessionSetup", "load_session", "load_session_setup", "session_config",
-           "session_declination"]
+           "session_declination", "session_of"]
 
 _ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 #: the top-level keys and tables of session.toml (read by :func:`load_session` and :func:`load_session_setup`)
@@ -244,25 +243,9 @@ def _phase_centre(T: TomlDoc, target_t: dict) -> PhaseCentre:
                        T.number(target_t, "phase_centre_offset_sigma_m", "target", 0.0, 1.0, 0.0))
 
 
-def _hangar_table(T: TomlDoc, doc: dict) -> dict:
-    """``[hangar]``: the keys stated (``floor_m``, ``target_height_m`` as (lo, hi), ``room_m``; m), checked
-    here and by :class:`boresight.planning.hangar.Hangar` (which gives the defaults of the others)."""
-    t = T.table(doc, "hangar", False)
-    T.check_keys(t, ("floor_m", "target_height_m", "room_m"), (), "hangar")
-    out = {}
-    if "floor_m" in t:
-        out["floor_m"] = T.number(t, "floor_m", "hangar", 0.0, 50.0, lo_open=True)
-    if "room_m" in t:
-        out["room_m"] = T.number(t, "room_m", "hangar", 2.0, 1000.0)
-    if "target_height_m" in t:
-        v = t["target_height_m"]
-        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                            and math.isfinite(x) for x in v)):
-            raise T.error("must be a list of 2 numbers [lo, hi] (m above the floor)", "hangar", "target_height_m")
-        if not 0.0 <= v[0] < v[1] <= 50.0:
-            raise T.error(f"{v} must have 0 <= lo < hi <= 50", "hangar", "target_height_m")
-        out["target_height_m"] = (float(v[0]), float(v[1]))
-    return out
+def _target_diameter_m(T: TomlDoc, target_t: dict) -> float | None:
+    """``[target] diameter_m`` (None when not stated)."""
+    return T.number(target_t, "diameter_m", "target", 0.0, 5.0, None, lo_open=True)
 
 
 def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
@@ -273,7 +256,7 @@ def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     target_t = T.table(doc, "target", True)
     T.check_keys(target_t, TARGET_KEYS, ("file",), "target")
     cfg["target_file"] = _file_key(T, root, target_t, "file", "target")
-    cfg["target_diameter_m"] = T.number(target_t, "diameter_m", "target", 0.0, 5.0, None, lo_open=True)
+    cfg["target_diameter_m"] = _target_diameter_m(T, target_t)
     cfg["phase_centre"] = _phase_centre(T, target_t)
     cfg["cameras"] = _cameras(T, root, doc)
     acq_t = T.table(doc, "acquisitions", False)
@@ -286,7 +269,7 @@ def session_config(T: TomlDoc, root: Path, doc: dict) -> dict:
     cfg["quality"] = parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality")
     cfg["requirements"] = parse_table(T, T.table(doc, "requirements", False), RequirementsSpec, "requirements")
     cfg["ros"] = parse_ros_table(T, doc)
-    cfg["hangar"] = _hangar_table(T, doc)
+    cfg["hangar"] = parse_hangar_table(T, doc)
     cfg["marks"] = parse_marks(T, root, doc)
     solve_t = T.table(doc, "solve", False)
     T.check_keys(solve_t, ("weights", "estimate_position"), (), "solve")
@@ -340,10 +323,11 @@ def session_declination(T: TomlDoc, cfg: dict, camera_positions: dict, acquisiti
 class SessionSetup:
     """What a session states before (or without) its data: session.toml's cameras (``position_file`` None
     when not given or not recorded yet), each camera's intrinsics, ``[errors]`` (``declination_sigma_deg`` 0
-    unless stated or the declination is ``"wmm"``), ``[quality]``, ``[solve]``, ``[target]``'s phase centre
-    and its ``file`` (None when not recorded yet), the line of each ``[[cameras]]`` table; ``recorded``: the
-    acquisitions file, the target's and every camera's GNSS file exist (the session can be loaded);
-    ``hangar``: the ``[hangar]`` keys stated. :func:`load_session_setup` reads it; the planner uses it."""
+    unless stated or the declination is ``"wmm"``), ``[quality]``, ``[solve]``, ``[target]``'s phase centre,
+    its ``file`` (None when not recorded yet) and its ``diameter_m`` (None when not stated), the line of each
+    ``[[cameras]]`` table; ``recorded``: the acquisitions file, the target's and every camera's GNSS file exist
+    (the session can be loaded); ``hangar``: the ``[hangar]`` keys stated. :func:`load_session_setup` reads it;
+    the planner uses it."""
 
     root: Path
     cameras: tuple[CameraSpec, ...]
@@ -357,6 +341,7 @@ class SessionSetup:
     camera_lines: tuple[int | None, ...] = ()
     recorded: bool = False
     hangar: dict = field(default_factory=dict)
+    target_diameter_m: float | None = None
 
 
 def load_session_setup(path: str | Path) -> SessionSetup:
@@ -394,7 +379,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
                         target if target is not None and target.is_file() else None,
                         setting if isinstance(setting, (int, float, str)) else None,
                         tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded,
-                        _hangar_table(T, doc))
+                        hangar=parse_hangar_table(T, doc), target_diameter_m=_target_diameter_m(T, target_t))
 
 
 def load_session(path: str | Path) -> Session:
@@ -426,11 +411,25 @@ def load_session(path: str | Path) -> Session:
     if (root / "pixels.csv").is_file():
         pixels = read_pixels(R, root / "pixels.csv", acquisitions, [c.id for c in cfg["cameras"]], intrinsics)
     declination = session_declination(T, cfg, camera_positions, acquisitions)
+    return session_of(cfg, root=root, declination=declination, acquisitions=acquisitions, ahrs=ahrs, target=target,
+                      camera_positions=camera_positions, intrinsics=intrinsics, pixels=pixels, files=R.files,
+                      image_bytes=R.images, mark_positions=mark_positions)
+
+
+def session_of(cfg: dict, *, root: Path, declination: Declination, acquisitions, ahrs, target, camera_positions,
+               intrinsics, pixels, files: dict, image_bytes: dict | None = None,
+               mark_positions: dict | None = None) -> Session:
+    """The one constructor of a :class:`Session`: session.toml's settings ``cfg`` (:func:`session_config`) with
+    the data read from the folder (``image_bytes``: each image's bytes as read and hashed, or None: read again
+    when decoded, checked against ``files``; ``mark_positions``: each ``[[marks]]`` survey by id, or None: the
+    marks left out, as by ``boresight watch``). :func:`load_session` and ``boresight watch`` (the Session of the
+    ready windows) build it here."""
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],
                    heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
                    declination=declination, cameras=cfg["cameras"], errors=cfg["errors"], quality=cfg["quality"],
                    requirements=cfg["requirements"], solve=cfg["solve"], phase_centre=cfg["phase_centre"],
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
-                   intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
+                   intrinsics=intrinsics, pixels=pixels, files=files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"], ros=cfg["ros"], target_diameter_m=cfg["target_diameter_m"],
-                   image_bytes=R.images, marks=cfg["marks"], mark_positions=mark_positions)
+                   image_bytes={} if image_bytes is None else image_bytes,
+                   marks=cfg["marks"] if mark_positions is not None else (), mark_positions=mark_positions or {})

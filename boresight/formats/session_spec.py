@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
-__all__ = ["ErrorSpec", "QualitySpec", "RequirementsSpec", "parse_table", "markdown_table", "bounds_text"]
+__all__ = ["ErrorSpec", "QualitySpec", "RequirementsSpec", "parse_table", "parse_hangar_table", "markdown_table",
+           "bounds_text"]
 
 
 def _key(default, kind, lo, hi, unit, doc, *, lo_open=False, optional=False, axes="heading, pitch, roll"):
@@ -156,6 +157,27 @@ def markdown_table(spec) -> str:
             default = str(list(f.default)) if isinstance(f.default, tuple) else f"{f.default:g}"
         rows.append(f"| `{f.name}` | {kind}{bounds_text(m)}{unit} | {default} | {m['doc']} |")
     return "\n".join(rows)
+
+
+def parse_hangar_table(T, doc: dict) -> dict:
+    """``[hangar]``: the keys stated (``floor_m``, ``target_height_m`` as (lo, hi), ``room_m``; m), checked
+    here and by :class:`boresight.planning.hangar.Hangar` (which gives the defaults of the others)."""
+    t = T.table(doc, "hangar", False)
+    T.check_keys(t, ("floor_m", "target_height_m", "room_m"), (), "hangar")
+    out = {}
+    if "floor_m" in t:
+        out["floor_m"] = T.number(t, "floor_m", "hangar", 0.0, 50.0, lo_open=True)
+    if "room_m" in t:
+        out["room_m"] = T.number(t, "room_m", "hangar", 2.0, 1000.0)
+    if "target_height_m" in t:
+        v = t["target_height_m"]
+        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                            and math.isfinite(x) for x in v)):
+            raise T.error("must be a list of 2 numbers [lo, hi] (m above the floor)", "hangar", "target_height_m")
+        if not 0.0 <= v[0] < v[1] <= 50.0:
+            raise T.error(f"{v} must have 0 <= lo < hi <= 50", "hangar", "target_height_m")
+        out["target_height_m"] = (float(v[0]), float(v[1]))
+    return out
 
 
 if __name__ == "__main__":   # python -m boresight.formats.session_spec: the tables of docs/session-format.md

@@ -1,22 +1,24 @@
 """The next placements that help most: a grid of candidate target positions inside the cameras' views,
 each camera's 1-sigma predicted with each candidate added (the planner's machinery), picked greedily.
 
-This is the one adapter between watch and the planner (:mod:`boresight.planning.model`,
-:mod:`boresight.planning.pod`). For each solved camera the observations of its used points are made
-error-free at its estimated mounting (its measured pixels replaced by the ones the rotation predicts, so
-that :func:`~boresight.planning.model.linear_jacobians` applies); a candidate adds one observation with the
-mean RTK covariance, attitude and window noise of the session's windows, at the camera's surveyed position;
-the pair is weighted as the solve weights (:func:`~boresight.planning.model.weighted`) and propagated
-through every source of the error model (:func:`~boresight.estimate.error_model.source_covariances`).
+This is the one adapter between watch and the prediction (:mod:`boresight.estimate.predict`) and the
+planner's view of a camera (:func:`boresight.planning.pod.camera_view`). For each solved camera the
+observations of its used points are made error-free at its estimated mounting (its measured pixels replaced
+by the ones the rotation predicts, so that :func:`~boresight.estimate.predict.linear_jacobians` applies); a
+candidate adds one observation (:func:`~boresight.estimate.predict.points_of`) with the mean RTK covariance,
+attitude and window noise of the session's windows, at the camera's surveyed position; the pair is weighted
+as the solve weights (:func:`~boresight.estimate.predict.weighted`) and propagated through every source of
+the error model (:func:`~boresight.estimate.predict.predicted_sigma_deg`).
 
-Candidates: per camera a ``GRID`` of pixels spanning ``FILL`` of its frame, at the median range of its
+Candidates: per camera a ``GRID`` of pixels spanning :data:`~boresight.estimate.predict.FRAME_FILL` of its
+frame (:func:`~boresight.estimate.predict.grid_pixels`), at the median range of its
 used points, seen (:func:`~boresight.planning.pod.camera_view`) by every camera whose frame holds the
 target disc with the planner's margin. A camera the solve refused (or a session none of whose cameras is
 solved yet) is placed at its ``nominal_ypr_deg`` (without one it gets no candidates), its candidates at the
 median range of the windows' targets it sees, and counts a point it sees as one it needs, the more the
 further the point lies off the line (or the bunch) of the targets it has: the rise of the smallest
-eigenvalue of their image-plane scatter (the solve's collinear and bunched refusals are what it lacks). The greedy pick scores a
-candidate by how much it lowers, over the cameras that see it and still fail, each camera's worst
+eigenvalue of their image-plane scatter (the solve's collinear and bunched refusals are what it lacks).
+The greedy pick scores a candidate by how much it lowers, over the cameras that see it and still fail, each camera's worst
 ``sigma / required`` (``sigma / current sigma`` without a requirement; when every camera passes, all
 count, at a twentieth); after the first pick only a short list of the best candidates is scored again;
 it stops at ``n_next`` picks or when nothing helps.
@@ -32,36 +34,21 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..estimate.error_model import source_covariances
-from ..estimate.observations import line_of_sight_body
+from ..estimate.predict import grid_pixels, joined, points_of, predicted_sigma_deg, weighted
 from ..estimate.windows import camera_position, mean_attitude_rad
 from ..geometry.attitude import ANGLES, M321, euler321_from_matrix
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from ..planning.cameras import PlanCamera
 from ..planning.hangar import fits, heights_above_floor_m
-from ..planning.model import linear_jacobians, weighted
 from ..planning.pod import camera_view
 
-__all__ = ["GRID", "FILL", "UNSOLVED_RANGE_M", "next_placements", "predicted_sigma_deg"]
+__all__ = ["GRID", "UNSOLVED_RANGE_M", "next_placements"]
 
 GRID = (3, 3)
-FILL = 0.85
 #: the distance of the placements of a camera not solved yet that sees no window's target yet (m; the paper's)
 UNSOLVED_RANGE_M = 4.0
 _FAILING_WEIGHT, _PASSING_WEIGHT = 1.0, 0.05
-
-
-def predicted_sigma_deg(obs, M, weights: str | None = None) -> np.ndarray:
-    """(yaw, pitch, roll) 1-sigma (deg) of observations ``obs`` at their solution ``M``: the linearised
-    estimator of the solve's ``weights`` (None: ``obs`` is weighted already) and every source of the error
-    model."""
-    if weights is not None:
-        obs = weighted(obs, M, weights)
-    J, _ = linear_jacobians(obs, M)
-    C = source_covariances(obs)
-    cov = sum(J[k] @ C[k] @ J[k].T for k in J)
-    return np.degrees(np.sqrt(np.diag(cov)))
 
 
 class _Nothing:
@@ -76,36 +63,6 @@ _NOTHING = _Nothing()
 def _error_free(obs, M):
     b = obs.r_body() @ M.T
     return replace(obs, b_cam=b, uv_px=cam_to_pixel(b, obs.intrinsics), weights=None, information=None)
-
-
-def _points(obs, M, targets_ecef, ypr, cov, noise):
-    """Error-free observations of ``targets_ecef`` (K, 3) by the camera of ``obs`` at ``M``."""
-    k = len(targets_ecef)
-    yprs = np.tile(ypr, (k, 1))
-    b = line_of_sight_body(targets_ecef, obs.camera_ecef_m, yprs, obs.lat_rad, obs.lon_rad) @ M.T
-    uv = cam_to_pixel(b, obs.intrinsics)
-    return replace(obs, acquisition_ids=tuple(f"next{i}" for i in range(k)), uv_px=uv,
-                   b_cam=pixel_to_cam(uv, obs.intrinsics), target_ecef_m=np.asarray(targets_ecef, float),
-                   target_cov_ecef_m2=np.tile(cov, (k, 1, 1)), ypr_body_ned_rad=yprs,
-                   ypr_noise_sigma_rad=np.tile(noise, (k, 1)), weights=None, information=None)
-
-
-def _join(obs, new, idx):
-    """``obs`` (weighted) with the points ``idx`` of ``new`` (weighted) appended."""
-    cat = np.concatenate
-    fields = ("uv_px", "b_cam", "target_ecef_m", "target_cov_ecef_m2", "ypr_body_ned_rad", "ypr_noise_sigma_rad",
-              "information")
-    if obs.information is None:                                  # equal weights
-        fields = fields[:-1]
-    joined = {f: cat([getattr(obs, f), getattr(new, f)[idx]]) for f in fields}
-    if obs.weights is not None:
-        w = cat([obs.weights, new.weights[idx]])
-        joined["weights"] = w / w.mean()
-    out = replace(obs, acquisition_ids=obs.acquisition_ids + tuple(new.acquisition_ids[i] for i in idx), **joined)
-    # d b / d intrinsics is per point: the two parts' (cached on each) joined, not recomputed for every candidate
-    out.__dict__["b_cam_jacobian_intrinsics"] = cat([obs.b_cam_jacobian_intrinsics,
-                                                     new.b_cam_jacobian_intrinsics[idx]])
-    return out
 
 
 class _Camera:
@@ -150,7 +107,8 @@ def _targets_seen(cam: _Camera, acq, cam_ecef, M_ecef_body) -> np.ndarray:
     rel = (used[["target_x_m", "target_y_m", "target_z_m"]].to_numpy(float) - cam_ecef) @ M_ecef_body
     uv = camera_view(cam.plan, rel)[0]
     ahead = (rel @ cam.M.T)[:, 0] > 0
-    inside = ahead & (uv[:, 0] >= 0) & (uv[:, 0] <= cam.intr.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= cam.intr.height - 1)
+    w, h = cam.intr.width - 1, cam.intr.height - 1
+    inside = ahead & (uv[:, 0] >= 0) & (uv[:, 0] <= w) & (uv[:, 1] >= 0) & (uv[:, 1] <= h)
     return rel[inside]
 
 
@@ -183,11 +141,7 @@ def _cameras(session, result, requirement, acq):
 def _candidates(cams) -> np.ndarray:
     out = []
     for c in cams:
-        w, h = c.intr.width, c.intr.height
-        nx, ny = GRID
-        u, v = np.meshgrid((w - 1) / 2 + np.linspace(-1, 1, nx) * FILL * w / 2,
-                           (h - 1) / 2 + np.linspace(-1, 1, ny) * FILL * h / 2)
-        b = pixel_to_cam(np.stack([u.ravel(), v.ravel()], -1), c.intr)
+        b = pixel_to_cam(grid_pixels(c.intr, GRID), c.intr)
         if c.obs is not None:
             rng = float(np.median(np.linalg.norm(c.obs.target_ecef_m - c.obs.camera_ecef_m, axis=-1)))
         else:
@@ -218,7 +172,8 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
     weights = session.solve.weights
     cams, origin, M_ecef_body = _cameras(session, result if result is not None else _NOTHING, limit, acq)
     cand = _candidates(cams)
-    seen = np.array([camera_view(c.plan, cand - c.body_m)[1] for c in cams]).reshape(len(cams), -1)
+    seen = np.array([camera_view(c.plan, cand - c.body_m, session.target_diameter_m)[1]
+                     for c in cams]).reshape(len(cams), -1)
     M_ned_body = M321(*mean_attitude_rad(acq)).T
     if hangar is not None:
         seen &= fits(cand, hangar, M_ned_body)[None, :]
@@ -230,7 +185,8 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
         noise = np.concatenate([c.obs.ypr_noise_sigma_rad for c in solved]).mean(0)
     for c in solved:
         c.obs = weighted(c.obs, c.M, weights)
-        c.new = weighted(_points(c.obs, c.M, targets, ypr, cov, noise), c.M, weights)
+        c.new = weighted(points_of(c.obs, c.M, targets, ypr_rad=ypr, target_cov_ecef_m2=cov,
+                                   ypr_noise_sigma_rad=noise), c.M, weights)
     picks, pool = [], np.flatnonzero(seen.any(0))
     any_failing = any(c.obs is None or c.ratio(c.sigma) > 1.0 for c in cams) if limit is not None else True
     for _ in range(n_next):
@@ -246,7 +202,7 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
                 failing = c.ratio(c.sigma) > 1.0 if limit is not None else True
                 if not failing and any_failing:             # scored by the cameras that still fail
                     continue
-                s = predicted_sigma_deg(_join(c.obs, c.new, [j]), c.M)
+                s = predicted_sigma_deg(joined(c.obs, c.new, [j]), c.M)
                 score += (_FAILING_WEIGHT if failing else _PASSING_WEIGHT) * max(c.ratio(c.sigma) - c.ratio(s), 0.0)
                 after[c.id] = s
             scored.append((score, j, after))
@@ -258,22 +214,29 @@ def next_placements(session, result, *, n_next: int = 3, requirement_deg=None, s
             if c.obs is None and seen[k, best]:
                 c.tangent = np.vstack([c.tangent, c._tangent(cand[best] - c.body_m)])
             if c.obs is not None and seen[k, best]:
-                joined = _join(c.obs, c.new, [best])
-                c.sigma = after[c.id] if c.id in after else predicted_sigma_deg(joined, c.M)
-                after[c.id], c.obs = c.sigma, joined
+                grown = joined(c.obs, c.new, [best])
+                c.sigma = after[c.id] if c.id in after else predicted_sigma_deg(grown, c.M)
+                after[c.id], c.obs = c.sigma, grown
         any_failing = any(c.obs is None or c.ratio(c.sigma) > 1.0 for c in cams) if limit is not None else True
         picks.append((best, after))
         pool = [j for _, j, _ in scored[1:shortlist + 1]]
+    heights = None if hangar is None else heights_above_floor_m(cand, hangar, M_ned_body)
+    return _by_camera(session, cams, cand, seen, picks, heights)
+
+
+def _by_camera(session, cams, cand, seen, picks, heights):
+    """The picks each camera sees, as placements (:func:`_placement`, with the height above the floor when
+    ``heights`` are given) and pixels."""
     out, pixels = {c.id: [] for c in session.cameras}, {c.id: [] for c in session.cameras}
     for k, c in enumerate(cams):
         mine = [(n, j, after) for n, (j, after) in enumerate(picks, 1) if seen[k, j]]
         out[c.id] = [_placement(cand[j], c, [cams[i].id for i in np.flatnonzero(seen[:, j])], after.get(c.id), n)
                      for n, j, after in mine]
-        if hangar is not None:
+        if heights is not None:
             for p, (_, j, _) in zip(out[c.id], mine):
-                p["height_above_floor_m"] = float(heights_above_floor_m(cand[j], hangar, M_ned_body)[0])
+                p["height_above_floor_m"] = float(heights[j])
         if mine:
-            uv = camera_view(c.plan, cand[[j for _, j, _ in mine]] - c.body_m)[0]
+            uv = camera_view(c.plan, cand[[j for _, j, _ in mine]] - c.body_m, session.target_diameter_m)[0]
             pixels[c.id] = [tuple(map(float, p)) for p in uv]
     return out, pixels
 

@@ -44,6 +44,9 @@ ADVICE = {
     "low_confidence": "the target is faint in the image - improve its contrast and repeat this point",
     "outlier": "the point disagrees with the others - repeat this point",
     "cut_by_border": "the target is cut by the image border - move it further inside the view and repeat this point",
+    "mark_residual": "check the antenna is on the mark (the right rivet) and its body_m, then survey it again",
+    "mark_no_fix": "wait for an RTK fix and survey the mark again",
+    "mark_alone": "survey a second mark (a baseline of several metres)",
 }
 assert set(ADVICE) == set(TEMPLATES), "every reason code needs its advice"
 
