@@ -21,6 +21,7 @@ import sys
 from .. import __version__
 from ..errors import InputError, SolveError
 from . import batch, calibrate, combine, compare, export, import_rosbag, plan, report, simulate, solve, watch
+from .numbers import NumberError
 from .table import format_table
 
 __all__ = ["main", "build_parser", "format_table", "COMMANDS", "DESCRIPTION"]
@@ -32,12 +33,29 @@ DESCRIPTION = ("How each electro-optical camera of an aircraft is rotated with r
 EPILOG = "Run 'boresight COMMAND --help' for the options of one command."
 
 
+class OptionError(InputError):
+    """A numeric option's value refused by its :class:`~boresight.cli.numbers.Number` (``prog``: the command)."""
+
+    def __init__(self, message: str, *, field: str, prog: str):
+        super().__init__(message, field=field)
+        self.prog = prog
+
+
 class _CommandParser(argparse.ArgumentParser):
     """A sub-command's parser: an option it does not know (``solve S --jsn x``) is reported with its own usage,
-    not the top-level one (argparse hands a sub-parser's leftovers to the top-level parser otherwise)."""
+    not the top-level one (argparse hands a sub-parser's leftovers to the top-level parser otherwise); a
+    refused number (:mod:`boresight.cli.numbers`) is one line naming the option, without the usage."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **{**kw, "exit_on_error": False})
 
     def parse_known_args(self, args=None, namespace=None):
-        namespace, extra = super().parse_known_args(args, namespace)
+        try:
+            namespace, extra = super().parse_known_args(args, namespace)
+        except argparse.ArgumentError as err:
+            if isinstance(err.__context__, NumberError):
+                raise OptionError(str(err.__context__), field=err.argument_name, prog=self.prog) from None
+            self.error(str(err))
         if extra:
             self.error(f"unrecognized arguments: {' '.join(extra)}")
         return namespace, extra
@@ -57,7 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     import warnings
 
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except OptionError as err:
+        print(f"{err.prog}: error: {err}", file=sys.stderr)
+        return 2
     with warnings.catch_warnings():
         # the library's own warnings (NMEA precision, JPEG frames, export limits) as one line each; numerical
         # RuntimeWarnings of numpy are not for the user's terminal (a real failure raises)

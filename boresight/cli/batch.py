@@ -5,9 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import InputError
 from .common import guard, output_argument
 from .exit_codes import EXIT_ZERO_HELP
+from .numbers import integer
 from .requirements import add_requirement_options, requirement_overrides
 
 __all__ = ["add_parser"]
@@ -27,18 +27,14 @@ def add_parser(sub):
     p.add_argument("sessions", nargs="+", help="session folders")
     output_argument(p, "--out", kind="folder", required=True,
                     help="output folder: one sub-folder per session and index.html")
-    p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: CPUs)")
-    p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--jobs", type=integer(1, 256, unit="processes"), default=None, help="parallel processes (default: CPUs)")
+    p.add_argument("--mc", type=integer(0, 1_000_000, unit="trials"), default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--exit-zero", action="store_true", help=EXIT_ZERO_HELP + "; a session not reported still exits 1")
     add_requirement_options(p)
 
     def run(args):
         guard(args, inputs=args.sessions, outputs={"--out": args.out})   # before any work
-        if args.jobs is not None and not 1 <= args.jobs <= 256:
-            raise InputError(f"{args.jobs}: expected 1 to 256 processes", field="--jobs")
-        if not 0 <= args.mc <= 1_000_000:
-            raise InputError(f"{args.mc}: expected 0 to 1000000 trials", field="--mc")
         from ..estimate.verdict import override_requirements
         from ..formats.paths import check_folder_output
         from ..formats.session_spec import RequirementsSpec

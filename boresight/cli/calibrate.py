@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .common import guard, output_argument
+from .numbers import integer, real
 
 __all__ = ["add_parser"]
 
@@ -11,11 +12,11 @@ def add_parser(sub):
     p = sub.add_parser("calibrate-intrinsics", help="calibrate a camera's intrinsics from planar-pattern images")
     p.add_argument("images", nargs="+", help="images of the pattern")
     p.add_argument("--pattern", required=True, choices=("chessboard", "charuco", "circles", "acircles"))
-    p.add_argument("--cols", type=int, required=True,
+    p.add_argument("--cols", type=integer(2, 1000), required=True,
                    help="inner corners (chessboard), squares (charuco) or circles per row")
-    p.add_argument("--rows", type=int, required=True)
-    p.add_argument("--spacing-mm", type=float, required=True, help="square size or circle spacing (mm)")
-    p.add_argument("--marker-mm", type=float, help="ChArUco marker size (default 0.75 of the square)")
+    p.add_argument("--rows", type=integer(2, 1000), required=True)
+    p.add_argument("--spacing-mm", type=real(0.01, 10_000, unit="mm"), required=True, help="square size or circle spacing (mm)")
+    p.add_argument("--marker-mm", type=real(0.01, 10_000, unit="mm"), help="ChArUco marker size (default 0.75 of the square)")
     p.add_argument("--aruco-dict", default="DICT_5X5_100", help="ChArUco dictionary (default DICT_5X5_100)")
     p.add_argument("--fix-aspect-ratio", action="store_true")
     p.add_argument("--fix-principal-point", action="store_true")

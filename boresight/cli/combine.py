@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..errors import InputError
 from .common import guard, output_argument
+from .numbers import ALPHA
 
 __all__ = ["add_parser"]
 
@@ -21,7 +22,7 @@ def add_parser(sub):
     p.add_argument("sessions", nargs="+", metavar="S", help="session folders or result.json files (two or more)")
     output_argument(p, "--json", kind="file", metavar="FILE",
                     help="write the combination (schema boresight.combine/1) here")
-    p.add_argument("--alpha", type=float, default=0.01,
+    p.add_argument("--alpha", type=ALPHA, default=0.01,
                    help="false-alarm probability of the consistency test (default 0.01)")
 
     def run(args):
@@ -29,8 +30,6 @@ def add_parser(sub):
         import json
 
         from .common import load_result
-        if not 0.0 < args.alpha < 1.0:
-            raise InputError(f"must be in (0, 1), got {args.alpha:g}", field="--alpha")
         if len(args.sessions) < 2:
             raise InputError(f"give at least two sessions to combine, got {len(args.sessions)}", field="S")
         results = [load_result(s) for s in args.sessions]   # checked before scipy's stack is imported

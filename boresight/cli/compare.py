@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .common import guard, output_argument
+from .numbers import ALPHA
 
 __all__ = ["add_parser"]
 
@@ -20,7 +21,7 @@ def add_parser(sub):
     p.add_argument("new", help="the later session folder or result.json")
     output_argument(p, "--json", kind="file", metavar="FILE",
                     help="write the comparison (schema boresight.compare/2) here")
-    p.add_argument("--alpha", type=float, default=0.01,
+    p.add_argument("--alpha", type=ALPHA, default=0.01,
                    help="family-wise false-alarm probability: two sessions of the same mounting called moved "
                         "(default 0.01)")
 

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from ..errors import InputError
+from ..formats.session_spec import ErrorSpec
 from .common import guard, output_argument
+from .numbers import real, spec_number
 
 __all__ = ["add_parser", "IMU_FRAMES"]
 
@@ -24,7 +25,7 @@ def add_parser(subparsers):
     p.add_argument("--imu-frame", choices=IMU_FRAMES, default="enu-flu",
                    help="what the IMU quaternion rotates: body FLU into ENU (ROS, default) or FRD into NED")
     p.add_argument("--heading-reference", choices=("magnetic", "true"), default="magnetic")
-    p.add_argument("--declination-deg", metavar="X|wmm", help="magnetic declination (deg, east +) or 'wmm'")
+    p.add_argument("--declination-deg", type=real(-180, 180, unit="deg", words=("wmm",)), metavar="X|wmm", help="magnetic declination (deg, east +) or 'wmm'")
     p.add_argument("--windows", metavar="FILE", help="CSV id,start,end (UTC); default: the target's still periods")
     p.add_argument("--force", action="store_true",
                    help="replace a session folder that boresight import-rosbag wrote (atomically; never another "
@@ -32,9 +33,9 @@ def add_parser(subparsers):
     p.add_argument("--body-frame", default="base_link", metavar="FRAME",
                    help="tf frame of the body: the IMU attitude is rotated into it by /tf_static or /tf when they "
                         "hold a transform to the IMU's header.frame_id (default base_link)")
-    p.add_argument("--ahrs-bias-sigma-deg", type=float, nargs="+", metavar="DEG",
+    p.add_argument("--ahrs-bias-sigma-deg", type=spec_number(ErrorSpec, "ahrs_bias_sigma_deg"), nargs="+", metavar="DEG",
                    help="AHRS absolute accuracy (1-sigma, deg): one value, or heading pitch roll; default [errors]'s")
-    p.add_argument("--pixel-sigma-px", type=float, metavar="PX", help="target centre 1-sigma in the image (px)")
+    p.add_argument("--pixel-sigma-px", type=spec_number(ErrorSpec, "pixel_sigma_px"), metavar="PX", help="target centre 1-sigma in the image (px)")
     p.add_argument("--errors", metavar="FILE.toml", help="a TOML file with an [errors] table (session.toml's keys); "
                                                         "the two options above win over it")
     p.add_argument("--skip-corrupt", action="store_true",
@@ -46,11 +47,6 @@ def add_parser(subparsers):
         from ..formats.bag_windows import format_windows
         from ..formats.rosbag import import_rosbag
         d = args.declination_deg
-        if d is not None and d != "wmm":
-            try:
-                d = float(d)
-            except ValueError:
-                raise InputError(f"{d!r} is not a number or 'wmm'", field="--declination-deg") from None
         summary = import_rosbag(args.bag, args.out, imu_topic=args.imu, target_fix_topic=args.target_fix,
                                 cameras=[tuple(c) for c in args.camera], imu_frame=args.imu_frame,
                                 heading_reference=args.heading_reference, declination_deg=d, windows=args.windows,

@@ -7,13 +7,20 @@ scipy, pandas) is imported when the command runs, so that ``--help`` stays fast.
 from __future__ import annotations
 
 from ..errors import InputError
+from ..formats.session_spec import ErrorSpec
 from .common import guard, output_argument, report_error, session_folder
+from .numbers import FOV_DEG, IFOV_DEG, integer, number_list, real, spec_number
 
 __all__ = ["add_parser", "run", "MAX_CELLS", "MAX_MC_TRIALS", "MAX_POSTERIOR_STEPS"]
 
 MAX_CELLS = 200                 # --distances x --points: each cell is one error-model prediction
 MAX_MC_TRIALS = 100_000         # --mc-trials, at each checked value of the report's sweeps
 MAX_POSTERIOR_STEPS = 100_000   # --posterior-steps, at three distances
+# the options' numbers (boresight.cli.numbers), within boresight.planning.single.LIMITS (a test checks it)
+DISTANCE_M = real(0.1, 1000, unit="m")
+POINTS = integer(3, 1000, unit="points")
+MM = real(0, 1000, unit="mm")
+DEG = real(0, 10, unit="deg")
 
 
 def add_parser(sub):
@@ -30,8 +37,8 @@ def add_parser(sub):
 
 def _what_arguments(p) -> None:
     """The camera or pod planned for, and the layout."""
-    p.add_argument("--fov-deg", nargs=2, type=float, metavar=("H", "V"), help="field of view (one camera)")
-    p.add_argument("--ifov-deg", type=float, help="instantaneous field of view, one pixel (one camera)")
+    p.add_argument("--fov-deg", nargs=2, type=FOV_DEG, metavar=("H", "V"), help="field of view (one camera)")
+    p.add_argument("--ifov-deg", type=IFOV_DEG, help="instantaneous field of view, one pixel (one camera)")
     p.add_argument("--session", metavar="SESSION_OR_TOML",
                    help="plan for the pod of this session folder or session.toml: every camera's intrinsics and "
                         "nominal_ypr_deg (a recorded session without it: its solve), [errors], the target's and "
@@ -42,45 +49,45 @@ def _what_arguments(p) -> None:
                         "own recorded targets (JSON pod.cameras[].sigma_deg)")
     p.add_argument("--camera", nargs="+", action="append", metavar="ID H V IFOV [YAW PITCH ROLL]",
                    help="a camera of the pod given here (repeat per camera): id, FOV H V, IFOV, nominal mounting (deg)")
-    p.add_argument("--min-points", type=int, help="points each pod camera needs (default [quality] min_points, 3)")
-    p.add_argument("--layout-distance-m", type=float,
+    p.add_argument("--min-points", type=integer(2, 1000, unit="points"), help="points each pod camera needs (default [quality] min_points, 3)")
+    p.add_argument("--layout-distance-m", type=DISTANCE_M,
                    help="distance of the pod's target positions along each camera's axis (default: recommended)")
-    p.add_argument("--distances", default="2,4,5,10,20", help="target distances in m, comma-separated")
-    p.add_argument("--points", default="15", help="number(s) of target points, comma-separated")
-    p.add_argument("--spread", type=float, default=0.8, help="fraction of the FOV covered by the grid")
+    p.add_argument("--distances", type=number_list(DISTANCE_M, 100), default="2,4,5,10,20", help="target distances in m, comma-separated")
+    p.add_argument("--points", type=number_list(POINTS, 50), default="15", help="number(s) of target points, comma-separated")
+    p.add_argument("--spread", type=real(0.01, 1), default=0.8, help="fraction of the FOV covered by the grid")
     p.add_argument("--weights", choices=("error-model", "equal"),
                    help="the estimator planned for, as [solve] weights (default the --session's, error-model)")
-    p.add_argument("--target-sigma-deg", type=float,
+    p.add_argument("--target-sigma-deg", type=real(1e-4, 90, unit="deg"),
                    help="say how many sessions on different headings reach this yaw 1-sigma (deg)")
 
 
 def _error_arguments(p) -> None:
     """The error sizes (defaults: the session's [errors] and .pos sd, else ErrorSpec's)."""
-    p.add_argument("--gps-sigma-mm", nargs="+", type=float, metavar=("H", "V"),
+    p.add_argument("--gps-sigma-mm", nargs="+", type=MM, metavar=("H", "V"),
                    help="RTK rms, constant part (mm): horizontal [vertical] (RTK vertical is typically 1.5-2x); "
                         "required unless the --session gives [errors] target_sigma_m or the target's .pos")
-    p.add_argument("--gps-ppm", type=float, default=0.0,
+    p.add_argument("--gps-ppm", type=real(0, 1000, unit="ppm"), default=0.0,
                    help="RTK rms, part proportional to the baseline (ppm, default 0)")
-    p.add_argument("--baseline-m", type=float, default=10.0, help="RTK base to target (default 10 m)")
-    p.add_argument("--ahrs-sigma-deg", nargs="+", type=float, metavar="DEG",
+    p.add_argument("--baseline-m", type=real(0, 100_000, unit="m"), default=10.0, help="RTK base to target (default 10 m)")
+    p.add_argument("--ahrs-sigma-deg", nargs="+", type=spec_number(ErrorSpec, "ahrs_bias_sigma_deg"), metavar="DEG",
                    help="AHRS absolute attitude error (bias): one value or yaw pitch roll (default [errors] "
                         "ahrs_bias_sigma_deg, 0.1)")
-    p.add_argument("--ahrs-noise-sigma-deg", nargs="+", type=float, metavar="DEG",
+    p.add_argument("--ahrs-noise-sigma-deg", nargs="+", type=DEG, metavar="DEG",
                    help="AHRS noise of a window's mean angles (per-sample sd / sqrt(samples per window)): one value "
                         "or yaw pitch roll (default: a recorded --session's median window, else 0)")
-    p.add_argument("--pixel-sigma-px", type=float,
+    p.add_argument("--pixel-sigma-px", type=spec_number(ErrorSpec, "pixel_sigma_px"),
                    help="target pixel extraction error (default [errors] pixel_sigma_px, 0.2)")
-    p.add_argument("--camera-sigma-mm", nargs="+", type=float, metavar=("H", "V"),
+    p.add_argument("--camera-sigma-mm", nargs="+", type=MM, metavar=("H", "V"),
                    help="camera position survey error, horizontal [vertical] (mm; default [errors] camera_sigma_m, "
                         "else each camera's .pos sd, else the GPS rms)")
-    p.add_argument("--declination-sigma-deg", type=float, help="declination error (default [errors], 0)")
+    p.add_argument("--declination-sigma-deg", type=spec_number(ErrorSpec, "declination_sigma_deg"), help="declination error (default [errors], 0)")
 
 
 def _output_arguments(p) -> None:
     """The outputs, and the work of the report's checks."""
-    p.add_argument("--mc-trials", type=int, default=2000,
+    p.add_argument("--mc-trials", type=integer(0, MAX_MC_TRIALS, unit="trials"), default=2000,
                    help="report: Monte Carlo trials at each checked value of the sweeps (default 2000, 0 = off)")
-    p.add_argument("--posterior-steps", type=int, default=1000,
+    p.add_argument("--posterior-steps", type=integer(100, MAX_POSTERIOR_STEPS, unit="steps", off=0), default=1000,
                    help="report: emcee steps of the posterior at three distances (default 1000, 0 = off)")
     output_argument(p, "--json", kind="file", metavar="FILE", help="write the plan JSON here")
     output_argument(p, "--report", kind="folder", metavar="DIR",
@@ -101,19 +108,11 @@ def run(args) -> None:
     from .plan_inputs import plan_parameters
     from .plan_text import format_plan
 
-    def numbers(text, field, kind=float):
-        try:
-            return [kind(v) for v in text.split(",") if v.strip()]
-        except ValueError:
-            raise InputError(f"expected comma-separated numbers, got {text!r}", field=field) from None
-
     for name, values in (("--gps-sigma-mm", args.gps_sigma_mm), ("--camera-sigma-mm", args.camera_sigma_mm)):
         if values is not None and len(values) > 2:
             raise InputError(f"give one value (both axes) or two (horizontal vertical), got {len(values)}",
                              field=name)
-    if args.min_points is not None and args.min_points < 2:
-        raise InputError(f"{args.min_points}: expected a whole number >= 2", field="--min-points")
-    distances, points = numbers(args.distances, "--distances"), numbers(args.points, "--points", int)
+    distances, points = args.distances, args.points         # lists: boresight.cli.numbers.number_list
     _check_work(args, distances, points)
     if args.as_recorded and args.session is None:
         raise InputError("predicts for a recorded session: give --session", field="--as-recorded")
@@ -160,11 +159,6 @@ def _check_work(args, distances, points) -> None:
     if cells > MAX_CELLS:
         raise InputError(f"{len(distances)} distances x {len(points)} point counts = {cells} cells: at most "
                          f"{MAX_CELLS}", field="--distances x --points")
-    if not 0 <= args.mc_trials <= MAX_MC_TRIALS:
-        raise InputError(f"{args.mc_trials}: expected 0 (off) to {MAX_MC_TRIALS} trials", field="--mc-trials")
-    if args.posterior_steps != 0 and not 100 <= args.posterior_steps <= MAX_POSTERIOR_STEPS:
-        raise InputError(f"{args.posterior_steps}: expected 0 (off) or 100 to {MAX_POSTERIOR_STEPS} steps",
-                         field="--posterior-steps")
 
 
 def _plan(plan, params, *, pod: bool, option: str):

@@ -14,6 +14,7 @@ from ..formats.session import load_session
 from ..formats.session_spec import ErrorSpec
 from ..planning.cameras import PlanCamera, cameras_from_dicts, cameras_from_session
 from ..planning.recorded import is_recorded, solved_nominal
+from .numbers import FOV_DEG, IFOV_DEG, NOMINAL_DEG
 
 __all__ = ["camera_option", "plan_parameters"]
 
@@ -22,10 +23,8 @@ def camera_option(values) -> PlanCamera:
     """``--camera ID H V IFOV [YAW PITCH ROLL]`` -> a pinhole camera."""
     if len(values) not in (4, 7):
         raise InputError(f"expected ID H V IFOV [YAW PITCH ROLL], got {' '.join(values)!r}", field="--camera")
-    try:
-        nums = [float(v) for v in values[1:]]
-    except ValueError:
-        raise InputError(f"expected numbers after the id, got {' '.join(values[1:])!r}", field="--camera") from None
+    nums = [n.parse(v, "--camera") for n, v in zip((FOV_DEG, FOV_DEG, IFOV_DEG) + (NOMINAL_DEG,) * 3,
+                                                   values[1:])]
     d = {"id": values[0], "hfov_deg": nums[0], "vfov_deg": nums[1], "ifov_deg": nums[2],
          "nominal_ypr_deg": nums[3:] or [0.0, 0.0, 0.0]}
     return cameras_from_dicts([d], field="--camera")[0]

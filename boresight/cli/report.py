@@ -7,6 +7,7 @@ from pathlib import Path
 from ..errors import InputError
 from .common import guard, output_argument, report_error, session_folder
 from .exit_codes import EXIT_HELP, add_exit_zero, verdict_exit
+from .numbers import integer, real
 from .requirements import add_requirement_options, requirement_overrides
 
 __all__ = ["add_parser"]
@@ -19,10 +20,10 @@ def add_parser(sub):
                                      "for 3.")
     p.add_argument("session", help="session folder")
     output_argument(p, "--out", kind="folder", help="output folder (default: reports/<session folder name>/)")
-    p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
-    p.add_argument("--posterior-steps", type=int, default=1500, metavar="N",
+    p.add_argument("--mc", type=integer(0, 10_000_000, unit="trials"), default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--posterior-steps", type=integer(100, 1_000_000, unit="steps", off=0), default=1500, metavar="N",
                    help="emcee steps of the posterior section (default 1500; 0 = off)")
-    p.add_argument("--lever-arm-m", type=float, default=1.0,
+    p.add_argument("--lever-arm-m", type=real(0.001, 1000, unit="m"), default=1.0,
                    help="camera-AHRS separation for the parallax figure (m, default 1; not in the session)")
     p.add_argument("--pdf", action="store_true",
                    help="also print the page to report.pdf with a headless Chromium (chromium, chromium-browser, "
@@ -68,14 +69,6 @@ def add_parser(sub):
 
 def check_bounds(args) -> None:
     """Every numeric option of ``report`` within its bounds, named as typed (InputError), before any work."""
-    import math
-
     from ..estimate.verdict import override_requirements
     from ..formats.session_spec import RequirementsSpec
-    if not 0 <= args.mc <= 10_000_000:
-        raise InputError(f"{args.mc}: expected 0 to 10000000 trials (0 = off)", field="--mc")
-    if args.posterior_steps != 0 and not 100 <= args.posterior_steps <= 1_000_000:
-        raise InputError(f"{args.posterior_steps}: expected 0 (off) or 100 to 1000000 steps", field="--posterior-steps")
-    if not (math.isfinite(args.lever_arm_m) and 0 < args.lever_arm_m <= 1000):
-        raise InputError(f"{args.lever_arm_m:g}: expected a distance in (0, 1000] m", field="--lever-arm-m")
     override_requirements(RequirementsSpec(), **requirement_overrides(args))     # the --require-* values

@@ -8,6 +8,7 @@ import dataclasses
 
 from ..estimate.verdict import cli_option
 from ..formats.session_spec import RequirementsSpec
+from .numbers import spec_number
 
 __all__ = ["add_requirement_options", "requirement_overrides"]
 
@@ -20,9 +21,9 @@ def add_requirement_options(parser) -> None:
               "help": f"{m['doc']}" + (f" ({m['unit']})" if m["unit"] else "") + "; "
                       "overrides session.toml [requirements]"}
         if m["kind"] == "triple":
-            kw.update(nargs=3, type=float, metavar=("Y", "P", "R"))
+            kw.update(nargs=3, type=spec_number(RequirementsSpec, f.name), metavar=("Y", "P", "R"))
         else:
-            kw.update(type=int if m["kind"] == "integer" else float, metavar="N" if m["kind"] == "integer" else "X")
+            kw.update(type=spec_number(RequirementsSpec, f.name), metavar="N" if m["kind"] == "integer" else "X")
         parser.add_argument(cli_option(f.name), **kw)
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from ..errors import InputError
 from .common import guard, output_argument, session_folder
 from .exit_codes import EXIT_HELP, add_exit_zero, verdict_exit
+from .numbers import SEED, integer
 from .requirements import add_requirement_options, requirement_overrides
 from .table import format_table
 
@@ -20,9 +20,9 @@ def add_parser(sub):
                                    + EXIT_HELP + " (or a refused solve). --exit-zero keeps 0 for 3.")
     p.add_argument("session", help="session folder")
     output_argument(p, "--json", kind="file", metavar="FILE", help="write the result JSON here")
-    p.add_argument("--mc", type=int, default=0, metavar="N",
+    p.add_argument("--mc", type=integer(0, 10_000_000, unit="trials"), default=0, metavar="N",
                    help="also run an N-trial Monte Carlo of the whole procedure (mc_sigma_deg)")
-    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed")
+    p.add_argument("--seed", type=SEED, default=0, help="Monte Carlo seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--weights", choices=("error-model", "equal"),
                    help="the estimator: error-model (generalised least squares with each point's modelled "
@@ -33,7 +33,7 @@ def add_parser(sub):
     p.add_argument("--posterior", action="store_true",
                    help="also sample each camera's posterior with emcee (result.json cameras[].posterior; the table "
                         "prints its 68 %% and 95 %% intervals)")
-    p.add_argument("--posterior-steps", type=int, default=20000, metavar="N",
+    p.add_argument("--posterior-steps", type=integer(100, 1_000_000, unit="steps"), default=20000, metavar="N",
                    help="the most emcee steps per camera with --posterior (default 20000): the sampler runs in "
                         "chunks of 500 steps until its chain (first quarter discarded) is 50 autocorrelation times "
                         "long, and warns only when N steps were not enough")
@@ -46,10 +46,6 @@ def add_parser(sub):
         from ..estimate.serialise import write_result
         from ..estimate.verdict import override_requirements, with_requirements
         from ..formats.session_spec import RequirementsSpec
-        if not 0 <= args.mc <= 10_000_000:
-            raise InputError(f"{args.mc}: expected 0 to 10000000 trials", field="--mc")
-        if not 100 <= args.posterior_steps <= 1_000_000:
-            raise InputError(f"{args.posterior_steps}: expected 100 to 1000000 steps", field="--posterior-steps")
         overrides = requirement_overrides(args)
         override_requirements(RequirementsSpec(), **overrides)   # bad values fail before the solve
         position = {"true": True, "false": False, "auto": "auto", None: None}[args.estimate_position]
