@@ -11,7 +11,7 @@ def _data(mc: bool, verdict):
     cam = {"id": "ir", "n_used": 12, "yaw_deg": 0.8561, "pitch_deg": 0.4209, "roll_deg": -1.5244, "rms_deg": 0.3191,
            "sigma_deg": {"yaw": 0.1320, "pitch": 0.1116, "roll": 0.3512}, "mc_trials": 200 if mc else 0,
            "mc_sigma_deg": {"yaw": 0.133, "pitch": 0.111, "roll": 0.361} if mc else None}
-    return {"session": "demo", "cameras": [cam], "verdict": verdict}
+    return {"schema": "boresight.result/1", "session": "demo", "cameras": [cam], "verdict": verdict}
 
 
 def test_table_rows_and_verdict(tmp_path, capsys):
@@ -27,3 +27,12 @@ def test_table_rows_and_verdict(tmp_path, capsys):
     path.write_text(json.dumps(_data(False, {"pass": True})))
     assert main([str(path)]) == 0
     assert capsys.readouterr().out.splitlines()[-1] == "verdict: PASS"
+
+
+def test_a_hostile_file_is_refused_in_one_line(tmp_path, capsys):
+    """The one result.json reader (formats.result_json): before, json.loads and a KeyError traceback."""
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps({**_data(False, None), "cameras": [1]}))
+    assert main([str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"error: {path}: cameras[0]: a camera must be an object, got int\n"

@@ -1,5 +1,6 @@
-"""Reading a result JSON (schema ``boresight.result/1``) defensively: the schema check at the edge of every
-command that reads one (``export``, ``compare``, ``combine``).
+"""Reading a result JSON (schema ``boresight.result/1``) defensively: the one reader of a result.json, at the
+edge of every command that reads one (``export``, ``compare``, ``combine``; ``report`` and ``batch`` read the
+report's result.json back through it).
 
 ``read_result_json(path)`` returns the validated dict or raises a one-line ``InputError`` naming the file
 and the JSON path of the offending value (``field="cameras[1].covariance_deg2"``). Checked, before any
@@ -21,7 +22,12 @@ use of the content:
   numbers within +-``MAX_POSITION_M``; ``intrinsics`` with integer (not boolean) ``image_width`` and
   ``image_height`` in 1..``MAX_IMAGE_SIDE_PX`` (the session loader's bound), a finite 3x3
   ``camera_matrix`` with positive focal lengths and 4 to 14 finite ``distortion_coefficients``;
-  ``session_covariance_deg2`` a finite symmetric 3K x 3K matrix (K cameras).
+  ``session_covariance_deg2`` a symmetric positive-definite 3K x 3K matrix (K cameras); ``relative`` a list
+  of objects, each naming two different cameras of the result (``from``, ``to``) with finite angles, an
+  optional rotation ``M_to_from`` and ``sigma_deg``, and a symmetric positive-definite 3x3 ``covariance_deg2``
+  (a 1x1 or 2x2 one is refused, never broadcast); ``acquisitions`` a list of objects (``start`` text,
+  ``used`` true or false) and ``verdict`` (the session's and each camera's) an object whose ``pass`` is true,
+  false or null.
 
 Everything else in the file is kept as read (only its numbers are checked). ``check_result(data, file)``
 runs the same checks on a dict already in memory.
@@ -171,10 +177,64 @@ def check_result(data, file=None, *, what: str = "result.json") -> dict:
     cov = data.get("session_covariance_deg2")
     if cov is not None:
         n = 3 * len(cams)
-        C = _matrix(cov, (n, n), file, "session_covariance_deg2")
-        if not np.allclose(C, C.T, rtol=1e-6, atol=1e-12 * max(1.0, float(np.abs(C).max()))):
-            raise InputError("is not symmetric", file=file, field="session_covariance_deg2")
+        _covariance(cov, file, "session_covariance_deg2", n=n, bound=MAX_ABS_NUMBER)
+    _relative(data.get("relative"), seen, file)
+    _records(data, file)
     return data
+
+
+def _relative(rel, ids: dict, file) -> None:
+    """``relative[]``: each an object naming two different cameras of the result, its angles, an optional
+    rotation and a symmetric positive-definite 3x3 ``covariance_deg2`` (or null)."""
+    if rel is None:
+        return
+    if not isinstance(rel, list) or len(rel) > MAX_CAMERAS * (MAX_CAMERAS - 1):
+        raise InputError("must be a list of relative rotations {from, to, yaw_deg, ...} or null", file=file,
+                         field="relative")
+    for k, r in enumerate(rel):
+        at = f"relative[{k}]"
+        if not isinstance(r, dict):
+            raise InputError(f"a relative rotation must be an object, got {type(r).__name__}", file=file, field=at)
+        for key in ("from", "to"):
+            if not isinstance(r.get(key), str) or r[key] not in ids:
+                raise InputError(f"{r.get(key)!r:.60} is not a camera id of this result", file=file,
+                                 field=f"{at}.{key}")
+        if r["from"] == r["to"]:
+            raise InputError(f"a camera relative to itself ({r['from']!r})", file=file, field=at)
+        for a in _ANGLES:
+            _number(r.get(f"{a}_deg"), file, f"{at}.{a}_deg", -_ANGLE_BOUND[a], _ANGLE_BOUND[a])
+        if r.get("M_to_from") is not None:
+            M = _matrix(r["M_to_from"], (3, 3), file, f"{at}.M_to_from", bound=1.5)
+            if not np.allclose(M @ M.T, np.eye(3), atol=1e-6) or np.linalg.det(M) < 0:
+                raise InputError("is not a rotation matrix (orthonormal, determinant +1)", file=file,
+                                 field=f"{at}.M_to_from")
+        if r.get("sigma_deg") is not None:
+            _sigmas(r["sigma_deg"], file, f"{at}.sigma_deg")
+        if r.get("covariance_deg2") is not None:
+            _covariance(r["covariance_deg2"], file, f"{at}.covariance_deg2")
+
+
+def _records(data: dict, file) -> None:
+    """``acquisitions[]`` (objects; ``start`` text, ``used`` true/false) and ``verdict`` (an object, ``pass``
+    true/false/null), as the batch index reads them."""
+    acq = data.get("acquisitions")
+    if acq is not None and not isinstance(acq, list):
+        raise InputError("must be a list of acquisitions", file=file, field="acquisitions")
+    for k, a in enumerate(acq or []):
+        if not isinstance(a, dict):
+            raise InputError(f"an acquisition must be an object, got {type(a).__name__}", file=file,
+                             field=f"acquisitions[{k}]")
+        if a.get("start") is not None and (not isinstance(a["start"], str) or len(a["start"]) > 100):
+            raise InputError("must be a time (text of at most 100 characters)", file=file,
+                             field=f"acquisitions[{k}].start")
+        if a.get("used") is not None and not isinstance(a["used"], bool):
+            raise InputError("must be true or false", file=file, field=f"acquisitions[{k}].used")
+    for at, v in [("verdict", data.get("verdict"))] + [(f"cameras[{k}].verdict", c.get("verdict"))
+                                                       for k, c in enumerate(data["cameras"])]:
+        if v is None:
+            continue
+        if not isinstance(v, dict) or not (v.get("pass") is None or isinstance(v["pass"], bool)):
+            raise InputError("must be an object whose pass is true, false or null", file=file, field=at)
 
 
 def _camera(cam, at: str, file) -> None:
@@ -195,14 +255,8 @@ def _camera(cam, at: str, file) -> None:
             raise InputError("disagrees with yaw_deg, pitch_deg, roll_deg (M_cam_body = M321(yaw, pitch, roll))",
                              file=file, field=f"{at}.M_cam_body")
     for key in ("sigma_deg", "mc_sigma_deg"):
-        s = cam.get(key)
-        if s is None:
-            continue
-        if not isinstance(s, dict):
-            raise InputError("must be an object {yaw, pitch, roll}", file=file, field=f"{at}.{key}")
-        for a in _ANGLES:
-            if s.get(a) is not None:
-                _number(s[a], file, f"{at}.{key}.{a}", 0.0, 180.0)
+        if cam.get(key) is not None:
+            _sigmas(cam[key], file, f"{at}.{key}")
     if cam.get("covariance_deg2") is not None:
         _covariance(cam["covariance_deg2"], file, f"{at}.covariance_deg2")
     pos = cam.get("position_body_m")
@@ -215,14 +269,25 @@ def _camera(cam, at: str, file) -> None:
         _intrinsics(cam["intrinsics"], file, f"{at}.intrinsics")
 
 
-def _covariance(v, file, field) -> None:
-    C = _matrix(v, (3, 3), file, field, bound=180.0 ** 2)
-    if not np.allclose(C, C.T, rtol=1e-6, atol=1e-15):
+def _sigmas(s, file, at) -> None:
+    if not isinstance(s, dict):
+        raise InputError("must be an object {yaw, pitch, roll}", file=file, field=at)
+    for a in _ANGLES:
+        if s.get(a) is not None:
+            _number(s[a], file, f"{at}.{a}", 0.0, 180.0)
+
+
+def _covariance(v, file, field, *, n: int = 3, bound: float = 180.0 ** 2) -> None:
+    """An ``n`` x ``n`` symmetric positive-definite covariance (a zero, singular or indefinite one cannot weight
+    a comparison or a combination: its smallest eigenvalue must exceed 1e-12 of its largest)."""
+    C = _matrix(v, (n, n), file, field, bound=bound)
+    if not np.allclose(C, C.T, rtol=1e-6, atol=1e-12 * max(1e-3, float(np.abs(C).max()))):
         raise InputError("is not symmetric", file=file, field=field)
     eig = np.linalg.eigvalsh((C + C.T) / 2)
     if eig.max() <= 0 or eig.min() <= 1e-12 * eig.max():
-        raise InputError(f"is not positive definite (eigenvalues {', '.join(f'{e:.3g}' for e in eig)} deg^2)",
-                         file=file, field=field)
+        shown = ", ".join(f"{e:.3g}" for e in (eig if n <= 3 else eig[[0, -1]]))
+        raise InputError(f"is not positive definite (eigenvalues {'' if n <= 3 else 'from '}"
+                         f"{shown.replace(', ', ' to ') if n > 3 else shown} deg^2)", file=file, field=field)
 
 
 def _intrinsics(d, file, at) -> None:

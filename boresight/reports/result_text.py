@@ -6,9 +6,7 @@ solved the session once and wrote result.json), so that the demo does not solve 
 
 from __future__ import annotations
 
-import json
 import sys
-from pathlib import Path
 
 __all__ = ["result_table", "main"]
 
@@ -44,7 +42,13 @@ def main(argv=None) -> int:
     if len(args) != 1:
         print("usage: python -m boresight.reports.result_text RESULT_JSON", file=sys.stderr)
         return 2
-    print(result_table(json.loads(Path(args[0]).read_text(encoding="utf-8"))))
+    from ..errors import InputError
+    from ..formats.result_json import read_result_json
+    try:
+        print(result_table(read_result_json(args[0])))
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -21,7 +21,6 @@ or ``posterior-solve`` (the solve's).
 
 from __future__ import annotations
 
-import json
 import platform
 from datetime import datetime, timezone
 from pathlib import Path
@@ -31,6 +30,7 @@ import pandas as pd
 
 from .. import __version__
 from ..errors import InputError
+from ..formats.result_json import read_result_json
 from ..geometry.attitude import ANGLES, wrap_deg
 from .appendix import APPENDICES, long_table_html
 from .html import escape, fmt, plural, table
@@ -343,9 +343,9 @@ def run_report(session, out=None, *, mc_trials: int = 2000, posterior_steps: int
               "solve_posterior": bool(solve_posterior)}
 
     def title(staging):
-        return title_text(json.loads((staging / "result.json").read_text()))
+        return title_text(read_result_json(staging / "result.json"))
 
     page = run_notebook(NOTEBOOK_NAME, params, out, "report.html", OUTPUTS, timeout_s=timeout_s,
                         staging_parameter="out", title=title, progress="report" if progress else None,
                         optional_outputs=APPENDICES)
-    return json.loads((page.parent / "result.json").read_text())
+    return read_result_json(page.parent / "result.json")      # the one reader: batch and report use its dict
