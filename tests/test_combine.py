@@ -206,7 +206,7 @@ def test_one_session_is_refused_in_these_words():
     assert str(e.value) == "sessions: give at least two sessions to combine, got 1"
 
 
-def test_cameras_in_the_first_sessions_order_and_the_pairwise_test_at_alpha_over_the_pairs():
+def test_cameras_in_the_first_sessions_order_and_each_session_against_the_others():
     cov = np.eye(3) * 0.01
     a = result("a", cam("ir", (1, 0, 0), cov), cam("pan", (0, 0, 0), cov))
     b = result("b", cam("pan", (0, 0, 0), cov), cam("ir", (1, 0, 0), cov))
@@ -214,7 +214,10 @@ def test_cameras_in_the_first_sessions_order_and_the_pairwise_test_at_alpha_over
     out = combine_results([a, b, c], 0.03)
     assert [x["id"] for x in out["cameras"]] == ["ir", "pan"] and out["sessions"] == ["a", "b", "c"]
     cons = out["consistency"]
-    assert set(cons) == {"test", "level", "comparisons"} and cons["level"] == pytest.approx(0.01)
-    assert [(x["old"], x["new"]) for x in cons["comparisons"]] == [("a", "b"), ("a", "c"), ("b", "c")]
-    assert all(x["moved"] == [] and isinstance(x["finding"], str) for x in cons["comparisons"])
+    assert set(cons) == {"test", "level", "comparisons"} and cons["level"] == 0.03
+    others = "the other 2 sessions combined"
+    assert [(x["old"], x["new"]) for x in cons["comparisons"]] == [(others, "a"), (others, "b"), (others, "c")]
+    assert all(x["moved"] == [] and x["level"] is None and isinstance(x["finding"], str) for x in cons["comparisons"])
+    # identical sessions: every test's chi2 is 0, p 1, so the Bonferroni p-value of each session is 1
+    assert [x["p_value"] for x in cons["comparisons"]] == pytest.approx([1.0, 1.0, 1.0])
     assert cons["test"].startswith("boresight.compare/2")

@@ -12,9 +12,21 @@ until it stays (a few iterations); then ``cov(phi_bar) = (sum C_k^-1)^-1``, mapp
 at ``M_bar``. ``chi2 = sum_k phi_k^T C_k^-1 phi_k`` about the mean (``3 (K - 1)`` degrees of freedom) and
 its ``p_value`` are given per camera, but consistency is judged by ``boresight compare``'s pod test
 (:func:`boresight.estimate.compare.compare_results`: every camera's absolute change, every pair's relative
-change, the pod jointly, Holm) on every pair of sessions at ``alpha / n_pairs``: ``consistent`` is false for
-a camera any comparison calls moved (a re-mount one camera's absolute angles cannot show, behind the AHRS
-bias, is seen by the relative rotations).
+change, the pod jointly, Holm) of each session against the combination of the *other* sessions
+(:func:`session_consistency`, linear in the sessions): ``consistent`` is false for a camera a session's
+comparison calls moved (a re-mount one camera's absolute angles cannot show, behind the AHRS bias, is seen by
+the relative rotations).
+
+The others' combination is the generalised least-squares mean of the sessions' 3C angles (C cameras) with
+their ``session_covariance_deg2`` (block-diagonal ``covariance_deg2`` where a result has none), linearised
+about the first session (the sessions differ by tenths of a degree): with ``W_j = S_j^-1`` and deviations
+``d_j``, the mean without session k is ``(W - W_k)^-1 (b - W_k d_k)`` (``W = sum W_j``, ``b = sum W_j d_j``),
+its covariance ``(W - W_k)^-1``: one pass over the sessions, not one per pair. Each session's comparison is a
+family of ``m_k`` tests; its Bonferroni p-value ``P_k = min(1, m_k min p)`` is valid for "session k agrees
+with the others", and Holm's step-down over the K values at ``alpha`` keeps the probability that any session
+of one mounting is called moved at most ``alpha``; a session rejected at Holm's level ``alpha / (K - r)``
+is compared again at that level to say which camera moved. Two sessions: the one comparison of the second
+against the first, at ``alpha``.
 
 Independent sessions share no common-mode error: each has its own camera survey, target positions, AHRS
 bias draw and declination error, and the combined covariance treats them so. The caveat (:data:`CAVEAT`):
@@ -28,11 +40,11 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
-from ..geometry.attitude import ANGLES, M321, euler321_from_matrix
+from ..geometry.attitude import ANGLES, M321, euler321_from_matrix, wrap_deg
 from .pod import euler_from_axes_jacobian
 
 __all__ = ["SCHEMA", "DEFAULT_ALPHA", "CAVEAT", "camera_rotation", "combine_camera", "combine_results",
-           "pairwise_consistency", "format_combine"]
+           "session_consistency", "format_combine"]
 
 SCHEMA = "boresight.combine/1"
 DEFAULT_ALPHA = 0.01
@@ -67,22 +79,22 @@ def combine_camera(cameras: list[dict], alpha: float = DEFAULT_ALPHA, *, names: 
     from scipy.stats import chi2 as chi2_dist
 
     names = names or [f"session {k + 1}" for k in range(len(cameras))]
-    Ms = [camera_rotation(c) for c in cameras]
+    Ms = np.stack([camera_rotation(c) for c in cameras])
     C_phi = []
     for c, M, where in zip(cameras, Ms, names):
         A = np.linalg.inv(euler_from_axes_jacobian(M))
         C_phi.append(A @ np.radians(np.radians(_covariance(c, where))) @ A.T)   # rad^2, the camera's axes
-    W = [np.linalg.inv(C) for C in C_phi]
-    W_sum = sum(W)
+    W = np.linalg.inv(np.stack(C_phi))
+    W_sum = W.sum(0)
     M_bar = Ms[0]
     for _ in range(iterations):
-        phi = [Rotation.from_matrix(M @ M_bar.T).as_rotvec() for M in Ms]
-        step = np.linalg.solve(W_sum, sum(w @ p for w, p in zip(W, phi)))
+        phi = Rotation.from_matrix(Ms @ M_bar.T).as_rotvec()
+        step = np.linalg.solve(W_sum, np.einsum("kij,kj->i", W, phi))
         M_bar = Rotation.from_rotvec(step).as_matrix() @ M_bar
         if np.linalg.norm(step) < 1e-13:
             break
-    phi = [Rotation.from_matrix(M @ M_bar.T).as_rotvec() for M in Ms]
-    chi2 = float(sum(p @ w @ p for p, w in zip(phi, W)))
+    phi = Rotation.from_matrix(Ms @ M_bar.T).as_rotvec()
+    chi2 = float(np.einsum("ki,kij,kj->", phi, W, phi))
     dof = 3 * (len(Ms) - 1)
     D = euler_from_axes_jacobian(M_bar)
     cov = np.degrees(np.degrees(D @ np.linalg.inv(W_sum) @ D.T))
@@ -106,27 +118,84 @@ def combine_results(results: list[dict], alpha: float = DEFAULT_ALPHA, *, names:
     by_id = [{c["id"]: c for c in r.get("cameras", [])} for r in results]
     ids = [c["id"] for c in results[0].get("cameras", []) if all(c["id"] in b for b in by_id)]
     cameras = [combine_camera([b[i] for b in by_id], alpha, names=names) for i in ids]
-    consistency = pairwise_consistency(results, names, alpha)
+    consistency = session_consistency(results, names, alpha, ids)
     moved = {i for c in consistency["comparisons"] for i in c["moved"]}
     cameras = [{**c, "consistent": c["id"] not in moved} for c in cameras]
     return {"schema": SCHEMA, "sessions": names, "alpha": alpha, "note": CAVEAT, "cameras": cameras,
             "consistency": consistency}
 
 
-def pairwise_consistency(results: list[dict], names: list[str], alpha: float) -> dict:
-    """``boresight compare``'s test on every pair of sessions at ``alpha / n_pairs``: ``{"test", "level",
-    "comparisons": [{"old", "new", "moved": [camera ids], "finding"}]}``."""
+def session_consistency(results: list[dict], names: list[str], alpha: float, ids: list[str]) -> dict:
+    """``boresight compare``'s test of each session against the combination of the others, for the cameras
+    ``ids`` (module docstring), Holm over the sessions at ``alpha``: ``{"test", "level", "comparisons": [{"old",
+    "new", "p_value" (the session's Bonferroni p-value), "level" (Holm's level it was rejected at, else null),
+    "moved": [camera ids], "finding"}]}``."""
     from .compare import compare_results
 
-    pairs = [(i, j) for i in range(len(results)) for j in range(i + 1, len(results))]
-    level = alpha / len(pairs)
+    K = len(results)
+    tested = [1] if K == 2 else list(range(K))
+    if K == 2 or not ids:
+        rests = {k: results[0] if K == 2 else {"cameras": []} for k in tested}
+    else:
+        rests = _leave_one_out(results, ids)
+    old = names[0] if K == 2 else f"the other {K - 1} sessions combined"
+    first = {k: compare_results(rests[k], results[k], alpha / len(tested), old_name=old, new_name=names[k])
+             for k in tested}
+    p_values = {k: _bonferroni(first[k]) for k in tested}
+    levels, order = {}, sorted(tested, key=lambda k: p_values[k])
+    for rank, k in enumerate(order):                 # Holm's step-down over the sessions
+        if p_values[k] >= alpha / (len(tested) - rank):
+            break
+        levels[k] = alpha / (len(tested) - rank)
     comparisons = []
-    for i, j in pairs:
-        cmp = compare_results(results[i], results[j], level, old_name=names[i], new_name=names[j])
-        comparisons.append({"old": names[i], "new": names[j], "moved": [c["id"] for c in cmp["cameras"] if c["moved"]],
-                            "finding": cmp["finding"]})
-    return {"test": "boresight.compare/2 (per camera, per pair of cameras, the pod; Holm) on every pair of sessions",
-            "level": level, "comparisons": comparisons}
+    for k in tested:
+        cmp = first[k]
+        if k in levels and levels[k] != alpha / len(tested):    # its attribution at the level it was rejected at
+            cmp = compare_results(rests[k], results[k], levels[k], old_name=old, new_name=names[k])
+        moved = [c["id"] for c in cmp["cameras"] if c["moved"]] if k in levels else []
+        comparisons.append({"old": old, "new": names[k], "p_value": p_values[k], "level": levels.get(k),
+                            "moved": moved, "finding": cmp["finding"]})
+    return {"test": "boresight.compare/2 (per camera, per pair of cameras, the pod; Holm) of each session against "
+                    "the combination of the others; Holm over the sessions", "level": alpha,
+            "comparisons": comparisons}
+
+
+def _bonferroni(cmp: dict) -> float:
+    """A comparison's family p-value: ``min(1, n_tests * min p)`` (1 when nothing was tested; with one camera
+    the pod's test is the camera's own, not counted twice)."""
+    ps = [t["p_value"] for t in cmp["cameras"] + cmp["relative"] + [cmp["pod"]] if t.get("p_value") is not None]
+    return min(1.0, cmp["n_tests"] * min(ps)) if ps and cmp["n_tests"] else 1.0
+
+
+def _leave_one_out(results: list[dict], ids: list[str]) -> dict:
+    """{k: a result dict of the cameras ``ids``: the others' generalised least-squares mean and covariance}."""
+    from .compare import _pod_covariance
+
+    x = np.array([[float(r_cam[f"{a}_deg"]) for r_cam in _cams(r, ids) for a in ANGLES] for r in results])
+    S = []
+    for r in results:
+        C = _pod_covariance(r, ids)
+        if C is None:
+            raise InputError("a camera has no covariance_deg2: the session cannot be weighted",
+                             file=str(r.get("session")))
+        S.append(C)
+    W = np.linalg.inv(np.stack(S))
+    d = wrap_deg(x - x[0])
+    W_all, b_all = W.sum(0), np.einsum("kij,kj->i", W, d)
+    out = {}
+    for k in range(len(results)):
+        cov = np.linalg.inv(W_all - W[k])
+        cov = (cov + cov.T) / 2
+        mean = wrap_deg(x[0] + cov @ (b_all - W[k] @ d[k]))
+        cams = [{"id": i, **{f"{a}_deg": float(mean[3 * n + j]) for j, a in enumerate(ANGLES)},
+                 "covariance_deg2": cov[3 * n:3 * n + 3, 3 * n:3 * n + 3].tolist()} for n, i in enumerate(ids)]
+        out[k] = {"schema": "boresight.result/1", "cameras": cams, "session_covariance_deg2": cov.tolist()}
+    return out
+
+
+def _cams(result: dict, ids: list[str]) -> list[dict]:
+    by_id = {c["id"]: c for c in result.get("cameras", [])}
+    return [by_id[i] for i in ids]
 
 
 def format_combine(cmb: dict) -> str:
@@ -134,7 +203,7 @@ def format_combine(cmb: dict) -> str:
     lines = [f"{len(cmb['sessions'])} sessions combined: {', '.join(cmb['sessions'])}",
              "camera rotation w.r.t. the AHRS body frame (deg, 3-2-1), inverse-covariance-weighted mean in the tangent "
              "space of the rotation; chi-square of the sessions' deviations; consistent when boresight compare's pod "
-             f"test calls no pair of sessions moved (family-wise {cmb['alpha']:g})",
+             f"test of each session against the others calls none moved (family-wise {cmb['alpha']:g})",
              f"{'camera':<10} {'yaw':>9} {'pitch':>9} {'roll':>9}   {'1-sigma yaw/pitch/roll':>23}   {'chi2':>7} "
              f"{'dof':>3} {'p':>8}  verdict"]
     for c in cmb["cameras"]:

@@ -117,7 +117,8 @@ def _walk(v, where: str, depth: int, file) -> None:
         if getattr(v, "duplicate", None) is not None:
             raise InputError(f"duplicate key {v.duplicate!r}", file=file, field=where or None)
         for k, x in v.items():
-            _walk(x, f"{where}.{k}" if where else str(k), depth + 1, file)
+            if depth >= MAX_DEPTH or not _plain(x):
+                _walk(x, f"{where}.{k}" if where else str(k), depth + 1, file)
     elif isinstance(v, list):
         if len(v) > 64 and {type(x) for x in v} <= {int, float}:     # a long list of plain numbers: at once
             try:
@@ -130,7 +131,17 @@ def _walk(v, where: str, depth: int, file) -> None:
                     _walk(v[int(bad[0])], f"{where}[{int(bad[0])}]", depth + 1, file)
                 return
         for k, x in enumerate(v):
-            _walk(x, f"{where}[{k}]", depth + 1, file)
+            if depth >= MAX_DEPTH or not _plain(x):
+                _walk(x, f"{where}[{k}]", depth + 1, file)
+
+
+def _plain(x) -> bool:
+    """True for a value :func:`_walk` has nothing to say about: text, true/false/null, a number within bounds
+    (checked here without a call per value: most of a result.json is such values)."""
+    t = type(x)
+    if t is float or t is int:
+        return -MAX_ABS_NUMBER <= x <= MAX_ABS_NUMBER
+    return t is str or t is bool or x is None
 
 
 def _number(v, file, field, lo=-math.inf, hi=math.inf, integer=False):
