@@ -7,7 +7,8 @@ A :class:`Number` has finite bounds: ``nan``, ``inf``, ``1e308`` and anything ou
 before any work, in one line naming the option as the user typed it (``--poll-s: nan: expected a number in
 [0.01, 3600] s``, exit 2; :class:`NumberError` is turned into that line by the command parser in
 ``boresight.cli``). The bounds are what the option can mean: a tiny positive (``1e-300``) is accepted only where
-zero is (a lower bound of 0), so that a rate or a period never underflows into an overflow or a busy loop.
+zero is accepted too (it then means about zero), so that a rate or a period never turns into an overflow or a
+busy loop (``simulate --rate``, ``watch --poll-s`` start at 0.01).
 Imports nothing heavy (the parsers are built in a fraction of a second)."""
 
 from __future__ import annotations
