@@ -18,7 +18,8 @@ comparison calls moved (a re-mount one camera's absolute angles cannot show, beh
 the relative rotations).
 
 The others' combination is the generalised least-squares mean of the sessions' 3C angles (C cameras) with
-their ``session_covariance_deg2`` (block-diagonal ``covariance_deg2`` where a result has none), linearised
+their ``session_covariance_deg2`` (block-diagonal ``covariance_deg2`` where a result has none: the common
+errors then do not cancel in the others' relative rotations, a conservative test), linearised
 about the first session (the sessions differ by tenths of a degree): with ``W_j = S_j^-1`` and deviations
 ``d_j``, the mean without session k is ``(W - W_k)^-1 (b - W_k d_k)`` (``W = sum W_j``, ``b = sum W_j d_j``),
 its covariance ``(W - W_k)^-1``: one pass over the sessions, not one per pair. Each session's comparison is a
