@@ -220,4 +220,4 @@ def test_cameras_in_the_first_sessions_order_and_each_session_against_the_others
     assert all(x["moved"] == [] and x["level"] is None and isinstance(x["finding"], str) for x in cons["comparisons"])
     # identical sessions: every test's chi2 is 0, p 1, so the Bonferroni p-value of each session is 1
     assert [x["p_value"] for x in cons["comparisons"]] == pytest.approx([1.0, 1.0, 1.0])
-    assert cons["test"].startswith("boresight.compare/2")
+    assert cons["test"].startswith("boresight.compare/3")

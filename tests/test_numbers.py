@@ -170,4 +170,7 @@ def test_plan_bounds_within_the_planners_limits():
             lo, hi, lo_open = LIMITS[keys[a.option_strings[0]]][:3]
             assert (n.lo > lo or (n.lo == lo and n.lo_open >= lo_open)) and n.hi <= hi, a.option_strings
     assert LIMITS["points"][0] == QualitySpec().min_points == 3
+    from boresight.planning.hangar import MIN_DISTANCE_M
+    room = next(a for a in parser._actions if a.option_strings == ["--room-m"])
+    assert room.type.lo == MIN_DISTANCE_M
     assert ErrorSpec().pixel_sigma_px == 0.2

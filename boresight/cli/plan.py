@@ -6,6 +6,8 @@ scipy, pandas) is imported when the command runs, so that ``--help`` stays fast.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..errors import InputError
 from ..formats.session_spec import ErrorSpec
 from .common import guard, output_argument, report_error, session_folder
@@ -59,6 +61,13 @@ def _what_arguments(p) -> None:
                    help="the estimator planned for, as [solve] weights (default the --session's, error-model)")
     p.add_argument("--target-sigma-deg", type=real(1e-4, 90, unit="deg"),
                    help="say how many sessions on different headings reach this yaw 1-sigma (deg)")
+    p.add_argument("--floor-m", type=real(0.01, 50, unit="m"), metavar="D",
+                   help="the hangar: the floor D m below the reference camera (default session.toml [hangar], 1.5)")
+    p.add_argument("--target-height-m", nargs=2, type=real(0, 50, unit="m"), metavar=("LO", "HI"),
+                   help="the hangar: heights above the floor the target's stands reach (default [hangar], 0.3 3.0)")
+    p.add_argument("--room-m", type=real(2, 1000, unit="m"), metavar="X",
+                   help="the hangar: free distance ahead of the cameras (default [hangar], 20); the pod's distance "
+                        "is chosen within it by the predicted sigma")
 
 
 def _error_arguments(p) -> None:
@@ -130,6 +139,7 @@ def run(args) -> None:
         baseline_m=args.baseline_m, distances_m=distances, points=points, spread=args.spread,
         ahrs_noise_sigma_deg=args.ahrs_noise_sigma_deg, weights=args.weights,
         layout_distance_m=args.layout_distance_m, target_sigma_deg=args.target_sigma_deg,
+        floor_m=args.floor_m, target_height_m=args.target_height_m, room_m=args.room_m,
         mc_trials=args.mc_trials, posterior_steps=args.posterior_steps)
     pod = args.fov_deg is None and args.ifov_deg is None
     option = "--session" if args.session is not None else "--camera"
@@ -146,11 +156,24 @@ def run(args) -> None:
         from ..reports.planning_report import run_planning_report  # papermill, nbconvert: only when asked
         from ..reports.runner import ReportError
         try:
-            print(f"wrote {run_planning_report(args.report, params)}")
+            run_planning_report(args.report, params, session=_session_name(args.session))
+            print(f"wrote {Path(args.report) / 'planning.html'}")                 # as given, like --json
         except ReportError as err:
             raise report_error(args, err) from None
         from ..formats.paths import write_marker
         write_marker(args.report, command="plan")
+
+
+def _session_name(session) -> str | None:
+    """``--session``'s name (session.toml ``name``, else its folder's), for the planning page's title."""
+    if session is None:
+        return None
+    import tomllib
+
+    toml = Path(session) if Path(session).suffix == ".toml" else Path(session) / "session.toml"
+    with open(toml, "rb") as f:
+        name = tomllib.load(f).get("name")
+    return str(name) if name else toml.resolve().parent.name
 
 
 def _check_work(args, distances, points) -> None:

@@ -131,7 +131,7 @@ def session_consistency(results: list[dict], names: list[str], alpha: float, ids
     ``ids`` (module docstring), Holm over the sessions at ``alpha``: ``{"test", "level", "comparisons": [{"old",
     "new", "p_value" (the session's Bonferroni p-value), "level" (Holm's level it was rejected at, else null),
     "moved": [camera ids], "finding"}]}``."""
-    from .compare import compare_results
+    from .compare import changed_ids, compare_results
 
     K = len(results)
     tested = [1] if K == 2 else list(range(K))
@@ -153,10 +153,10 @@ def session_consistency(results: list[dict], names: list[str], alpha: float, ids
         cmp = first[k]
         if k in levels and levels[k] != alpha / len(tested):    # its attribution at the level it was rejected at
             cmp = compare_results(rests[k], results[k], levels[k], old_name=old, new_name=names[k])
-        moved = [c["id"] for c in cmp["cameras"] if c["moved"]] if k in levels else []
+        moved = changed_ids(cmp) if k in levels else []
         comparisons.append({"old": old, "new": names[k], "p_value": p_values[k], "level": levels.get(k),
                             "moved": moved, "finding": cmp["finding"]})
-    return {"test": "boresight.compare/2 (per camera, per pair of cameras, the pod; Holm) of each session against "
+    return {"test": "boresight.compare/3 (per camera, per pair of cameras, the pod; Holm) of each session against "
                     "the combination of the others; Holm over the sessions", "level": alpha,
             "comparisons": comparisons}
 
@@ -164,7 +164,8 @@ def session_consistency(results: list[dict], names: list[str], alpha: float, ids
 def _bonferroni(cmp: dict) -> float:
     """A comparison's family p-value: ``min(1, n_tests * min p)`` (1 when nothing was tested; with one camera
     the pod's test is the camera's own, not counted twice)."""
-    ps = [t["p_value"] for t in cmp["cameras"] + cmp["relative"] + [cmp["pod"]] if t.get("p_value") is not None]
+    tests = [c["evidence"]["absolute"] for c in cmp["cameras"]] + cmp["relative"] + [cmp["pod"]]
+    ps = [t["p_value"] for t in tests if t.get("p_value") is not None]
     return min(1.0, cmp["n_tests"] * min(ps)) if ps and cmp["n_tests"] else 1.0
 
 
