@@ -29,8 +29,10 @@ def add_parser(sub):
     p.add_argument("sessions", nargs="+", help="session folders")
     output_argument(p, "--out", kind="folder", required=True,
                     help="output folder: one sub-folder per session and index.html")
-    p.add_argument("--jobs", type=integer(1, 256, unit="processes"), default=None, help="parallel processes (default: CPUs)")
-    p.add_argument("--mc", type=integer(0, 1_000_000, unit="trials"), default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--jobs", type=integer(1, 256, unit="processes"), default=None,
+                   help="parallel processes (default: CPUs)")
+    p.add_argument("--mc", type=integer(0, 1_000_000, unit="trials"), default=2000, metavar="N",
+                   help="Monte Carlo trials (default 2000; 0 = off)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--exit-zero", action="store_true", help=EXIT_ZERO_HELP + "; a session not reported still exits 1")
     add_requirement_options(p)

@@ -15,8 +15,10 @@ def add_parser(sub):
     p.add_argument("--cols", type=integer(2, 1000), required=True,
                    help="inner corners (chessboard), squares (charuco) or circles per row")
     p.add_argument("--rows", type=integer(2, 1000), required=True)
-    p.add_argument("--spacing-mm", type=real(0.01, 10_000, unit="mm"), required=True, help="square size or circle spacing (mm)")
-    p.add_argument("--marker-mm", type=real(0.01, 10_000, unit="mm"), help="ChArUco marker size (default 0.75 of the square)")
+    p.add_argument("--spacing-mm", type=real(0.01, 10_000, unit="mm"), required=True,
+                   help="square size or circle spacing (mm)")
+    p.add_argument("--marker-mm", type=real(0.01, 10_000, unit="mm"),
+                   help="ChArUco marker size (default 0.75 of the square)")
     p.add_argument("--aruco-dict", default="DICT_5X5_100", help="ChArUco dictionary (default DICT_5X5_100)")
     p.add_argument("--fix-aspect-ratio", action="store_true")
     p.add_argument("--fix-principal-point", action="store_true")

@@ -16,7 +16,8 @@ def add_parser(sub):
                                    "of the rotations (in the tangent space of the rotation), its covariance, the "
                                    "chi-square of the sessions' deviations from it (3 (K - 1) dof), and consistent "
                                    "when boresight compare's pod test of each session against the combination of the "
-                                   "others calls none moved (Holm over the sessions, family-wise alpha). Independent sessions share no common-mode error, but a "
+                                   "others calls none moved (Holm over the sessions, family-wise alpha). Independent "
+                                   "sessions share no common-mode error, but a "
                                    "constant AHRS bias in the body frame repeats unless the aircraft is re-levelled "
                                    "and re-headed. Exit code 0, 2 on bad input.")
     p.add_argument("sessions", nargs="+", metavar="S", help="session folders or result.json files (two or more)")

@@ -37,9 +37,11 @@ def add_parser(subparsers):
     p.add_argument("--body-frame", default="base_link", metavar="FRAME",
                    help="tf frame of the body: the IMU attitude is rotated into it by /tf_static or /tf when they "
                         "hold a transform to the IMU's header.frame_id (default base_link)")
-    p.add_argument("--ahrs-bias-sigma-deg", type=spec_number(ErrorSpec, "ahrs_bias_sigma_deg"), nargs="+", metavar="DEG",
+    p.add_argument("--ahrs-bias-sigma-deg", type=spec_number(ErrorSpec, "ahrs_bias_sigma_deg"),
+                   nargs="+", metavar="DEG",
                    help="AHRS absolute accuracy (1-sigma, deg): one value, or heading pitch roll; default [errors]'s")
-    p.add_argument("--pixel-sigma-px", type=spec_number(ErrorSpec, "pixel_sigma_px"), metavar="PX", help="target centre 1-sigma in the image (px)")
+    p.add_argument("--pixel-sigma-px", type=spec_number(ErrorSpec, "pixel_sigma_px"), metavar="PX",
+                   help="target centre 1-sigma in the image (px)")
     p.add_argument("--errors", metavar="FILE.toml", help="a TOML file with an [errors] table (session.toml's keys); "
                                                         "the options win over it")
     p.add_argument("--skip-corrupt", action="store_true",

@@ -51,11 +51,14 @@ def _what_arguments(p) -> None:
                         "own recorded targets (JSON pod.cameras[].sigma_deg)")
     p.add_argument("--camera", nargs="+", action="append", metavar="ID H V IFOV [YAW PITCH ROLL]",
                    help="a camera of the pod given here (repeat per camera): id, FOV H V, IFOV, nominal mounting (deg)")
-    p.add_argument("--min-points", type=integer(2, 1000, unit="points"), help="points each pod camera needs (default [quality] min_points, 3)")
+    p.add_argument("--min-points", type=integer(2, 1000, unit="points"),
+                   help="points each pod camera needs (default [quality] min_points, 3)")
     p.add_argument("--layout-distance-m", type=DISTANCE_M,
                    help="distance of the pod's target positions along each camera's axis (default: recommended)")
-    p.add_argument("--distances", type=number_list(DISTANCE_M, 100), default="2,4,5,10,20", help="target distances in m, comma-separated")
-    p.add_argument("--points", type=number_list(POINTS, 50), default="15", help="number(s) of target points, comma-separated")
+    p.add_argument("--distances", type=number_list(DISTANCE_M, 100), default="2,4,5,10,20",
+                   help="target distances in m, comma-separated")
+    p.add_argument("--points", type=number_list(POINTS, 50), default="15",
+                   help="number(s) of target points, comma-separated")
     p.add_argument("--spread", type=real(0.01, 1), default=0.8, help="fraction of the FOV covered by the grid")
     p.add_argument("--weights", choices=("error-model", "equal"),
                    help="the estimator planned for, as [solve] weights (default the --session's, error-model)")
@@ -77,7 +80,8 @@ def _error_arguments(p) -> None:
                         "required unless the --session gives [errors] target_sigma_m or the target's .pos")
     p.add_argument("--gps-ppm", type=real(0, 1000, unit="ppm"), default=0.0,
                    help="RTK rms, part proportional to the baseline (ppm, default 0)")
-    p.add_argument("--baseline-m", type=real(0, 100_000, unit="m"), default=10.0, help="RTK base to target (default 10 m)")
+    p.add_argument("--baseline-m", type=real(0, 100_000, unit="m"), default=10.0,
+                   help="RTK base to target (default 10 m)")
     p.add_argument("--ahrs-sigma-deg", nargs="+", type=spec_number(ErrorSpec, "ahrs_bias_sigma_deg"), metavar="DEG",
                    help="AHRS absolute attitude error (bias): one value or yaw pitch roll (default [errors] "
                         "ahrs_bias_sigma_deg, 0.1)")
@@ -89,7 +93,8 @@ def _error_arguments(p) -> None:
     p.add_argument("--camera-sigma-mm", nargs="+", type=MM, metavar=("H", "V"),
                    help="camera position survey error, horizontal [vertical] (mm; default [errors] camera_sigma_m, "
                         "else each camera's .pos sd, else the GPS rms)")
-    p.add_argument("--declination-sigma-deg", type=spec_number(ErrorSpec, "declination_sigma_deg"), help="declination error (default [errors], 0)")
+    p.add_argument("--declination-sigma-deg", type=spec_number(ErrorSpec, "declination_sigma_deg"),
+                   help="declination error (default [errors], 0)")
 
 
 def _output_arguments(p) -> None:

@@ -20,7 +20,8 @@ def add_parser(sub):
                                      "for 3.")
     p.add_argument("session", help="session folder")
     output_argument(p, "--out", kind="folder", help="output folder (default: reports/<session folder name>/)")
-    p.add_argument("--mc", type=integer(0, 10_000_000, unit="trials"), default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
+    p.add_argument("--mc", type=integer(0, 10_000_000, unit="trials"), default=2000, metavar="N",
+                   help="Monte Carlo trials (default 2000; 0 = off)")
     p.add_argument("--posterior-steps", type=integer(100, 1_000_000, unit="steps", off=0), default=1500, metavar="N",
                    help="emcee steps of the posterior section (default 1500; 0 = off)")
     p.add_argument("--lever-arm-m", type=real(0.001, 1000, unit="m"), default=1.0,

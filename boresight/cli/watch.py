@@ -19,7 +19,8 @@ def add_parser(sub):
                    help="stop when every camera meets the requirements (exit 0)")
     p.add_argument("--timeout", type=real(0, 31_622_400, unit="s"), metavar="S",
                    help="stop after S seconds; exit 3 if the requirements were not met by then")
-    p.add_argument("--poll-s", type=real(0.01, 3600, unit="s"), default=1.0, metavar="X", help="seconds between looks (default 1)")
+    p.add_argument("--poll-s", type=real(0.01, 3600, unit="s"), default=1.0, metavar="X",
+                   help="seconds between looks (default 1)")
     p.add_argument("--grace-s", type=real(0, 86400, unit="s"), default=30.0, metavar="S",
                    help="seconds a closed window's image may stay unreadable before it rejects the window "
                         "(default 30)")
