@@ -99,7 +99,7 @@ mutate_tests_verdict := $(FAST) tests/test_verdict.py tests/test_mutation_guards
 mutate_src_compare := boresight/estimate/compare.py
 mutate_tests_compare := $(FAST) tests/test_compare.py tests/test_compare_pod.py tests/test_combine.py
 mutate_src_combine := boresight/estimate/combine.py
-mutate_tests_combine := $(FAST) tests/test_combine.py
+mutate_tests_combine := $(FAST) tests/test_combine.py tests/test_combine_many.py
 mutate_src_planning := boresight/planning/single.py,boresight/planning/model.py,boresight/planning/pod.py,boresight/planning/checks.py
 mutate_tests_planning := $(FAST) tests/test_planning.py tests/test_plan_pod.py tests/test_mutation_guards.py
 
