@@ -4,7 +4,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["InputError", "SolveError"]
+__all__ = ["InputError", "SolveError", "quoted", "QUOTE_CHARS"]
+
+#: the most characters of a value quoted in a message (a longer one is cut, its length said)
+QUOTE_CHARS = 60
+
+
+def quoted(value, limit: int = QUOTE_CHARS) -> str:
+    """``repr(value)`` for a message, cut to about ``limit`` characters with the value's length said: a
+    200 000-character field is shown as ``'1111...' (200000 characters)``, never echoed whole. A value whose
+    repr is short enough is returned exactly as ``repr`` gives it."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    if not isinstance(value, (str, bytes)):
+        return f"{text[:limit]}... ({len(text)} characters)"
+    head = value[:limit - 2]
+    while len(repr(head)) > limit and len(head) > 1:     # escapes (\x01) take several characters each
+        head = head[:len(head) * 2 // 3]
+    r = repr(head)
+    return f"{r[:-1]}...{r[-1]} ({len(value)} {'bytes' if isinstance(value, bytes) else 'characters'})"
 
 
 class InputError(Exception):

@@ -335,7 +335,7 @@ def test_billion_laughs_and_deep_nesting_are_refused_fast(tmp_path):
 def test_file_level_refusals(tmp_path, good, monkeypatch):
     with pytest.raises(InputError, match="intrinsics file not found"):
         read_intrinsics(tmp_path / "missing.yaml")
-    with pytest.raises(InputError, match="is a directory"):
+    with pytest.raises(InputError, match="is a folder"):
         read_intrinsics(tmp_path)
     utf16 = tmp_path / "u16.yaml"
     utf16.write_bytes(good.read_text().encode("utf-16"))

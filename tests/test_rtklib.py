@@ -427,7 +427,7 @@ def test_utf8_bom_and_crlf_are_accepted(tmp_path):
 
 
 def test_non_regular_files_are_refused_without_blocking(tmp_path):
-    with pytest.raises(InputError, match="is a directory, not a regular RTKLIB .pos file"):
+    with pytest.raises(InputError, match="is a folder, not a regular RTKLIB .pos file"):
         read_pos(tmp_path)
     if os.path.exists("/dev/null"):
         with pytest.raises(InputError, match="character device"):

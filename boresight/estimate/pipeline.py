@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..errors import InputError, SolveError
+from ..errors import InputError, SolveError, quoted
 from ..formats.session import CameraSpec, Session, load_session
 from ..geometry.attitude import ANGLES, M321
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
@@ -115,7 +115,7 @@ def _solve_session(session: Session | str | os.PathLike, *, progress: bool = Fal
         session = load_session(session)
     weights = weights or session.solve.weights
     if weights not in WEIGHTS:
-        raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="weights")
+        raise InputError(f"{quoted(weights)} is not one of {', '.join(WEIGHTS)}", field="weights")
     acq = cached_acquisition_table(session, cache)
     n_images = {c.id: int((session.acquisitions[c.id].astype(str) != "").sum()) for c in session.cameras}
     solved, refused, hint = {}, {}, None

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..formats.session import Session
 from ..geometry.attitude import circular_mean, wrap_pi
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
@@ -52,7 +52,7 @@ def _ahrs_window(session: Session, acq, row: dict, reasons: list) -> None:
     w = _window(t_ahrs, acq.start, acq.end)
     n = w.stop - w.start
     if n == 0:
-        raise InputError(f"acquisition {acq.id!r}: no AHRS sample in window {acq.start} .. {acq.end} (GPST): "
+        raise InputError(f"acquisition {quoted(acq.id)}: no AHRS sample in window {acq.start} .. {acq.end} (GPST): "
                          "the files or time scales do not match", file=session.acquisitions_file,
                          line=int(acq.line))
     t_s = (t_ahrs[w] - t_ahrs[w.start]) / np.timedelta64(1, "s")
@@ -87,7 +87,7 @@ def _rtk_window(session: Session, acq, row: dict, reasons: list) -> None:
     g = _window(t_gnss, acq.start, acq.end)
     n_epochs = g.stop - g.start
     if n_epochs == 0:
-        raise InputError(f"acquisition {acq.id!r}: no RTK epoch of the target in window {acq.start} .. "
+        raise InputError(f"acquisition {quoted(acq.id)}: no RTK epoch of the target in window {acq.start} .. "
                          f"{acq.end} (GPST): the files or time scales do not match",
                          file=session.acquisitions_file, line=int(acq.line))
     fixed = np.flatnonzero(epochs["Q"].to_numpy()[g] == 1) + g.start

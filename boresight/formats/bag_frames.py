@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 
 __all__ = ["TF_MAX_MOTION_DEG", "TF_TOPICS", "TF_TYPES", "body_rotation", "collect_transforms"]
 
@@ -77,10 +77,10 @@ def body_rotation(edges, body_frame, imu_frame, bag=None):
     if not imu_frame:
         return None, "the IMU messages have an empty header.frame_id: their attitude is taken as the body's"
     if imu_frame == body_frame:
-        return None, f"the IMU is in the body frame {body_frame!r}: no transform needed"
+        return None, f"the IMU is in the body frame {quoted(body_frame)}: no transform needed"
     path = _path(edges, body_frame, imu_frame)
     if path is None:
-        return None, (f"no transform from {body_frame!r} to the IMU frame {imu_frame!r} in /tf_static or /tf: the "
+        return None, (f"no transform from {quoted(body_frame)} to the IMU frame {quoted(imu_frame)} in /tf_static or /tf: the "
                       f"IMU's attitude is taken as the body's")
     for key, _ in path:
         if edges[key][2] > TF_MAX_MOTION_DEG:
@@ -93,5 +93,5 @@ def body_rotation(edges, body_frame, imu_frame, bag=None):
     chain = " -> ".join([body_frame] + [k[1] if f else k[0] for k, f in path])
     topics = "/".join(sorted({edges[k][1] for k, _ in path}))
     ypr = R.as_euler("ZYX", degrees=True)
-    return R, (f"IMU attitude rotated into {body_frame!r} by the transform {chain} ({topics}; yaw {ypr[0]:.3f}, "
+    return R, (f"IMU attitude rotated into {quoted(body_frame)} by the transform {chain} ({topics}; yaw {ypr[0]:.3f}, "
                f"pitch {ypr[1]:.3f}, roll {ypr[2]:.3f} deg about z, y, x)")

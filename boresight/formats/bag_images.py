@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 
 __all__ = ["ENCODINGS", "decode_frame", "frame_size", "select_frames"]
 
@@ -39,7 +39,7 @@ def frame_size(msgtype, m, bag, topic, stamp, field):
         data = np.asarray(m.data, dtype=np.uint8).tobytes()
         magic = data[:8]
         if magic != b"\x89PNG\r\n\x1a\n" and magic[:2] != b"\xff\xd8":
-            raise InputError(f"CompressedImage format {m.format!r}: not a PNG or JPEG", file=bag, field=field)
+            raise InputError(f"CompressedImage format {quoted(m.format)}: not a PNG or JPEG", file=bag, field=field)
         h = image_header(data, _where(bag, topic, stamp))
         return h.width, h.height
     return int(m.width), int(m.height)
@@ -52,14 +52,14 @@ def decode_frame(msgtype, m, field, bag, stamp=0, topic=""):
         data = np.asarray(m.data, dtype=np.uint8).tobytes()
         kind = "png" if data[:8] == b"\x89PNG\r\n\x1a\n" else "jpeg" if data[:2] == b"\xff\xd8" else None
         if kind is None:
-            raise InputError(f"CompressedImage format {m.format!r}: not a decodable PNG or JPEG (grey or BGR)",
+            raise InputError(f"CompressedImage format {quoted(m.format)}: not a decodable PNG or JPEG (grey or BGR)",
                              file=bag, field=field)
         img = decode_image(data, _where(bag, topic, stamp) if stamp else f"{bag} {field}")
         note = (f"{field}: JPEG frames: lossy compression moves the target centre (record raw or PNG-compressed "
                 "images)") if kind == "jpeg" else None
         return img, note
     if m.encoding not in ENCODINGS:
-        raise InputError(f"image encoding {m.encoding!r} is not one of {', '.join(ENCODINGS)}", file=bag, field=field)
+        raise InputError(f"image encoding {quoted(m.encoding)} is not one of {', '.join(ENCODINGS)}", file=bag, field=field)
     dtype, ch = ENCODINGS[m.encoding]
     h, w, step = int(m.height), int(m.width), int(m.step)
     row = w * ch * np.dtype(dtype).itemsize
@@ -92,13 +92,13 @@ def select_frames(messages, windows, bag, topic, field, size=None, intrinsics_fi
         if size is not None:
             got = frame_size(msgtype, m, bag, topic, stamp, field)
             if tuple(got) != tuple(size):
-                raise InputError(f"the frame on {topic!r} at {_iso(stamp)} UTC is {got[0]}x{got[1]} px but the "
+                raise InputError(f"the frame on {quoted(topic)} at {_iso(stamp)} UTC is {got[0]}x{got[1]} px but the "
                                  f"intrinsics are for {size[0]}x{size[1]}", file=intrinsics_file or bag, field=field)
         for k in np.flatnonzero((starts <= stamp) & (stamp <= ends)):
             if best[k] is None or abs(stamp - mids[k]) < best[k][0]:
                 best[k] = (abs(stamp - mids[k]), stamp, msgtype, m)
     if all(b is None for b in best):
-        raise InputError(f"no frame on {topic!r} in any of the {len(windows)} windows ({n_frames} frames on the "
+        raise InputError(f"no frame on {quoted(topic)} in any of the {len(windows)} windows ({n_frames} frames on the "
                          "topic)", file=bag, field=field)
     frames, notes = [], set()
     for b in best:
@@ -111,6 +111,6 @@ def select_frames(messages, windows, bag, topic, field, size=None, intrinsics_fi
     missing = [w["id"] for w, f in zip(windows, frames) if f is None]
     if missing:
         shown = ", ".join(missing[:8]) + (", ..." if len(missing) > 8 else "")
-        notes.add(f"{field}: no frame on {topic!r} in {len(missing)} of {len(windows)} windows ({shown}): left "
+        notes.add(f"{field}: no frame on {quoted(topic)} in {len(missing)} of {len(windows)} windows ({shown}): left "
                   "empty (not seen)")
     return frames, sorted(n for n in notes if n)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 
 __all__ = ["RosSource", "parse_ros_table", "resolve_errors", "write_session"]
 
@@ -87,7 +87,7 @@ def resolve_errors(errors_file=None, ahrs_bias_sigma_deg=None, pixel_sigma_px=No
             vals = vals * 3
         if len(vals) != (3 if triple else 1) or any(isinstance(x, bool) or not isinstance(x, (int, float))
                                                     for x in vals):
-            raise InputError(f"{v!r}: expected {'1 or 3 numbers' if triple else 'a number'}", field=option)
+            raise InputError(f"{quoted(v)}: expected {'1 or 3 numbers' if triple else 'a number'}", field=option)
         lo, hi = meta[key]["lo"], meta[key]["hi"]
         for x in vals:
             if not np.isfinite(x) or not lo <= x <= hi:

@@ -9,7 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from .textfile import decode_text, read_regular_file
+from ..errors import InputError, quoted
+
+#: the largest windows CSV read (bytes)
+MAX_WINDOWS_BYTES = 10_000_000
 
 __all__ = ["ID_PATTERN", "STILL_HALF_WIDTH_S", "STILL_MAX_GAP_S", "STILL_MAX_SPREAD_M", "STILL_MIN_DURATION_S",
            "find_still_windows", "format_windows", "read_windows_csv"]
@@ -72,12 +76,7 @@ def read_windows_csv(path) -> list[dict]:
     end_ns, line``. Ids are letters, digits, ``_ . -`` and unique; start < end; windows do not overlap."""
     import csv
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as e:
-        raise InputError(f"cannot read the windows file ({e.strerror})", file=path) from None
-    except UnicodeDecodeError:
-        raise InputError("not UTF-8 text", file=path) from None
+    text = decode_text(read_regular_file(path, max_bytes=MAX_WINDOWS_BYTES, what="windows file"), path)
     rows = [(n, [f.strip() for f in r]) for n, r in enumerate(csv.reader(text.splitlines()), 1)
             if any(f.strip() for f in r)]
     if not rows or rows[0][1] != ["id", "start", "end"]:
@@ -87,9 +86,9 @@ def read_windows_csv(path) -> list[dict]:
         if len(r) != 3:
             raise InputError(f"{len(r)} fields, expected 3 (id,start,end)", file=path, line=n)
         if not ID_PATTERN.fullmatch(r[0]):
-            raise InputError(f"{r[0]!r}: a window id is letters, digits, '_', '.', '-'", file=path, line=n, field="id")
+            raise InputError(f"{quoted(r[0])}: a window id is letters, digits, '_', '.', '-'", file=path, line=n, field="id")
         if r[0] in seen:
-            raise InputError(f"window id {r[0]!r} already used on line {seen[r[0]]}", file=path, line=n, field="id")
+            raise InputError(f"window id {quoted(r[0])} already used on line {seen[r[0]]}", file=path, line=n, field="id")
         seen[r[0]] = n
         t = []
         for value, field in ((r[1], "start"), (r[2], "end")):
@@ -99,7 +98,7 @@ def read_windows_csv(path) -> list[dict]:
             except ValueError:
                 t.append(None)
             if t[-1] is None:
-                raise InputError(f"{value!r} is not an ISO 8601 UTC time yyyy-mm-ddThh:mm:ss[.fff]", file=path,
+                raise InputError(f"{quoted(value)} is not an ISO 8601 UTC time yyyy-mm-ddThh:mm:ss[.fff]", file=path,
                                  line=n, field=field)
         if t[0] >= t[1]:
             raise InputError("start is not before end", file=path, line=n, field="end")

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry import timescales
 from .textfile import decode_text
 
@@ -88,7 +88,7 @@ def _check_header(header, header_line, columns, path) -> None:
     if callable(columns):
         columns(header)
     elif header != list(columns):
-        raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
+        raise InputError(f"header must be exactly {','.join(columns)} (found {quoted(','.join(header))})",
                          file=path, line=header_line)
 
 
@@ -219,13 +219,13 @@ def parse_times(values, lines, path, column, scale):
         for k, s in enumerate(values):
             m = _ISO.fullmatch(s)
             if not m:
-                raise InputError(f"{s!r} {what}", file=path, line=lines[k], field=column)
+                raise InputError(f"{quoted(s)} {what}", file=path, line=lines[k], field=column)
             fields[k, :6] = [int(g) for g in m.groups()[:6]]
             fields[k, 6] = int((m[7] or ".")[1:].ljust(9, "0"))
     try:
         return timescales.fields_to_gpst(*fields[:, :6].T, scale, ns=fields[:, 6])
     except timescales.TimeFieldError as e:
-        raise InputError(f"{values[e.index]!r} {what}: {e.reason}", file=path, line=lines[e.index],
+        raise InputError(f"{quoted(values[e.index])} {what}: {e.reason}", file=path, line=lines[e.index],
                          field=column) from None
 
 
@@ -239,13 +239,13 @@ def parse_numbers(values, lines, path, column, lo, hi, lo_open=False):
           else pd.Series(values, dtype=object).str.fullmatch(_NUMBER).to_numpy(dtype=bool))
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
-        raise InputError(f"{values[k]!r} is not a number", file=path, line=lines[k], field=column)
+        raise InputError(f"{quoted(values[k])} is not a number", file=path, line=lines[k], field=column)
     v = np.array(values, dtype=float)
     bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         lb = "(" if lo_open else "["
-        raise InputError(f"{values[k]} is outside {lb}{lo:g}, {hi:g}]", file=path, line=lines[k], field=column)
+        raise InputError(f"{quoted(values[k])} is outside {lb}{lo:g}, {hi:g}]", file=path, line=lines[k], field=column)
     return v
 
 

@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import yaml
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from .output import atomic_write_text
 
 if TYPE_CHECKING:
@@ -130,7 +130,7 @@ def _cameras(result, intrinsics, positions, where) -> list[_Camera]:
     for k, e in enumerate(cams):
         cid = e.get("id") if isinstance(e, dict) else None
         if not isinstance(cid, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", cid):
-            raise InputError(f"camera id {cid!r} is not letters, digits, '_', '.', '-'", file=where,
+            raise InputError(f"camera id {quoted(cid)} is not letters, digits, '_', '.', '-'", file=where,
                              field=f"cameras[{k}].id")
         M = _matrix(e.get("M_cam_body"), (3, 3), where, f"cameras[{k}].M_cam_body")
         if not np.allclose(M @ M.T, np.eye(3), atol=1e-6) or np.linalg.det(M) < 0:
@@ -296,9 +296,9 @@ def export(result: dict, fmt: str, out_dir, *, parent: str = "base_link", intrin
     ``[ros] image_topics``, :func:`session_ros`). Raises ``InputError``; issues ``ExportWarning`` for what
     the format cannot represent."""
     if fmt not in _WRITERS:
-        raise InputError(f"{fmt!r} is not one of {', '.join(FORMATS)}", field="--format")
+        raise InputError(f"{quoted(fmt)} is not one of {', '.join(FORMATS)}", field="--format")
     if not _FRAME.fullmatch(parent or ""):
-        raise InputError(f"{parent!r} is not a ROS frame name", field="--parent")
+        raise InputError(f"{quoted(parent)} is not a ROS frame name", field="--parent")
     cams = _cameras(result, intrinsics, positions, None)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     if fmt == "kalibr":

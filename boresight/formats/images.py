@@ -44,7 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from .image_headers import (
     ACCEPTED_FORMATS,
     MAX_IMAGE_FILE_BYTES,
@@ -88,9 +88,9 @@ def _png_chunks(data: bytes, check_crc: bool = True):
             raise HeaderError("truncated PNG (a chunk is cut off)")
         length, ctype = struct.unpack_from(">I4s", data, pos)
         if length > 0x7FFFFFFF or pos + 12 + length > len(data):
-            raise HeaderError(f"truncated or corrupt PNG (chunk {ctype!r} of {length} bytes does not fit)")
+            raise HeaderError(f"truncated or corrupt PNG (chunk {quoted(ctype)} of {length} bytes does not fit)")
         if not ctype.isalpha() or not ctype.isascii():
-            raise HeaderError(f"corrupt PNG (chunk type {ctype!r})")
+            raise HeaderError(f"corrupt PNG (chunk type {quoted(ctype)})")
         (crc,) = struct.unpack_from(">I", data, pos + 8 + length)
         if check_crc and zlib.crc32(view[pos + 4:pos + 8 + length]) != crc:
             raise HeaderError(f"corrupt PNG (CRC error in chunk {ctype.decode()})")

@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 import yaml
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry.camera import Intrinsics
 from .textfile import decode_text, read_regular_file
 
@@ -88,7 +88,7 @@ def _scalar(ev, path):
         return value
     if ev.tag in (_TAG + "int", _TAG + "float") and _is_number(value):
         return _number(value)
-    raise InputError(f"{_UNREADABLE}: unsupported YAML tag {ev.tag!r} on {value[:40]!r}", file=path, line=line)
+    raise InputError(f"{_UNREADABLE}: unsupported YAML tag {quoted(ev.tag)} on {value[:40]!r}", file=path, line=line)
 
 
 def _is_number(text):
@@ -170,11 +170,11 @@ def _build(events, path) -> tuple[dict, dict]:
                 elif ev.tag in (None, "!", _TAG + "map"):
                     container = {}
                 else:
-                    raise InputError(f"{_UNREADABLE}: unsupported YAML tag {ev.tag!r}", file=path, line=line)
+                    raise InputError(f"{_UNREADABLE}: unsupported YAML tag {quoted(ev.tag)}", file=path, line=line)
             elif ev.tag in (None, "!", _TAG + "seq"):
                 container = []
             else:
-                raise InputError(f"{_UNREADABLE}: unsupported YAML tag {ev.tag!r}", file=path, line=line)
+                raise InputError(f"{_UNREADABLE}: unsupported YAML tag {quoted(ev.tag)}", file=path, line=line)
             name = stack[-1][1] if stack and isinstance(stack[-1][0], dict) else None
             if stack and stack[-1][2] and name:
                 name = f"{stack[-1][2]}.{name}"
@@ -205,13 +205,13 @@ def _matrix(m: _Matrix, path, name) -> np.ndarray:
     count = 1
     for s in sizes:
         if not (isinstance(s, float) and s.is_integer() and 0 <= s <= MAX_MATRIX_VALUES):
-            raise InputError(f"matrix size {s!r} is not a whole number in 0..{MAX_MATRIX_VALUES}", **where)
+            raise InputError(f"matrix size {quoted(s)} is not a whole number in 0..{MAX_MATRIX_VALUES}", **where)
         count *= int(s)
     dt = m["dt"]
     match = _DT.fullmatch(dt) if isinstance(dt, str) else None
     channels = int(match[1] or 1) if match else 0
     if not match or channels > 512:
-        raise InputError(f"matrix dt {dt!r} is not an OpenCV element type (d, f, u, \"2f\", ...)", **where)
+        raise InputError(f"matrix dt {quoted(dt)} is not an OpenCV element type (d, f, u, \"2f\", ...)", **where)
     count *= channels
     data = m["data"] if isinstance(m["data"], list) else [m["data"]]
     if count > MAX_MATRIX_VALUES:
@@ -226,7 +226,7 @@ def _matrix(m: _Matrix, path, name) -> np.ndarray:
         lo, hi = (0, 1) if dtype.kind == "b" else (np.iinfo(dtype).min, np.iinfo(dtype).max)
         if not (np.all(np.isfinite(values)) and np.all(values == np.round(values))
                 and np.all(values >= lo) and np.all(values <= hi)):
-            raise InputError(f"matrix data are not all integers of type {dt!r}", **where)
+            raise InputError(f"matrix data are not all integers of type {quoted(dt)}", **where)
     shape = [int(s) for s in sizes] + ([channels] if channels > 1 else [])
     with np.errstate(over="ignore"):
         return values.astype(dtype).reshape(shape)

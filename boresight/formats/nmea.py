@@ -47,10 +47,14 @@ from pynmeagps.exceptions import NMEAMessageError, NMEAParseError, NMEATypeError
 from pynmeagps.nmeahelpers import calc_checksum, get_parts
 from pynmeagps.nmeatypes_core import VALCKSUM
 
-from ..errors import InputError
+from .textfile import read_regular_file
+from ..errors import InputError, quoted
 from ..geometry import timescales
 from ..geometry.geodesy import enu_cov_to_ecef, geodetic_to_ecef
 from .rtklib import PosSolution
+
+#: the largest NMEA log read (bytes): the limit of every text input (formats.session_files.MAX_TEXT_BYTES)
+MAX_NMEA_BYTES = 200_000_000
 
 __all__ = [
     "FIX_QUALITY_Q",
@@ -133,7 +137,7 @@ def _decimal(text: str, path, n, field, *, required=True):
         return None, None
     m = _DECIMAL.fullmatch(text)
     if not m:
-        raise InputError(f"{text!r} is not a number", file=path, line=n, field=field)
+        raise InputError(f"{quoted(text)} is not a number", file=path, line=n, field=field)
     return float(text), len(m.group(2) or "")
 
 
@@ -141,15 +145,15 @@ def _dmm(value: str, hemi: str, path, n, field, degree_digits, hemis, limit):
     """NMEA ``(d)ddmm.mmmm`` + hemisphere -> (signed degrees, decimals of minutes), exactly."""
     m = _DMM.fullmatch(value)
     if not m or len(m.group(1)) != degree_digits:
-        raise InputError(f"{value!r} is not {'d' * degree_digits}mm.mmmm", file=path, line=n, field=field)
+        raise InputError(f"{quoted(value)} is not {'d' * degree_digits}mm.mmmm", file=path, line=n, field=field)
     if hemi not in hemis:
-        raise InputError(f"hemisphere {hemi!r} is not {' or '.join(hemis)}", file=path, line=n, field=field)
+        raise InputError(f"hemisphere {quoted(hemi)} is not {' or '.join(hemis)}", file=path, line=n, field=field)
     minutes = float(m.group(2))
     if minutes >= 60:
-        raise InputError(f"{value!r}: {minutes} minutes >= 60", file=path, line=n, field=field)
+        raise InputError(f"{quoted(value)}: {minutes} minutes >= 60", file=path, line=n, field=field)
     deg = int(m.group(1)) + minutes / 60.0
     if deg > limit:
-        raise InputError(f"{value!r} is beyond {limit} deg", file=path, line=n, field=field)
+        raise InputError(f"{quoted(value)} is beyond {limit} deg", file=path, line=n, field=field)
     return (-deg if hemi in "SW" else deg), len(m.group(3))
 
 
@@ -175,7 +179,7 @@ def _gga(msg, path, n) -> dict:
                          line=n, field="GGA.sep")
     for unit, name in ((p[9], "GGA.altUnit"), (p[11], "GGA.sepUnit")):
         if unit != "M":
-            raise InputError(f"unit {unit!r} is not metres 'M'", file=path, line=n, field=name)
+            raise InputError(f"unit {quoted(unit)} is not metres 'M'", file=path, line=n, field=name)
     # a receiver that leaves the DGPS age and station off altogether (12 fields, not 14 with two empty ones):
     # pynmeagps then has no attribute for them; an absent or empty field is 0, as in RTKLIB's .pos
     ns, age = getattr(msg, "numSV", None), getattr(msg, "diffAge", None)
@@ -195,7 +199,7 @@ def _gst(msg, path, n) -> tuple[float, float, float] | None:
     for name in names:
         v = getattr(msg, name)
         if not isinstance(v, float) or not np.isfinite(v) or v < 0:
-            raise InputError(f"{v!r} is not a standard deviation in metres (no RTK sigma for this epoch)",
+            raise InputError(f"{quoted(v)} is not a standard deviation in metres (no RTK sigma for this epoch)",
                              file=path, line=n, field=f"GST.{name}")
         sig.append(v)
     return tuple(sig)
@@ -303,12 +307,7 @@ def read_nmea(path: str | Path) -> NmeaSolution:
     Issues ``NmeaPrecisionWarning`` when the coordinates are rounded more coarsely than the GST sigma.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError("NMEA file not found", file=path)
-    try:
-        text = path.read_bytes().decode("ascii", errors="replace")
-    except OSError as e:
-        raise InputError(f"cannot read ({e.strerror})", file=path) from None
+    text = read_regular_file(path, max_bytes=MAX_NMEA_BYTES, what="NMEA file").decode("ascii", errors="replace")
     epochs, comments = _group(path, text.splitlines())
     any_gst = any(e["gst"] is not None for e in epochs)
     if not any(e["gga"] for e in epochs):

@@ -58,7 +58,8 @@ import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, quoted
+from .textfile import input_problem
 
 __all__ = ["resolve_inside", "check_output_path", "check_outputs", "check_folder_output", "replacing_folder",
            "write_marker", "read_marker", "MARKER", "GUARD_RULE"]
@@ -75,7 +76,7 @@ def resolve_inside(root: str | Path, value: str, *, file: str | Path | None, lin
     """``root / value`` with ``..`` normalised away, or InputError if it would leave ``root`` (see the
     module docstring). Nothing is opened or stat-ed."""
     def refuse(why):
-        return InputError(f"{value!r} {why}", file=file, line=line, field=field)
+        return InputError(f"{quoted(value)} {why}", file=file, line=line, field=field)
 
     if not isinstance(value, str) or not value.strip():
         raise InputError("empty path", file=file, line=line, field=field)
@@ -109,7 +110,7 @@ def check_output_path(path: str | Path, *, inputs: Iterable[str | Path],
     Returns ``path`` as a Path."""
     shown = os.fspath(path)  # as the user wrote it (Path would drop a './')
     given = Path(path)
-    out = given.resolve()
+    out = _real(given)
     exists = os.path.lexists(given)
 
     def refuse(why, other):
@@ -118,14 +119,14 @@ def check_output_path(path: str | Path, *, inputs: Iterable[str | Path],
 
     for inp in inputs:
         ip = Path(inp)
-        res = ip.resolve()
+        res = _real(ip)
         if out == res or (exists and ip.exists() and _samefile(given, ip)):
             raise refuse("is an input of this run:", ip)
         if _inside(out, res):
             raise refuse("is inside the input", ip)
     for d in input_dirs:
         dp = Path(d)
-        res = dp.resolve()
+        res = _real(dp)
         if _inside(out, res):
             raise refuse("is inside the input folder", dp)
         if _inside(res, out):
@@ -142,9 +143,9 @@ def _samefile(a: Path, b: Path) -> bool:
 
 # ----------------------------------------------------------------------------------------- the guard
 
-def _kind(st_mode: int) -> str | None:
-    from .textfile import file_kind
-    return None if stat.S_ISDIR(st_mode) else file_kind(st_mode)
+def _real(p: str | Path) -> Path:
+    """``p`` with its symbolic links resolved (``os.path.realpath``: a loop is left as it is, never raises)."""
+    return Path(os.path.realpath(p))
 
 
 def check_outputs(*, inputs: Iterable[str | Path | None], outputs: Mapping[str, str | Path | None],
@@ -174,14 +175,11 @@ def check_outputs(*, inputs: Iterable[str | Path | None], outputs: Mapping[str, 
         if inp is None:
             continue
         ip = Path(inp)
-        try:
-            st = os.stat(ip)
-        except (OSError, ValueError):
-            st = None
-        if st is not None and _kind(st.st_mode):
-            raise InputError(f"is {_kind(st.st_mode)}, not a regular file or a folder: refused as an input",
-                             file=os.fspath(inp))
-        ins.append((os.fspath(inp), ip.resolve(), st))
+        problem = input_problem(ip)                     # the input door's look: a loop, a FIFO, a device...
+        if problem:
+            raise InputError(f"{problem}, not a regular file or a folder: refused as an input", file=os.fspath(inp))
+        st = _stat(ip)
+        ins.append((os.fspath(inp), _real(ip), st))
         if st is not None and stat.S_ISDIR(st.st_mode):   # links inside an input folder: their targets are read too
             ins += [(f"{os.fspath(inp)} (via the link {link})", target, _stat(target))
                     for link, target in _links_inside(ip)]
@@ -189,7 +187,7 @@ def check_outputs(*, inputs: Iterable[str | Path | None], outputs: Mapping[str, 
     seen = []
     for opt, out in given.items():
         shown = os.fspath(outputs[opt])
-        res = out.resolve()
+        res = _real(out)
         try:
             ost = os.stat(out)
         except (OSError, ValueError):
@@ -243,7 +241,7 @@ def _links_inside(folder: Path, max_entries: int = 100_000) -> list[tuple[str, P
                 for e in it:
                     seen += 1
                     if e.is_symlink():
-                        found.append((e.path, Path(e.path).resolve()))
+                        found.append((e.path, _real(e.path)))
                     elif e.is_dir(follow_symlinks=False):
                         stack.append(e.path)
         except OSError:
@@ -267,12 +265,14 @@ def read_marker(folder: str | Path) -> dict | None:
     return d
 
 
-def write_marker(folder: str | Path, *, command: str) -> None:
-    """Mark ``folder`` as written by ``boresight <command>`` (its entries listed), atomically."""
+def write_marker(folder: str | Path, *, command: str, keep: Iterable[str] = ()) -> None:
+    """Mark ``folder`` as written by ``boresight <command>`` (its entries listed, but those of ``keep``: the
+    user's, which the command did not write), atomically."""
     from .. import __version__
     from .output import atomic_write_text
-    folder = Path(folder)
-    entries = sorted(e.name for e in folder.iterdir() if e.name != MARKER and not e.name.startswith(f".{MARKER}"))
+    folder, keep = Path(folder), set(keep)
+    entries = sorted(e.name for e in folder.iterdir() if e.name != MARKER and not e.name.startswith(f".{MARKER}")
+                     and e.name not in keep)
     atomic_write_text(folder / MARKER, json.dumps({"command": command, "version": __version__,
                                                    "entries": entries}, indent=1) + "\n")
 
@@ -322,7 +322,7 @@ def replacing_folder(out: str | Path, *, command: str, force: bool, option: str 
     kept); on any failure it is removed and ``out`` is untouched. Refusals: :func:`check_folder_output`."""
     shown = os.fspath(out)
     check_folder_output(out, command=command, force=force, option=option, force_flag=force_flag, names=names)
-    target = Path(out).resolve() if Path(out).is_symlink() else Path(os.path.abspath(out))
+    target = _real(out) if Path(out).is_symlink() else Path(os.path.abspath(out))
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
     try:

@@ -51,9 +51,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from .textfile import check_input
+from ..errors import InputError, quoted
 from .bag_images import select_frames
-from .bag_windows import ID_PATTERN, STILL_MAX_SPREAD_M, STILL_MIN_DURATION_S, find_still_windows, read_windows_csv
+from .bag_windows import MAX_WINDOWS_BYTES, ID_PATTERN, STILL_MAX_SPREAD_M, STILL_MIN_DURATION_S, find_still_windows, read_windows_csv
 
 # OpenCV, scipy, pyproj, pandas and rosbags are imported where used: registering the CLI sub-command
 # (add_parser) must not slow down every other command.
@@ -79,7 +80,7 @@ def imu_to_ypr_deg(q_xyzw, frame: str = "enu-flu") -> np.ndarray:
 
     from ..geometry.attitude import euler321_from_matrix
     if frame not in IMU_FRAMES:
-        raise ValueError(f"frame must be one of {IMU_FRAMES}, not {frame!r}")
+        raise ValueError(f"frame must be one of {IMU_FRAMES}, not {quoted(frame)}")
     q = np.asarray(q_xyzw, dtype=float)
     R = Rotation.from_quat(q.reshape(-1, 4)).as_matrix()  # normalises
     Rt = np.swapaxes(R, -1, -2)
@@ -98,8 +99,7 @@ def _iso(t_ns, unit="ns"):
 def _open(bag: Path):
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
-    if not bag.exists():
-        raise InputError("bag not found", file=bag)
+    check_input(bag, what="bag", kind="any")                      # the input door: a loop, a FIFO, a device...
     try:
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.LATEST))
         reader.open()
@@ -112,10 +112,10 @@ def _connections(reader, topic, types, option, bag):
     conns = [c for c in reader.connections if c.topic == topic]
     if not conns:
         known = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
-        raise InputError(f"topic {topic!r} is not in the bag (its topics: {known})", file=bag, field=option)
+        raise InputError(f"topic {quoted(topic)} is not in the bag (its topics: {known})", file=bag, field=option)
     wrong = sorted({c.msgtype for c in conns} - set(types))
     if wrong:
-        raise InputError(f"topic {topic!r} is {', '.join(wrong)}, expected {' or '.join(types)}", file=bag,
+        raise InputError(f"topic {quoted(topic)} is {', '.join(wrong)}, expected {' or '.join(types)}", file=bag,
                          field=option)
     return conns
 
@@ -284,18 +284,18 @@ def _fix_ecef(fix):
 def _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force, body_frame="base_link"):
     from .intrinsics import read_intrinsics
     if not isinstance(body_frame, str) or not _FRAME_ID.fullmatch(body_frame):
-        raise InputError(f"{body_frame!r} is not a tf frame name", field="--body-frame")
+        raise InputError(f"{quoted(body_frame)} is not a tf frame name", field="--body-frame")
     if imu_frame not in IMU_FRAMES:
-        raise InputError(f"{imu_frame!r} is not one of {', '.join(IMU_FRAMES)}", field="--imu-frame")
+        raise InputError(f"{quoted(imu_frame)} is not one of {', '.join(IMU_FRAMES)}", field="--imu-frame")
     if heading_reference not in ("magnetic", "true"):
-        raise InputError(f"{heading_reference!r} is not magnetic or true", field="--heading-reference")
+        raise InputError(f"{quoted(heading_reference)} is not magnetic or true", field="--heading-reference")
     d = declination_deg
     if heading_reference == "magnetic":
         if d is None:
             raise InputError("a magnetic heading needs the declination (deg, east positive) or 'wmm'",
                              field="--declination-deg")
         if d != "wmm" and (isinstance(d, (bool, str)) or not -180 <= float(d) <= 180):
-            raise InputError(f"{d!r} is not a number in [-180, 180] or 'wmm'", field="--declination-deg")
+            raise InputError(f"{quoted(d)} is not a number in [-180, 180] or 'wmm'", field="--declination-deg")
     elif d not in (None, 0, 0.0):
         raise InputError("a true heading takes no declination", field="--declination-deg")
     if not cameras:
@@ -303,10 +303,10 @@ def _check_options(out, cameras, imu_frame, heading_reference, declination_deg, 
     ids = []
     for cam in cameras:
         if len(cam) != 4:
-            raise InputError(f"{cam!r}: expected (id, fix topic, image topic, intrinsics yaml)", field="--camera")
+            raise InputError(f"{quoted(cam)}: expected (id, fix topic, image topic, intrinsics yaml)", field="--camera")
         cid = cam[0]
         if not ID_PATTERN.fullmatch(cid) or cid in ("id", "start", "end", "target") or cid in ids:
-            raise InputError(f"{cid!r}: a camera id is letters, digits, '_', '.', '-', unique, not "
+            raise InputError(f"{quoted(cid)}: a camera id is letters, digits, '_', '.', '-', unique, not "
                              "id/start/end/target", field="--camera")
         ids.append(cid)
     from .paths import check_folder_output
@@ -343,7 +343,7 @@ def _check_window_data(wins, imu_t, fix_t, windows, bag, imu_topic, fix_topic):
         for t, what, topic in ((imu_t, "IMU message", imu_topic), (fix_t, "target fix", fix_topic)):
             if not ((t >= w["start_ns"]) & (t <= w["end_ns"])).any():
                 span = " .. ".join(_iso([w["start_ns"], w["end_ns"]], "ms"))
-                raise InputError(f"window {w['id']} ({span} UTC) holds no {what} on {topic!r}: the windows and the "
+                raise InputError(f"window {w['id']} ({span} UTC) holds no {what} on {quoted(topic)}: the windows and the "
                                  "bag do not match", file=windows or bag, line=w.get("line"), field="--windows")
 
 
@@ -391,6 +391,8 @@ def import_rosbag(bag, out, *, imu_topic, target_fix_topic, cameras, imu_frame="
     intrinsics = _check_options(out, cameras, imu_frame, heading_reference, declination_deg, force, body_frame)
     errors, error_notes = resolve_errors(errors_file, ahrs_bias_sigma_deg, pixel_sigma_px)
     counter = _Counter(skip_corrupt)
+    if windows is not None:                                        # through the door before the bag is opened
+        check_input(windows, what="windows file", max_bytes=MAX_WINDOWS_BYTES)
     reader = _open(bag)
     try:
         imu, fixes, wins, rejected, frames, edges, notes = _read_bag(bag, reader, imu_topic, target_fix_topic,

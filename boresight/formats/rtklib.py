@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry import timescales
 from ..geometry.geodesy import (
     M_ned_ecef,
@@ -117,7 +117,7 @@ def _parse_header(path, lines):
         elif names[0] == "x-ecef(m)":
             layout, expected = "xyz", _XYZ_COLUMNS
         else:
-            raise InputError(f"unsupported solution layout starting with column {names[0]!r} "
+            raise InputError(f"unsupported solution layout starting with column {quoted(names[0])} "
                              "(only llh 'latitude(deg)' and xyz 'x-ecef(m)' in decimal degrees/metres)",
                              file=path, line=i + 1)
         missing = [c for c in expected if c not in names]
@@ -307,11 +307,11 @@ def write_pos(path, time_gpst, ecef_m, Q, ns, cov_ecef_m2, *, layout="llh", time
     ``time_scale`` "GPST", "UTC" or "JST". Times are written to the millisecond.
     """
     if layout not in ("llh", "xyz"):
-        raise ValueError(f"layout must be 'llh' or 'xyz', not {layout!r}")
+        raise ValueError(f"layout must be 'llh' or 'xyz', not {quoted(layout)}")
     if time_format not in ("date", "week"):
-        raise ValueError(f"time_format must be 'date' or 'week', not {time_format!r}")
+        raise ValueError(f"time_format must be 'date' or 'week', not {quoted(time_format)}")
     if time_scale not in _SCALES:
-        raise ValueError(f"time_scale must be one of {_SCALES}, not {time_scale!r}")
+        raise ValueError(f"time_scale must be one of {_SCALES}, not {quoted(time_scale)}")
     t = np.asarray(time_gpst, dtype="datetime64[ns]").ravel()
     xyz = np.asarray(ecef_m, dtype=float).reshape(-1, 3)
     n = len(t)

@@ -12,7 +12,7 @@ import re
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry import timescales
 from .csvfile import all_numbers, iso_fields_fixed
 
@@ -25,7 +25,7 @@ _CLOCK = re.compile(r"(\d{1,2}):(\d{1,2}):(\d{1,2})(\.\d*)?")
 
 def _number(text, path, line, field):
     if not _NUMBER.fullmatch(text):
-        raise InputError(f"{text!r} is not a number", file=path, line=line, field=field)
+        raise InputError(f"{quoted(text)} is not a number", file=path, line=line, field=field)
     return float(text)
 
 

@@ -11,6 +11,7 @@ or column. Inputs are only read, never modified.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry.camera import Intrinsics
 from ..geometry.declination import decimal_year, wmm_declination_deg
 from ..geometry.geodesy import ecef_to_geodetic
@@ -37,7 +38,7 @@ from .session_files import (
     read_pixels,
 )
 from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_table
-from .textfile import read_regular_file
+from .textfile import check_input, input_refusal, read_regular_file
 from .toml import TomlDoc, parse_toml
 
 __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec",
@@ -140,8 +141,10 @@ def _file_key(T: TomlDoc, root: Path, d, key, table, index=None, default=None) -
     value = T.string(d, key, table, index=index, default=default)
     name = (f"{table}[{index}]." if index is not None else f"{table}." if table else "") + key
     full = resolve_inside(root, value, file=T.path, line=T.line_of(table, key, index), field=name)
-    if not full.is_file():
-        raise T.error(f"file {value!r} not found in the session folder", table, key, index)
+    _, why = input_refusal(full)                                   # the input door: a loop, a FIFO, a folder...
+    if why:
+        raise T.error(f"file {quoted(value)} {'not found in the session folder' if why == 'not found' else why}",
+                      table, key, index)
     return full
 
 
@@ -212,10 +215,10 @@ def _cameras(T: TomlDoc, root: Path, doc, need_data: bool = True) -> tuple[Camer
                      ("id", "intrinsics", "position") if need_data else ("id", "intrinsics"), "cameras", i)
         cid = T.string(c, "id", "cameras", index=i)
         if not _ID.fullmatch(cid) or cid in ("id", "start", "end"):
-            raise T.error(f"{cid!r}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)",
+            raise T.error(f"{quoted(cid)}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)",
                           "cameras", "id", i)
         if cid in (k.id for k in cameras):
-            raise T.error(f"camera id {cid!r} used twice", "cameras", "id", i)
+            raise T.error(f"camera id {quoted(cid)} used twice", "cameras", "id", i)
         ypr = T.triple(c, "nominal_ypr_deg", "cameras", ((-180, 360, True), (-90, 90, False), (-180, 180, False)),
                        None, i)
         nominal_sigma = T.number(c, "nominal_sigma_deg", "cameras", 0.0, 90.0, 3.0, lo_open=True, index=i)
@@ -226,7 +229,7 @@ def _cameras(T: TomlDoc, root: Path, doc, need_data: bool = True) -> tuple[Camer
         elif "position" in c:        # planning: inside the folder, None until recorded
             position = resolve_inside(root, T.string(c, "position", "cameras", index=i), file=T.path,
                                       line=T.line_of("cameras", "position", i), field=f"cameras[{i}].position")
-            position = position if position.is_file() else None
+            position = position if os.path.lexists(position) else None    # else read through the door
         else:
             position = None
         cameras.append(CameraSpec(cid, _file_key(T, root, c, "intrinsics", "cameras", i),
@@ -337,7 +340,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
     the AHRS log, the acquisitions, the images or the GNSS files. Raises ``InputError``."""
     p = Path(path)
     toml_path = p / "session.toml" if p.is_dir() else p
-    if not toml_path.is_file():
+    if not os.path.lexists(toml_path):                            # there: read through the door
         raise InputError("neither a session folder (with session.toml) nor a session.toml", file=p)
     doc, T = parse_toml(toml_path, read_regular_file(toml_path, max_bytes=MAX_TEXT_BYTES, what="session.toml"))
     root = toml_path.parent
@@ -355,7 +358,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
     acq_t = T.table(doc, "acquisitions", False)
     acq = resolve_inside(root, T.string(acq_t, "file", "acquisitions", default="acquisitions.csv"), file=toml_path,
                          line=T.line_of("acquisitions", "file"), field="acquisitions.file")
-    recorded = (acq.is_file() and target is not None and target.is_file()
+    recorded = (os.path.lexists(acq) and target is not None and os.path.lexists(target)
                 and all(c.position_file is not None for c in cameras))
     solve_t = T.table(doc, "solve", False)
     solve = SolveOptions(T.string(solve_t, "weights", "solve", choices=("equal", "error-model"),
@@ -363,7 +366,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
     return SessionSetup(root, cameras, {c.id: read_intrinsics(c.intrinsics_file) for c in cameras}, errors,
                         parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality"), solve,
                         _phase_centre(T, target_t),
-                        target if target is not None and target.is_file() else None,
+                        target if target is not None and os.path.lexists(target) else None,
                         setting if isinstance(setting, (int, float, str)) else None,
                         tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded)
 
@@ -371,13 +374,12 @@ def load_session_setup(path: str | Path) -> SessionSetup:
 def load_session(path: str | Path) -> Session:
     """Load and validate a session folder (or its ``session.toml``). Raises ``InputError``."""
     root = Path(path)
-    if root.is_file() and root.name == "session.toml":
+    if root.name == "session.toml" and root.is_file():
         root = root.parent
-    if not root.is_dir():
-        raise InputError("session folder not found", file=root)
+    check_input(root, what="session folder", kind="folder")
     R = FileReader(root)
     toml_path = root / "session.toml"
-    if not toml_path.is_file():
+    if not os.path.lexists(toml_path):
         raise InputError("session.toml not found in the session folder", file=root)
     doc, T = parse_toml(toml_path, R.read(toml_path))
     cfg = session_config(T, root, doc)
@@ -393,7 +395,7 @@ def load_session(path: str | Path) -> Session:
     acquisitions = read_acquisitions(R, cfg["acquisitions_file"], cfg["time_scale"], cfg["cameras"], intrinsics)
     check_windows(R, cfg["acquisitions_file"], acquisitions, ahrs, cfg["ahrs_file"], target, cfg["target_file"])
     pixels = None
-    if (root / "pixels.csv").is_file():
+    if os.path.lexists(root / "pixels.csv"):                       # there: read through the door
         pixels = read_pixels(R, root / "pixels.csv", acquisitions, [c.id for c in cfg["cameras"]], intrinsics)
     declination = session_declination(T, cfg, camera_positions, acquisitions)
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],

@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry import timescales
 from .csvfile import check_increasing, parse_numbers, parse_times, read_csv, read_csv_columns
 from .images import MAX_IMAGE_FILE_BYTES, image_header
 from .paths import resolve_inside
-from .textfile import read_regular_file
+from .textfile import input_refusal, read_regular_file
 
 __all__ = ["MAX_TEXT_BYTES", "AHRS_COLUMNS", "FileReader", "decimal_ns", "read_ahrs", "read_acquisitions",
            "acquisitions_header_rule", "check_windows", "read_pixels"]
@@ -75,7 +75,8 @@ def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = No
         def header_rule(header):
             missing = [n for n in names.values() if n not in header]
             if missing:
-                raise InputError(f"no column {missing[0]!r} ([ahrs] columns) in the header ({','.join(header)})",
+                raise InputError(f"no column {quoted(missing[0])} ([ahrs] columns) in the header "
+                                 f"({quoted(','.join(header))})",
                                  file=path, line=1, field=missing[0])
             if len(set(header)) != len(header):
                 raise InputError("a column appears twice in the header", file=path, line=1)
@@ -104,16 +105,16 @@ def acquisitions_header_rule(path: Path, cam_ids):
     """The check of acquisitions.csv's header: ``id,start,end`` then one column per camera id, each once."""
     def check(header):
         if header[:3] != ["id", "start", "end"]:
-            raise InputError(f"header must start with id,start,end (found {','.join(header[:3])})", file=path, line=1)
+            raise InputError(f"header must start with id,start,end (found {quoted(','.join(header[:3]))})", file=path, line=1)
         for h in header[3:]:
             if h not in cam_ids:
-                raise InputError(f"column {h!r} is not a camera id of session.toml ({', '.join(cam_ids)})",
+                raise InputError(f"column {quoted(h)} is not a camera id of session.toml ({', '.join(cam_ids)})",
                                  file=path, line=1, field=h)
         if len(set(header)) != len(header):
             raise InputError("a column appears twice in the header", file=path, line=1)
         for cid in cam_ids:
             if cid not in header:
-                raise InputError(f"camera {cid!r} has no column", file=path, line=1, field=cid)
+                raise InputError(f"camera {quoted(cid)} has no column", file=path, line=1, field=cid)
     return check
 
 
@@ -129,7 +130,7 @@ def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intri
         if not a:
             raise InputError("empty acquisition id", file=path, line=n, field="id")
         if a in seen:
-            raise InputError(f"acquisition id {a!r} already used on line {seen[a]}", file=path, line=n, field="id")
+            raise InputError(f"acquisition id {quoted(a)} already used on line {seen[a]}", file=path, line=n, field="id")
         seen[a] = n
     start = parse_times(col["start"], lines, path, "start", time_scale)
     end = parse_times(col["end"], lines, path, "end", time_scale)
@@ -140,14 +141,16 @@ def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intri
     for c in cameras:
         images = list(col[c.id])
         if not any(images):
-            raise InputError(f"camera {c.id!r} has no image in any acquisition", file=path, field=c.id)
+            raise InputError(f"camera {quoted(c.id)} has no image in any acquisition", file=path, field=c.id)
         intr = intrinsics[c.id]
         for n, image in zip(lines, images):
             if not image:
                 continue
             p = resolve_inside(R.root, image, file=path, line=n, field=c.id)   # before any access to it
-            if not p.is_file():
-                raise InputError(f"image {image!r} not found in the session folder", file=path, line=n, field=c.id)
+            _, why = input_refusal(p, what="image", max_bytes=MAX_IMAGE_FILE_BYTES)   # the input door
+            if why:
+                raise InputError(f"image {quoted(image)} {'not found in the session folder' if why == 'not found' else why}",
+                                 file=path, line=n, field=c.id)
             data = R.images[R.rel(p)] = R.read(p, MAX_IMAGE_FILE_BYTES, "image")   # kept: decoded when solved
             ih = image_header(data, p)                                    # the header only: no pixel decoded
             if (ih.width, ih.height) != (intr.width, intr.height):
@@ -183,11 +186,11 @@ def read_pixels(R: FileReader, path: Path, acquisitions, cam_ids, intrinsics) ->
     done = {}
     for k, (n, a, c) in enumerate(zip(lines, col[0], col[1])):
         if a not in images.index:
-            raise InputError(f"{a!r} is not an acquisition id", file=path, line=n, field="acquisition")
+            raise InputError(f"{quoted(a)} is not an acquisition id", file=path, line=n, field="acquisition")
         if c not in cam_ids:
-            raise InputError(f"{c!r} is not a camera id", file=path, line=n, field="camera")
+            raise InputError(f"{quoted(c)} is not a camera id", file=path, line=n, field="camera")
         if not images.at[a, c]:
-            raise InputError(f"camera {c!r} has no image in acquisition {a!r}", file=path, line=n, field="camera")
+            raise InputError(f"camera {quoted(c)} has no image in acquisition {quoted(a)}", file=path, line=n, field="camera")
         if (a, c) in done:
             raise InputError(f"pixel for ({a}, {c}) already given on line {done[a, c]}", file=path, line=n)
         done[a, c] = n

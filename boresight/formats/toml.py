@@ -8,7 +8,7 @@ import re
 import tomllib
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from .textfile import decode_text
 
 __all__ = ["TomlDoc", "parse_toml"]
@@ -65,7 +65,7 @@ class TomlDoc:
     def check_keys(self, d: dict, allowed, required, table, index=None):
         for key in d:
             if key not in allowed:
-                raise self.error(f"unknown key {key!r} (allowed: {', '.join(allowed)})", table, key, index)
+                raise self.error(f"unknown key {quoted(key)} (allowed: {', '.join(allowed)})", table, key, index)
         for key in required:
             if key not in d:
                 raise InputError("missing required key", file=self.path,
@@ -89,7 +89,7 @@ class TomlDoc:
         if not isinstance(v, str) or not v.strip():
             raise self.error("must be a non-empty string", table, key, index)
         if choices is not None and v not in choices:
-            raise self.error(f"{v!r} is not one of {', '.join(map(repr, choices))}", table, key, index)
+            raise self.error(f"{quoted(v)} is not one of {', '.join(map(repr, choices))}", table, key, index)
         return v
 
     def number(self, d, key, table, lo=-math.inf, hi=math.inf, default=None, integer=False, lo_open=False,

@@ -24,7 +24,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..errors import InputError
+from ..formats.textfile import input_refusal
+from ..errors import InputError, quoted
 from ..formats.intrinsics import write_intrinsics
 from ..geometry.camera import Intrinsics
 
@@ -79,7 +80,7 @@ def pattern_object_points(pattern: str, cols: int, rows: int, spacing_mm: float)
 def _charuco(cols, rows, spacing_mm, marker_mm, aruco_dict):
     name = aruco_dict if aruco_dict.startswith("DICT_") else "DICT_" + aruco_dict
     if not hasattr(cv2.aruco, name):
-        raise InputError(f"unknown ArUco dictionary {aruco_dict!r}", field="aruco_dict")
+        raise InputError(f"unknown ArUco dictionary {quoted(aruco_dict)}", field="aruco_dict")
     board = cv2.aruco.CharucoBoard((cols, rows), float(spacing_mm), float(marker_mm or 0.75 * spacing_mm),
                                    cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name)))
     return board, cv2.aruco.CharucoDetector(board)
@@ -111,7 +112,7 @@ def find_pattern(grey: np.ndarray, pattern: str, cols: int, rows: int, spacing_m
             return f"ChArUco board: {markers} markers and {n} corners found (need >= {_MIN_CHARUCO_CORNERS} corners)"
         obj = detector.getBoard().getChessboardCorners()[ids.ravel()]
         return corners.reshape(-1, 2), np.asarray(obj, np.float32).reshape(-1, 3)
-    raise InputError(f"unknown pattern {pattern!r} (one of {', '.join(PATTERNS)})", field="pattern")
+    raise InputError(f"unknown pattern {quoted(pattern)} (one of {', '.join(PATTERNS)})", field="pattern")
 
 
 def _min_spacing_px(pts, cols):
@@ -129,15 +130,16 @@ def calibrate_intrinsics(image_paths: Sequence, pattern: str, cols: int, rows: i
     are listed in ``rejected`` with the reason. InputError if fewer than ``min_views`` images are usable.
     """
     if pattern not in PATTERNS:
-        raise InputError(f"unknown pattern {pattern!r} (one of {', '.join(PATTERNS)})", field="pattern")
+        raise InputError(f"unknown pattern {quoted(pattern)} (one of {', '.join(PATTERNS)})", field="pattern")
     if cols < 2 or rows < 2 or not spacing_mm > 0:
         raise InputError("cols and rows must be >= 2 and spacing_mm > 0", field="pattern")
     detector = _charuco(cols, rows, spacing_mm, marker_mm, aruco_dict)[1] if pattern == "charuco" else None
     used, rejected, img_pts, obj_pts, size = [], [], [], [], None
     for path in map(str, image_paths):
-        img = cv2.imread(path, cv2.IMREAD_GRAYSCALE) if Path(path).is_file() else None
+        _, why = input_refusal(path, what="image")       # the input door: never a FIFO, a loop, a folder
+        img = None if why else cv2.imread(path, cv2.IMREAD_GRAYSCALE)
         if img is None or img.size == 0:
-            rejected.append((path, "not found" if not Path(path).is_file() else "not a readable image"))
+            rejected.append((path, why or "not a readable image"))
             continue
         if size is not None and (img.shape[1], img.shape[0]) != size:
             rejected.append((path, f"size {img.shape[1]}x{img.shape[0]} differs from {size[0]}x{size[1]}"))

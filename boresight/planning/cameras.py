@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..formats.gnss import read_gnss
 from ..formats.session import load_session_setup
 from ..formats.session_spec import QualitySpec
@@ -72,9 +72,9 @@ def camera_from_fov(camera_id, hfov_deg, vfov_deg, ifov_deg, nominal_ypr_deg=(0.
 
 def _camera_id(cid, seen, fail) -> str:
     if not isinstance(cid, str) or not _ID.fullmatch(cid) or cid in ("id", "start", "end"):
-        raise fail(f"{cid!r}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)")
+        raise fail(f"{quoted(cid)}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)")
     if cid in seen:
-        raise fail(f"camera id {cid!r} used twice")
+        raise fail(f"camera id {quoted(cid)} used twice")
     return cid
 
 
@@ -82,7 +82,7 @@ def _ypr(v, fail) -> tuple[float, float, float]:
     a = np.asarray(v, float).ravel()
     if a.size != 3 or not np.all(np.isfinite(a)) or any(
             x < lo or x > hi or (lo_open and x == lo) for x, (lo, hi, lo_open) in zip(a, YPR_BOUNDS)):
-        raise fail(f"nominal_ypr_deg {list(np.ravel(v))!r}: expected yaw in (-180, 360], pitch in [-90, 90], "
+        raise fail(f"nominal_ypr_deg {quoted(list(np.ravel(v)))}: expected yaw in (-180, 360], pitch in [-90, 90], "
                    "roll in [-180, 180] deg")
     return tuple(float(x) for x in a)
 
@@ -106,7 +106,7 @@ def cameras_from_dicts(items, field: str = "cameras") -> tuple[PlanCamera, ...]:
         ypr = _ypr(d.get("nominal_ypr_deg", (0.0, 0.0, 0.0)), fail)
         mp = d.get("min_points", QualitySpec().min_points)
         if isinstance(mp, bool) or not isinstance(mp, (int, np.integer)) or not 2 <= mp <= 1_000_000:
-            raise fail(f"min_points {mp!r}: expected a whole number in [2, 1000000]")
+            raise fail(f"min_points {quoted(mp)}: expected a whole number in [2, 1000000]")
         try:
             sig = np.broadcast_to(np.asarray(d.get("antenna_offset_sigma_m", 0.0), float), (3,))
             if "hfov_deg" in d:

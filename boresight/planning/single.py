@@ -33,7 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..estimate.align import WEIGHTS
 from ..estimate.error_model import common_sources, source_covariances, source_names
 from ..formats.session_spec import ErrorSpec, QualitySpec
@@ -233,7 +233,7 @@ def _checked(name, value, option_names) -> np.ndarray:
     try:
         v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
     except (TypeError, ValueError):
-        raise InputError(f"expected numbers, got {value!r}", field=field) from None
+        raise InputError(f"expected numbers, got {quoted(value)}", field=field) from None
     allowed = (1, 3) if name in _TRIPLES else range(1, count + 1)
     if v.size not in allowed:
         want = "1 or 3" if name in _TRIPLES else f"1 to {count}"
@@ -244,7 +244,7 @@ def _checked(name, value, option_names) -> np.ndarray:
         bad |= v != np.round(v)
     if bad.any():
         what = "whole numbers" if name in _WHOLE else "numbers"
-        raise InputError(f"{value!r}: expected {what} in {'(' if lo_open else '['}{lo:g}, {hi:g}"
+        raise InputError(f"{quoted(value)}: expected {what} in {'(' if lo_open else '['}{lo:g}, {hi:g}"
                          f"{')' if name in _HI_OPEN else ']'}"
                          + (f" {unit}" if unit else ""), field=field)
     return v
@@ -273,7 +273,7 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
                  posterior_steps=posterior_steps)
     checked = {name: None if value is None else _checked(name, value, option_names) for name, value in given.items()}
     if weights not in WEIGHTS:
-        raise InputError(f"{weights!r} is not one of {', '.join(WEIGHTS)}", field="--weights" if option_names
+        raise InputError(f"{quoted(weights)} is not one of {', '.join(WEIGHTS)}", field="--weights" if option_names
                          else "weights")
     h_mm, v_mm = hv_pair(checked["gps_sigma_mm"])
     hv = (rtk_sigma_m(h_mm, float(checked["gps_ppm"][0]), float(checked["baseline_m"][0])),
@@ -328,7 +328,7 @@ def varied(model: dict, name: str, value, *, distance_m: float, points: int) -> 
         return {**model, name: (float(value), float(value) * v / h)}, float(distance_m), int(points)
     if name in ("ahrs_bias_sigma_deg", "pixel_sigma_px", "spread"):
         return {**model, name: float(value)}, float(distance_m), int(points)
-    raise ValueError(f"cannot vary {name!r} (one of {', '.join(SWEEPS)})")
+    raise ValueError(f"cannot vary {quoted(name)} (one of {', '.join(SWEEPS)})")
 
 
 def sweep(model: dict, name: str, values, *, distance_m: float, points: int) -> dict:

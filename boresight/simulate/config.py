@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry.attitude import M321
 from ..geometry.camera import Intrinsics
 from .preset_help import PRESET_HELP
@@ -176,7 +176,7 @@ def _moved(cams: tuple[SimCamera, ...], move: dict) -> tuple[SimCamera, ...]:
         if d is not None:
             d = tuple(float(x) for x in d)
             if len(d) != 3 or not all(np.isfinite(d)) or any(abs(x) > 90 for x in d):
-                raise InputError(f"camera {c.id!r}: give three finite angles of at most 90 deg (yaw, pitch, roll), "
+                raise InputError(f"camera {quoted(c.id)}: give three finite angles of at most 90 deg (yaw, pitch, roll), "
                                  f"got {d}", field="move")
             c = dataclasses.replace(c, ypr_deg=tuple(float(a + b) for a, b in zip(c.ypr_deg, d)))
         out.append(c)
@@ -189,7 +189,7 @@ def make_config(preset: str = "paper", **overrides) -> SimConfig:
     d_pitch, d_roll)} (deg) added to that camera's true mounting (a re-mounted camera: the same seed draws
     the same errors)."""
     if preset not in PRESETS:
-        raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})", field="preset")
+        raise InputError(f"unknown preset {quoted(preset)} (one of {', '.join(PRESETS)})", field="preset")
     kw = {**PRESETS[preset], **overrides}
     grid = kw.pop("grid", None)
     camera_ids = kw.pop("camera_ids", None)
@@ -219,11 +219,11 @@ def make_config(preset: str = "paper", **overrides) -> SimConfig:
         faults, seen = {}, {}
         for category, ids in cfg.faults.items():
             if category not in FAULTS:
-                raise InputError(f"unknown fault category {category!r} (known: {', '.join(FAULTS)})", field="faults")
+                raise InputError(f"unknown fault category {quoted(category)} (known: {', '.join(FAULTS)})", field="faults")
             ids = (ids,) if isinstance(ids, str) else tuple(ids)
             for a in ids:
                 if a in seen:
-                    raise InputError(f"acquisition {a!r} has two faults ({seen[a]}, {category})", field="faults")
+                    raise InputError(f"acquisition {quoted(a)} has two faults ({seen[a]}, {category})", field="faults")
                 seen[a] = category
             faults[category] = ids
     return dataclasses.replace(cfg, cameras=cams, faults=faults)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..estimate.observations import line_of_sight_body
 from ..geometry.attitude import M321, quaternion_wxyz_from_matrix
 from ..geometry.camera import Intrinsics, cam_to_pixel, pixel_to_cam
@@ -178,7 +178,7 @@ def _faults_by_index(cfg: SimConfig, acq_ids: list[str]) -> dict:
     for category, ids in (cfg.faults or {}).items():
         for a in ids:
             if a not in acq_ids:
-                raise InputError(f"fault {category!r}: no acquisition {a!r} in this session ({acq_ids[0]} .. "
+                raise InputError(f"fault {quoted(category)}: no acquisition {quoted(a)} in this session ({acq_ids[0]} .. "
                                  f"{acq_ids[-1]})" if acq_ids else "the session has no acquisition", field="faults")
             fault_of[acq_ids.index(a)] = category
     return fault_of

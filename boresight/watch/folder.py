@@ -16,6 +16,7 @@ would build it from a folder holding only them.
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,14 +24,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..formats.csvfile import parse_times, read_csv
 from ..formats.images import MAX_IMAGE_FILE_BYTES, image_header
 from ..formats.intrinsics import read_intrinsics
 from ..formats.paths import resolve_inside
 from ..formats.session import Session, session_config, session_declination
 from ..formats.session_files import FileReader, acquisitions_header_rule, read_pixels
-from ..formats.textfile import read_regular_file
+from ..formats.textfile import input_refusal, read_regular_file
 from ..formats.toml import parse_toml
 from .growing import AhrsLog, PosLog, WholeGnss, read_prefix, stat_key
 
@@ -74,9 +75,10 @@ class _Image:
 
     def check(self, path: Path, rel: str, size: tuple[int, int]):
         """(sha256 or None, error message or None)."""
-        key = stat_key(path)
-        if key is None:
-            return None, f"image {rel!r} not found in the session folder"
+        st, why = input_refusal(path, what="image", max_bytes=MAX_IMAGE_FILE_BYTES)   # the input door
+        if why:
+            return None, f"image {quoted(rel)} {'not found in the session folder' if why == 'not found' else why}"
+        key = st.st_size, st.st_mtime_ns
         hit = self.cache.get((path, key))
         if hit is None:
             try:
@@ -107,7 +109,7 @@ class Folder:
 
     def _load_config(self) -> None:
         toml_path = self.root / "session.toml"
-        if not toml_path.is_file():
+        if not os.path.lexists(toml_path):                        # there: read through the door
             raise InputError("session.toml not found in the session folder", file=self.root)
         data = read_regular_file(toml_path, max_bytes=1_000_000, what="session.toml")
         sha = hashlib.sha256(data).hexdigest()
@@ -164,7 +166,7 @@ class Folder:
             self.rows[key] = (a, start, end, images)
         a, start, end, images = self.rows[key]
         if a in seen:
-            raise InputError(f"acquisition id {a!r} already used on line {seen[a]}", file=path, line=n, field="id")
+            raise InputError(f"acquisition id {quoted(a)} already used on line {seen[a]}", file=path, line=n, field="id")
         seen[a] = n
         return a, start, end, images
 
@@ -249,7 +251,7 @@ class Folder:
         for log in (self.ahrs, self.target, *self.surveys.values()):
             files[log.path.relative_to(self.root).as_posix()] = log.sha256
         pixels, self.pixels_note = None, None
-        if (self.root / "pixels.csv").is_file():
+        if os.path.lexists(self.root / "pixels.csv"):
             R = FileReader(self.root)
             try:
                 pixels = read_pixels(R, self.root / "pixels.csv", acq, [c.id for c in cfg["cameras"]],
