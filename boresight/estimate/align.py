@@ -133,14 +133,11 @@ def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:
             points["reasons"] = reasons
             raise too_few_points(ctx.geometry.camera_id, int(used.sum()), q.min_points, points,
                                  time_scale=ctx.session.time_scale, radians_hint=heading_radians_hint(ctx.session))
-        M = q_method(b_all[used], r_all[used])
-        obs = point_observations(ctx, points, used, b_all)
-        if ctx.weights == "error-model" or _wants_position(ctx, obs):
-            obs = error_model_weighting(obs, M)
-            M = _estimate(obs, b_all[used], r_all[used])
-        if _wants_position(ctx, obs):
-            obs, M = _estimate_pose(obs, M)
-        z = normalised_residuals(obs, M)
+        try:
+            M, obs, z = _fit(ctx, points, used, b_all, r_all)
+        except np.linalg.LinAlgError:               # the points' lines of sight do not fix the rotation
+            _check_geometry(ctx, b_all[used])         # bunched or collinear, when [quality] checks it
+            raise refusal("singular", camera=ctx.geometry.camera_id, n=int(used.sum())) from None
         worst = int(np.argmax(z))
         if z[worst] <= q.outlier_sigma:
             break
@@ -169,6 +166,19 @@ def align(ctx: AlignContext, points: pd.DataFrame) -> Alignment:
     result = Alignment(ctx.geometry.camera_id, M, ypr_deg, rms, points, obs)
     _check_plausible(ctx, result)
     return result
+
+
+def _fit(ctx: AlignContext, points: pd.DataFrame, used: np.ndarray, b_all: np.ndarray, r_all: np.ndarray):
+    """(M, observations, normalised residuals) of the used points: the q-method, then the error-model GLS
+    and the 6-DoF pose when asked for. ``np.linalg.LinAlgError`` when their geometry is degenerate."""
+    M = q_method(b_all[used], r_all[used])
+    obs = point_observations(ctx, points, used, b_all)
+    if ctx.weights == "error-model" or _wants_position(ctx, obs):
+        obs = error_model_weighting(obs, M)
+        M = _estimate(obs, b_all[used], r_all[used])
+    if _wants_position(ctx, obs):
+        obs, M = _estimate_pose(obs, M)
+    return M, obs, normalised_residuals(obs, M)
 
 
 def influence_deg(obs: CameraObservations, M: np.ndarray) -> np.ndarray:

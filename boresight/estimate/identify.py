@@ -31,17 +31,17 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError, SolveError
-from ..formats.images import MAX_IMAGE_FILE_BYTES, decode_image
+from ..formats.images import MAX_IMAGE_FILE_BYTES, DamagedImage, decode_image
 from ..formats.textfile import read_regular_file
 from ..geometry.attitude import M321
-from ..geometry.camera import cam_to_pixel, pixel_to_cam
+from ..geometry.camera import cam_to_pixel, outside_frame_px, pixel_to_cam
 from ..image.candidates import find_candidates
 from ..image.target import Detection, detect_target
 from ..progress import NullProgress
 from .cache import SolveCache, candidates_key
 from .consensus import consensus, static_candidates
 from .observations import line_of_sight_body
-from .reasons import reason, text
+from .reasons import damaged_image, reason, text
 
 __all__ = ["NOMINAL_SIGMA_DEG", "MAX_CANDIDATES", "CameraGeometry", "Identification", "POINT_COLUMNS",
            "outside_frame_px", "identify_targets", "nominal_matrix"]
@@ -134,7 +134,8 @@ class _Identifier:
     def _row(self, a, image, picked) -> dict:
         g = self.geo
         row = {"acquisition": a.id, "image": image, "window_ok": bool(a.used), "window_reasons": a.reasons,
-               "pixel_source": None, "u_px": np.nan, "v_px": np.nan, "confidence": np.nan, "detection": ()}
+               "pixel_source": None, "u_px": np.nan, "v_px": np.nan, "confidence": np.nan, "detection": (),
+               "damaged": damaged_image(self.session.damaged_images, os.path.normpath(image) if image else "")}
         target = np.array([a.target_x_m, a.target_y_m, a.target_z_m])
         ypr = np.radians([a.heading_true_deg, a.pitch_deg, a.roll_deg])
         if np.all(np.isfinite(target)):
@@ -186,22 +187,30 @@ class _Identifier:
         gives at the row's range (0.6-1.7 x; every size without it); ``store``: the ``candidates`` store of a
         :class:`~boresight.estimate.cache.SolveCache` (looked in first, filled; None: not cached)."""
         for row in self.rows:
-            if row["pixel_source"] != "picked":
-                expected = self.expected_radius_px(row)
-                key = None
-                if store is not None:
-                    rel = (self.session.root / os.path.normpath(row["image"])).relative_to(self.session.root)
-                    key = candidates_key(self.geo.camera_id, self.session.files.get(rel.as_posix()),
-                                         self.geo.intrinsics, expected)
-                hit = store.get(key) if key is not None else None
-                if hit is None:
-                    image = self.read(row["image"])
-                    cs = find_candidates(image, max_candidates=MAX_CANDIDATES, expected_radius_px=expected)
-                    hit = (cs, [_crop(image, c.u_px, c.v_px, c.radius_px) for c in cs.plausible])
-                    if key is not None:
-                        store[key] = hit
-                self.sets[row["acquisition"]], self.crops[row["acquisition"]] = hit
+            if row["pixel_source"] != "picked" and not row["damaged"]:
+                self._search(row, store)
             self.progress.update(1)
+
+    def _search(self, row, store) -> None:
+        """One image's candidates and crops; an image found damaged only when decoded rejects its point."""
+        expected = self.expected_radius_px(row)
+        key = None
+        if store is not None:
+            rel = (self.session.root / os.path.normpath(row["image"])).relative_to(self.session.root)
+            key = candidates_key(self.geo.camera_id, self.session.files.get(rel.as_posix()), self.geo.intrinsics,
+                                 expected)
+        hit = store.get(key) if key is not None else None
+        if hit is None:
+            try:
+                image = self.read(row["image"])
+            except DamagedImage as err:
+                row["damaged"] = damaged_image({row["image"]: err.message}, row["image"])
+                return
+            cs = find_candidates(image, max_candidates=MAX_CANDIDATES, expected_radius_px=expected)
+            hit = (cs, [_crop(image, c.u_px, c.v_px, c.radius_px) for c in cs.plausible])
+            if key is not None:
+                store[key] = hit
+        self.sets[row["acquisition"]], self.crops[row["acquisition"]] = hit
 
     def _arrays(self):
         rows = [r for r in self.rows if r["acquisition"] in self.sets]
@@ -348,19 +357,10 @@ class _Identifier:
     def table(self) -> pd.DataFrame:
         out = []
         for r in self.rows:
-            reasons = tuple(r["window_reasons"]) + tuple(r["detection"])
-            out.append({**{k: r[k] for k in POINT_COLUMNS[:8]}, "used": r["window_ok"] and not r["detection"],
-                        "reasons": reasons, "reason": text(reasons)})
+            reasons = tuple(r["window_reasons"]) + r["damaged"] + tuple(r["detection"])
+            out.append({**{k: r[k] for k in POINT_COLUMNS[:8]}, "reasons": reasons, "reason": text(reasons),
+                        "used": r["window_ok"] and not (r["detection"] or r["damaged"])})
         return pd.DataFrame(out, columns=list(POINT_COLUMNS))
-
-
-def outside_frame_px(uv, radius_px: float, intr) -> float:
-    """How far (px) a disc of ``radius_px`` centred at ``uv`` reaches beyond the image frame (its pixels span
-    -0.5 to width - 0.5 in u, -0.5 to height - 0.5 in v); 0 when it lies inside, at least ``2 radius_px`` when it
-    lies wholly outside."""
-    u, v = float(uv[0]), float(uv[1])
-    return max(0.0, radius_px - 0.5 - u, u + radius_px - (intr.width - 0.5), radius_px - 0.5 - v,
-               v + radius_px - (intr.height - 0.5))
 
 
 #: a stated target diameter is confirmed when the chosen discs measure within this factor of it

@@ -13,9 +13,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import SolveError
+from ..errors import SolveError, quoted
 
-__all__ = ["Reason", "reason", "text", "has", "refusal", "too_few_points", "rejection_summary", "TEMPLATES"]
+__all__ = ["Reason", "reason", "text", "has", "damaged_image", "refusal", "too_few_points", "rejection_summary", "TEMPLATES"]
 
 #: code -> sentence template (``str.format`` with the reason's values)
 TEMPLATES = {
@@ -29,6 +29,7 @@ TEMPLATES = {
     "target_moved": ("target moved during the window: RTK positions spread {value_cm:.1f} cm > {limit_cm:.1f} cm "
                      "(window mistimed? check time_scale)"),
     # target identification (estimate.identify)
+    "damaged_image": "image {file} is damaged: {detail} (did the camera write half a frame?)",
     "not_found": "target not extracted: {detail}",
     "not_identified": "target not identified: {detail}",
     "ambiguous": "target not extracted: {detail}",
@@ -56,7 +57,7 @@ class Reason:
 
 def reason(code: str, **values) -> Reason:
     if code not in TEMPLATES:
-        raise KeyError(f"unknown reason code {code!r}")
+        raise KeyError(f"unknown reason code {quoted(code)}")
     return Reason(code, tuple(values.items()))
 
 
@@ -64,6 +65,12 @@ def text(reasons: Iterable[Reason]) -> str | None:
     """The reasons as one sentence list (``"; "``-joined), ``None`` when there is none."""
     out = "; ".join(str(r) for r in reasons)
     return out or None
+
+
+def damaged_image(damaged_images: dict[str, str], image: str) -> tuple[Reason, ...]:
+    """The rejection of a point whose image (a path relative to the session folder) is truncated or corrupt
+    (``Session.damaged_images``: path -> what is wrong), ``()`` when it is not listed there."""
+    return (reason("damaged_image", file=image, detail=damaged_images[image]),) if image in damaged_images else ()
 
 
 def has(reasons: Iterable[Reason], code: str, **values) -> bool:
@@ -82,6 +89,9 @@ _REFUSALS = {
     "collinear": ("camera {camera}: degenerate geometry: the {n} used points are nearly collinear in the image (rms "
                   "spread across their best-fit line {across:.3f} deg = {percent:.1f} % of the {along:.2f} deg along "
                   "it < [quality] min_spread_ratio {limit:g}); add target positions of acquisitions.csv off that line"),
+    "singular": ("camera {camera}: degenerate geometry: the lines of sight of its {n} used points do not determine "
+                 "the rotation (the GLS normal matrix is singular: every target at one position?); spread the "
+                 "target positions of acquisitions.csv over the field of view"),
     "implausible": ("camera {camera}: estimated mounting (yaw {yaw:.2f}, pitch {pitch:.2f}, roll {roll:.2f} deg) is "
                     "{deviation:.1f} deg from session.toml nominal_ypr_deg {nominal} (limit [quality] "
                     "max_nominal_deviation_deg {limit:g} deg): {hint}"),
@@ -116,7 +126,7 @@ def too_few_points(camera: str, n_used: int, need: int, points, *, time_scale: s
                      "nominal_ypr_deg")
     if n_moved and n_moved >= len(points) / 2:
         hints.append(f"the target RTK positions move during {n_moved} of {len(points)} windows: acquisitions.csv "
-                     f"times and the .pos times do not match (session.toml time_scale = {time_scale!r}?)")
+                     f"times and the .pos times do not match (session.toml time_scale = {quoted(time_scale)}?)")
     if n_unexplained and n_unexplained >= len(points) / 2:
         hints.append(f"one rotation explains the candidates of only {len(points) - n_unexplained} of {len(points)} "
                      "images: a unit, declination, time or frame mistake in the GPS/AHRS lines of sight?")

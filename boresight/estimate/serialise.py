@@ -58,7 +58,7 @@ def _relative(r) -> dict:
 
 def _camera(c: CameraResult) -> dict:
     points = [{"acquisition": p.acquisition, "used": bool(p.used), "reason": _text(p.reason),
-               "pixel_source": p.pixel_source, "u_px": _num(p.u_px), "v_px": _num(p.v_px),
+               "pixel_source": _text(p.pixel_source), "u_px": _num(p.u_px), "v_px": _num(p.v_px),
                "confidence": _num(p.confidence), "residual_deg": _num(p.residual_deg),
                "d_azimuth_deg": _num(p.d_azimuth_deg), "d_elevation_deg": _num(p.d_elevation_deg),
                "normalised_residual": _num(p.normalised_residual),

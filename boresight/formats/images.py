@@ -59,10 +59,18 @@ from .image_headers import (
     tiff_header,
 )
 
-__all__ = ["ImageHeader", "image_header", "decode_image", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE_PX",
+__all__ = ["ImageHeader", "DamagedImage", "image_header", "decode_image", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE_PX",
            "MAX_IMAGE_FILE_BYTES", "ACCEPTED_FORMATS"]
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_DAMAGE = ("truncated", "corrupt", "empty image file")   # what a HeaderError says of a damaged file
+
+
+class DamagedImage(InputError):
+    """A truncated or corrupt image file (a camera that wrote half a frame: an accident of a test day). The
+    solve rejects that camera's point of that acquisition with this reason and goes on; an image of the wrong
+    size, larger than the limits (a decompression bomb) or of a format not accepted stays an ``InputError``
+    that refuses the session."""
 _PNG_CHANNELS = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}   # stored samples (palette expanded to 3)
 _PNG_SAMPLES = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}    # samples per pixel in the raw rows
 _PNG_KEEP = (b"IHDR", b"PLTE", b"tRNS", b"IDAT", b"IEND")
@@ -245,7 +253,7 @@ def _header(data, path, expected_size, check_crc=True):
         if header.bit_depth not in (8, 16):
             raise HeaderError(f"{header.bit_depth}-bit samples: expected 8-bit visible or 16-bit infrared")
     except HeaderError as e:
-        raise InputError(str(e), file=path) from None
+        raise (DamagedImage if str(e).startswith(_DAMAGE) else InputError)(str(e), file=path) from None
     if expected_size is not None and (header.width, header.height) != tuple(expected_size):
         raise InputError(f"image is {header.width}x{header.height} px, expected {expected_size[0]}x"
                          f"{expected_size[1]}", file=path)
@@ -308,14 +316,14 @@ def decode_image(data: bytes, path, expected_size: tuple[int, int] | None = None
         try:  # libpng complained: say what is wrong with the compressed rows
             _check_png_stream(data, header, extra)
         except HeaderError as e:
-            raise InputError(str(e), file=path) from None
+            raise DamagedImage(str(e), file=path) from None
     name = header.format.upper()
     if said:
-        raise InputError(f"corrupt {name} data ({said[:160]})", file=path)
+        raise DamagedImage(f"corrupt {name} data ({said[:160]})", file=path)
     if img is None or img.size == 0:
-        raise InputError(f"corrupt or truncated {name}: it could not be decoded", file=path)
+        raise DamagedImage(f"corrupt or truncated {name}: it could not be decoded", file=path)
     if img.shape[:2] != (header.height, header.width):
-        raise InputError(f"{name} decodes to {img.shape[1]}x{img.shape[0]} px but its header says "
+        raise DamagedImage(f"{name} decodes to {img.shape[1]}x{img.shape[0]} px but its header says "
                          f"{header.width}x{header.height}", file=path)
     if img.dtype not in (np.uint8, np.uint16):
         raise InputError(f"{name} decodes to {img.dtype} samples: expected 8 or 16 bits", file=path)

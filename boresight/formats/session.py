@@ -133,6 +133,9 @@ class Session:
     ros: RosSource | None = None  # [ros]: the bag the session was imported from (formats.bag_session)
     target_diameter_m: float | None = None  # [target] diameter_m: the target disc's size the images see
     image_bytes: dict[str, bytes] = field(default_factory=dict, repr=False, compare=False)
+    # images truncated or corrupt (formats.images.DamagedImage): relative path -> what is wrong; that
+    # camera's point of that acquisition is rejected with it, the session goes on
+    damaged_images: dict[str, str] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------------------------- session.toml
@@ -405,4 +408,4 @@ def load_session(path: str | Path) -> Session:
                    acquisitions=acquisitions, ahrs=ahrs, target=target, camera_positions=camera_positions,
                    intrinsics=intrinsics, pixels=pixels, files=R.files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"], ros=cfg["ros"], target_diameter_m=cfg["target_diameter_m"],
-                   image_bytes=R.images)
+                   image_bytes=R.images, damaged_images=R.damaged)

@@ -15,7 +15,7 @@ import pandas as pd
 from ..errors import InputError, quoted
 from ..geometry import timescales
 from .csvfile import check_increasing, parse_numbers, parse_times, read_csv, read_csv_columns
-from .images import MAX_IMAGE_FILE_BYTES, image_header
+from .images import MAX_IMAGE_FILE_BYTES, DamagedImage, image_header
 from .paths import resolve_inside
 from .textfile import input_refusal, read_regular_file
 
@@ -33,6 +33,7 @@ class FileReader:
 
     def __init__(self, root: Path):
         self.root, self.files, self.images = root, {}, {}
+        self.damaged: dict[str, str] = {}       # image (relative path) -> what is wrong with it (DamagedImage)
 
     def rel(self, p: Path) -> str:
         try:
@@ -152,7 +153,12 @@ def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intri
                 raise InputError(f"image {quoted(image)} {'not found in the session folder' if why == 'not found' else why}",
                                  file=path, line=n, field=c.id)
             data = R.images[R.rel(p)] = R.read(p, MAX_IMAGE_FILE_BYTES, "image")   # kept: decoded when solved
-            ih = image_header(data, p)                                    # the header only: no pixel decoded
+            try:
+                ih = image_header(data, p)                                # the header only: no pixel decoded
+            except DamagedImage as err:           # half a frame written: that camera's point is rejected
+                R.damaged[R.rel(p)] = err.message
+                del R.images[R.rel(p)]
+                continue
             if (ih.width, ih.height) != (intr.width, intr.height):
                 raise InputError(f"image is {ih.width}x{ih.height} px but the intrinsics ({R.rel(c.intrinsics_file)}) "
                                  f"are for {intr.width}x{intr.height}", file=p, field=c.id)

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
-__all__ = ["M_cv_cam", "Intrinsics", "pixel_to_cam", "cam_to_pixel", "pixel_to_cam_jacobian_intrinsics"]
+__all__ = ["M_cv_cam", "Intrinsics", "pixel_to_cam", "cam_to_pixel", "pixel_to_cam_jacobian_intrinsics",
+           "outside_frame_px"]
 
 M_cv_cam = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 
@@ -86,3 +87,12 @@ def pixel_to_cam_jacobian_intrinsics(uv_px, intr: Intrinsics) -> np.ndarray:
             b.append(pixel_to_cam(uv_px, replace(intr, K=K, dist=dist)))
         cols.append((b[0] - b[1]) / (2 * h))
     return np.stack(cols, -1)
+
+
+def outside_frame_px(uv, radius_px: float, intr) -> float:
+    """How far (px) a disc of ``radius_px`` centred at ``uv`` reaches beyond the image frame (its pixels span
+    -0.5 to width - 0.5 in u, -0.5 to height - 0.5 in v); 0 when it lies inside, at least ``2 radius_px`` when it
+    lies wholly outside."""
+    u, v = float(uv[0]), float(uv[1])
+    return max(0.0, radius_px - 0.5 - u, u + radius_px - (intr.width - 0.5), radius_px - 0.5 - v,
+               v + radius_px - (intr.height - 0.5))

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..formats.paths import check_folder_output, write_marker
-from .write import simulate_session
+from .write import SESSION_ENTRIES, simulate_session
 
 __all__ = ["LiveSession", "simulate_live"]
 
@@ -131,6 +131,18 @@ class LiveSession:
         return True
 
 
+def _remove_ours(out: Path, keep: list[str]) -> None:
+    """Remove from ``out`` what boresight simulate wrote there (every entry but the user's ``keep``; a link
+    is removed, never followed)."""
+    for e in out.iterdir():
+        if e.name in keep:
+            continue
+        if e.is_dir() and not e.is_symlink():
+            shutil.rmtree(e)
+        else:
+            e.unlink()
+
+
 def simulate_live(out, *, rate: float = 1.0, step_s: float = 1.0, preset: str = "paper", seed: int = 0,
                   overwrite: bool = False, echo=None, sleep=time.sleep, **overrides) -> dict:
     """Draw a session and write it into ``out`` as it would be written on the day, ``rate`` times faster
@@ -139,14 +151,15 @@ def simulate_live(out, *, rate: float = 1.0, step_s: float = 1.0, preset: str = 
     if not 0 < rate <= 1e6:
         raise InputError(f"{rate:g}: expected a rate in (0, 1e6]", field="--rate")
     out = Path(out)
-    # --force replaces only a folder boresight simulate wrote (its marker); a real session is never replaced
-    check_folder_output(out, command="simulate", force=overwrite, option="OUT")
+    # the rule of plain --force (formats.paths.check_folder_output): only a folder boresight simulate wrote
+    # is replaced, never one holding a session's files it did not write; the user's other files are kept
+    keep = check_folder_output(out, command="simulate", force=overwrite, option="OUT", names=SESSION_ENTRIES)
     with tempfile.TemporaryDirectory(prefix="boresight-live-") as tmp:
         truth = simulate_session(Path(tmp) / "full", preset=preset, seed=seed, **overrides)
-        if out.exists() and overwrite:
-            shutil.rmtree(out)
+        if out.is_dir() and overwrite:
+            _remove_ours(out, keep)
         out.mkdir(parents=True, exist_ok=True)
-        write_marker(out, command="simulate")    # the folder grows in place (watch reads it): marked first
+        write_marker(out, command="simulate", keep=keep)   # the folder grows in place (watch reads it): marked first
         live = LiveSession(Path(tmp) / "full", out)
         live.begin()
         t, step = live.first_time, np.timedelta64(int(step_s * 1e9), "ns")
@@ -159,5 +172,5 @@ def simulate_live(out, *, rate: float = 1.0, step_s: float = 1.0, preset: str = 
             rows = written
             t = t + step
             sleep(step_s / rate)
-        write_marker(out, command="simulate")        # its entries, now that all are written
+        write_marker(out, command="simulate", keep=keep)   # its entries, now that all are written
     return truth

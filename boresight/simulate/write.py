@@ -21,7 +21,8 @@ from .draw import SimulatedSession, draw_session, iso_times
 
 __all__ = ["simulate_session", "write_session"]
 
-_OURS = ("session.toml", "acquisitions.csv", "ahrs.csv", "truth.json", "gnss", "intrinsics", "images")
+#: the entries of a session folder simulate writes (never replaced when another wrote them)
+SESSION_ENTRIES = ("session.toml", "acquisitions.csv", "ahrs.csv", "truth.json", "gnss", "intrinsics", "images")
 
 
 def _render(out: Path, job, blank: bool = False) -> None:
@@ -43,7 +44,7 @@ def write_session(sim: SimulatedSession, out, *, overwrite: bool = False) -> dic
     empty, unless ``overwrite``: then only what ``boresight simulate`` wrote there (its marker,
     ``formats.paths.replacing_folder``) is replaced, atomically; a real session's files are never replaced,
     anything else in the folder is kept."""
-    with replacing_folder(out, command="simulate", force=overwrite, option="OUT", names=_OURS) as tmp:
+    with replacing_folder(out, command="simulate", force=overwrite, option="OUT", names=SESSION_ENTRIES) as tmp:
         return _write(sim, tmp)
 
 
@@ -86,5 +87,5 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
     empty and ``overwrite`` is false.
     """
     cfg = make_config(preset, **overrides)
-    check_folder_output(out, command="simulate", force=overwrite, option="OUT", names=_OURS)  # before any work
+    check_folder_output(out, command="simulate", force=overwrite, option="OUT", names=SESSION_ENTRIES)  # before any work
     return write_session(draw_session(cfg, seed=seed, preset=preset), out, overwrite=overwrite)

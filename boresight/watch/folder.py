@@ -26,7 +26,7 @@ import pandas as pd
 
 from ..errors import InputError, quoted
 from ..formats.csvfile import parse_times, read_csv
-from ..formats.images import MAX_IMAGE_FILE_BYTES, image_header
+from ..formats.images import MAX_IMAGE_FILE_BYTES, DamagedImage, image_header
 from ..formats.intrinsics import read_intrinsics
 from ..formats.paths import resolve_inside
 from ..formats.session import Session, session_config, session_declination
@@ -74,19 +74,22 @@ class _Image:
         self.cache = {}
 
     def check(self, path: Path, rel: str, size: tuple[int, int]):
-        """(sha256 or None, error message or None)."""
+        """(sha256 or None, error message or None, whether the error is a damaged file: truncated or corrupt,
+        :class:`~boresight.formats.images.DamagedImage`)."""
         st, why = input_refusal(path, what="image", max_bytes=MAX_IMAGE_FILE_BYTES)   # the input door
         if why:
-            return None, f"image {quoted(rel)} {'not found in the session folder' if why == 'not found' else why}"
+            return None, f"image {quoted(rel)} {'not found in the session folder' if why == 'not found' else why}", False
         key = st.st_size, st.st_mtime_ns
         hit = self.cache.get((path, key))
         if hit is None:
             try:
                 data = read_regular_file(path, max_bytes=MAX_IMAGE_FILE_BYTES, what="image")
                 image_header(data, path, expected_size=size)
-                hit = (hashlib.sha256(data).hexdigest(), None)
+                hit = (hashlib.sha256(data).hexdigest(), None, False)
+            except DamagedImage as err:          # still being written, or written damaged: told apart by grace_s
+                hit = (hashlib.sha256(data).hexdigest(), str(err), err.message)
             except InputError as err:
-                hit = (None, str(err))
+                hit = (None, str(err), False)
             self.cache[(path, key)] = hit
         return hit
 
@@ -104,6 +107,7 @@ class Folder:
         self.rows: dict = {}
         self.declination = None
         self.last_key = None
+        self.damaged: dict[str, str] = {}      # images damaged past grace_s -> what is wrong (Session.damaged_images)
 
     # ------------------------------------------------------------------------------------ session.toml
 
@@ -183,18 +187,23 @@ class Folder:
                                 for log in late)
             return Window(a, n, start, end, images, "open", why)
         self.closed_at.setdefault(a, now)
-        errors = []
+        errors, damaged = [], {}
         for cid, (rel, p) in images.items():
-            sha, err = self.images.check(p, rel, (self.intrinsics[cid].width, self.intrinsics[cid].height))
+            sha, err, damage = self.images.check(p, rel, (self.intrinsics[cid].width, self.intrinsics[cid].height))
             if err:
                 errors.append(f"camera {cid}: {err}")
+                if damage:
+                    damaged[p.relative_to(self.root).as_posix()] = (sha, damage)
             else:
                 self.files[p.relative_to(self.root).as_posix()] = sha
         if errors:
             if now - self.closed_at[a] < self.grace_s:
                 return Window(a, n, start, end, images, "waiting", "; ".join(errors))
-            return Window(a, n, start, end, images, "rejected",
-                          "; ".join(errors) + ": the file stayed unreadable - check the camera's recorder")
+            if len(damaged) < len(errors):
+                return Window(a, n, start, end, images, "rejected",
+                              "; ".join(errors) + ": the file stayed unreadable - check the camera's recorder")
+            for key, (sha, damage) in damaged.items():   # damaged for good: that camera's point is rejected
+                self.files[key], self.damaged[key] = sha, damage
         for what, times in (("AHRS sample", self.ahrs.frame["time"].to_numpy()),
                             ("target RTK epoch", self.target.solution.epochs["time"].to_numpy())):
             if np.searchsorted(times, end, "right") == np.searchsorted(times, start, "left"):
@@ -266,4 +275,5 @@ class Folder:
                        phase_centre=cfg["phase_centre"], acquisitions=acq, ahrs=self.ahrs.frame,
                        target=self.target.solution, camera_positions=positions, intrinsics=self.intrinsics,
                        pixels=pixels, files=files, acquisitions_file=cfg["acquisitions_file"],
-                       ahrs_file=cfg["ahrs_file"], target_diameter_m=cfg["target_diameter_m"])
+                       ahrs_file=cfg["ahrs_file"], target_diameter_m=cfg["target_diameter_m"],
+                       damaged_images={k: v for k, v in self.damaged.items() if k in files})

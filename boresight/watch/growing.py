@@ -23,9 +23,9 @@ import pandas as pd
 from ..errors import InputError
 from ..formats.gnss import read_gnss
 from ..formats.session_files import read_ahrs
-from ..formats.textfile import read_regular_file
+from ..formats.textfile import input_refusal, read_regular_file
 
-__all__ = ["Prefix", "read_prefix", "AhrsLog", "PosLog", "WholeGnss"]
+__all__ = ["Prefix", "read_prefix", "AhrsLog", "PosLog", "WholeGnss", "write_scratch"]
 
 _MAX_BYTES = 200_000_000
 
@@ -42,11 +42,13 @@ class Prefix:
 
 
 def stat_key(path: Path) -> tuple[int, int] | None:
-    """(size, mtime_ns) of a file, None when it does not exist (yet)."""
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
+    """(size, mtime_ns) of a file, None when it does not exist (yet); InputError when it is there but not a
+    regular file (the input door: a symlink loop, a FIFO, a folder, a device...)."""
+    st, why = input_refusal(path, max_bytes=_MAX_BYTES)
+    if why == "not found":
         return None
+    if why:
+        raise InputError(why, file=path)
     return st.st_size, st.st_mtime_ns
 
 
@@ -58,6 +60,23 @@ def read_prefix(path: Path) -> Prefix | None:
     data = read_regular_file(path, max_bytes=_MAX_BYTES, what="file")
     end = data.rfind(b"\n") + 1
     return Prefix(data[:end], key[0], key[1], end < len(data))
+
+
+def write_scratch(scratch: Path, name: str, data: bytes) -> Path:
+    """Write ``scratch/name`` (a file of watch's own, read back by a GNSS reader) without ever following a
+    symbolic link: ``scratch`` must be a real folder (made if missing; a link or a file there is refused)
+    and an entry already at ``name`` is removed first, the file created anew (``O_EXCL | O_NOFOLLOW``)."""
+    scratch.mkdir(parents=True, exist_ok=True)
+    if os.path.islink(scratch) or not scratch.is_dir():
+        raise InputError("is a symbolic link or not a folder: watch writes its scratch files only into a folder "
+                         "of its own (remove it)", file=scratch, field="--out")
+    path = scratch / name
+    if os.path.lexists(path):
+        os.unlink(path)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    return path
 
 
 def _relined(err: InputError, path: Path, offset: int) -> InputError:
@@ -112,14 +131,34 @@ class _Log:
         try:
             self._parse(chunk)
         except InputError as err:
-            if self.last_time is None:            # the file's first lines: its format is wrong
-                raise
+            good = self._before_line(chunk, err.line)
+            if good is None:
+                raise                             # the file's first lines: its format is wrong
+            if good:                              # the complete lines before the broken one count
+                self._parse(good)
+                self.lines_before += good.count(b"\n")
+                self._remember(data[:self.parsed + len(good)])
             self.error, self.key = str(err), None   # a complete line that is broken: shown, looked at again
-            return False
+            return bool(good)
         self.error = None
         self.lines_before += chunk.count(b"\n")
         self._remember(data)
         return True
+
+    def _before_line(self, chunk: bytes, line: int | None) -> bytes | None:
+        """The lines of ``chunk`` before the file's line ``line`` (the broken one): b"" when there are none
+        but earlier lines were parsed (the log waits at it), None when the broken line is the file's first
+        data line, or has no number (the file's format is wrong: bad input). The same whether the broken line
+        arrives while watch runs or is there when watch starts on the folder."""
+        first = self.lines_before + 1                   # the chunk's first line, 1-based in the file
+        if line is None or line < first:
+            return None if self.last_time is None else b""
+        cut = 0
+        for _ in range(line - first):
+            cut = chunk.index(b"\n", cut) + 1
+        if self.last_time is None and not chunk[:cut].strip():
+            return None
+        return chunk[:cut]
 
     def _remember(self, data: bytes) -> None:
         self.parsed = len(data)
@@ -193,9 +232,7 @@ class PosLog(_Log):
 
     def _parse(self, chunk: bytes) -> None:
         offset = self.lines_before - self.head.count(b"\n")
-        self.scratch.mkdir(parents=True, exist_ok=True)
-        tmp = self.scratch / ("chunk-" + self.path.name)
-        tmp.write_bytes(self.head + chunk)
+        tmp = write_scratch(self.scratch, "chunk-" + self.path.name, self.head + chunk)
         try:
             new = read_gnss(tmp)
         except InputError as err:
@@ -230,9 +267,7 @@ class WholeGnss:
         body = [ln for ln in prefix.data.splitlines() if ln.strip() and not ln.startswith((b"%", b"#"))]
         if not body:
             return False
-        self.scratch.mkdir(parents=True, exist_ok=True)
-        tmp = self.scratch / ("whole-" + self.path.name)
-        tmp.write_bytes(prefix.data)
+        tmp = write_scratch(self.scratch, "whole-" + self.path.name, prefix.data)
         try:
             sol = read_gnss(tmp)
         except InputError as err:

@@ -9,6 +9,7 @@ or is inside, the session folder (watch never writes into SESSION).
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -29,6 +30,8 @@ from .verdicts import requirements, verdict_word
 __all__ = ["EXIT_DONE", "EXIT_TIMEOUT", "Watcher", "watch"]
 
 EXIT_DONE, EXIT_TIMEOUT = 0, 3
+#: the folder of watch's own chunk files, inside --out (a real folder: never a link)
+SCRATCH = ".scratch"
 
 
 def _sigma_text(s) -> str:
@@ -54,8 +57,14 @@ class Watcher:
     def __post_init__(self):
         self.session, self.out = Path(self.session), Path(self.out)
         check_output_path(self.out, inputs=[], input_dirs=[self.session], what="--out")
+        scratch = self.out / SCRATCH
+        if os.path.islink(scratch) or (os.path.lexists(scratch) and not scratch.is_dir()):
+            raise InputError(f"{SCRATCH} is a symbolic link or not a folder: watch writes its scratch files only "
+                             "into a folder of its own, never through a link (remove it)", file=self.out,
+                             field="--out")
+        check_output_path(scratch, inputs=[], input_dirs=[self.session], what="--out")
         self.out.mkdir(parents=True, exist_ok=True)
-        self.folder = Folder(self.session, self.out / ".scratch", grace_s=self.grace_s, clock=self.clock)
+        self.folder = Folder(self.session, scratch, grace_s=self.grace_s, clock=self.clock)
         self.cache = new_cache()
         self.printed: set[str] = set()
         self.last_seconds, self.timings = None, {}
