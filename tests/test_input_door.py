@@ -89,7 +89,10 @@ def small(simulated):
     return simulated(preset="paper", seed=3, grid=(2, 2), camera_ids=("pan",))[0]
 
 
-CASES = [(cmd, arg, kind) for cmd, args in INPUT_ARGS.items() for arg in args for kind in HOSTILE]
+# a folder that is not a session, given to report or batch, starts their report machinery (~15 s) to say so:
+# tests/test_report.py checks that refusal ("session folder not found")
+CASES = [(cmd, arg, kind) for cmd, args in INPUT_ARGS.items() for arg in args for kind in HOSTILE
+         if not (kind == "folder" and cmd in ("report", "batch"))]
 
 
 @pytest.mark.parametrize("command, arg, kind", CASES)
@@ -105,8 +108,7 @@ def test_a_hostile_path_argument_is_refused_in_one_line(work, small, tmp_path, c
     except SystemExit as e:                            # batch exits by SystemExit
         rc = e.code
     err = capsys.readouterr().err
-    # batch goes on past a session it cannot report (exit 1, the reason on its line); the rest refuse (exit 2)
-    assert rc == (1 if (command, kind) == ("batch", "folder") else 2), err
+    assert rc == 2, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert bad.name in err, err
     words = {"loop": "symlink loop", "fifo": "FIFO", "dangling": "dangling link", "device": "character device"}

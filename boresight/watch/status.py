@@ -34,6 +34,7 @@ ADVICE = {
     "rtk_sd": "RTK accuracy too poor - wait for a better fix and repeat this point",
     "target_moved": "the target moved during the window - hold the antenna still (or check the window times) "
                     "and repeat this point",
+    "damaged_image": "the camera wrote a damaged image file - check its recorder and repeat this point",
     "not_found": "the target was not found in the image - check it is in view and unobstructed, repeat this point",
     "not_identified": "the target was not identified - check it is in view and unobstructed, repeat this point",
     "ambiguous": "the target is ambiguous in the image - remove look-alikes from the view and repeat this point",

@@ -1,0 +1,276 @@
+"""The reading side of files, as a careless test day or an attacker meets it (issue 30):
+
+* a truncated or corrupt image is a rejected point (that camera, that acquisition, the file and what is wrong
+  named), not a refused session -- in solve, batch and watch; an image of the wrong size stays a refusal;
+* all targets at one position is refused as degenerate geometry in one line (was a LinAlgError traceback);
+* ``simulate OUT --live --force`` follows the marker rule of ``--force``: never a session simulate did not
+  write, never a user's file inside a folder it wrote;
+* ``watch`` never writes through a ``.scratch`` link into the session;
+* ``watch`` started on a folder whose target .pos holds a broken epoch reports it and waits, as when the same
+  line arrives during a run;
+* a 200 000-character field is quoted cut, with its length, never echoed whole.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import shutil
+import struct
+import zlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from boresight.cli import main
+from boresight.errors import InputError, quoted
+from boresight.formats.paths import MARKER
+from boresight.simulate.live import simulate_live
+from boresight.watch.run import Watcher
+
+
+def hashes(folder: Path) -> dict:
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and not p.is_symlink()}
+
+
+@pytest.fixture(scope="module")
+def two(simulated):
+    """pan + colour, 12 acquisitions (T02: both cameras); its clean solve's points."""
+    src, _ = simulated(preset="paper", seed=5, grid=(3, 2), camera_ids=("pan", "colour"))
+    return src
+
+
+def _solve(sess: Path, tmp: Path, capsys) -> dict:
+    out = tmp / f"{sess.name}.json"
+    assert main(["solve", str(sess), "--json", str(out)]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    return json.loads(out.read_text())
+
+
+def _points(result) -> dict:
+    return {(c["id"], p["acquisition"]): (p["used"], p["reason"]) for c in result["cameras"] for p in c["points"]}
+
+
+def _corrupt_idat(data: bytes) -> bytes:
+    """The PNG with bytes of its first IDAT's zlib stream overwritten and the chunk's CRC recomputed: the
+    chunk structure is sound (the header check passes), the compressed rows are not (only decoding fails)."""
+    pos = 8
+    while True:
+        length, kind = struct.unpack_from(">I4s", data, pos)
+        if kind == b"IDAT":
+            break
+        pos += 12 + length
+    body = bytearray(data[pos + 8:pos + 8 + length])
+    body[2:min(len(body) - 4, 2 + 4000)] = b"\xff" * (min(len(body) - 4, 2 + 4000) - 2)
+    crc = struct.pack(">I", zlib.crc32(bytes(kind) + bytes(body)))
+    return data[:pos + 8] + bytes(body) + crc + data[pos + 12 + length:]
+
+
+@pytest.mark.parametrize("damage", ["truncated", "corrupt-rows"])
+def test_a_damaged_colour_image_is_one_rejected_point(two, tmp_path, capsys, damage):
+    clean = _points(_solve(two, tmp_path, capsys))
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    img = sess / "images" / "colour" / "T02.png"
+    data = img.read_bytes()
+    img.write_bytes(data[:len(data) // 2] if damage == "truncated" else _corrupt_idat(data))
+    got = _points(_solve(sess, tmp_path, capsys))
+    used, why = got[("colour", "T02")]
+    assert not used and "images/colour/T02.png" in why and "damaged" in why
+    assert ("truncated" if damage == "truncated" else "corrupt") in why
+    assert clean[("colour", "T02")][0]                       # it was used before the damage
+    assert got[("pan", "T02")] == clean[("pan", "T02")]      # the window's other camera keeps its point
+    others = {k: v[0] for k, v in got.items() if k != ("colour", "T02")}
+    assert others == {k: v[0] for k, v in clean.items() if k != ("colour", "T02")}   # every other point as before
+
+
+@pytest.mark.slow
+def test_batch_rejects_the_damaged_point(two, tmp_path, capsys):
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    img = sess / "images" / "colour" / "T03.png"
+    img.write_bytes(img.read_bytes()[:300])
+    try:
+        rc = main(["batch", str(sess), "--out", str(tmp_path / "b"), "--mc", "0", "--quiet", "--jobs", "1"])
+    except SystemExit as e:
+        rc = e.code
+    err = capsys.readouterr().err
+    assert rc in (0, None), err
+    result = json.loads(next((tmp_path / "b").rglob("result.json")).read_text())
+    used, why = _points(result)[("colour", "T03")]
+    assert not used and "images/colour/T03.png is damaged" in why
+
+
+def test_an_image_of_the_wrong_size_stays_a_refusal(two, tmp_path, capsys):
+    # no accident of a test day (another camera's file, a wrong intrinsics file): the session is refused
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    ok, buf = cv2.imencode(".png", np.zeros((40, 50), np.uint8))
+    (sess / "images" / "pan" / "T04.png").write_bytes(buf.tobytes())
+    assert main(["solve", str(sess)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "T04.png" in err and "50x40" in err
+
+
+def test_watch_rejects_the_damaged_point_after_grace(two, tmp_path):
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    img = sess / "images" / "colour" / "T05.png"
+    img.write_bytes(img.read_bytes()[:1000])
+    clock = iter(range(0, 10_000, 100))
+    w = Watcher(sess, tmp_path / "out", grace_s=50.0, echo=None, clock=lambda: next(clock))
+    w.update()
+    assert {win.id: win.state for win in w.snapshot.windows}["T05"] == "waiting"    # perhaps still written
+    w.update(force=True)
+    states = {win.id: win.state for win in w.snapshot.windows}
+    assert states["T05"] == "ready" and set(states.values()) == {"ready"}
+    points = _points(w.outcome.data)
+    assert not points[("colour", "T05")][0] and "images/colour/T05.png is damaged" in points[("colour", "T05")][1]
+    assert points[("pan", "T05")][0]
+
+
+# ---------------------------------------------------------------------------------- degenerate geometry
+
+def _one_position(sess: Path, quality_off: bool) -> None:
+    """Every target epoch at the first one's position, the AHRS still, every pixel picked at one place: the
+    lines of sight of all points coincide."""
+    pos = sess / "gnss" / "target.pos"
+    lines = pos.read_text().splitlines(keepends=True)
+    first = next(ln for ln in lines if not ln.startswith("%")).split()
+    out = []
+    for ln in lines:
+        if not ln.startswith("%"):
+            f = ln.split()
+            ln = ln.replace(f[2], first[2], 1).replace(f[3], first[3], 1).replace(f[4], first[4], 1)
+        out.append(ln)
+    pos.write_text("".join(out))
+    ahrs = (sess / "ahrs.csv").read_text().splitlines()
+    (sess / "ahrs.csv").write_text("\n".join([ahrs[0]] + [r.split(",")[0] + ",119.0000,0.8000,-0.4000"
+                                                          for r in ahrs[1:]]) + "\n")
+    ids = [r.split(",")[0] for r in (sess / "acquisitions.csv").read_text().splitlines()[1:]]
+    (sess / "pixels.csv").write_text("acquisition,camera,u_px,v_px\n" + "".join(f"{a},pan,1000.0,800.0\n"
+                                                                                for a in ids))
+    if quality_off:
+        with open(sess / "session.toml", "a") as f:
+            f.write("\n[quality]\nmin_point_spread_deg = 0.0\nmin_spread_ratio = 0.0\n")
+
+
+@pytest.mark.parametrize("quality_off", [False, True])
+def test_all_targets_at_one_position_is_degenerate_geometry(simulated, tmp_path, capsys, quality_off):
+    src, _ = simulated(preset="paper", seed=3, grid=(2, 2), camera_ids=("pan",))
+    sess = Path(shutil.copytree(src, tmp_path / "s"))
+    _one_position(sess, quality_off)
+    assert main(["solve", str(sess)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "LinAlgError" not in err, err
+    assert "camera pan: degenerate geometry" in err
+    assert ("do not determine the rotation" if quality_off else "bunched") in err
+
+
+# ---------------------------------------------------------------------------------- simulate --live --force
+
+def _live(out: Path, **kw):
+    return simulate_live(out, rate=1e6, preset="paper", seed=0, grid=(2, 2), camera_ids=("pan",),
+                         sleep=lambda s: None, **kw)
+
+
+def test_live_force_never_replaces_a_session_simulate_did_not_write(tmp_path, two):
+    real = Path(shutil.copytree(two, tmp_path / "real"))
+    (real / MARKER).unlink(missing_ok=True)
+    before = hashes(real)
+    with pytest.raises(InputError, match="did not write: never replaced"):
+        _live(real, overwrite=True)
+    assert hashes(real) == before
+
+
+def test_live_force_keeps_the_users_file_in_a_folder_simulate_wrote(tmp_path):
+    out = tmp_path / "sim"
+    _live(out)
+    (out / "notes.txt").write_text("flight card, keep")
+    _live(out, overwrite=True)
+    assert (out / "notes.txt").read_text() == "flight card, keep"
+    assert "notes.txt" not in json.loads((out / MARKER).read_text())["entries"]
+    _live(out, overwrite=True)                          # and again: still the user's, never listed as ours
+    assert (out / "notes.txt").read_text() == "flight card, keep"
+
+
+# ---------------------------------------------------------------------------------- watch and its scratch
+
+def test_watch_never_writes_through_a_scratch_link_into_the_session(two, tmp_path, capsys):
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    before = hashes(sess)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".scratch").symlink_to(sess / "gnss")
+    rc = main(["watch", str(sess), "--out", str(out), "--timeout", "1", "--poll-s", "0.2"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and ".scratch" in err, err
+    assert sorted(p.name for p in (sess / "gnss").iterdir()) == ["colour.pos", "pan.pos", "target.pos"]
+    # a real .scratch holding links to the session's files: the links are replaced, never followed
+    (out / ".scratch").unlink()
+    (out / ".scratch").mkdir()
+    for name in ("chunk-target.pos", "whole-pan.pos", "whole-colour.pos"):
+        (out / ".scratch" / name).symlink_to(sess / "gnss" / name.split("-", 1)[1])
+    Watcher(sess, out, echo=None).update()
+    assert hashes(sess) == before
+    assert not any(p.is_symlink() for p in (out / ".scratch").iterdir())
+
+
+def _broken_at(sess: Path, k: int) -> tuple[list[str], int]:
+    """The target .pos lines and the index of its k-th epoch line."""
+    lines = (sess / "gnss" / "target.pos").read_text().splitlines(keepends=True)
+    epochs = [i for i, ln in enumerate(lines) if not ln.startswith("%")]
+    return lines, epochs[k]
+
+
+def test_watch_started_on_a_broken_epoch_reports_and_waits_as_during_a_run(two, tmp_path):
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    lines, i = _broken_at(sess, 200)
+    bad = "2026/06/15 08:3x:00.000   garbage\n"
+    pos = sess / "gnss" / "target.pos"
+    # during a run: the good lines first, the broken one arrives later
+    pos.write_text("".join(lines[:i]))
+    run = Watcher(sess, tmp_path / "run", echo=None)
+    run.update()
+    pos.write_text("".join(lines[:i]) + bad + "".join(lines[i:]))
+    run.update()
+    # started on the folder as it is now
+    start = Watcher(sess, tmp_path / "start", echo=None)
+    start.update()                                       # exited 2 before
+    for w in (run, start):
+        notes = [n for n in w.snapshot.notes if "target.pos" in n]
+        assert len(notes) == 1 and f":{i + 1}:" in notes[0] and "looked at again" in notes[0], w.snapshot.notes
+    assert [n for n in run.snapshot.notes if "target.pos" in n] == [n for n in start.snapshot.notes
+                                                                      if "target.pos" in n]
+    assert run.folder.target.last_time == start.folder.target.last_time
+    pos.write_text("".join(lines))                        # the line mended: both go on past it
+    for w in (run, start):
+        w.update()
+        assert not [n for n in w.snapshot.notes if "target.pos" in n]
+        assert w.folder.target.last_time == max(w.folder.target.solution.epochs["time"])
+
+
+# ---------------------------------------------------------------------------------- bounded messages
+
+def test_quoted_cuts_a_long_value_and_says_its_length():
+    assert quoted("abc") == repr("abc") and quoted(3.5) == "3.5"
+    long = "1" * 200_000
+    q = quoted(long)
+    assert len(q) < 90 and q.endswith("...' (200000 characters)") and q.startswith("'111")
+    assert quoted(b"\x00" * 500).endswith("(500 bytes)") and len(quoted(b"\x00" * 500)) < 90
+
+
+@pytest.mark.parametrize("field", ["heading", "time"])
+def test_a_200000_character_ahrs_field_is_not_echoed(two, tmp_path, capsys, field):
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    rows = (sess / "ahrs.csv").read_text().splitlines()
+    t, h, p, r = rows[5].split(",")
+    value = "9" * 200_000 if field == "heading" else "x" * 200_000
+    rows[5] = ",".join([t, value, p, r] if field == "heading" else [value, h, p, r])
+    (sess / "ahrs.csv").write_text("\n".join(rows) + "\n")
+    assert main(["solve", str(sess)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and len(err) < 400, len(err)
+    assert "(200000 characters)" in err and "ahrs.csv:6" in err
+    assert os.path.getsize(sess / "ahrs.csv") > 200_000
