@@ -4,7 +4,8 @@ the peak should be at most about 4x the file plus the libraries).
 The demo session (``/work/baseline/demo`` or the folder given as the first argument) is copied under a
 temporary folder and its ``ahrs.csv`` extended, after the demo's own rows, by further 20 Hz rows (the demo's
 angles again, times continuing) until it is 190 MB. ``boresight solve`` and ``boresight watch --timeout``
-are each run in a child process; the peak resident memory of the child (``ru_maxrss`` of
+are each run in a child process (watch twice: on the whole file, and on its first half with the rest appended
+while it runs); the peak resident memory of the child (``ru_maxrss`` of
 ``resource.getrusage(RUSAGE_CHILDREN)``, read in a fresh process per command) is reported beside the peak of
 ``python -c "import boresight.cli, numpy, pandas, scipy, cv2"`` (the libraries alone).
 
@@ -20,6 +21,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -60,6 +62,31 @@ def peak(argv: list[str]) -> dict:
     return {"exit": int(rc), "peak_mb": int(kb) / 1024, "wall_s": float(s)}
 
 
+def _growing(sess: Path, tmp: Path, py: list[str]) -> dict:
+    """``watch`` started on the session with the first half of its ahrs.csv, the rest appended (in 10 steps,
+    one a second) while it runs: the log grows to its full size under watch."""
+    data = (sess / "ahrs.csv").read_bytes()
+    half = data.rfind(b"\n", 0, len(data) // 2) + 1
+    grow = tmp / "growing"
+    shutil.copytree(sess, grow, ignore=shutil.ignore_patterns("ahrs.csv"))
+    (grow / "ahrs.csv").write_bytes(data[:half])
+
+    def feed():
+        time.sleep(15)
+        step = (len(data) - half) // 10 + 1
+        for k in range(half, len(data), step):
+            with open(grow / "ahrs.csv", "ab") as f:
+                f.write(data[k:k + step])
+            time.sleep(1)
+
+    t = threading.Thread(target=feed)
+    t.start()
+    try:
+        return peak(py + ["watch", str(grow), "--out", str(tmp / "wg"), "--timeout", "60", "--poll-s", "1"])
+    finally:
+        t.join()
+
+
 def main(argv: list[str]) -> int:
     mb = float(argv[argv.index("--mb") + 1]) if "--mb" in argv else 190.0
     args = [a for i, a in enumerate(argv) if a != "--mb" and (i == 0 or argv[i - 1] != "--mb")]
@@ -75,6 +102,7 @@ def main(argv: list[str]) -> int:
                "solve": peak(py + ["solve", str(sess), "--json", str(Path(tmp) / "r.json")]),
                "watch": peak(py + ["watch", str(sess), "--out", str(Path(tmp) / "w"), "--timeout", "20",
                                    "--poll-s", "1"])}
+        out["watch_growing"] = _growing(sess, Path(tmp), py)
     print(json.dumps(out, indent=1))
     (HERE / "out").mkdir(exist_ok=True)
     (HERE / "out" / "large_ahrs.json").write_text(json.dumps(out, indent=1) + "\n")

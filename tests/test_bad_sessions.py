@@ -194,12 +194,6 @@ def _image(name, data):
     return lambda sess: (sess / "images/pan" / name).write_bytes(data if isinstance(data, bytes) else data(sess))
 
 
-def _truncated_png(sess):
-    p = sess / "images/pan/T03.png"
-    b = p.read_bytes()
-    p.write_bytes(b[: len(b) // 2])
-
-
 def _toml(old, new):
     return lambda sess: edit(sess / "session.toml", old, new)
 
@@ -304,7 +298,7 @@ CASES = [
     # images
     pytest.param(lambda s: (s / "images/pan/T02.png").unlink(), "acquisitions.csv:3",
                  ["images/pan/T02.png", "not found"], id="image-missing"),
-    pytest.param(_truncated_png, "images/pan/T03.png", ["truncated"], id="image-truncated"),
+    # a truncated image is no longer a refusal but that camera's rejected point: tests/test_reading_side.py
     pytest.param(_image("T04.png", png(640, 480)), "images/pan/T04.png", ["640x480", "1280x960", "intrinsics"],
                  id="image-size-not-intrinsics"),
     pytest.param(_image("T05.png", b"this is not an image\n"), "images/pan/T05.png", ["not a readable image"],

@@ -284,8 +284,8 @@ def test_image_problems(sess):
     assert e.value.file == str(sess / "images/vis/p3.png") and e.value.field == "vis"
     data = (sess / "images/vis/p1.png").read_bytes()
     (sess / "images/vis/p3.png").write_bytes(data[: len(data) // 2])
-    with pytest.raises(InputError, match="truncated"):
-        load_session(sess)
+    damaged = load_session(sess).damaged_images      # half a frame: that point is rejected, the session loads
+    assert list(damaged) == ["images/vis/p3.png"] and damaged["images/vis/p3.png"].startswith("truncated")
     (sess / "images/vis/p3.png").write_bytes(b"garbage")
     with pytest.raises(InputError, match="not a readable image"):
         load_session(sess)

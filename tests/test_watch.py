@@ -219,8 +219,11 @@ def test_rejections_say_what_to_do(tmp_path):
         f.write("2026-06-15T09:30:00.000,north,0.8,-0.4\n")
     later = {win["id"]: win for win in w.update()["windows"]}   # 100 s later: still broken
     assert any("ahrs.csv" in n and "heading_deg" in n and "'north' is not a number" in n for n in w.snapshot.notes)
-    assert not later["T05"]["used"] and "stayed unreadable" in later["T05"]["reason"]
+    # its grace over, the half-written image is that camera's rejected point (issue 30), not a lost window
+    assert not later["T05"]["used"] and "images/ir/T05.png is damaged: truncated" in later["T05"]["reason"], later
     assert later["T05"]["reason"].startswith("camera ir: ")
+    assert later["T05"]["reason"].endswith("the camera wrote a damaged image file - check its recorder and repeat "
+                                           "this point")
     with open(folder / "acquisitions.csv", "a") as f:          # a row whose data never come (a logger stopped)
         f.write("T99,2026-06-15T10:00:00.000,2026-06-15T10:00:20.000,images/ir/T01.png\n")
     w.update()                                                  # 100 s more

@@ -16,7 +16,7 @@ from ..errors import InputError, quoted
 from ..geometry import timescales
 from .textfile import decode_text
 
-__all__ = ["read_csv", "read_csv_columns", "parse_times", "parse_numbers", "check_increasing", "iso_fields_fixed",
+__all__ = ["read_csv", "read_csv_columns", "csv_column_pieces", "PIECE_BYTES", "parse_times", "parse_numbers", "check_increasing", "iso_fields_fixed",
            "all_numbers"]
 
 _ISO = re.compile(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(\.\d{1,9})?")
@@ -52,6 +52,50 @@ def read_csv_columns(path: Path, columns, what: str, data: bytes | None = None):
         raise InputError(f"{what} file has no rows", file=path)
     k = len(header)
     return header, list(range(2, n_rows + 2)), {name: flat[k + j::k] for j, name in enumerate(header)}
+
+
+#: a plain CSV body larger than this is read in pieces of about this many bytes (a whole line each): its rows
+#: as Python strings never exist all at once (a 190 MB AHRS log held 16 million of them, ~1 GB, when split whole)
+PIECE_BYTES = 4_000_000
+
+
+def _plain_bytes(data: bytes) -> bool:
+    """Whether ``data`` is ASCII with no quote, NUL or lone CR: lines that a piece boundary cannot cut inside a
+    field, read by :func:`read_csv_columns` exactly as a whole (bytes searches: no copy of the file)."""
+    return data.isascii() and b'"' not in data and b"\x00" not in data and data.count(b"\r") == data.count(b"\r\n")
+
+
+def csv_column_pieces(path: Path, columns, what: str, data: bytes, *, start: int = 0, head: bytes | None = None):
+    """:func:`read_csv_columns` of ``head + data[start:]`` in successive pieces of about :data:`PIECE_BYTES`
+    (each the header line and whole lines): yields (header, line numbers, {column: values}) per piece, the
+    line numbers and those of every error as in the whole text. Without ``head`` the header is the first
+    line of ``data[start:]``. Bounded memory (peak: the bytes plus one piece's strings); a body up to
+    PIECE_BYTES, or a text that is not plain ASCII (quotes, NULs, lone CRs, UTF-8 or UTF-16), is one piece,
+    read whole as before."""
+    if head is None:
+        end = data.find(b"\n", start) + 1
+        head, start = (data[start:end], end) if end and data[start:end].strip() else (b"", start)
+    if len(data) - start <= PIECE_BYTES or not head or not _plain_bytes(data) or not _plain_bytes(head):
+        yield read_csv_columns(path, columns, what, head + data[start:])
+        return
+    head_lines, done, pos, n_rows = head.count(b"\n"), 0, start, 0   # done: the body lines of the earlier pieces
+    while pos < len(data):
+        end = data.find(b"\n", pos + PIECE_BYTES) + 1 or len(data)
+        try:
+            header, lines, cols = read_csv_columns(path, columns, what, head + data[pos:end])
+        except InputError as err:
+            if err.line is None and err.message == f"{what} file has no rows":
+                lines = None                                 # blank lines only: nothing in this piece
+            else:
+                line = err.line + done if err.line is not None and err.line > head_lines else err.line
+                raise InputError(err.message, file=err.file, line=line, field=err.field) from None
+        if lines is not None:
+            n_rows += len(lines)
+            yield header, [n + done for n in lines], cols
+        done += data.count(b"\n", pos, end)
+        pos = end
+    if not n_rows:
+        raise InputError(f"{what} file has no rows", file=path)
 
 
 def _uniform_split(text: str):
@@ -249,8 +293,12 @@ def parse_numbers(values, lines, path, column, lo, hi, lo_open=False):
     return v
 
 
-def check_increasing(t, lines, path, column):
-    bad = np.flatnonzero(np.diff(t.astype(np.int64)) <= 0)
+def check_increasing(t, lines, path, column, before=None):
+    """Each time after the one before (``before``: the time of the row before the first, or None)."""
+    if before is not None and len(t) and t[0] <= before:
+        bad = np.array([-1])
+    else:
+        bad = np.flatnonzero(np.diff(t.astype(np.int64)) <= 0)
     if bad.size:
         raise InputError("time not after the previous row (duplicate or out of order)", file=path,
                          line=lines[bad[0] + 1], field=column)

@@ -14,7 +14,7 @@ import pandas as pd
 
 from ..errors import InputError, quoted
 from ..geometry import timescales
-from .csvfile import check_increasing, parse_numbers, parse_times, read_csv, read_csv_columns
+from .csvfile import check_increasing, csv_column_pieces, parse_numbers, parse_times, read_csv
 from .images import MAX_IMAGE_FILE_BYTES, DamagedImage, image_header
 from .paths import resolve_inside
 from .textfile import input_refusal, read_regular_file
@@ -62,26 +62,47 @@ def decimal_ns(values) -> np.ndarray:
     return out
 
 
-def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = None) -> pd.DataFrame:
+def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = None, *, start: int = 0,
+              head: bytes | None = None) -> pd.DataFrame:
     """ahrs.csv (format v1: exactly ``time,heading_deg,pitch_deg,roll_deg``, ISO times in the session's
     time scale, degrees) or a logger's own CSV described by ``layout`` (:func:`_ahrs_layout`): any columns
     (the mapped ones are read), angles in deg or rad, times ISO (session time scale), Unix seconds (UTC) or
-    GPS week + time of week (GPST). -> columns ``time`` (GPST), ``heading_deg, pitch_deg, roll_deg, line``."""
-    if layout is None:
-        names, unit, time_format = dict(AHRS_COLUMNS), "deg", "iso"
-        header_rule = tuple(AHRS_COLUMNS.values())
-    else:
-        names, unit, time_format = layout["columns"], layout["angle_unit"], layout["time_format"]
+    GPS week + time of week (GPST). -> columns ``time`` (GPST), ``heading_deg, pitch_deg, roll_deg, line``.
 
-        def header_rule(header):
-            missing = [n for n in names.values() if n not in header]
-            if missing:
-                raise InputError(f"no column {quoted(missing[0])} ([ahrs] columns) in the header "
-                                 f"({quoted(','.join(header))})",
-                                 file=path, line=1, field=missing[0])
-            if len(set(header)) != len(header):
-                raise InputError("a column appears twice in the header", file=path, line=1)
-    header, lines, col = read_csv_columns(path, header_rule, "AHRS", data)
+    The text read is ``head + data[start:]`` (``head`` None: ``data[start:]`` holds the header); a large
+    log is parsed in pieces (:func:`~boresight.formats.csvfile.csv_column_pieces`: peak memory a small
+    multiple of the file, not of its 4 strings per row)."""
+    names, unit, time_format, header_rule = _ahrs_columns(path, layout)
+    out, n = None, 0
+    for _, lines, col in csv_column_pieces(path, header_rule, "AHRS", data, start=start, head=head):
+        part = _ahrs_piece(path, lines, col, names, unit, time_format, time_scale, out["time"][n - 1] if n else None)
+        if out is None:                      # one array per column, filled piece by piece (no concatenation)
+            rows = data.count(b"\n", start) + 1         # at least the rows of the text
+            out = {k: np.empty(max(rows, len(v)), v.dtype) for k, v in part.items()}
+        for k, v in part.items():
+            out[k][n:n + len(v)] = v
+        n += len(lines)
+    return pd.DataFrame({k: v[:n] for k, v in out.items()}, copy=False)
+
+
+def _ahrs_columns(path: Path, layout: dict | None):
+    """(column names by role, angle unit, time format, header rule) of ahrs.csv v1 or of ``layout``."""
+    if layout is None:
+        return dict(AHRS_COLUMNS), "deg", "iso", tuple(AHRS_COLUMNS.values())
+    names = layout["columns"]
+
+    def header_rule(header):
+        missing = [n for n in names.values() if n not in header]
+        if missing:
+            raise InputError(f"no column {quoted(missing[0])} ([ahrs] columns) in the header "
+                             f"({quoted(','.join(header))})", file=path, line=1, field=missing[0])
+        if len(set(header)) != len(header):
+            raise InputError("a column appears twice in the header", file=path, line=1)
+    return names, layout["angle_unit"], layout["time_format"], header_rule
+
+
+def _ahrs_piece(path, lines, col, names, unit, time_format, time_scale, before) -> dict:
+    """The arrays of one piece of the AHRS log (``before``: the last time of the piece before, or None)."""
     if time_format == "iso":
         t = parse_times(col[names["time"]], lines, path, names["time"], time_scale)
     elif time_format == "unix_s":
@@ -92,14 +113,15 @@ def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = No
         parse_numbers(col[names["tow"]], lines, path, names["tow"], 0.0, 604800.0)
         t = (timescales.GPS_EPOCH + (week.astype(np.int64) * timescales.SECONDS_PER_WEEK * 10**9
                                      + decimal_ns(col[names["tow"]])).astype("timedelta64[ns]"))
-    check_increasing(t, lines, path, names.get("time", names.get("tow")))
+    check_increasing(t, lines, path, names.get("time", names.get("tow")), before=before)
     k = 1.0 if unit == "deg" else 180.0 / np.pi
     bounds = {"heading": (-180.0, 360.0, True), "pitch": (-90.0, 90.0, False), "roll": (-180.0, 180.0, False)}
     out = {"time": t}
     for role, (lo, hi, lo_open) in bounds.items():
         v = parse_numbers(col[names[role]], lines, path, names[role], lo / k, hi / k, lo_open=lo_open)
         out[f"{role}_deg"] = v * k if unit == "rad" else v
-    return pd.DataFrame({**out, "line": np.array(lines, dtype=int)})
+    out["line"] = np.array(lines, dtype=int)
+    return out
 
 
 def acquisitions_header_rule(path: Path, cam_ids):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -28,6 +29,7 @@ from ..formats.textfile import input_refusal, read_regular_file
 __all__ = ["Prefix", "read_prefix", "AhrsLog", "PosLog", "WholeGnss", "write_scratch"]
 
 _MAX_BYTES = 200_000_000
+_NON_BLANK = re.compile(rb"\S")
 
 
 @dataclass(frozen=True)
@@ -112,58 +114,64 @@ class _Log:
         self._clear()
 
     def update(self) -> bool:
-        """Parse the lines added since the last call; True when something new was parsed."""
+        """Parse the lines added since the last call; True when something new was parsed. The new lines are
+        read from the file's bytes by offset (no copy of a large log's old part)."""
         prefix = _changed_prefix(self)
         if prefix is None:
             return False
         data = prefix.data
-        if len(data) < self.parsed or hashlib.sha256(data[:self.parsed]).hexdigest() != self.digest:
+        if len(data) < self.parsed or _sha256(data, self.parsed) != self.digest:
             self._reset()                                          # rewritten: parse it all again
         if self.parsed == 0:
             self.head, body_start = self._split_head(data)
             if body_start is None:
                 return False
-            self.parsed, self.lines_before = body_start, data[:body_start].count(b"\n")
-        chunk = data[self.parsed:]
-        if not chunk.strip():
-            self._remember(data)
+            self.parsed, self.lines_before = body_start, data.count(b"\n", 0, body_start)
+        start = self.parsed
+        if _NON_BLANK.search(data, start) is None:
+            self._remember(data, len(data))
             return False
         try:
-            self._parse(chunk)
+            self._parse(data, start, len(data))
         except InputError as err:
-            good = self._before_line(chunk, err.line)
-            if good is None:
+            cut = self._before_line(data, start, err.line)
+            if cut is None:
                 raise                             # the file's first lines: its format is wrong
-            if good:                              # the complete lines before the broken one count
-                self._parse(good)
-                self.lines_before += good.count(b"\n")
-                self._remember(data[:self.parsed + len(good)])
+            if cut > start:                       # the complete lines before the broken one count
+                self._parse(data, start, cut)
+                self.lines_before += data.count(b"\n", start, cut)
+                self._remember(data, cut)
             self.error, self.key = str(err), None   # a complete line that is broken: shown, looked at again
-            return bool(good)
+            return cut > start
         self.error = None
-        self.lines_before += chunk.count(b"\n")
-        self._remember(data)
+        self.lines_before += data.count(b"\n", start)
+        self._remember(data, len(data))
         return True
 
-    def _before_line(self, chunk: bytes, line: int | None) -> bytes | None:
-        """The lines of ``chunk`` before the file's line ``line`` (the broken one): b"" when there are none
-        but earlier lines were parsed (the log waits at it), None when the broken line is the file's first
-        data line, or has no number (the file's format is wrong: bad input). The same whether the broken line
-        arrives while watch runs or is there when watch starts on the folder."""
-        first = self.lines_before + 1                   # the chunk's first line, 1-based in the file
+    def _before_line(self, data: bytes, start: int, line: int | None) -> int | None:
+        """Where the file's line ``line`` (the broken one) starts in ``data``, the new lines beginning at
+        ``start``: ``start`` when none is before it but earlier lines were parsed (the log waits at it), None
+        when the broken line is the file's first data line, or has no number (the file's format is wrong: bad
+        input). The same whether the broken line arrives while watch runs or is there when watch starts."""
+        first = self.lines_before + 1                   # the first new line, 1-based in the file
         if line is None or line < first:
-            return None if self.last_time is None else b""
-        cut = 0
+            return None if self.last_time is None else start
+        cut = start
         for _ in range(line - first):
-            cut = chunk.index(b"\n", cut) + 1
-        if self.last_time is None and not chunk[:cut].strip():
+            cut = data.index(b"\n", cut) + 1
+        if self.last_time is None and _NON_BLANK.search(data, start, cut) is None:
             return None
-        return chunk[:cut]
+        return cut
 
-    def _remember(self, data: bytes) -> None:
-        self.parsed = len(data)
-        self.digest = hashlib.sha256(data).hexdigest()
+    def _remember(self, data: bytes, end: int) -> None:
+        self.parsed = end
+        self.digest = _sha256(data, end)
         self.sha256 = self.digest
+
+
+def _sha256(data: bytes, end: int) -> str:
+    """The SHA-256 of ``data[:end]`` (through a view: no copy)."""
+    return hashlib.sha256(memoryview(data)[:end]).hexdigest()
 
 
 class AhrsLog(_Log):
@@ -189,10 +197,11 @@ class AhrsLog(_Log):
                 return data[:end + 1], end + 1
             k = end + 1
 
-    def _parse(self, chunk: bytes) -> None:
+    def _parse(self, data: bytes, start: int, end: int) -> None:
         offset = self.lines_before - self.head.count(b"\n")
-        try:
-            new = read_ahrs(self.path, self.head + chunk, self.time_scale, self.layout)
+        try:                                  # the new lines read in place, in pieces (formats.csvfile)
+            new = read_ahrs(self.path, data if end == len(data) else data[:end], self.time_scale, self.layout,
+                            start=start, head=self.head)
         except InputError as err:
             raise _relined(err, self.path, offset) from None
         new["line"] = new["line"] + offset
@@ -230,7 +239,8 @@ class PosLog(_Log):
             k = end + 1
         return data, None                                          # header only (so far)
 
-    def _parse(self, chunk: bytes) -> None:
+    def _parse(self, data: bytes, start: int, end: int) -> None:
+        chunk = data[start:end]
         offset = self.lines_before - self.head.count(b"\n")
         tmp = write_scratch(self.scratch, "chunk-" + self.path.name, self.head + chunk)
         try:
