@@ -48,7 +48,6 @@ from ..geometry.geodesy import M_ned_ecef
 from ..progress import progress_bar
 from .observations import CameraObservations, line_of_sight_body
 from .qmethod import q_method, refine_gls
-from ..errors import quoted
 
 __all__ = ["Source", "SOURCES", "source_names", "COMMON_SCOPES", "INTRINSICS", "ChainInputs", "source",
            "common_sources", "per_point_sources", "body_rotations", "intrinsics_sigma", "zero_deltas", "perturb",
@@ -219,7 +218,7 @@ def source(name: str) -> Source:
     for s in SOURCES:
         if s.name == name:
             return s
-    raise KeyError(f"unknown error source {quoted(name)} (known: {', '.join(source_names())})")
+    raise KeyError(f"unknown error source {name!r} (known: {', '.join(source_names())})")
 
 
 def body_rotations() -> tuple[Source, ...]:

@@ -15,7 +15,8 @@ from typing import Any
 
 from ..errors import SolveError, quoted
 
-__all__ = ["Reason", "reason", "text", "has", "damaged_image", "refusal", "too_few_points", "rejection_summary", "TEMPLATES"]
+__all__ = ["Reason", "reason", "text", "has", "damaged_image", "refusal", "too_few_points", "rejection_summary",
+           "TEMPLATES"]
 
 #: code -> sentence template (``str.format`` with the reason's values)
 TEMPLATES = {

@@ -80,8 +80,8 @@ def body_rotation(edges, body_frame, imu_frame, bag=None):
         return None, f"the IMU is in the body frame {quoted(body_frame)}: no transform needed"
     path = _path(edges, body_frame, imu_frame)
     if path is None:
-        return None, (f"no transform from {quoted(body_frame)} to the IMU frame {quoted(imu_frame)} in /tf_static or /tf: the "
-                      f"IMU's attitude is taken as the body's")
+        return None, (f"no transform from {quoted(body_frame)} to the IMU frame {quoted(imu_frame)} in /tf_static "
+                      "or /tf: the IMU's attitude is taken as the body's")
     for key, _ in path:
         if edges[key][2] > TF_MAX_MOTION_DEG:
             raise InputError(f"transform {key[0]} -> {key[1]} turns by {edges[key][2]:.3g} deg during the recording "

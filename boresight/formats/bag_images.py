@@ -59,7 +59,8 @@ def decode_frame(msgtype, m, field, bag, stamp=0, topic=""):
                 "images)") if kind == "jpeg" else None
         return img, note
     if m.encoding not in ENCODINGS:
-        raise InputError(f"image encoding {quoted(m.encoding)} is not one of {', '.join(ENCODINGS)}", file=bag, field=field)
+        raise InputError(f"image encoding {quoted(m.encoding)} is not one of {', '.join(ENCODINGS)}",
+                         file=bag, field=field)
     dtype, ch = ENCODINGS[m.encoding]
     h, w, step = int(m.height), int(m.width), int(m.step)
     row = w * ch * np.dtype(dtype).itemsize

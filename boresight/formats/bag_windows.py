@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .textfile import decode_text, read_regular_file
 from ..errors import InputError, quoted
+from .textfile import decode_text, read_regular_file
 
 #: the largest windows CSV read (bytes)
 MAX_WINDOWS_BYTES = 10_000_000
@@ -86,9 +86,11 @@ def read_windows_csv(path) -> list[dict]:
         if len(r) != 3:
             raise InputError(f"{len(r)} fields, expected 3 (id,start,end)", file=path, line=n)
         if not ID_PATTERN.fullmatch(r[0]):
-            raise InputError(f"{quoted(r[0])}: a window id is letters, digits, '_', '.', '-'", file=path, line=n, field="id")
+            raise InputError(f"{quoted(r[0])}: a window id is letters, digits, '_', '.', '-'",
+                             file=path, line=n, field="id")
         if r[0] in seen:
-            raise InputError(f"window id {quoted(r[0])} already used on line {seen[r[0]]}", file=path, line=n, field="id")
+            raise InputError(f"window id {quoted(r[0])} already used on line {seen[r[0]]}",
+                             file=path, line=n, field="id")
         seen[r[0]] = n
         t = []
         for value, field in ((r[1], "start"), (r[2], "end")):

@@ -16,8 +16,8 @@ from ..errors import InputError, quoted
 from ..geometry import timescales
 from .textfile import decode_text
 
-__all__ = ["read_csv", "read_csv_columns", "csv_column_pieces", "PIECE_BYTES", "parse_times", "parse_numbers", "check_increasing", "iso_fields_fixed",
-           "all_numbers"]
+__all__ = ["read_csv", "read_csv_columns", "csv_column_pieces", "PIECE_BYTES", "parse_times", "parse_numbers",
+           "check_increasing", "iso_fields_fixed", "all_numbers"]
 
 _ISO = re.compile(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(\.\d{1,9})?")
 _NUMBER = r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"

@@ -47,11 +47,11 @@ from pynmeagps.exceptions import NMEAMessageError, NMEAParseError, NMEATypeError
 from pynmeagps.nmeahelpers import calc_checksum, get_parts
 from pynmeagps.nmeatypes_core import VALCKSUM
 
-from .textfile import read_regular_file
 from ..errors import InputError, quoted
 from ..geometry import timescales
 from ..geometry.geodesy import enu_cov_to_ecef, geodetic_to_ecef
 from .rtklib import PosSolution
+from .textfile import read_regular_file
 
 #: the largest NMEA log read (bytes): the limit of every text input (formats.session_files.MAX_TEXT_BYTES)
 MAX_NMEA_BYTES = 200_000_000

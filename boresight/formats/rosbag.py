@@ -51,10 +51,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .textfile import check_input
 from ..errors import InputError, quoted
 from .bag_images import select_frames
-from .bag_windows import MAX_WINDOWS_BYTES, ID_PATTERN, STILL_MAX_SPREAD_M, STILL_MIN_DURATION_S, find_still_windows, read_windows_csv
+from .bag_windows import (
+    ID_PATTERN,
+    MAX_WINDOWS_BYTES,
+    STILL_MAX_SPREAD_M,
+    STILL_MIN_DURATION_S,
+    find_still_windows,
+    read_windows_csv,
+)
+from .textfile import check_input
 
 # OpenCV, scipy, pyproj, pandas and rosbags are imported where used: registering the CLI sub-command
 # (add_parser) must not slow down every other command.
@@ -343,8 +350,8 @@ def _check_window_data(wins, imu_t, fix_t, windows, bag, imu_topic, fix_topic):
         for t, what, topic in ((imu_t, "IMU message", imu_topic), (fix_t, "target fix", fix_topic)):
             if not ((t >= w["start_ns"]) & (t <= w["end_ns"])).any():
                 span = " .. ".join(_iso([w["start_ns"], w["end_ns"]], "ms"))
-                raise InputError(f"window {w['id']} ({span} UTC) holds no {what} on {quoted(topic)}: the windows and the "
-                                 "bag do not match", file=windows or bag, line=w.get("line"), field="--windows")
+                raise InputError(f"window {w['id']} ({span} UTC) holds no {what} on {quoted(topic)}: the windows "
+                                 "and the bag do not match", file=windows or bag, line=w.get("line"), field="--windows")
 
 
 def _read_bag(bag, reader, imu_topic, target_fix_topic, cameras, intrinsics, windows, counter):

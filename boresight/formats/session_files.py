@@ -128,7 +128,8 @@ def acquisitions_header_rule(path: Path, cam_ids):
     """The check of acquisitions.csv's header: ``id,start,end`` then one column per camera id, each once."""
     def check(header):
         if header[:3] != ["id", "start", "end"]:
-            raise InputError(f"header must start with id,start,end (found {quoted(','.join(header[:3]))})", file=path, line=1)
+            raise InputError(f"header must start with id,start,end (found {quoted(','.join(header[:3]))})",
+                             file=path, line=1)
         for h in header[3:]:
             if h not in cam_ids:
                 raise InputError(f"column {quoted(h)} is not a camera id of session.toml ({', '.join(cam_ids)})",
@@ -153,7 +154,8 @@ def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intri
         if not a:
             raise InputError("empty acquisition id", file=path, line=n, field="id")
         if a in seen:
-            raise InputError(f"acquisition id {quoted(a)} already used on line {seen[a]}", file=path, line=n, field="id")
+            raise InputError(f"acquisition id {quoted(a)} already used on line {seen[a]}",
+                             file=path, line=n, field="id")
         seen[a] = n
     start = parse_times(col["start"], lines, path, "start", time_scale)
     end = parse_times(col["end"], lines, path, "end", time_scale)
@@ -172,8 +174,8 @@ def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intri
             p = resolve_inside(R.root, image, file=path, line=n, field=c.id)   # before any access to it
             _, why = input_refusal(p, what="image", max_bytes=MAX_IMAGE_FILE_BYTES)   # the input door
             if why:
-                raise InputError(f"image {quoted(image)} {'not found in the session folder' if why == 'not found' else why}",
-                                 file=path, line=n, field=c.id)
+                why = "not found in the session folder" if why == "not found" else why
+                raise InputError(f"image {quoted(image)} {why}", file=path, line=n, field=c.id)
             data = R.images[R.rel(p)] = R.read(p, MAX_IMAGE_FILE_BYTES, "image")   # kept: decoded when solved
             try:
                 ih = image_header(data, p)                                # the header only: no pixel decoded
@@ -218,7 +220,8 @@ def read_pixels(R: FileReader, path: Path, acquisitions, cam_ids, intrinsics) ->
         if c not in cam_ids:
             raise InputError(f"{quoted(c)} is not a camera id", file=path, line=n, field="camera")
         if not images.at[a, c]:
-            raise InputError(f"camera {quoted(c)} has no image in acquisition {quoted(a)}", file=path, line=n, field="camera")
+            raise InputError(f"camera {quoted(c)} has no image in acquisition {quoted(a)}",
+                             file=path, line=n, field="camera")
         if (a, c) in done:
             raise InputError(f"pixel for ({a}, {c}) already given on line {done[a, c]}", file=path, line=n)
         done[a, c] = n

@@ -33,8 +33,8 @@ from pathlib import Path
 
 from ..errors import InputError, quoted
 
-__all__ = ["read_regular_file", "open_regular_file", "decode_text", "utf16_kind", "file_kind", "check_input", "input_refusal", "input_problem",
-           "INPUT_KINDS"]
+__all__ = ["read_regular_file", "open_regular_file", "decode_text", "utf16_kind", "file_kind", "check_input",
+           "input_refusal", "input_problem", "INPUT_KINDS"]
 
 #: what :func:`check_input` may be asked for: a regular file, a folder, or either
 INPUT_KINDS = ("file", "folder", "any")

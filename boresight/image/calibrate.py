@@ -24,9 +24,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..formats.textfile import input_refusal
 from ..errors import InputError, quoted
 from ..formats.intrinsics import write_intrinsics
+from ..formats.textfile import input_refusal
 from ..geometry.camera import Intrinsics
 
 __all__ = ["PATTERNS", "SIGMA_NAMES", "CalibrationResult", "calibration_flags", "pattern_object_points", "find_pattern",

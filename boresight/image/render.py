@@ -34,7 +34,6 @@ import cv2
 import numpy as np
 from scipy.optimize import brentq
 from scipy.special import erfc
-from ..errors import quoted
 
 __all__ = ["IR16_OFFSET_COUNTS", "IR16_SPAN_COUNTS", "occlusion_centroid_shift", "render_target_image"]
 
@@ -193,9 +192,9 @@ def _add_target(img, u0, v0, radius_px, amp, pole, occlusion, polarity):
 
 def _check_options(kind, background, polarity, vignetting) -> None:
     if kind not in ("mono8", "rgb8", "ir16"):
-        raise ValueError(f"kind must be mono8, rgb8 or ir16, not {quoted(kind)}")
+        raise ValueError(f"kind must be mono8, rgb8 or ir16, not {kind!r}")
     if background not in ("flat", "gradient", "clutter"):
-        raise ValueError(f"background must be flat, gradient or clutter, not {quoted(background)}")
+        raise ValueError(f"background must be flat, gradient or clutter, not {background!r}")
     if polarity not in (1, -1):
         raise ValueError("polarity must be +1 (bright target) or -1 (dark target)")
     if not 0 <= vignetting < 1:

@@ -27,7 +27,6 @@ from ..formats.session_spec import ErrorSpec
 from ..geometry.attitude import M321
 from ..geometry.camera import Intrinsics, pixel_to_cam
 from ..geometry.geodesy import M_ned_ecef, enu_cov_to_ecef, geodetic_to_ecef
-from ..errors import quoted
 
 __all__ = ["SITE", "hv_pair", "three", "planned_intrinsics", "site_observations", "with_errors", "weighted",
            "linear_jacobians"]
@@ -103,7 +102,7 @@ def weighted(obs: CameraObservations, M: np.ndarray, weights: str = "error-model
     default of a solve: :func:`~boresight.estimate.align.error_model_weighting`) or ``"equal"`` (the paper's
     q-method). Without any per-point error the two estimators coincide and equal weights are kept."""
     if weights not in WEIGHTS:
-        raise ValueError(f"weights must be one of {WEIGHTS}, got {quoted(weights)}")
+        raise ValueError(f"weights must be one of {WEIGHTS}, got {weights!r}")
     obs = replace(obs, weights=None, information=None)
     if weights == "equal":
         return obs

@@ -176,8 +176,8 @@ def _moved(cams: tuple[SimCamera, ...], move: dict) -> tuple[SimCamera, ...]:
         if d is not None:
             d = tuple(float(x) for x in d)
             if len(d) != 3 or not all(np.isfinite(d)) or any(abs(x) > 90 for x in d):
-                raise InputError(f"camera {quoted(c.id)}: give three finite angles of at most 90 deg (yaw, pitch, roll), "
-                                 f"got {d}", field="move")
+                raise InputError(f"camera {quoted(c.id)}: give three finite angles of at most 90 deg (yaw, pitch, "
+                                 f"roll), got {d}", field="move")
             c = dataclasses.replace(c, ypr_deg=tuple(float(a + b) for a, b in zip(c.ypr_deg, d)))
         out.append(c)
     return tuple(out)
@@ -219,7 +219,8 @@ def make_config(preset: str = "paper", **overrides) -> SimConfig:
         faults, seen = {}, {}
         for category, ids in cfg.faults.items():
             if category not in FAULTS:
-                raise InputError(f"unknown fault category {quoted(category)} (known: {', '.join(FAULTS)})", field="faults")
+                raise InputError(f"unknown fault category {quoted(category)} (known: {', '.join(FAULTS)})",
+                                 field="faults")
             ids = (ids,) if isinstance(ids, str) else tuple(ids)
             for a in ids:
                 if a in seen:

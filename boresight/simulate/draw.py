@@ -178,8 +178,9 @@ def _faults_by_index(cfg: SimConfig, acq_ids: list[str]) -> dict:
     for category, ids in (cfg.faults or {}).items():
         for a in ids:
             if a not in acq_ids:
-                raise InputError(f"fault {quoted(category)}: no acquisition {quoted(a)} in this session ({acq_ids[0]} .. "
-                                 f"{acq_ids[-1]})" if acq_ids else "the session has no acquisition", field="faults")
+                raise InputError(f"fault {quoted(category)}: no acquisition {quoted(a)} in this session "
+                                 f"({acq_ids[0]} .. {acq_ids[-1]})" if acq_ids else "the session has no acquisition",
+                                 field="faults")
             fault_of[acq_ids.index(a)] = category
     return fault_of
 

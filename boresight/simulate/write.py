@@ -87,5 +87,6 @@ def simulate_session(out, preset: str = "paper", seed: int = 0, overwrite: bool 
     empty and ``overwrite`` is false.
     """
     cfg = make_config(preset, **overrides)
-    check_folder_output(out, command="simulate", force=overwrite, option="OUT", names=SESSION_ENTRIES)  # before any work
+    check_folder_output(out, command="simulate", force=overwrite, option="OUT",
+                        names=SESSION_ENTRIES)                                # before any work
     return write_session(draw_session(cfg, seed=seed, preset=preset), out, overwrite=overwrite)

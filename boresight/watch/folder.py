@@ -78,7 +78,8 @@ class _Image:
         :class:`~boresight.formats.images.DamagedImage`)."""
         st, why = input_refusal(path, what="image", max_bytes=MAX_IMAGE_FILE_BYTES)   # the input door
         if why:
-            return None, f"image {quoted(rel)} {'not found in the session folder' if why == 'not found' else why}", False
+            why = "not found in the session folder" if why == "not found" else why
+            return None, f"image {quoted(rel)} {why}", False
         key = st.st_size, st.st_mtime_ns
         hit = self.cache.get((path, key))
         if hit is None:
@@ -170,7 +171,8 @@ class Folder:
             self.rows[key] = (a, start, end, images)
         a, start, end, images = self.rows[key]
         if a in seen:
-            raise InputError(f"acquisition id {quoted(a)} already used on line {seen[a]}", file=path, line=n, field="id")
+            raise InputError(f"acquisition id {quoted(a)} already used on line {seen[a]}",
+                             file=path, line=n, field="id")
         seen[a] = n
         return a, start, end, images
 
