@@ -274,3 +274,70 @@ def test_a_200000_character_ahrs_field_is_not_echoed(two, tmp_path, capsys, fiel
     assert err.count("\n") == 1 and len(err) < 400, len(err)
     assert "(200000 characters)" in err and "ahrs.csv:6" in err
     assert os.path.getsize(sess / "ahrs.csv") > 200_000
+
+
+# ---------------------------------------------------------------------------------- large logs in pieces
+
+def _ahrs_bytes(rows: int, bad_line: int | None = None) -> bytes:
+    t0 = np.datetime64("2026-06-15T08:30:00.000")
+    times = np.datetime_as_string(t0 + np.arange(rows) * np.timedelta64(50, "ms"), unit="ms")
+    body = [f"{t},{119 + (i % 900) / 1000:.4f},0.8166,-0.4194\n" for i, t in enumerate(times)]
+    if bad_line is not None:
+        body[bad_line - 2] = body[bad_line - 2].replace(",0.8166,", ",north,", 1)
+    return ("time,heading_deg,pitch_deg,roll_deg\n" + "".join(body)).encode()
+
+
+def test_a_large_ahrs_log_is_read_in_pieces_within_4x_its_size(monkeypatch):
+    import tracemalloc
+
+    import pandas as pd
+
+    from boresight.formats import csvfile
+    from boresight.formats.session_files import read_ahrs
+    data = _ahrs_bytes(100_000)                                      # 4.8 MB
+    whole = read_ahrs(Path("ahrs.csv"), data, "GPST")                # one piece (PIECE_BYTES 4 MB < size: 2)
+    monkeypatch.setattr(csvfile, "PIECE_BYTES", 200_000)             # 24 pieces
+    tracemalloc.start()
+    try:
+        pieces = read_ahrs(Path("ahrs.csv"), data, "GPST")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    pd.testing.assert_frame_equal(pieces, whole)
+    assert len(pieces) == 100_000 and pieces["line"].iloc[-1] == 100_001
+    assert peak < 4 * len(data), peak / len(data)                   # whole, its rows' strings took ~13 x
+    # an error in a later piece names the file's line, as when read whole
+    with pytest.raises(InputError) as e:
+        read_ahrs(Path("ahrs.csv"), _ahrs_bytes(100_000, bad_line=77_777), "GPST")
+    assert (e.value.line, e.value.field) == (77_777, "pitch_deg") and "'north' is not a number" in e.value.message
+    bad = bytearray(data)
+    k = data.index(b"\n", 3_000_000) + 1                             # a row out of order at a piece's start
+    nxt = data.index(b"\n", k) + 1
+    bad[nxt:nxt + 23] = data[k - 48:k - 25]
+    with pytest.raises(InputError, match="not after the previous row") as e:
+        read_ahrs(Path("ahrs.csv"), bytes(bad), "GPST")
+    assert e.value.line == data.count(b"\n", 0, nxt) + 1
+
+
+def test_a_growing_log_is_parsed_by_offset_in_pieces(monkeypatch, tmp_path):
+    from boresight.formats import csvfile
+    from boresight.formats.session_files import read_ahrs
+    from boresight.watch.growing import AhrsLog
+    monkeypatch.setattr(csvfile, "PIECE_BYTES", 100_000)
+    data = _ahrs_bytes(60_000)
+    cut = data.index(b"\n", 1_000_000) + 1
+    p = tmp_path / "ahrs.csv"
+    p.write_bytes(data[:cut])
+    log = AhrsLog(p, "GPST", None)
+    assert log.update()
+    with open(p, "ab") as f:
+        f.write(data[cut:])
+    assert log.update()
+    ref = read_ahrs(p, data, "GPST")
+    assert log.frame["line"].tolist() == ref["line"].tolist()
+    assert (log.frame["time"].to_numpy() == ref["time"].to_numpy()).all()
+    assert (log.frame["heading_deg"].to_numpy() == ref["heading_deg"].to_numpy()).all()
+    with open(p, "ab") as f:                                          # a broken line: the file's own number
+        f.write(_ahrs_bytes(60_100)[len(data):].replace(b",0.8166,", b",north,", 1))
+    log.update()
+    assert log.error and f"ahrs.csv:{60_002}:" in log.error, log.error
