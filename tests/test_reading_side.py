@@ -117,7 +117,8 @@ def test_an_image_of_the_wrong_size_stays_a_refusal(two, tmp_path, capsys):
 def test_watch_rejects_the_damaged_point_after_grace(two, tmp_path):
     sess = Path(shutil.copytree(two, tmp_path / "s"))
     img = sess / "images" / "colour" / "T05.png"
-    img.write_bytes(img.read_bytes()[:1000])
+    good = img.read_bytes()
+    img.write_bytes(good[:1000])
     clock = iter(range(0, 10_000, 100))
     w = Watcher(sess, tmp_path / "out", grace_s=50.0, echo=None, clock=lambda: next(clock))
     w.update()
@@ -128,6 +129,10 @@ def test_watch_rejects_the_damaged_point_after_grace(two, tmp_path):
     points = _points(w.outcome.data)
     assert not points[("colour", "T05")][0] and "images/colour/T05.png is damaged" in points[("colour", "T05")][1]
     assert points[("pan", "T05")][0]
+    img.write_bytes(good)                               # the recorder's file copied again, whole: used
+    os.utime(img, ns=(10**18, 10**18))
+    w.update()
+    assert _points(w.outcome.data)[("colour", "T05")] == (True, None)
 
 
 # ---------------------------------------------------------------------------------- degenerate geometry

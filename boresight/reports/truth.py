@@ -12,6 +12,7 @@ when every |z| is within :data:`UNUSUAL_Z`: the camera angles' and every drawn e
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -24,16 +25,20 @@ __all__ = ["UNUSUAL_Z", "load_truth", "truth_errors", "error_draws", "explain", 
 #: |z| above which a seed's draw is called unusual
 UNUSUAL_Z = 2.0
 TRUTH_FORMAT = "boresight-truth v1"
+#: the largest truth.json read (bytes)
+MAX_TRUTH_BYTES = 100_000_000
 
 
 def load_truth(session_dir) -> dict | None:
     """The simulator's truth.json of a session folder, or ``None`` when there is none (a real session)."""
+    from ..formats.textfile import read_regular_file
     p = Path(session_dir) / "truth.json"
-    if not p.is_file():
+    if not os.path.lexists(p):
         return None
+    data = read_regular_file(p, max_bytes=MAX_TRUTH_BYTES, what="truth.json")   # the input door: no FIFO, loop
     try:
-        truth = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        truth = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
         return None
     return truth if isinstance(truth, dict) and truth.get("format") == TRUTH_FORMAT else None
 

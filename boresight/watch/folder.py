@@ -198,6 +198,7 @@ class Folder:
                     damaged[p.relative_to(self.root).as_posix()] = (sha, damage)
             else:
                 self.files[p.relative_to(self.root).as_posix()] = sha
+                self.damaged.pop(p.relative_to(self.root).as_posix(), None)   # rewritten whole since
         if errors:
             if now - self.closed_at[a] < self.grace_s:
                 return Window(a, n, start, end, images, "waiting", "; ".join(errors))
@@ -239,7 +240,7 @@ class Folder:
         notes += [f"window {w.id}: {w.reason}" for w in windows if w.state == "open" and w.reason]
         # the logs growing inside an open window change nothing the status shows: only the windows' states
         key = (tuple((w.id, w.state, w.reason) for w in windows), self.toml_sha, stat_key(self.root / "pixels.csv"),
-               tuple(notes))
+               tuple(notes), tuple(sorted(self.damaged)))
         changed, self.last_key = key != self.last_key, key
         return Snapshot(tuple(windows), session, tuple(notes), changed)
 
