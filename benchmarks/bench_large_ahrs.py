@@ -1,7 +1,8 @@
 """Peak memory of ``solve`` and ``watch`` on a 190 MB AHRS log (issue 30: inside the documented 200 MB limit,
 the peak should be at most about 4x the file plus the libraries).
 
-The demo session (``/work/baseline/demo`` or the folder given as the first argument) is copied under a
+The demo session (``/work/baseline/demo``, else the paper preset simulated, or the folder given as the first
+argument) is copied under a
 temporary folder and its ``ahrs.csv`` extended, after the demo's own rows, by further 20 Hz rows (the demo's
 angles again, times continuing) until it is 190 MB. ``boresight solve`` and ``boresight watch --timeout``
 are each run in a child process (watch twice: on the whole file, and on its first half with the rest appended
@@ -93,6 +94,10 @@ def main(argv: list[str]) -> int:
     demo = Path(args[0]) if args else Path("/work/baseline/demo")
     py = [sys.executable, "-m", "boresight"]
     with tempfile.TemporaryDirectory() as tmp:
+        if not demo.is_dir():                  # not this machine's demo: the paper preset, as the demo is made
+            from boresight.simulate import simulate_session
+            demo = Path(tmp) / "demo"
+            simulate_session(demo, preset="paper", seed=16)
         sess = Path(tmp) / "session"
         t = time.perf_counter()
         size = build_large_ahrs(demo, sess, mb)
