@@ -190,11 +190,15 @@ def test_bomb_and_corrupt_images_are_one_line_with_bounded_memory(good, tmp_path
     p = subprocess.run([sys.executable, "-c", PEAK + f"""
 from boresight.cli import main
 rc = main(["solve", {str(sess)!r}, "--no-progress"])
-sys.stdout.write(str(peak_kib()))
+sys.stdout.write(" " + str(peak_kib()))
 sys.exit(rc)"""], capture_output=True, text=True)
-    assert p.returncode == 2, p.stderr
-    assert len(p.stderr.strip().splitlines()) == 1 and "T04.png" in p.stderr, p.stderr
-    assert int(p.stdout.strip()) < 400_000, p.stdout        # KiB: the imports alone are ~200 MB; no image decoded
+    if sample == "image-truncated.png":      # an accident of a test day: that point rejected, the session solved
+        assert p.returncode == 0, p.stderr
+        assert "point T04 not used: image images/pan/T04.png is damaged: truncated" in p.stdout, p.stdout
+    else:
+        assert p.returncode == 2, p.stderr
+        assert len(p.stderr.strip().splitlines()) == 1 and "T04.png" in p.stderr, p.stderr
+    assert int(p.stdout.split()[-1]) < 400_000, p.stdout    # KiB: the imports alone are ~200 MB; no image decoded
 
 
 @pytest.mark.slow
