@@ -112,8 +112,8 @@ def read_windows_csv(path) -> list[dict]:
         if w["start_ns"] <= prev["end_ns"]:
             later = max(prev, w, key=lambda x: x["line"])
             other = prev if later is w else w
-            raise InputError(f"window {later['id']!r} overlaps window {other['id']!r} (line {other['line']}): a frame "
-                             "or an epoch would belong to both", file=path, line=later["line"], field="start")
+            raise InputError(f"window {quoted(later['id'])} overlaps window {quoted(other['id'])} (line "
+                             f"{other['line']}): a frame or an epoch would belong to both", file=path, line=later["line"], field="start")
     return out
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from .nmea import read_nmea
 from .rtklib import PosSolution, read_pos
 
@@ -25,6 +25,6 @@ def read_gnss(path: str | Path) -> PosSolution:
     path = Path(path)
     reader = GNSS_READERS.get(path.suffix.lower())
     if reader is None:
-        raise InputError(f"unknown GNSS file type {path.suffix or '(no extension)'!r}: accepted "
+        raise InputError(f"unknown GNSS file type {quoted(path.suffix or '(no extension)')}: accepted "
                          f"{', '.join(GNSS_READERS)} (RTKLIB solution, NMEA 0183 GGA+GST+ZDA)", file=path)
     return reader(path)
