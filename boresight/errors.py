@@ -47,7 +47,10 @@ class InputError(Exception):
             where = self.file + (f":{self.line}" if self.line is not None else "") + ": "
         elif self.line is not None:
             where = f"line {self.line}: "
-        field = f"{self.field}: " if self.field else ""
+        field = self.field or ""
+        if len(field) > QUOTE_CHARS:           # a column name taken from a file's header: cut like a value
+            field = f"{field[:QUOTE_CHARS - 3]}... ({len(field)} characters)"
+        field = f"{field}: " if field else ""
         return f"{where}{field}{self.message}"
 
 

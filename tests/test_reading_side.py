@@ -346,3 +346,13 @@ def test_a_growing_log_is_parsed_by_offset_in_pieces(monkeypatch, tmp_path):
         f.write(_ahrs_bytes(60_100)[len(data):].replace(b",0.8166,", b",north,", 1))
     log.update()
     assert log.error and f"ahrs.csv:{60_002}:" in log.error, log.error
+
+
+def test_a_200000_character_column_name_is_not_echoed(two, tmp_path, capsys):
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    rows = (sess / "acquisitions.csv").read_text().splitlines()
+    rows[0] = rows[0].replace(",colour", "," + "c" * 200_000)
+    (sess / "acquisitions.csv").write_text("\n".join(rows) + "\n")
+    assert main(["solve", str(sess)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and len(err) < 400 and "(200000 characters)" in err, err[:500]
