@@ -14,7 +14,7 @@ session would not mean the same file on both), a trailing ``/`` (a folder, not a
 is the session folder itself. The refusal is one line naming the session file, line and key.
 
 ``check_output_path(path, inputs=, input_dirs=, what=)`` refuses an output that is an input of the run
-or lies inside one (``Path.resolve()`` comparison, symlinks followed, plus ``os.path.samefile`` for an
+or lies inside one (``os.path.realpath`` comparison, symlinks followed but never round a loop, plus ``os.path.samefile`` for an
 existing output, so a hard link to an input counts as the input), or that overlaps an input folder
 (is it, inside it, or contains it). The message names the path as the user gave it.
 
@@ -24,8 +24,9 @@ command="compare")``, called at the top of every ``boresight`` sub-command befor
 result.json), resolved through symbolic links; ``outputs`` maps each output option, as the user types it
 (``--json``, ``--out``, ``--report``, ``OUT``), to its path (``None``: not given). An output is refused
 when it *is* an input (same resolved path, or the same file through a hard link), lies *inside* an input
-folder, or *contains* an input; two outputs may not overlap either. Every existing input must be a regular
-file or a folder: a FIFO, socket or device is refused (reading one would block or never end). Every refusal
+folder, or *contains* an input; two outputs may not overlap either. Every input passes the input door's
+look (``formats.textfile.input_problem``): a symlink loop, a dangling link, a FIFO, socket or device is
+refused (reading one would block, never end or say "not found"); a missing input is left to its reader. Every refusal
 is one line of the same form, ``<option> <path>: ... (an output must never be, lie inside or contain an
 input)``. An output that could not be written (below a regular file, in a folder without write permission)
 is refused too, before the work and not after it.
