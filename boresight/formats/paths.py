@@ -14,9 +14,9 @@ session would not mean the same file on both), a trailing ``/`` (a folder, not a
 is the session folder itself. The refusal is one line naming the session file, line and key.
 
 ``check_output_path(path, inputs=, input_dirs=, what=)`` refuses an output that is an input of the run
-or lies inside one (``os.path.realpath`` comparison, symlinks followed but never round a loop, plus ``os.path.samefile`` for an
-existing output, so a hard link to an input counts as the input), or that overlaps an input folder
-(is it, inside it, or contains it). The message names the path as the user gave it.
+or lies inside one (``os.path.realpath`` comparison, symlinks followed but never round a loop, plus
+``os.path.samefile`` for an existing output, so a hard link to an input counts as the input), or that
+overlaps an input folder (is it, inside it, or contains it). The message names the path as the user gave it.
 
 **The one output guard** of every command: ``check_outputs(inputs=[...], outputs={"--json": path, ...},
 command="compare")``, called at the top of every ``boresight`` sub-command before anything heavy is read.
