@@ -14,8 +14,8 @@ import pytest
 
 from boresight.estimate.advice import MARK_BASELINES_M, MARK_BODY_SIGMA_M
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.pipeline import solve_session
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.serialise import result_dict
 from boresight.estimate.verdict import with_requirements
 from boresight.simulate import simulate_session

@@ -10,8 +10,8 @@ The analytic sigma of each angle must give normalised errors with mean square ~1
 import numpy as np
 import pytest
 
-from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.observations import CameraObservations, line_of_sight_body
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.attitude import euler321_from_matrix, wrap_pi
 from boresight.geometry.camera import pixel_to_cam

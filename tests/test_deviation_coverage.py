@@ -13,7 +13,7 @@ from boresight.estimate.deviation_cameras import camera_card
 from boresight.estimate.observations import CameraObservations, line_of_sight_body
 from boresight.estimate.pod import PodCamera, pod_uncertainty
 from boresight.estimate.qmethod import q_method
-from boresight.geometry.attitude import ANGLES, M321
+from boresight.geometry.attitude import ANGLES
 from boresight.geometry.camera import pixel_to_cam
 from boresight.geometry.geodesy import M_ned_ecef, ecef_to_geodetic, enu_cov_to_ecef
 from boresight.simulate import design_geometry, make_config

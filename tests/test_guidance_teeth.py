@@ -24,8 +24,8 @@ import pandas as pd
 import pytest
 
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.pipeline import solve_session
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.serialise import result_dict
 from boresight.estimate.verdict import with_requirements
 from boresight.formats.session_files import read_ahrs
@@ -34,7 +34,6 @@ from boresight.simulate import simulate_session
 from boresight.watch import run as watch_run
 from boresight.watch.growing import AhrsLog
 from boresight.watch.status import status_dict
-
 
 # -- watch.status: a window is used when any camera uses its point -------------------------------------------
 

@@ -11,8 +11,17 @@ import pytest
 from boresight.errors import InputError
 from boresight.geometry.attitude import M321
 from boresight.planning.cameras import camera_from_fov
-from boresight.planning.hangar import (DEFAULTS, WITHIN, Hangar, ahead_m, band_grid, choose_distance, fits,
-                                       hangar_from, heights_above_floor_m)
+from boresight.planning.hangar import (
+    DEFAULTS,
+    WITHIN,
+    Hangar,
+    ahead_m,
+    band_grid,
+    choose_distance,
+    fits,
+    hangar_from,
+    heights_above_floor_m,
+)
 from boresight.planning.pod import _grid, pod_layout
 
 
@@ -54,7 +63,8 @@ def test_every_planned_position_is_inside_the_band_and_spans_it(distance_m):
     half = 0.8 * np.tan(np.radians(37.6) / 2) * distance_m
     top, bottom = min(1.6 + half, 3.2), max(1.6 - half, 0.4)
     row = 2 * half / 200                                         # the sampled rows' spacing
-    assert heights.max() == pytest.approx(top, abs=row + 1e-9) and heights.min() == pytest.approx(bottom, abs=row + 1e-9)
+    assert heights.max() == pytest.approx(top, abs=row + 1e-9)
+    assert heights.min() == pytest.approx(bottom, abs=row + 1e-9)
 
 
 def test_the_grid_is_the_free_space_grid_where_the_view_fits():
@@ -116,7 +126,6 @@ def test_plan_of_a_recorded_session_in_a_hangar(paper_session, tmp_path):
                               "stated": ["floor_m", "target_height_m", "room_m"]}
     pod = plan["pod"]
     assert 2.0 <= pod["distance_m"] <= 15.0
-    h = Hangar(floor_m=1.6, target_height_m=(0.4, 3.2), room_m=15.0)
     # the local level frame of the recorded session: its windows' mean attitude (independently, from the AHRS log)
     import pandas as pd
     ahrs = pd.read_csv(folder / "ahrs.csv")

@@ -11,9 +11,9 @@ import pytest
 from boresight.cli import main
 from boresight.errors import InputError
 from boresight.estimate.align import error_model_weighting
-from boresight.estimate.predict import jacobians_with_axes
 from boresight.estimate.observations import CameraObservations
 from boresight.estimate.pod import PodCamera, pod_uncertainty
+from boresight.estimate.predict import jacobians_with_axes
 from boresight.formats.intrinsics import write_intrinsics
 from boresight.geometry.attitude import M321
 from boresight.geometry.camera import cam_to_pixel, pixel_to_cam

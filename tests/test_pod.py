@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from test_uncertainty import errors, make_obs
 
-from boresight.estimate.predict import jacobians_with_axes
 from boresight.estimate.pod import PodCamera, monte_carlo_pod, pod_uncertainty
+from boresight.estimate.predict import jacobians_with_axes
 from boresight.estimate.uncertainty import camera_uncertainty
 from boresight.geometry.attitude import ANGLES, M321
 

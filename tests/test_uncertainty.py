@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from boresight.estimate.error_model import chi_square, monte_carlo, normalised_residuals
-from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.observations import CameraObservations
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.attitude import M321
 from boresight.geometry.camera import Intrinsics, cam_to_pixel

@@ -112,8 +112,8 @@ def test_restarted_watch_rebuilds_the_same_status_and_ends_done(fed, tmp_path):
 
 
 def _append_window(folder: Path, truth: dict, target_true_ecef: np.ndarray, acq_id: str, after_s: int = 60) -> None:
-    """A new acquisition ``after_s`` after the truth's last one with the target at ``target_true_ecef``: the AHRS samples and
-    the RTK epochs (their errors about the true target) of the first window, shifted in time and place,
+    """A new acquisition ``after_s`` after the truth's last one with the target at ``target_true_ecef``: the AHRS
+    samples and the RTK epochs (their errors about the true target) of the first window, shifted in time and place,
     and the IR image rendered at the target's true pixel."""
     a0 = truth["acquisitions"][0]
     start0, end0 = np.datetime64(a0["start"], "ns"), np.datetime64(a0["end"], "ns")
@@ -266,8 +266,11 @@ def test_rejections_say_what_to_do(tmp_path):
         f.write("2026-06-15T09:30:00.000,north,0.8,-0.4\n")
     later = {win["id"]: win for win in w.update()["windows"]}   # 100 s later: still broken
     assert any("ahrs.csv" in n and "heading_deg" in n and "'north' is not a number" in n for n in w.snapshot.notes)
-    assert not later["T05"]["used"] and "stayed unreadable" in later["T05"]["reason"]
+    # its grace over, the half-written image is that camera's rejected point (issue 30), not a lost window
+    assert not later["T05"]["used"] and "images/ir/T05.png is damaged: truncated" in later["T05"]["reason"], later
     assert later["T05"]["reason"].startswith("camera ir: ")
+    assert later["T05"]["reason"].endswith("the camera wrote a damaged image file - check its recorder - repeat "
+                                           "this point")
     with open(folder / "acquisitions.csv", "a") as f:          # a row whose data never come (a logger stopped)
         f.write("T99,2026-06-15T10:00:00.000,2026-06-15T10:00:20.000,images/ir/T01.png\n")
     w.update()                                                  # 100 s more

@@ -111,8 +111,8 @@ def _headings_advice(obs, M, j: int, limit: float) -> list[dict]:
     if v_h < 0.1 * v:                              # the heading bias is not what holds this angle back
         return []
     if rest >= limit ** 2:
-        return [{"action": f"sessions on different headings combined (boresight combine) average the AHRS heading "
-                           f"bias, but not the rest: even many give", "predicted_deg": float(np.sqrt(rest))}]
+        return [{"action": "sessions on different headings combined (boresight combine) average the AHRS heading "
+                           "bias, but not the rest: even many give", "predicted_deg": float(np.sqrt(rest))}]
     k = max(2, int(np.ceil(v_h / (limit ** 2 - rest) - 1e-9)))
     if k > MAX_HEADINGS:
         return [{"action": f"even {MAX_HEADINGS} sessions on different headings combined (boresight combine) do "

@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError, NoRowsError
+from ..errors import InputError, NoRowsError, quoted
 from ..geometry import timescales
 from .textfile import decode_text
 
-__all__ = ["read_csv", "read_csv_columns", "parse_times", "parse_numbers", "check_increasing", "iso_fields_fixed",
-           "all_numbers"]
+__all__ = ["read_csv", "read_csv_columns", "csv_column_pieces", "PIECE_BYTES", "parse_times", "parse_numbers",
+           "check_increasing", "iso_fields_fixed", "all_numbers"]
 
 _ISO = re.compile(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2})(\.\d{1,9})?")
 _NUMBER = r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"
@@ -54,6 +54,50 @@ def read_csv_columns(path: Path, columns, what: str, data: bytes | None = None):
     return header, list(range(2, n_rows + 2)), {name: flat[k + j::k] for j, name in enumerate(header)}
 
 
+#: a plain CSV body larger than this is read in pieces of about this many bytes (a whole line each): its rows
+#: as Python strings never exist all at once (a 190 MB AHRS log held 16 million of them, ~1 GB, when split whole)
+PIECE_BYTES = 4_000_000
+
+
+def _plain_bytes(data: bytes) -> bool:
+    """Whether ``data`` is ASCII with no quote, NUL or lone CR: lines that a piece boundary cannot cut inside a
+    field, read by :func:`read_csv_columns` exactly as a whole (bytes searches: no copy of the file)."""
+    return data.isascii() and b'"' not in data and b"\x00" not in data and data.count(b"\r") == data.count(b"\r\n")
+
+
+def csv_column_pieces(path: Path, columns, what: str, data: bytes, *, start: int = 0, head: bytes | None = None):
+    """:func:`read_csv_columns` of ``head + data[start:]`` in successive pieces of about :data:`PIECE_BYTES`
+    (each the header line and whole lines): yields (header, line numbers, {column: values}) per piece, the
+    line numbers and those of every error as in the whole text. Without ``head`` the header is the first
+    line of ``data[start:]``. Bounded memory (peak: the bytes plus one piece's strings); a body up to
+    PIECE_BYTES, or a text that is not plain ASCII (quotes, NULs, lone CRs, UTF-8 or UTF-16), is one piece,
+    read whole as before."""
+    if head is None:
+        end = data.find(b"\n", start) + 1
+        head, start = (data[start:end], end) if end and data[start:end].strip() else (b"", start)
+    if len(data) - start <= PIECE_BYTES or not head or not _plain_bytes(data) or not _plain_bytes(head):
+        yield read_csv_columns(path, columns, what, head + data[start:])
+        return
+    head_lines, done, pos, n_rows = head.count(b"\n"), 0, start, 0   # done: the body lines of the earlier pieces
+    while pos < len(data):
+        end = data.find(b"\n", pos + PIECE_BYTES) + 1 or len(data)
+        try:
+            header, lines, cols = read_csv_columns(path, columns, what, head + data[pos:end])
+        except InputError as err:
+            if err.line is None and err.message == f"{what} file has no rows":
+                lines = None                                 # blank lines only: nothing in this piece
+            else:
+                line = err.line + done if err.line is not None and err.line > head_lines else err.line
+                raise InputError(err.message, file=err.file, line=line, field=err.field) from None
+        if lines is not None:
+            n_rows += len(lines)
+            yield header, [n + done for n in lines], cols
+        done += data.count(b"\n", pos, end)
+        pos = end
+    if not n_rows:
+        raise InputError(f"{what} file has no rows", file=path)
+
+
 def _uniform_split(text: str):
     """(header, every row's fields in one flat list, number of rows) of a plain file whose lines all have
     the header's number of fields, with no blank line (one final newline allowed) and nothing to strip;
@@ -88,7 +132,7 @@ def _check_header(header, header_line, columns, path) -> None:
     if callable(columns):
         columns(header)
     elif header != list(columns):
-        raise InputError(f"header must be exactly {','.join(columns)} (found {','.join(header)})",
+        raise InputError(f"header must be exactly {','.join(columns)} (found {quoted(','.join(header))})",
                          file=path, line=header_line)
 
 
@@ -219,13 +263,13 @@ def parse_times(values, lines, path, column, scale):
         for k, s in enumerate(values):
             m = _ISO.fullmatch(s)
             if not m:
-                raise InputError(f"{s!r} {what}", file=path, line=lines[k], field=column)
+                raise InputError(f"{quoted(s)} {what}", file=path, line=lines[k], field=column)
             fields[k, :6] = [int(g) for g in m.groups()[:6]]
             fields[k, 6] = int((m[7] or ".")[1:].ljust(9, "0"))
     try:
         return timescales.fields_to_gpst(*fields[:, :6].T, scale, ns=fields[:, 6])
     except timescales.TimeFieldError as e:
-        raise InputError(f"{values[e.index]!r} {what}: {e.reason}", file=path, line=lines[e.index],
+        raise InputError(f"{quoted(values[e.index])} {what}: {e.reason}", file=path, line=lines[e.index],
                          field=column) from None
 
 
@@ -239,18 +283,22 @@ def parse_numbers(values, lines, path, column, lo, hi, lo_open=False):
           else pd.Series(values, dtype=object).str.fullmatch(_NUMBER).to_numpy(dtype=bool))
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
-        raise InputError(f"{values[k]!r} is not a number", file=path, line=lines[k], field=column)
+        raise InputError(f"{quoted(values[k])} is not a number", file=path, line=lines[k], field=column)
     v = np.array(values, dtype=float)
     bad = ~np.isfinite(v) | (v < lo) | (v > hi) | ((v == lo) if lo_open else False)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         lb = "(" if lo_open else "["
-        raise InputError(f"{values[k]} is outside {lb}{lo:g}, {hi:g}]", file=path, line=lines[k], field=column)
+        raise InputError(f"{quoted(values[k])} is outside {lb}{lo:g}, {hi:g}]", file=path, line=lines[k], field=column)
     return v
 
 
-def check_increasing(t, lines, path, column):
-    bad = np.flatnonzero(np.diff(t.astype(np.int64)) <= 0)
+def check_increasing(t, lines, path, column, before=None):
+    """Each time after the one before (``before``: the time of the row before the first, or None)."""
+    if before is not None and len(t) and t[0] <= before:
+        bad = np.array([-1])
+    else:
+        bad = np.flatnonzero(np.diff(t.astype(np.int64)) <= 0)
     if bad.size:
         raise InputError("time not after the previous row (duplicate or out of order)", file=path,
                          line=lines[bad[0] + 1], field=column)

@@ -78,8 +78,8 @@ def detect_format(path: str | Path) -> str:
             head = f.read(_SNIFF_BYTES)
     except OSError as e:
         raise InputError(f"cannot read ({e.strerror})", file=path) from None
-    from .images import _sniff
     from .image_headers import HeaderError
+    from .images import _sniff
     try:
         _sniff(head)
         return "image"

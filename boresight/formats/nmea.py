@@ -53,12 +53,15 @@ from pynmeagps.exceptions import NMEAMessageError, NMEAParseError, NMEATypeError
 from pynmeagps.nmeahelpers import calc_checksum, get_parts
 from pynmeagps.nmeatypes_core import VALCKSUM
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry import timescales
 from ..geometry.geodesy import enu_cov_to_ecef, geodetic_to_ecef
 from .nmea_scan import NmeaFrames, frame_nmea
 from .rtklib import PosSolution
 from .textfile import read_regular_file
+
+#: the largest NMEA log read (bytes): the limit of every text input (formats.session_files.MAX_TEXT_BYTES)
+MAX_NMEA_BYTES = 200_000_000
 
 __all__ = [
     "FIX_QUALITY_Q",
@@ -80,8 +83,6 @@ _QUALITY_NAMES = {0: "invalid", 1: "single point", 2: "DGPS", 3: "PPS", 4: "RTK 
 #: one arc minute of latitude (the nautical mile), for the coordinate-precision check
 METRES_PER_ARC_MINUTE = 1852.0
 _USED = ("GGA", "GST", "ZDA", "RMC")
-#: the largest NMEA log read (a day at 10 Hz with every sentence is ~500 MB; a test day's target log is far less)
-MAX_NMEA_BYTES = 512_000_000
 #: where a session states the sigma a log without GST lacks
 STATED_SIGMA = "[errors] target_sigma_m for the target, camera_sigma_m for a camera's survey"
 _DMM = re.compile(r"(\d{2,3})(\d{2}\.(\d+))")
@@ -152,7 +153,7 @@ def _decimal(text: str, path, n, field, *, required=True):
         return None, None
     m = _DECIMAL.fullmatch(text)
     if not m:
-        raise InputError(f"{text!r} is not a number", file=path, line=n, field=field)
+        raise InputError(f"{quoted(text)} is not a number", file=path, line=n, field=field)
     return float(text), len(m.group(2) or "")
 
 
@@ -160,15 +161,15 @@ def _dmm(value: str, hemi: str, path, n, field, degree_digits, hemis, limit):
     """NMEA ``(d)ddmm.mmmm`` + hemisphere -> (signed degrees, decimals of minutes), exactly."""
     m = _DMM.fullmatch(value)
     if not m or len(m.group(1)) != degree_digits:
-        raise InputError(f"{value!r} is not {'d' * degree_digits}mm.mmmm", file=path, line=n, field=field)
+        raise InputError(f"{quoted(value)} is not {'d' * degree_digits}mm.mmmm", file=path, line=n, field=field)
     if hemi not in hemis:
-        raise InputError(f"hemisphere {hemi!r} is not {' or '.join(hemis)}", file=path, line=n, field=field)
+        raise InputError(f"hemisphere {quoted(hemi)} is not {' or '.join(hemis)}", file=path, line=n, field=field)
     minutes = float(m.group(2))
     if minutes >= 60:
-        raise InputError(f"{value!r}: {minutes} minutes >= 60", file=path, line=n, field=field)
+        raise InputError(f"{quoted(value)}: {minutes} minutes >= 60", file=path, line=n, field=field)
     deg = int(m.group(1)) + minutes / 60.0
     if deg > limit:
-        raise InputError(f"{value!r} is beyond {limit} deg", file=path, line=n, field=field)
+        raise InputError(f"{quoted(value)} is beyond {limit} deg", file=path, line=n, field=field)
     return (-deg if hemi in "SW" else deg), len(m.group(3))
 
 
@@ -194,7 +195,7 @@ def _gga(msg, path, n) -> dict:
                          line=n, field="GGA.sep")
     for unit, name in ((p[9], "GGA.altUnit"), (p[11], "GGA.sepUnit")):
         if unit != "M":
-            raise InputError(f"unit {unit!r} is not metres 'M'", file=path, line=n, field=name)
+            raise InputError(f"unit {quoted(unit)} is not metres 'M'", file=path, line=n, field=name)
     # a receiver that leaves the DGPS age and station off altogether (12 fields, not 14 with two empty ones):
     # pynmeagps then has no attribute for them; an absent or empty field is 0, as in RTKLIB's .pos
     ns, age = getattr(msg, "numSV", None), getattr(msg, "diffAge", None)
@@ -214,7 +215,7 @@ def _gst(msg, path, n) -> tuple[float, float, float] | None:
     for name in names:
         v = getattr(msg, name)
         if not isinstance(v, float) or not np.isfinite(v) or v < 0:
-            raise InputError(f"{v!r} is not a standard deviation in metres (no RTK sigma for this epoch)",
+            raise InputError(f"{quoted(v)} is not a standard deviation in metres (no RTK sigma for this epoch)",
                              file=path, line=n, field=f"GST.{name}")
         sig.append(v)
     return tuple(sig)

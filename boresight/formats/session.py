@@ -11,6 +11,7 @@ or column. Inputs are only read, never modified.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry.camera import Intrinsics
 from ..geometry.declination import decimal_year, wmm_declination_deg
 from ..geometry.geodesy import ecef_to_geodetic
@@ -38,7 +39,7 @@ from .session_files import (
     read_pixels,
 )
 from .session_spec import ErrorSpec, QualitySpec, RequirementsSpec, parse_hangar_table, parse_table
-from .textfile import read_regular_file
+from .textfile import check_input, input_refusal, read_regular_file
 from .toml import TomlDoc, parse_toml
 
 __all__ = ["CameraSpec", "Declination", "PhaseCentre", "SolveOptions", "Session", "ErrorSpec", "QualitySpec",
@@ -135,6 +136,9 @@ class Session:
     image_bytes: dict[str, bytes] = field(default_factory=dict, repr=False, compare=False)
     marks: tuple[MarkSpec, ...] = ()   # [[marks]]: the airframe's reference marks (formats.marks)
     mark_positions: dict[str, PosSolution] = field(default_factory=dict)   # each mark's RTK survey, by id
+    # images truncated or corrupt (formats.images.DamagedImage): relative path -> what is wrong; that
+    # camera's point of that acquisition is rejected with it, the session goes on
+    damaged_images: dict[str, str] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------------------------- session.toml
@@ -143,8 +147,10 @@ def _file_key(T: TomlDoc, root: Path, d, key, table, index=None, default=None) -
     value = T.string(d, key, table, index=index, default=default)
     name = (f"{table}[{index}]." if index is not None else f"{table}." if table else "") + key
     full = resolve_inside(root, value, file=T.path, line=T.line_of(table, key, index), field=name)
-    if not full.is_file():
-        raise T.error(f"file {value!r} not found in the session folder", table, key, index)
+    _, why = input_refusal(full)                                   # the input door: a loop, a FIFO, a folder...
+    if why:
+        raise T.error(f"file {quoted(value)} {'not found in the session folder' if why == 'not found' else why}",
+                      table, key, index)
     return full
 
 
@@ -215,10 +221,10 @@ def _cameras(T: TomlDoc, root: Path, doc, need_data: bool = True) -> tuple[Camer
                      ("id", "intrinsics", "position") if need_data else ("id", "intrinsics"), "cameras", i)
         cid = T.string(c, "id", "cameras", index=i)
         if not _ID.fullmatch(cid) or cid in ("id", "start", "end"):
-            raise T.error(f"{cid!r}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)",
+            raise T.error(f"{quoted(cid)}: a camera id is letters, digits, '_', '.', '-' (and not id/start/end)",
                           "cameras", "id", i)
         if cid in (k.id for k in cameras):
-            raise T.error(f"camera id {cid!r} used twice", "cameras", "id", i)
+            raise T.error(f"camera id {quoted(cid)} used twice", "cameras", "id", i)
         ypr = T.triple(c, "nominal_ypr_deg", "cameras", ((-180, 360, True), (-90, 90, False), (-180, 180, False)),
                        None, i)
         nominal_sigma = T.number(c, "nominal_sigma_deg", "cameras", 0.0, 90.0, 3.0, lo_open=True, index=i)
@@ -229,7 +235,7 @@ def _cameras(T: TomlDoc, root: Path, doc, need_data: bool = True) -> tuple[Camer
         elif "position" in c:        # planning: inside the folder, None until recorded
             position = resolve_inside(root, T.string(c, "position", "cameras", index=i), file=T.path,
                                       line=T.line_of("cameras", "position", i), field=f"cameras[{i}].position")
-            position = position if position.is_file() else None
+            position = position if os.path.lexists(position) else None    # else read through the door
         else:
             position = None
         cameras.append(CameraSpec(cid, _file_key(T, root, c, "intrinsics", "cameras", i),
@@ -350,7 +356,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
     the AHRS log, the acquisitions, the images or the GNSS files. Raises ``InputError``."""
     p = Path(path)
     toml_path = p / "session.toml" if p.is_dir() else p
-    if not toml_path.is_file():
+    if not os.path.lexists(toml_path):                            # there: read through the door
         raise InputError("neither a session folder (with session.toml) nor a session.toml", file=p)
     doc, T = parse_toml(toml_path, read_regular_file(toml_path, max_bytes=MAX_TEXT_BYTES, what="session.toml"))
     root = toml_path.parent
@@ -368,7 +374,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
     acq_t = T.table(doc, "acquisitions", False)
     acq = resolve_inside(root, T.string(acq_t, "file", "acquisitions", default="acquisitions.csv"), file=toml_path,
                          line=T.line_of("acquisitions", "file"), field="acquisitions.file")
-    recorded = (acq.is_file() and target is not None and target.is_file()
+    recorded = (os.path.lexists(acq) and target is not None and os.path.lexists(target)
                 and all(c.position_file is not None for c in cameras))
     solve_t = T.table(doc, "solve", False)
     solve = SolveOptions(T.string(solve_t, "weights", "solve", choices=("equal", "error-model"),
@@ -376,7 +382,7 @@ def load_session_setup(path: str | Path) -> SessionSetup:
     return SessionSetup(root, cameras, {c.id: read_intrinsics(c.intrinsics_file) for c in cameras}, errors,
                         parse_table(T, T.table(doc, "quality", False), QualitySpec, "quality"), solve,
                         _phase_centre(T, target_t),
-                        target if target is not None and target.is_file() else None,
+                        target if target is not None and os.path.lexists(target) else None,
                         setting if isinstance(setting, (int, float, str)) else None,
                         tuple(T.line_of("cameras", None, i) for i in range(len(cameras))), recorded,
                         hangar=parse_hangar_table(T, doc), target_diameter_m=_target_diameter_m(T, target_t))
@@ -385,13 +391,12 @@ def load_session_setup(path: str | Path) -> SessionSetup:
 def load_session(path: str | Path) -> Session:
     """Load and validate a session folder (or its ``session.toml``). Raises ``InputError``."""
     root = Path(path)
-    if root.is_file() and root.name == "session.toml":
+    if root.name == "session.toml" and root.is_file():
         root = root.parent
-    if not root.is_dir():
-        raise InputError("session folder not found", file=root)
+    check_input(root, what="session folder", kind="folder")
     R = FileReader(root)
     toml_path = root / "session.toml"
-    if not toml_path.is_file():
+    if not os.path.lexists(toml_path):
         raise InputError("session.toml not found in the session folder", file=root)
     doc, T = parse_toml(toml_path, R.read(toml_path))
     cfg = session_config(T, root, doc)
@@ -408,22 +413,23 @@ def load_session(path: str | Path) -> Session:
     acquisitions = read_acquisitions(R, cfg["acquisitions_file"], cfg["time_scale"], cfg["cameras"], intrinsics)
     check_windows(R, cfg["acquisitions_file"], acquisitions, ahrs, cfg["ahrs_file"], target, cfg["target_file"])
     pixels = None
-    if (root / "pixels.csv").is_file():
+    if os.path.lexists(root / "pixels.csv"):                       # there: read through the door
         pixels = read_pixels(R, root / "pixels.csv", acquisitions, [c.id for c in cfg["cameras"]], intrinsics)
     declination = session_declination(T, cfg, camera_positions, acquisitions)
     return session_of(cfg, root=root, declination=declination, acquisitions=acquisitions, ahrs=ahrs, target=target,
                       camera_positions=camera_positions, intrinsics=intrinsics, pixels=pixels, files=R.files,
-                      image_bytes=R.images, mark_positions=mark_positions)
+                      image_bytes=R.images, mark_positions=mark_positions, damaged_images=R.damaged)
 
 
 def session_of(cfg: dict, *, root: Path, declination: Declination, acquisitions, ahrs, target, camera_positions,
                intrinsics, pixels, files: dict, image_bytes: dict | None = None,
-               mark_positions: dict | None = None) -> Session:
+               mark_positions: dict | None = None, damaged_images: dict | None = None) -> Session:
     """The one constructor of a :class:`Session`: session.toml's settings ``cfg`` (:func:`session_config`) with
     the data read from the folder (``image_bytes``: each image's bytes as read and hashed, or None: read again
     when decoded, checked against ``files``; ``mark_positions``: each ``[[marks]]`` survey by id, or None: the
-    marks left out, as by ``boresight watch``). :func:`load_session` and ``boresight watch`` (the Session of the
-    ready windows) build it here."""
+    marks left out, as by ``boresight watch``; ``damaged_images``: each truncated or corrupt image's relative
+    path -> what is wrong, its point rejected). :func:`load_session` and ``boresight watch`` (the Session of
+    the ready windows) build it here."""
     return Session(root=root, name=cfg["name"], time_scale=cfg["time_scale"],
                    heading_reference=cfg["heading_reference"], declination_setting=cfg["declination_setting"],
                    declination=declination, cameras=cfg["cameras"], errors=cfg["errors"], quality=cfg["quality"],
@@ -432,4 +438,5 @@ def session_of(cfg: dict, *, root: Path, declination: Declination, acquisitions,
                    intrinsics=intrinsics, pixels=pixels, files=files, acquisitions_file=cfg["acquisitions_file"],
                    ahrs_file=cfg["ahrs_file"], ros=cfg["ros"], target_diameter_m=cfg["target_diameter_m"],
                    image_bytes={} if image_bytes is None else image_bytes,
-                   marks=cfg["marks"] if mark_positions is not None else (), mark_positions=mark_positions or {})
+                   marks=cfg["marks"] if mark_positions is not None else (), mark_positions=mark_positions or {},
+                   damaged_images=dict(damaged_images or {}))

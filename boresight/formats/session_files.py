@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..geometry import timescales
-from .csvfile import check_increasing, parse_numbers, parse_times, read_csv, read_csv_columns
-from .images import MAX_IMAGE_FILE_BYTES, image_header
+from .csvfile import check_increasing, csv_column_pieces, parse_numbers, parse_times, read_csv
+from .images import MAX_IMAGE_FILE_BYTES, DamagedImage, image_header
 from .paths import resolve_inside
-from .textfile import read_regular_file
+from .textfile import input_refusal, read_regular_file
 
 __all__ = ["MAX_TEXT_BYTES", "AHRS_COLUMNS", "FileReader", "decimal_ns", "read_ahrs", "read_acquisitions",
            "acquisitions_header_rule", "check_acquisition_ids", "acquisition_times", "check_windows", "read_pixels"]
@@ -33,6 +33,7 @@ class FileReader:
 
     def __init__(self, root: Path):
         self.root, self.files, self.images = root, {}, {}
+        self.damaged: dict[str, str] = {}       # image (relative path) -> what is wrong with it (DamagedImage)
 
     def rel(self, p: Path) -> str:
         try:
@@ -61,25 +62,47 @@ def decimal_ns(values) -> np.ndarray:
     return out
 
 
-def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = None) -> pd.DataFrame:
+def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = None, *, start: int = 0,
+              head: bytes | None = None) -> pd.DataFrame:
     """ahrs.csv (format v1: exactly ``time,heading_deg,pitch_deg,roll_deg``, ISO times in the session's
     time scale, degrees) or a logger's own CSV described by ``layout`` (:func:`_ahrs_layout`): any columns
     (the mapped ones are read), angles in deg or rad, times ISO (session time scale), Unix seconds (UTC) or
-    GPS week + time of week (GPST). -> columns ``time`` (GPST), ``heading_deg, pitch_deg, roll_deg, line``."""
-    if layout is None:
-        names, unit, time_format = dict(AHRS_COLUMNS), "deg", "iso"
-        header_rule = tuple(AHRS_COLUMNS.values())
-    else:
-        names, unit, time_format = layout["columns"], layout["angle_unit"], layout["time_format"]
+    GPS week + time of week (GPST). -> columns ``time`` (GPST), ``heading_deg, pitch_deg, roll_deg, line``.
 
-        def header_rule(header):
-            missing = [n for n in names.values() if n not in header]
-            if missing:
-                raise InputError(f"no column {missing[0]!r} ([ahrs] columns) in the header ({','.join(header)})",
-                                 file=path, line=1, field=missing[0])
-            if len(set(header)) != len(header):
-                raise InputError("a column appears twice in the header", file=path, line=1)
-    header, lines, col = read_csv_columns(path, header_rule, "AHRS", data)
+    The text read is ``head + data[start:]`` (``head`` None: ``data[start:]`` holds the header); a large
+    log is parsed in pieces (:func:`~boresight.formats.csvfile.csv_column_pieces`: peak memory a small
+    multiple of the file, not of its 4 strings per row)."""
+    names, unit, time_format, header_rule = _ahrs_columns(path, layout)
+    out, n = None, 0
+    for _, lines, col in csv_column_pieces(path, header_rule, "AHRS", data, start=start, head=head):
+        part = _ahrs_piece(path, lines, col, names, unit, time_format, time_scale, out["time"][n - 1] if n else None)
+        if out is None:                      # one array per column, filled piece by piece (no concatenation)
+            rows = data.count(b"\n", start) + 1         # at least the rows of the text
+            out = {k: np.empty(max(rows, len(v)), v.dtype) for k, v in part.items()}
+        for k, v in part.items():
+            out[k][n:n + len(v)] = v
+        n += len(lines)
+    return pd.DataFrame({k: v[:n] for k, v in out.items()}, copy=False)
+
+
+def _ahrs_columns(path: Path, layout: dict | None):
+    """(column names by role, angle unit, time format, header rule) of ahrs.csv v1 or of ``layout``."""
+    if layout is None:
+        return dict(AHRS_COLUMNS), "deg", "iso", tuple(AHRS_COLUMNS.values())
+    names = layout["columns"]
+
+    def header_rule(header):
+        missing = [n for n in names.values() if n not in header]
+        if missing:
+            raise InputError(f"no column {quoted(missing[0])} ([ahrs] columns) in the header "
+                             f"({quoted(','.join(header))})", file=path, line=1, field=missing[0])
+        if len(set(header)) != len(header):
+            raise InputError("a column appears twice in the header", file=path, line=1)
+    return names, layout["angle_unit"], layout["time_format"], header_rule
+
+
+def _ahrs_piece(path, lines, col, names, unit, time_format, time_scale, before) -> dict:
+    """The arrays of one piece of the AHRS log (``before``: the last time of the piece before, or None)."""
     if time_format == "iso":
         t = parse_times(col[names["time"]], lines, path, names["time"], time_scale)
     elif time_format == "unix_s":
@@ -90,30 +113,32 @@ def read_ahrs(path: Path, data: bytes, time_scale: str, layout: dict | None = No
         parse_numbers(col[names["tow"]], lines, path, names["tow"], 0.0, 604800.0)
         t = (timescales.GPS_EPOCH + (week.astype(np.int64) * timescales.SECONDS_PER_WEEK * 10**9
                                      + decimal_ns(col[names["tow"]])).astype("timedelta64[ns]"))
-    check_increasing(t, lines, path, names.get("time", names.get("tow")))
+    check_increasing(t, lines, path, names.get("time", names.get("tow")), before=before)
     k = 1.0 if unit == "deg" else 180.0 / np.pi
     bounds = {"heading": (-180.0, 360.0, True), "pitch": (-90.0, 90.0, False), "roll": (-180.0, 180.0, False)}
     out = {"time": t}
     for role, (lo, hi, lo_open) in bounds.items():
         v = parse_numbers(col[names[role]], lines, path, names[role], lo / k, hi / k, lo_open=lo_open)
         out[f"{role}_deg"] = v * k if unit == "rad" else v
-    return pd.DataFrame({**out, "line": np.array(lines, dtype=int)})
+    out["line"] = np.array(lines, dtype=int)
+    return out
 
 
 def acquisitions_header_rule(path: Path, cam_ids):
     """The check of acquisitions.csv's header: ``id,start,end`` then one column per camera id, each once."""
     def check(header):
         if header[:3] != ["id", "start", "end"]:
-            raise InputError(f"header must start with id,start,end (found {','.join(header[:3])})", file=path, line=1)
+            raise InputError(f"header must start with id,start,end (found {quoted(','.join(header[:3]))})",
+                             file=path, line=1)
         for h in header[3:]:
             if h not in cam_ids:
-                raise InputError(f"column {h!r} is not a camera id of session.toml ({', '.join(cam_ids)})",
+                raise InputError(f"column {quoted(h)} is not a camera id of session.toml ({', '.join(cam_ids)})",
                                  file=path, line=1, field=h)
         if len(set(header)) != len(header):
             raise InputError("a column appears twice in the header", file=path, line=1)
         for cid in cam_ids:
             if cid not in header:
-                raise InputError(f"camera {cid!r} has no column", file=path, line=1, field=cid)
+                raise InputError(f"camera {quoted(cid)} has no column", file=path, line=1, field=cid)
     return check
 
 
@@ -124,7 +149,8 @@ def check_acquisition_ids(path: Path, lines, ids) -> None:
         if not a:
             raise InputError("empty acquisition id", file=path, line=n, field="id")
         if a in seen:
-            raise InputError(f"acquisition id {a!r} already used on line {seen[a]}", file=path, line=n, field="id")
+            raise InputError(f"acquisition id {quoted(a)} already used on line {seen[a]}", file=path, line=n,
+                             field="id")
         seen[a] = n
 
 
@@ -151,16 +177,23 @@ def read_acquisitions(R: FileReader, path: Path, time_scale: str, cameras, intri
     for c in cameras:
         images = list(col[c.id])
         if not any(images):
-            raise InputError(f"camera {c.id!r} has no image in any acquisition", file=path, field=c.id)
+            raise InputError(f"camera {quoted(c.id)} has no image in any acquisition", file=path, field=c.id)
         intr = intrinsics[c.id]
         for n, image in zip(lines, images):
             if not image:
                 continue
             p = resolve_inside(R.root, image, file=path, line=n, field=c.id)   # before any access to it
-            if not p.is_file():
-                raise InputError(f"image {image!r} not found in the session folder", file=path, line=n, field=c.id)
+            _, why = input_refusal(p, what="image", max_bytes=MAX_IMAGE_FILE_BYTES)   # the input door
+            if why:
+                why = "not found in the session folder" if why == "not found" else why
+                raise InputError(f"image {quoted(image)} {why}", file=path, line=n, field=c.id)
             data = R.images[R.rel(p)] = R.read(p, MAX_IMAGE_FILE_BYTES, "image")   # kept: decoded when solved
-            ih = image_header(data, p)                                    # the header only: no pixel decoded
+            try:
+                ih = image_header(data, p)                                # the header only: no pixel decoded
+            except DamagedImage as err:           # half a frame written: that camera's point is rejected
+                R.damaged[R.rel(p)] = err.message
+                del R.images[R.rel(p)]
+                continue
             if (ih.width, ih.height) != (intr.width, intr.height):
                 raise InputError(f"image is {ih.width}x{ih.height} px but the intrinsics ({R.rel(c.intrinsics_file)}) "
                                  f"are for {intr.width}x{intr.height}", file=p, field=c.id)
@@ -194,11 +227,12 @@ def read_pixels(R: FileReader, path: Path, acquisitions, cam_ids, intrinsics) ->
     done = {}
     for k, (n, a, c) in enumerate(zip(lines, col[0], col[1])):
         if a not in images.index:
-            raise InputError(f"{a!r} is not an acquisition id", file=path, line=n, field="acquisition")
+            raise InputError(f"{quoted(a)} is not an acquisition id", file=path, line=n, field="acquisition")
         if c not in cam_ids:
-            raise InputError(f"{c!r} is not a camera id", file=path, line=n, field="camera")
+            raise InputError(f"{quoted(c)} is not a camera id", file=path, line=n, field="camera")
         if not images.at[a, c]:
-            raise InputError(f"camera {c!r} has no image in acquisition {a!r}", file=path, line=n, field="camera")
+            raise InputError(f"camera {quoted(c)} has no image in acquisition {quoted(a)}",
+                             file=path, line=n, field="camera")
         if (a, c) in done:
             raise InputError(f"pixel for ({a}, {c}) already given on line {done[a, c]}", file=path, line=n)
         done[a, c] = n

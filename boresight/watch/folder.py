@@ -16,6 +16,7 @@ would build it from a folder holding only them.
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,9 +24,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError, NoRowsError
+from ..errors import InputError, NoRowsError, quoted
 from ..formats.csvfile import read_csv
-from ..formats.images import MAX_IMAGE_FILE_BYTES, image_header
+from ..formats.images import MAX_IMAGE_FILE_BYTES, DamagedImage, image_header
 from ..formats.intrinsics import read_intrinsics
 from ..formats.paths import resolve_inside
 from ..formats.session import Session, session_config, session_declination, session_of
@@ -36,7 +37,7 @@ from ..formats.session_files import (
     check_acquisition_ids,
     read_pixels,
 )
-from ..formats.textfile import read_regular_file
+from ..formats.textfile import input_refusal, read_regular_file
 from ..formats.toml import parse_toml
 from .growing import AhrsLog, PosLog, WholeGnss, read_prefix, stat_key
 
@@ -79,18 +80,23 @@ class _Image:
         self.cache = {}
 
     def check(self, path: Path, rel: str, size: tuple[int, int]):
-        """(sha256 or None, error message or None)."""
-        key = stat_key(path)
-        if key is None:
-            return None, f"image {rel!r} not found in the session folder"
+        """(sha256 or None, error message or None, whether the error is a damaged file: truncated or corrupt,
+        :class:`~boresight.formats.images.DamagedImage`)."""
+        st, why = input_refusal(path, what="image", max_bytes=MAX_IMAGE_FILE_BYTES)   # the input door
+        if why:
+            why = "not found in the session folder" if why == "not found" else why
+            return None, f"image {quoted(rel)} {why}", False
+        key = st.st_size, st.st_mtime_ns
         hit = self.cache.get((path, key))
         if hit is None:
             try:
                 data = read_regular_file(path, max_bytes=MAX_IMAGE_FILE_BYTES, what="image")
                 image_header(data, path, expected_size=size)
-                hit = (hashlib.sha256(data).hexdigest(), None)
+                hit = (hashlib.sha256(data).hexdigest(), None, False)
+            except DamagedImage as err:          # still being written, or written damaged: told apart by grace_s
+                hit = (hashlib.sha256(data).hexdigest(), str(err), err.message)
             except InputError as err:
-                hit = (None, str(err))
+                hit = (None, str(err), False)
             self.cache[(path, key)] = hit
         return hit
 
@@ -108,12 +114,13 @@ class Folder:
         self.rows: dict = {}
         self.declination = None
         self.last_key = None
+        self.damaged: dict[str, str] = {}      # images damaged past grace_s -> what is wrong (Session.damaged_images)
 
     # ------------------------------------------------------------------------------------ session.toml
 
     def _load_config(self) -> None:
         toml_path = self.root / "session.toml"
-        if not toml_path.is_file():
+        if not os.path.lexists(toml_path):                        # there: read through the door
             raise InputError("session.toml not found in the session folder", file=self.root)
         data = read_regular_file(toml_path, max_bytes=1_000_000, what="session.toml")
         sha = hashlib.sha256(data).hexdigest()
@@ -178,18 +185,24 @@ class Folder:
                                 for log in late)
             return Window(a, n, start, end, images, "open", why)
         self.closed_at.setdefault(a, now)
-        errors = []
+        errors, damaged = [], {}
         for cid, (rel, p) in images.items():
-            sha, err = self.images.check(p, rel, (self.intrinsics[cid].width, self.intrinsics[cid].height))
+            sha, err, damage = self.images.check(p, rel, (self.intrinsics[cid].width, self.intrinsics[cid].height))
             if err:
                 errors.append(f"camera {cid}: {err}")
+                if damage:
+                    damaged[p.relative_to(self.root).as_posix()] = (sha, damage)
             else:
                 self.files[p.relative_to(self.root).as_posix()] = sha
+                self.damaged.pop(p.relative_to(self.root).as_posix(), None)   # rewritten whole since
         if errors:
             if now - self.closed_at[a] < self.grace_s:
                 return Window(a, n, start, end, images, "waiting", "; ".join(errors))
-            return Window(a, n, start, end, images, "rejected",
-                          "; ".join(errors) + ": the file stayed unreadable - check the camera's recorder")
+            if len(damaged) < len(errors):
+                return Window(a, n, start, end, images, "rejected",
+                              "; ".join(errors) + ": the file stayed unreadable - check the camera's recorder")
+            for key, (sha, damage) in damaged.items():   # damaged for good: that camera's point is rejected
+                self.files[key], self.damaged[key] = sha, damage
         for what, times in (("AHRS sample", self.ahrs.frame["time"].to_numpy()),
                             ("target RTK epoch", self.target.solution.epochs["time"].to_numpy())):
             if np.searchsorted(times, end, "right") == np.searchsorted(times, start, "left"):
@@ -224,7 +237,7 @@ class Folder:
         notes += [f"window {w.id}: {w.reason}" for w in windows if w.state == "open" and w.reason]
         # the logs growing inside an open window change nothing the status shows: only the windows' states
         key = (tuple((w.id, w.state, w.reason) for w in windows), self.toml_sha, stat_key(self.root / "pixels.csv"),
-               tuple(notes))
+               tuple(notes), tuple(sorted(self.damaged)))
         changed, self.last_key = key != self.last_key, key
         return Snapshot(tuple(windows), session, tuple(notes), changed)
 
@@ -247,7 +260,7 @@ class Folder:
         for log in (self.ahrs, self.target, *self.surveys.values()):
             files[log.path.relative_to(self.root).as_posix()] = log.sha256
         pixels, self.pixels_note = None, None
-        if (self.root / "pixels.csv").is_file():
+        if os.path.lexists(self.root / "pixels.csv"):
             R = FileReader(self.root)
             try:
                 pixels = read_pixels(R, self.root / "pixels.csv", acq, [c.id for c in cfg["cameras"]],
@@ -257,4 +270,5 @@ class Folder:
                 self.pixels_note = f"{err} (pixels.csv not used until it matches the windows in)"
         return session_of(cfg, root=self.root, declination=self.declination[1], acquisitions=acq, ahrs=self.ahrs.frame,
                           target=self.target.solution, camera_positions=positions, intrinsics=self.intrinsics,
-                          pixels=pixels, files=files)
+                          pixels=pixels, files=files,
+                          damaged_images={k: v for k, v in self.damaged.items() if k in files})

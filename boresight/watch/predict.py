@@ -18,7 +18,8 @@ solved yet) is placed at its ``nominal_ypr_deg`` (without one it gets no candida
 median range of the windows' targets it sees, and counts a point it sees as one it needs, the more the
 further the point lies off the line (or the bunch) of the targets it has: the rise of the smallest
 eigenvalue of their image-plane scatter (the solve's collinear and bunched refusals are what it lacks).
-The greedy pick scores a candidate by how much it lowers, over the cameras that see it and still fail, each camera's worst
+The greedy pick scores a candidate by how much it lowers, over the cameras that see it and still fail, each
+camera's worst
 ``sigma / required`` (``sigma / current sigma`` without a requirement; when every camera passes, all
 count, at a twentieth); after the first pick only a short list of the best candidates is scored again;
 it stops at ``n_next`` picks or when nothing helps.

@@ -9,6 +9,7 @@ or is inside, the session folder (watch never writes into SESSION).
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -19,6 +20,7 @@ import numpy as np
 from ..errors import FileChangedError, InputError, SolveError
 from ..formats.output import atomic_write_text
 from ..formats.paths import check_output_path
+from ..formats.textfile import check_input
 from ..planning.hangar import hangar_from
 from .folder import GRACE_S, Folder
 from .page import page_html
@@ -28,6 +30,9 @@ from .status import status_dict
 from .verdicts import requirements, verdict_word
 
 __all__ = ["Watcher", "watch"]
+
+#: the folder of watch's own chunk files, inside --out (a real folder: never a link)
+SCRATCH = ".scratch"
 
 
 def _sigma_text(s) -> str:
@@ -53,8 +58,14 @@ class Watcher:
     def __post_init__(self):
         self.session, self.out = Path(self.session), Path(self.out)
         check_output_path(self.out, inputs=[], input_dirs=[self.session], what="--out")
+        scratch = self.out / SCRATCH
+        if os.path.islink(scratch) or (os.path.lexists(scratch) and not scratch.is_dir()):
+            raise InputError(f"{SCRATCH} is a symbolic link or not a folder: watch writes its scratch files only "
+                             "into a folder of its own, never through a link (remove it)", file=self.out,
+                             field="--out")
+        check_output_path(scratch, inputs=[], input_dirs=[self.session], what="--out")
         self.out.mkdir(parents=True, exist_ok=True)
-        self.folder = Folder(self.session, self.out / ".scratch", grace_s=self.grace_s, clock=self.clock)
+        self.folder = Folder(self.session, scratch, grace_s=self.grace_s, clock=self.clock)
         self.cache = new_cache()
         self.printed: set[str] = set()
         self.last_seconds, self.timings = None, {}
@@ -171,6 +182,8 @@ def watch(session, out, *, until_done: bool = False, timeout_s: float | None = N
     if timeout_s is not None and timeout_s <= 0:
         raise InputError(f"{timeout_s:g}: expected a positive number of seconds", field="--timeout")
     t0 = clock()
+    if os.path.lexists(session):                      # there, it must be a folder; absent, it is waited for
+        check_input(session, what="session folder", kind="folder")
     if not _wait_for_toml(Path(session), timeout_s, poll_s, echo, sleep, clock, t0):
         return False
     w = Watcher(Path(session), Path(out), dict(overrides or {}), grace_s, n_next, echo, clock)

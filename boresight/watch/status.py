@@ -8,8 +8,8 @@
   camera that has an image of it): why not, with what to do ("AHRS heading std 0.59 deg > 0.20 deg: the
   aircraft moved during the window - repeat this point"), and the cameras that rejected its point with their reasons;
 - ``cameras``: ``n_used`` points used (so far: for a camera not solvable yet, the number its refusal
-  names), ``not_solved`` (why it cannot be solved yet, or null), ``sigma_deg`` {yaw, pitch, roll} (the analytic 1-sigma, deg, as
-  ``boresight solve`` reports it) or null while the camera cannot be solved, ``verdict`` (result.json's
+  names), ``not_solved`` (why it cannot be solved yet, or null), ``sigma_deg`` {yaw, pitch, roll} (the
+  analytic 1-sigma, deg, as ``boresight solve`` reports it) or null while the camera cannot be solved, ``verdict`` (result.json's
   camera verdict against the stated requirements, or null), ``next`` (:mod:`boresight.watch.predict`: the
   placements this camera sees);
 - ``next``: the pod's one list of placements (:func:`pod_next`), each once with the cameras that see it;
@@ -38,6 +38,7 @@ ADVICE = {
     "rtk_sd": "RTK accuracy too poor - wait for a better fix and repeat this point",
     "target_moved": "the target moved during the window - hold the antenna still (or check the window times) "
                     "and repeat this point",
+    "damaged_image": "the camera wrote a damaged image file - check its recorder and repeat this point",
     "not_found": "the target was not found in the image - check it is in view and unobstructed, repeat this point",
     "not_identified": "the target was not identified - check it is in view and unobstructed, repeat this point",
     "ambiguous": "the target is ambiguous in the image - remove look-alikes from the view and repeat this point",
