@@ -355,3 +355,25 @@ def test_a_200000_character_column_name_is_not_echoed(two, tmp_path, capsys):
     assert main(["solve", str(sess)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and len(err) < 400 and "(200000 characters)" in err, err[:500]
+
+
+def test_watch_done_on_a_damaged_image_agrees_with_solve(two, tmp_path, capsys):
+    """Done means the office can process the folder: watch's done status with one truncated colour image
+    (that point rejected, the window's pan point kept) has the sigmas ``solve`` gives for the same folder."""
+    sess = Path(shutil.copytree(two, tmp_path / "s"))
+    img = sess / "images" / "colour" / "T05.png"
+    img.write_bytes(img.read_bytes()[:1000])
+    clock = iter(range(0, 10_000, 100))
+    w = Watcher(sess, tmp_path / "out", {"sigma_deg": (5.0, 5.0, 5.0)}, grace_s=50.0, echo=None,
+                clock=lambda: next(clock))
+    w.update()
+    status = w.update(force=True)
+    assert status["done"] is True and status["next"] == []
+    solved = _solve(sess, tmp_path, capsys)
+    points = _points(solved)
+    assert not points[("colour", "T05")][0] and points[("pan", "T05")][0]
+    for cam in solved["cameras"]:
+        watched = next(c for c in status["cameras"] if c["id"] == cam["id"])
+        assert watched["n_used"] == cam["n_used"]
+        for a in ("yaw", "pitch", "roll"):
+            assert watched["sigma_deg"][a] == pytest.approx(cam["sigma_deg"][a], rel=1e-9)
