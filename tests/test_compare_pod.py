@@ -65,7 +65,7 @@ def test_a_remount_behind_the_ahrs_bias_is_found_and_attributed():
     assert cmp["schema"] == SCHEMA == "boresight.compare/3"
     cams = {c["id"]: c for c in cmp["cameras"]}
     assert cams["colour"]["z"]["yaw"] == pytest.approx(0.5 / np.sqrt(2 * (0.127 ** 2 + 0.06 ** 2)), rel=1e-6)
-    assert cams["colour"]["evidence"]["absolute"]["rejected"] is False                      # the per-camera test alone misses it
+    assert cams["colour"]["evidence"]["absolute"]["rejected"] is False  # the per-camera test alone misses it
     assert [c["moved"] for c in cmp["cameras"]] == [False, True, False]
     rel = {(r["from"], r["to"]): r for r in cmp["relative"]}
     assert rel["pan", "colour"]["rejected"] and rel["colour", "ir"]["rejected"] and not rel["pan", "ir"]["rejected"]
@@ -106,7 +106,8 @@ def test_family_wise_false_alarm_rate_is_at_most_alpha():
     for _ in range(n):
         cmp = compare_results(drawn("a", S, rng), drawn("b", S, rng), alpha)
         flagged += any_moved(cmp)
-        ps = [c["evidence"]["absolute"]["p_value"] for c in cmp["cameras"]] + [r["p_value"] for r in cmp["relative"]] + [cmp["pod"]["p_value"]]
+        ps = ([c["evidence"]["absolute"]["p_value"] for c in cmp["cameras"]]
+              + [r["p_value"] for r in cmp["relative"]] + [cmp["pod"]["p_value"]])
         naive += min(ps) < alpha
     assert flagged / n <= alpha + 3 * np.sqrt(alpha * (1 - alpha) / n), flagged / n
     assert naive > flagged and naive / n > alpha + 2 * np.sqrt(alpha * (1 - alpha) / n)

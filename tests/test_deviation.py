@@ -128,7 +128,8 @@ def test_eight_simulated_sessions_with_marks_give_the_card(tmp_path):
 
 def _simulated_without_marks(folder, heading_deg, seed):
     """A session without marks whose magnetic AHRS (heading bias sigma 0.3 deg stated) has the card SIM_CARD: two
-    cameras (pan, colour: the infrared's larger images would double the test's time), 3 x 2 targets each, blank images with the true pixels + N(0, declared sigma) in pixels.csv."""
+    cameras (pan, colour: the infrared's larger images would double the test's time), 3 x 2 targets each, blank
+    images with the true pixels + N(0, declared sigma) in pixels.csv."""
     from boresight.simulate import simulate_session
     truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan", "colour"), blank_images=True,
                              grid=(3, 2), ahrs_rate_hz=5.0,

@@ -98,7 +98,7 @@ CASES = [(cmd, arg, kind) for cmd, args in INPUT_ARGS.items() for arg in args fo
 
 
 @pytest.mark.parametrize("command, arg, kind", CASES)
-def test_a_hostile_path_argument_is_refused_in_one_line(work, small, tmp_path, capsys, alarm, command, arg, kind):
+def test_a_hostile_path_argument_is_refused_in_one_line(work, small, tmp_path, capsys, alarm, command, arg, kind):  # noqa: F811
     bad = _hostile(kind, tmp_path)
     shutil.copyfile(small / "intrinsics" / "pan.yaml", work["yaml"])    # import-rosbag reads it before the bag
     key = INPUT_ARGS[command][arg]

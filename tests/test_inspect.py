@@ -1,6 +1,7 @@
 """``boresight inspect`` on real receivers' logs (gpsd's regression corpus, tests/data/gpsd/, BSD licence in
-its COPYING; pynmeagps's test logs, tests/data/pynmeagps/, BSD licence in its LICENSE) and on the other formats. The GGA counts are checked against a count made here: every
-``$..GGA...*hh`` whose checksum (XOR of the bytes between '$' and '*'), computed here, is right."""
+its COPYING; pynmeagps's test logs, tests/data/pynmeagps/, BSD licence in its LICENSE) and on the other
+formats. The GGA counts are checked against a count made here: every ``$..GGA...*hh`` whose checksum (XOR
+of the bytes between '$' and '*'), computed here, is right."""
 
 import json
 import time

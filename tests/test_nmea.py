@@ -165,7 +165,8 @@ def test_other_fix_qualities_are_rejected_with_their_line(tmp_path):
 
 @pytest.mark.parametrize("bodies, line, text", [
     (["GNZDA,120000.00,15,06,2026,00,00",
-      "$GNGGA,120000.00,4106.95882154,N,01410.68400000,E,4,12,0.8,23.1,M,46.9,M,1.0,0000*00"], None, "line 2: GNGGA: bad checksum *00"),
+      "$GNGGA,120000.00,4106.95882154,N,01410.68400000,E,4,12,0.8,23.1,M,46.9,M,1.0,0000*00"],
+     None, "line 2: GNGGA: bad checksum *00"),
     (["GNZDA,120000.00,15,06,2026,00,00", "$GNGGA,120000.00,4106.9,N,01410.6,E,4,12,0.8,23.1,M,46.9,M,1.0,0000"],
      None, "line 2: a sentence without a checksum"),
     (["GNZDA,120000.00,15,06,2026,00,00"] + _epoch("120000.00", gst=False), 2, "no GST sentence"),

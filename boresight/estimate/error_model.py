@@ -30,8 +30,9 @@ centre``        visual centre ([target] phase_centre_offset_sigma_m)
 The chain ``inputs -> (b_cam, r_body) -> q-method -> M_cam_body -> (yaw, pitch, roll)`` is differentiated
 numerically in :mod:`boresight.estimate.predict` (central differences, all perturbations solved in one
 batched q-method call, :func:`solve_pose_perturbed`), so the analytic covariance follows the whole chain,
-common-mode terms included -- unlike Shuster's Wahba covariance, which only sees the per-point scatter. The Monte Carlo re-draws every source and re-solves, vectorised over
-trials. Angles in radians, positions in metres, pixels in px.
+common-mode terms included -- unlike Shuster's Wahba covariance, which only sees the per-point scatter.
+The Monte Carlo re-draws every source and re-solves, vectorised over trials. Angles in radians, positions in
+metres, pixels in px.
 """
 
 from __future__ import annotations

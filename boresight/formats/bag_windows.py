@@ -113,7 +113,8 @@ def read_windows_csv(path) -> list[dict]:
             later = max(prev, w, key=lambda x: x["line"])
             other = prev if later is w else w
             raise InputError(f"window {quoted(later['id'])} overlaps window {quoted(other['id'])} (line "
-                             f"{other['line']}): a frame or an epoch would belong to both", file=path, line=later["line"], field="start")
+                             f"{other['line']}): a frame or an epoch would belong to both",
+                             file=path, line=later["line"], field="start")
     return out
 
 

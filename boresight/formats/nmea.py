@@ -34,8 +34,9 @@ NMEA times are UTC; they are converted to GPST (``PosSolution.time_scale`` is ``
 Precision: NMEA rounds latitude and longitude to a fixed number of decimals of arc minutes; one unit of
 the 5th decimal is 1852 m x 1e-5 = 1.85 cm of latitude, comparable to an RTK sigma. When the coordinate
 step (1852 m x 10^-decimals, or the altitude's or the geoid separation's step, each judged on its own; a
-separation of 0 is exact) is larger than the file's own median GST sigma of that axis, a warning is issued (``NmeaPrecisionWarning`` through :mod:`warnings`) and kept in
-``NmeaSolution.warnings``. Errors name the file, the line and the field.
+separation of 0 is exact) is larger than the file's own median GST sigma of that axis, a warning is issued
+(``NmeaPrecisionWarning`` through :mod:`warnings`) and kept in ``NmeaSolution.warnings``. Errors name the
+file, the line and the field.
 """
 
 from __future__ import annotations
@@ -248,7 +249,8 @@ def _key(msg, msgid: str) -> tuple:
 def _group(path: Path, frames: NmeaFrames) -> tuple[list[dict], list[tuple[int, str]]]:
     """Consecutive used sentences with the same time field -> (epochs {stamp, tod_ns, gga, gst, date, line},
     (line, reason) of the sentences not used: a GGA without a time and without a fix (receivers print them
-    before the first fix), a GST without a time and sigmas, a GGA/GST repeating its epoch's for another constellation)."""
+    before the first fix), a GST without a time and sigmas, a GGA/GST repeating its epoch's for another
+    constellation)."""
     epochs, cur, unused = [], None, []
     for n, text in frames.sentences:
         msgid, msg = _parse_sentence(text, path, n)

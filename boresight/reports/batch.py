@@ -6,8 +6,8 @@ against the previous session that has it with ``boresight compare``'s pod test
 the pod jointly, Holm at alpha; "moved" is the verdict of the simplest explanation the data do not reject).
 Each row gives the camera's verdict against the requirements (PASS, FAIL with the failing checks, or "no
 requirement") and the page opens with "N sessions: P pass, F fail, R no requirement, E not reported; M
-cameras moved": the ``counts`` of ``index.json`` (schema ``boresight.batch/1``, :func:`index_data`), written next to it from the same object. A
-session that could not be reported is one row with its one-line reason.
+cameras moved": the ``counts`` of ``index.json`` (schema ``boresight.batch/1``, :func:`index_data`), written
+next to it from the same object. A session that could not be reported is one row with its one-line reason.
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ from .runner import run_notebook
 
 __all__ = ["PLANNING_NOTEBOOK", "PLANNING_OUTPUTS", "SOURCE_COLOURS", "plot_sweep",
            "plot_dominance_map", "plot_variance_shares", "plot_layout", "html_table", "table2_html",
-           "predicted_html", "budget_html", "layout_html", "plan_title", "run_planning_report", "overlay_checks", "checks_html",
+           "predicted_html", "budget_html", "layout_html", "plan_title", "run_planning_report", "overlay_checks",
+           "checks_html",
            "plot_camera_views", "pod_layout_html", "pod_sigma_html", "headings_html", "sweep_legend",
            "plot_log_ticks"]
 

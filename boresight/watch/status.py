@@ -9,9 +9,9 @@
   aircraft moved during the window - repeat this point"), and the cameras that rejected its point with their reasons;
 - ``cameras``: ``n_used`` points used (so far: for a camera not solvable yet, the number its refusal
   names), ``not_solved`` (why it cannot be solved yet, or null), ``sigma_deg`` {yaw, pitch, roll} (the
-  analytic 1-sigma, deg, as ``boresight solve`` reports it) or null while the camera cannot be solved, ``verdict`` (result.json's
-  camera verdict against the stated requirements, or null), ``next`` (:mod:`boresight.watch.predict`: the
-  placements this camera sees);
+  analytic 1-sigma, deg, as ``boresight solve`` reports it) or null while the camera cannot be solved,
+  ``verdict`` (result.json's camera verdict against the stated requirements, or null), ``next``
+  (:mod:`boresight.watch.predict`: the placements this camera sees);
 - ``next``: the pod's one list of placements (:func:`pod_next`), each once with the cameras that see it;
   empty once done;
 - ``done``: every camera's verdict passes; ``why``: one sentence saying why (not) done.
