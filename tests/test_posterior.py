@@ -24,7 +24,7 @@ def full_model():
     obs, M = make_obs(ypr_cam_deg=(-3.94, 0.06, -1.06), ypr_body_deg=(123.4, 0.8, -0.4), target_sigma_m=0.01,
                       camera_sigma_m=0.004, noise_deg=(0.01, 0.003, 0.003))
     obs = errors(dataclasses.replace(obs, declination_sigma_deg=0.05), bias=(0.1, 0.05, 0.05), pixel=0.2)
-    samples = posterior_samples(obs, M, n_steps=4000, burn=500, seed=1)
+    samples = posterior_samples(obs, M, n_steps=1000, burn=250, seed=1)
     return obs, M, samples, posterior_summary(samples)
 
 
@@ -33,7 +33,8 @@ def test_posterior_sigma_matches_the_analytic_covariance(full_model):
     cov, _ = analytic_covariance(obs, M)
     analytic = np.degrees(np.sqrt(np.diag(cov)))
     posterior = np.array([summary["sigma_deg"][a] for a in ANGLES])
-    # 32 x 3500 samples: the posterior sigma's own sd is ~1.2 %; dropping a nuisance (declination: -8 % in yaw) fails
+    # 32 x 750 samples, tau ~1.7 steps: the posterior sigma's own sd is ~0.5 %; dropping a nuisance (declination:
+    # -8 % in yaw) fails, and so does a Metropolis-Hastings ratio without the proposal's density (-25 %)
     np.testing.assert_allclose(posterior, analytic, rtol=0.05)
     # the correlations too (the model is near-linear: the posterior is the analytic Gaussian)
     corr = lambda c: np.asarray(c) / np.sqrt(np.outer(np.diag(c), np.diag(c)))  # noqa: E731
@@ -50,10 +51,19 @@ def test_posterior_mean_is_the_solution(full_model):
 
 
 def test_sampler_diagnostics_and_corner_plot(full_model):
-    *_, samples, summary = full_model
-    assert samples.shape == (32 * 3500, 3)
-    assert 0.2 < summary["acceptance_fraction"] < 0.8
-    assert all(5 < summary["autocorr_steps"][a] < 300 for a in ANGLES)
+    obs, M, samples, summary = full_model
+    assert samples.shape == (32 * 750, 3)
+    # LAPLACE_SHARE of the steps propose N(mode, s^2 cov) to a target that is that Gaussian (the model is near
+    # linear): in whitened units, x ~ N(0, I) and y ~ N(0, s^2 I) are accepted with min(1, exp(-(|y|^2 - |x|^2)
+    # (1 - 1/s^2) / 2)), drawn here; the other steps (DEMove) move a share in [0, 1] of the walkers
+    from boresight.estimate.posterior import LAPLACE_SCALE, LAPLACE_SHARE, _Model
+    d, s2 = _Model(obs, M).ndim, LAPLACE_SCALE ** 2
+    rng = np.random.default_rng(0)
+    x2, y2 = rng.chisquare(d, 200_000), s2 * rng.chisquare(d, 200_000)
+    accept = np.minimum(1.0, np.exp(-(y2 - x2) * (1 - 1 / s2) / 2)).mean()
+    assert LAPLACE_SHARE * accept - 0.02 < summary["acceptance_fraction"] < LAPLACE_SHARE * accept + (1 - LAPLACE_SHARE)
+    # nearly independent draws: emcee's stretch move needed ~60 steps per autocorrelation time on this model
+    assert all(1 < summary["autocorr_steps"][a] < 3 for a in ANGLES)
     assert posterior_summary(samples, n_walkers=None)["acceptance_fraction"] is None
     fig = plot_posterior(samples[::10], truths=np.zeros(3))
     assert isinstance(fig, matplotlib.figure.Figure) and len(fig.axes) == 9

@@ -38,9 +38,10 @@ def test_runs_until_50_autocorrelation_times_and_warns_only_at_the_cap(obs_M):
     assert bar.n == done and done % 500 == 0 and done < 40000
     # emcee's integrated autocorrelation time on the kept chain (posterior_summary): at least 50 of them
     assert done - done // 4 >= 50 * max(post["autocorr_time"].values())
-    post, warning = posterior_result(obs, M, n_steps=300, chunk=100)
-    assert post["converged"] is False and post["n_steps"] == 300
-    assert "cap of 300 steps" in warning and "--posterior-steps" in warning
+    # 40 steps, 30 kept: fewer than 50 autocorrelation times whatever tau (>= 1 step)
+    post, warning = posterior_result(obs, M, n_steps=40, chunk=20)
+    assert post["converged"] is False and post["n_steps"] == 40
+    assert "cap of 40 steps" in warning and "--posterior-steps" in warning
 
 
 def test_table_prints_the_intervals_and_help_states_the_default(capsys):
@@ -56,3 +57,34 @@ def test_table_prints_the_intervals_and_help_states_the_default(capsys):
         main(["solve", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "default 20000" in text and "50 autocorrelation times" in text and "about 50" not in text
+
+
+def test_fifty_autocorrelation_times_in_a_few_hundred_steps_with_the_analytic_intervals(obs_M):
+    # the Laplace independence move: tau ~1.7 steps (emcee's stretch move: ~60), so the first check (200 steps,
+    # 150 kept) is already 50 tau long; the effective sample size, 32 x 150 / tau ~ 2800 per angle, is at least
+    # what the report's 1500 stretch steps gave (~600) and what solve --posterior's 4000 gave (~1600). The
+    # intervals are the analytic Gaussian's (equal isotropic per-point errors: the posterior is that Gaussian)
+    # within their noise: a sigma from ESS samples has a relative sd of 1 / sqrt(2 ESS), ~1.3 %; 4 of them
+    import numpy as np
+
+    from boresight.estimate.error_model import analytic_covariance
+    from boresight.estimate.posterior import posterior_summary, sample_until
+    from boresight.geometry.attitude import ANGLES
+    obs, M = obs_M
+    analytic = np.degrees(np.sqrt(np.diag(analytic_covariance(obs, M)[0])))
+    ratios = []
+    for seed in (3, 4):
+        samples, done, converged = sample_until(obs, M, max_steps=2000, seed=seed)
+        assert converged and done <= 400, done
+        s = posterior_summary(samples)
+        assert done - done // 4 >= 50 * max(s["autocorr_steps"].values())
+        ess = min(s["ess"].values())
+        assert ess > 1500, s["ess"]
+        sigma = np.array([s["sigma_deg"][a] for a in ANGLES])
+        np.testing.assert_allclose(sigma, analytic, rtol=4 / np.sqrt(2 * ess))
+        x = np.degrees(samples)
+        half68 = np.diff(np.percentile(x, [15.865, 84.135], axis=0), axis=0)[0] / 2
+        half95 = np.diff(np.percentile(x, [2.5, 97.5], axis=0), axis=0)[0] / 2
+        ratios += [half68 / analytic, half95 / (1.959964 * analytic)]
+    # the interval half-widths over both seeds, both levels and the three angles: their mean is 1 to ~0.6 %
+    assert np.mean(ratios) == pytest.approx(1.0, abs=0.025), np.round(ratios, 3)

@@ -35,7 +35,7 @@ def add_parser(sub):
                         "prints its 68 %% and 95 %% intervals)")
     p.add_argument("--posterior-steps", type=int, default=20000, metavar="N",
                    help="the most emcee steps per camera with --posterior (default 20000): the sampler runs in "
-                        "chunks of 500 steps until its chain (first quarter discarded) is 50 autocorrelation times "
+                        "chunks of 200 steps until its chain (first quarter discarded) is 50 autocorrelation times "
                         "long, and warns only when N steps were not enough")
     add_requirement_options(p)
     add_exit_zero(p)

@@ -1,4 +1,4 @@
-"""Bayesian posterior of one camera's mounting angles, sampled with emcee (affine-invariant ensemble).
+"""Bayesian posterior of one camera's mounting angles, sampled with emcee (an ensemble of walkers).
 
 Model (all angles in rad, positions in m, frames as in docs/architecture.md), built from the one error
 model (:mod:`boresight.estimate.error_model`):
@@ -24,7 +24,10 @@ as :func:`~boresight.estimate.error_model.analytic_covariance` when the per-poin
 and isotropic (the q-method weights every point alike). With unequal or anisotropic per-point errors (e.g.
 RTK sd larger in height, targets at different ranges) the posterior is that of the *weighted* estimate: its
 sigma can be smaller than the equal-weight q-method's analytic sigma and its mean can sit a fraction of a
-sigma away from ``M_hat``. Walkers start from the Gauss-Newton (Laplace) approximation.
+sigma away from ``M_hat``. Walkers start from the Gauss-Newton (Laplace) approximation, and most steps
+propose a fresh draw of it (slightly widened) to every walker, accepted by the Metropolis-Hastings ratio: the
+chain's law is the exact posterior, and near a Gaussian target its autocorrelation time is under 2 steps
+(emcee's default stretch move: about 60 steps here), so 50 autocorrelation times take a couple of hundred steps.
 The samples returned are the Euler 3-2-1 angle deviations (yaw, pitch, roll) of ``M_cam_body(phi)``
 from ``M_hat``'s angles, flattened step-major (sample k = step k // n_walkers, walker k % n_walkers).
 """
@@ -108,8 +111,34 @@ class _Model:
         return wrap_pi(np.stack(euler321_from_matrix(self.mounting(phi)), -1) - ref)
 
 
+LAPLACE_SCALE = 1.10   # the independence proposal's widening of the Laplace covariance (heavier than the target)
+LAPLACE_SHARE = 0.9    # its share of the steps; the rest are emcee's differential-evolution move (DEMove)
+
+
+class _LaplaceProposal:
+    """Independence proposal ``N(mode, LAPLACE_SCALE^2 cov)`` for emcee's ``MHMove``: every walker proposes a
+    fresh draw of the Laplace approximation, accepted with the Metropolis-Hastings ratio (the proposal's density
+    ratio as ``factors``), so the chain's stationary law is the exact posterior whatever the approximation's
+    error; near a Gaussian target most draws are accepted and successive samples are almost independent."""
+
+    def __init__(self, mode, cov):
+        self.mode = np.asarray(mode, float)
+        self.L = LAPLACE_SCALE * np.linalg.cholesky(cov)
+        self.L_inv = np.linalg.inv(self.L)
+
+    def __call__(self, x, random):
+        z_new = random.standard_normal(x.shape)
+        z_old = (x - self.mode) @ self.L_inv.T
+        # ln q(x) - ln q(x'): q the proposal's density, independent of where the walker stands
+        factors = 0.5 * (np.sum(z_new ** 2, axis=1) - np.sum(z_old ** 2, axis=1))
+        return self.mode + z_new @ self.L.T, factors
+
+
 def _sampler(obs: CameraObservations, M_hat, n_walkers: int, seed: int):
-    """(model, emcee sampler, walkers' start from the Laplace approximation)."""
+    """(model, emcee sampler, walkers' start from the Laplace approximation). The moves suit the near-Gaussian
+    target: :class:`_LaplaceProposal` (``LAPLACE_SHARE`` of the steps, one log-probability call over every walker
+    per step) and emcee's ``DEMove`` (the rest: affine-invariant local moves that do not rely on the
+    approximation). The log-probability is vectorised over the walkers (``vectorize=True``)."""
     import emcee
 
     model = _Model(obs, M_hat)
@@ -118,7 +147,9 @@ def _sampler(obs: CameraObservations, M_hat, n_walkers: int, seed: int):
     mode, cov = model.laplace()
     rng = np.random.default_rng(seed)
     p0 = mode + rng.standard_normal((n_walkers, model.ndim)) @ np.linalg.cholesky(cov).T
-    sampler = emcee.EnsembleSampler(n_walkers, model.ndim, model.log_prob, vectorize=True)
+    moves = [(emcee.moves.MHMove(_LaplaceProposal(mode, cov)), LAPLACE_SHARE),
+             (emcee.moves.DEMove(), 1.0 - LAPLACE_SHARE)]
+    sampler = emcee.EnsembleSampler(n_walkers, model.ndim, model.log_prob, vectorize=True, moves=moves)
     sampler.random_state = np.random.RandomState(seed).get_state()
     return model, sampler, p0
 
@@ -128,8 +159,8 @@ def posterior_samples(obs: CameraObservations, M_hat, *, n_walkers: int = 32, n_
     """Posterior samples (n_walkers * (n_steps - burn), 3) of the (yaw, pitch, roll) deviations, rad, of
     one camera's mounting from ``M_hat``'s Euler 3-2-1 angles (see the module docstring for the model).
 
-    Sampled with ``emcee.EnsembleSampler(vectorize=True)``, walkers started from the
-    Laplace approximation, the first ``burn`` steps discarded."""
+    Sampled with ``emcee.EnsembleSampler(vectorize=True)`` and the moves of :func:`_sampler`, walkers started
+    from the Laplace approximation, the first ``burn`` steps discarded."""
     if not 0 <= burn < n_steps:
         raise ValueError("need 0 <= burn < n_steps")
     model, sampler, p0 = _sampler(obs, M_hat, n_walkers, seed)
@@ -139,7 +170,7 @@ def posterior_samples(obs: CameraObservations, M_hat, *, n_walkers: int = 32, n_
 
 
 def sample_until(obs: CameraObservations, M_hat, *, max_steps: int = 20000, n_walkers: int = 32, seed: int = 0,
-                 chunk: int = 500, n_tau: float = 50.0, progress=None) -> tuple[np.ndarray, int, bool]:
+                 chunk: int = 200, n_tau: float = 50.0, progress=None) -> tuple[np.ndarray, int, bool]:
     """Run the sampler in chunks of ``chunk`` steps until the chain, its first quarter discarded, is ``n_tau``
     integrated autocorrelation times long (the longest of the three angles'), or ``max_steps`` are run.
     Returns (samples as :func:`posterior_samples`, steps run, converged). ``progress``: a bar
@@ -193,7 +224,7 @@ def posterior_summary(samples, n_walkers: int | None = 32) -> dict:
 
 
 def posterior_result(obs: CameraObservations, M_hat, *, n_steps: int = 20000, n_walkers: int = 32,
-                     seed: int = 0, chunk: int = 500, progress=None) -> tuple[dict, str | None]:
+                     seed: int = 0, chunk: int = 200, progress=None) -> tuple[dict, str | None]:
     """result.json's ``posterior`` of one camera and a warning (or None): per angle the posterior ``mean``
     and the central ``ci68`` / ``ci95`` intervals (deg, the angle itself, not the deviation),
     ``autocorr_time`` per angle (steps), ``n_steps`` (the steps run), ``n_walkers``, ``acceptance_fraction``,
