@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 
 from boresight.errors import InputError
+from boresight.reports import reuse
 from boresight.reports.appendix import APPENDICES
 from boresight.reports.batch import index_html
 from boresight.reports.runner import notebook_path
@@ -116,7 +117,8 @@ def report(session, tmp_path_factory):
 def test_outputs_written(report):
     out = report["out"]
     csvs = sorted(p.name for p in out.iterdir() if p.suffix == ".csv")
-    assert sorted(p.name for p in out.iterdir()) == sorted(["report.html", "result.json", NOTEBOOK_NAME] + csvs)
+    kept = [reuse.SOLVE_FILE, reuse.KEY_FILE]                            # the solve, for the next report (reuse.py)
+    assert sorted(p.name for p in out.iterdir()) == sorted(["report.html", "result.json", NOTEBOOK_NAME] + csvs + kept)
     assert set(csvs) <= set(APPENDICES) and "files.csv" in csvs        # the session has more than 10 input files
     for name in csvs:                                                    # each appendix linked from the page
         assert f'href="{name}"' in report["html"]

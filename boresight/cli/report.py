@@ -21,7 +21,8 @@ def add_parser(sub):
     output_argument(p, "--out", kind="folder", help="output folder (default: reports/<session folder name>/)")
     p.add_argument("--mc", type=int, default=2000, metavar="N", help="Monte Carlo trials (default 2000; 0 = off)")
     p.add_argument("--posterior-steps", type=int, default=1500, metavar="N",
-                   help="emcee steps of the posterior section (default 1500; 0 = off)")
+                   help="the most emcee steps per camera of the posterior section, sampled until its chain is 50 "
+                        "autocorrelation times long (default 1500; 0 = off)")
     p.add_argument("--lever-arm-m", type=float, default=1.0,
                    help="camera-AHRS separation for the parallax figure (m, default 1; not in the session)")
     p.add_argument("--pdf", action="store_true",
@@ -31,6 +32,9 @@ def add_parser(sub):
     p.add_argument("--posterior", action="store_true",
                    help="the solve samples each camera's posterior (result.json cameras[].posterior) and the report "
                         "shows its intervals instead of sampling its own (no corner plots)")
+    p.add_argument("--no-reuse", action="store_true",
+                   help="solve again even when --out holds this report's result.json of the same input files, "
+                        "software version and options (reused by default: re-rendering costs the figures only)")
     add_requirement_options(p)
     add_exit_zero(p)
 
@@ -51,7 +55,7 @@ def add_parser(sub):
         try:
             result = run_report(args.session, out, mc_trials=args.mc, posterior_steps=args.posterior_steps,
                        lever_arm_m=args.lever_arm_m, requirements=requirement_overrides(args), progress=not args.quiet,
-                       solve_posterior=args.posterior)
+                       solve_posterior=args.posterior, reuse=not args.no_reuse, say=print)
         except ReportError as err:
             raise report_error(args, err) from None
         write_marker(out, command="report")

@@ -13,6 +13,7 @@ import re
 import shutil
 import sys
 import tempfile
+import threading
 from importlib import resources
 from pathlib import Path
 
@@ -79,6 +80,14 @@ def to_html(nb, title: str | None = None) -> str:
             f"<title>{escape(name)}</title>\n{PAGE_STYLE}\n{STYLE}\n</head>\n<body>\n{body}\n</body></html>\n")
 
 
+def _import_exporter() -> None:
+    """Import nbconvert's HTML exporter (what :func:`to_html` needs), its errors left to :func:`to_html`."""
+    try:
+        from nbconvert import HTMLExporter  # noqa: F401
+    except Exception:  # noqa: BLE001 - to_html imports it again and reports the error
+        pass
+
+
 def execute_to_html(notebook: Path, parameters: dict, staging: Path, name: str,
                     timeout_s: float | None, title=None, progress: str | None = None) -> str:
     """Execute ``notebook`` with papermill (``parameters`` injected, working folder ``staging``), keep the
@@ -92,6 +101,9 @@ def execute_to_html(notebook: Path, parameters: dict, staging: Path, name: str,
     from papermill.exceptions import PapermillExecutionError
 
     bar = {"desc": progress, "leave": False, "file": sys.stderr} if progress else False
+    # nbconvert's imports (~0.8 s) in a thread while the kernel runs the cells: this process only waits for it
+    preload = threading.Thread(target=_import_exporter, daemon=True)
+    preload.start()
     try:
         # the kernel logs only critical errors: the cells' own errors come back through the notebook, and a
         # kernel interrupted at shutdown ("KeyboardInterrupt caught in kernel") is not the user's business
@@ -101,6 +113,7 @@ def execute_to_html(notebook: Path, parameters: dict, staging: Path, name: str,
                                    extra_arguments=["--Application.log_level=CRITICAL"])
     except PapermillExecutionError as err:
         raise execution_error(err) from None
+    preload.join()
     page_title = title(staging) if callable(title) else title
     return to_html(nbformat.read(staging / name, as_version=4), page_title)
 

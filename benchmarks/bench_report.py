@@ -1,0 +1,100 @@
+"""The session report's wall time as a ratio to the solve of the same session, measured in one run (goal: a report
+with its default Monte Carlo and posterior <= 4x ``solve``; a re-rendered report, its result.json reused, costs its
+figures only), and ``batch --jobs 2`` against the same sessions reported one after another (goal <= 0.65x on 2
+cores). Every case runs the command line in a fresh interpreter (``python -m boresight``: process start-up, the
+notebook kernel's start and imports are part of the cost), the cases interleaved ``--repeat`` times; the least
+time of each is kept (the machine may be shared: ratios within one run, the load average recorded).
+
+Simulates two sessions of the paper preset (seeds 1 and 2) into a temporary folder unless session folders are
+given. Writes ``benchmarks/out/report.json``.
+
+    python benchmarks/bench_report.py [--repeat 3] [SESSION ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+OUT = Path(__file__).resolve().parent / "out" / "report.json"
+ROOT = Path(__file__).resolve().parents[1]
+GOALS = {"report_over_solve": 4.0, "batch_jobs2_over_sequential": 0.65}
+
+
+def _run(*argv) -> float:
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "boresight", *map(str, argv)], check=True, env=env,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def _cases(sessions: list[Path], tmp: Path) -> dict:
+    """name -> a function running that case once (fresh output folders: nothing reused unless the case says so)."""
+    first = sessions[0]
+    n = {"k": 0}
+
+    def fresh(name):
+        n["k"] += 1
+        path = tmp / f"{name}-{n['k']}"
+        shutil.rmtree(path, ignore_errors=True)
+        return path
+
+    rerender = tmp / "rerender"
+    return {
+        "solve": lambda: _run("solve", first, "--json", fresh("solve.json"), "--no-progress"),
+        "report": lambda: _run("report", first, "--out", fresh("report"), "--quiet"),
+        "report_rerender": lambda: _run("report", first, "--out", rerender, "--quiet"),
+        "sequential_reports": lambda: sum(_run("report", s, "--out", fresh("seq"), "--quiet") for s in sessions),
+        "batch_jobs2": lambda: _run("batch", *sessions, "--out", fresh("batch"), "--jobs", 2, "--quiet"),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sessions", nargs="*", help="session folders (default: two simulated paper sessions)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--json", default=str(OUT))
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-report-") as tmp:
+        tmp = Path(tmp)
+        sessions = [Path(s).resolve() for s in args.sessions]
+        if not sessions:
+            from boresight.simulate import simulate_session
+            for seed in (1, 2):
+                simulate_session(tmp / f"paper-{seed}", preset="paper", seed=seed)
+                sessions.append(tmp / f"paper-{seed}")
+        cases = _cases(sessions, tmp)
+        _run("report", sessions[0], "--out", tmp / "rerender", "--quiet")     # what report_rerender re-renders
+        times = {name: [] for name in cases}
+        load = [os.getloadavg()[0]]
+        for k in range(args.repeat):
+            for name, case in cases.items():
+                times[name].append(case())
+                print(f"{k + 1}/{args.repeat} {name:20s} {times[name][-1]:6.2f} s", flush=True)
+            load.append(os.getloadavg()[0])
+    best = {name: min(t) for name, t in times.items()}
+    ratios = {"report_over_solve": best["report"] / best["solve"],
+              "report_rerender_over_solve": best["report_rerender"] / best["solve"],
+              "batch_jobs2_over_sequential": best["batch_jobs2"] / best["sequential_reports"]}
+    for name, r in ratios.items():
+        goal = GOALS.get(name)
+        print(f"{name:30s} {r:5.2f}" + (f"  (goal <= {goal}: {'OK' if r <= goal else 'NOT MET'})" if goal else ""))
+    result = {"benchmark": "report", "sessions": [s.name for s in sessions], "times_s": times, "best_s": best,
+              "ratios": ratios, "goals": GOALS, "load_average_1min": load, "cpus": os.cpu_count(),
+              "machine": platform.processor() or platform.machine(), "python": platform.python_version()}
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return 0 if all(ratios[n] <= g for n, g in GOALS.items()) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
