@@ -3,7 +3,9 @@ with its default Monte Carlo and posterior <= 4x ``solve``; a re-rendered report
 figures only), and ``batch --jobs 2`` against the same sessions reported one after another (goal <= 0.65x on 2
 cores). Every case runs the command line in a fresh interpreter (``python -m boresight``: process start-up, the
 notebook kernel's start and imports are part of the cost), the cases interleaved ``--repeat`` times; the least
-time of each is kept (the machine may be shared: ratios within one run, the load average recorded).
+time of each is kept (the machine may be shared: ratios within one run, the load average recorded). The CPU seconds
+of each case (its processes and their kernels, user + system) are recorded too: on a loaded machine their ratio is
+the steadier measure of the work done (the batch's gain is in wall time only).
 
 Simulates two sessions of the paper preset (seeds 1 and 2) into a temporary folder unless session folders are
 given. Writes ``benchmarks/out/report.json``.
@@ -17,6 +19,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import shutil
 import subprocess
 import sys
@@ -29,11 +32,21 @@ ROOT = Path(__file__).resolve().parents[1]
 GOALS = {"report_over_solve": 4.0, "batch_jobs2_over_sequential": 0.65}
 
 
+CPU = {}   # case -> CPU seconds (user + system) of the processes it ran, kernels included: the load-proof measure
+
+
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def _run(*argv) -> float:
+    """Wall seconds of ``python -m boresight ARGV`` (its CPU seconds added to CPU["last"])."""
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    t0 = time.perf_counter()
+    c0, t0 = _cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "boresight", *map(str, argv)], check=True, env=env,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    CPU["last"] = CPU.get("last", 0.0) + _cpu() - c0
     return time.perf_counter() - t0
 
 
@@ -74,22 +87,28 @@ def main() -> int:
                 sessions.append(tmp / f"paper-{seed}")
         cases = _cases(sessions, tmp)
         _run("report", sessions[0], "--out", tmp / "rerender", "--quiet")     # what report_rerender re-renders
-        times = {name: [] for name in cases}
+        times, cpu = {name: [] for name in cases}, {name: [] for name in cases}
         load = [os.getloadavg()[0]]
         for k in range(args.repeat):
             for name, case in cases.items():
+                CPU["last"] = 0.0
                 times[name].append(case())
-                print(f"{k + 1}/{args.repeat} {name:20s} {times[name][-1]:6.2f} s", flush=True)
+                cpu[name].append(CPU["last"])
+                print(f"{k + 1}/{args.repeat} {name:20s} {times[name][-1]:6.2f} s wall {cpu[name][-1]:6.2f} s CPU",
+                      flush=True)
             load.append(os.getloadavg()[0])
     best = {name: min(t) for name, t in times.items()}
+    best_cpu = {name: min(t) for name, t in cpu.items()}
     ratios = {"report_over_solve": best["report"] / best["solve"],
               "report_rerender_over_solve": best["report_rerender"] / best["solve"],
-              "batch_jobs2_over_sequential": best["batch_jobs2"] / best["sequential_reports"]}
+              "batch_jobs2_over_sequential": best["batch_jobs2"] / best["sequential_reports"],
+              "report_over_solve_cpu": best_cpu["report"] / best_cpu["solve"],
+              "report_rerender_over_solve_cpu": best_cpu["report_rerender"] / best_cpu["solve"]}
     for name, r in ratios.items():
         goal = GOALS.get(name)
         print(f"{name:30s} {r:5.2f}" + (f"  (goal <= {goal}: {'OK' if r <= goal else 'NOT MET'})" if goal else ""))
     result = {"benchmark": "report", "sessions": [s.name for s in sessions], "times_s": times, "best_s": best,
-              "ratios": ratios, "goals": GOALS, "load_average_1min": load, "cpus": os.cpu_count(),
+              "cpu_s": cpu, "best_cpu_s": best_cpu, "ratios": ratios, "goals": GOALS, "load_average_1min": load, "cpus": os.cpu_count(),
               "machine": platform.processor() or platform.machine(), "python": platform.python_version()}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(result, indent=2) + "\n")

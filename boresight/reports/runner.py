@@ -107,15 +107,17 @@ def execute_to_html(notebook: Path, parameters: dict, staging: Path, name: str,
     try:
         # the kernel logs only critical errors: the cells' own errors come back through the notebook, and a
         # kernel interrupted at shutdown ("KeyboardInterrupt caught in kernel") is not the user's business
-        papermill.execute_notebook(str(notebook), str(staging / name), parameters=dict(parameters),
-                                   kernel_name="python3", progress_bar=bar, log_output=False,
-                                   cwd=str(staging), execution_timeout=timeout_s,
-                                   extra_arguments=["--Application.log_level=CRITICAL"])
+        # written once, when done (not at each cell's start and end: 60 writes of a notebook growing to a megabyte)
+        nb = papermill.execute_notebook(str(notebook), str(staging / name), parameters=dict(parameters),
+                                        kernel_name="python3", progress_bar=bar, log_output=False,
+                                        cwd=str(staging), execution_timeout=timeout_s,
+                                        request_save_on_cell_execute=False,
+                                        extra_arguments=["--Application.log_level=CRITICAL"])
     except PapermillExecutionError as err:
         raise execution_error(err) from None
     preload.join()
     page_title = title(staging) if callable(title) else title
-    return to_html(nbformat.read(staging / name, as_version=4), page_title)
+    return to_html(nbformat.from_dict(nb), page_title)
 
 
 def run_notebook(name: str, parameters: dict, out, html_name: str, outputs: tuple[str, ...], *,
