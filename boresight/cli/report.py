@@ -45,7 +45,7 @@ def add_parser(sub):
         from ..formats.paths import check_folder_output, write_marker
         check_folder_output(out, command="report", force=True, option="--out", force_flag=None)
         from ..reports.runner import ReportError
-        from ..reports.session_report import run_report
+        from ..reports.session_run import run_report
         if args.pdf:
             from ..reports.pdf import find_chromium
             if find_chromium() is None:

@@ -42,10 +42,11 @@ def _sha256(path: Path) -> str | None:
 
 
 def _software() -> dict:
-    import numpy
-    import pandas
-    return {"boresight": __version__, "python": platform.python_version(), "numpy": numpy.__version__,
-            "pandas": pandas.__version__}
+    """The versions the pickle depends on, read from the installed distributions (numpy and pandas not imported:
+    the process that checks the key only starts the notebook)."""
+    from importlib.metadata import version
+    return {"boresight": __version__, "python": platform.python_version(), "numpy": version("numpy"),
+            "pandas": version("pandas")}
 
 
 def solve_options(*, mc_trials: int, posterior_steps: int, solve_posterior: bool, requirements: dict) -> dict:
