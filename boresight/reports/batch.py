@@ -19,7 +19,7 @@ from .. import __version__
 from ..formats.output import atomic_write_text
 from ..geometry.attitude import ANGLES
 from .html import STYLE, escape, figure_png_base64, fmt, plural, table
-from .session_report import run_report
+from .session_run import run_report   # not session_report: each worker process imports this module
 
 __all__ = ["run_batch", "session_date", "ordered", "changes", "summary", "summary_text", "index_html", "write_index"]
 
