@@ -11,6 +11,24 @@ Simulates two sessions of the paper preset (seeds 1 and 2) into a temporary fold
 given. Writes ``benchmarks/out/report.json``.
 
     python benchmarks/bench_report.py [--repeat 3] [SESSION ...]
+
+Measured (2 cores, nearly idle: load 0.6-1.4; two simulated paper sessions; least of 2 runs; issue 35):
+
+| case | before (c86052d) | after (c33b046) |
+|---|---|---|
+| solve (same code both times) | 2.90 s | 4.01 s |
+| report, default --mc 2000 and posterior | 27.01 s (27.5 s CPU) | 19.14 s (19.5 s CPU) |
+| report again into its folder (result.json reused) | 26.63 s (solved again) | 15.31 s |
+| two reports one after another | 51.10 s | 34.71 s |
+| batch --jobs 2 of the two | 25.49 s | 20.26 s |
+| report / solve, wall (CPU) | 9.32 (8.68) | 4.77 (4.51); 6.6 against the before run's solve |
+| re-rendered report / solve | 9.19 | 3.82 |
+| batch --jobs 2 / one after another | 0.50 | 0.58 |
+
+The solve's least time differs by a second between the two runs for the same code (the machine is shared): the
+after ratio against the before run's 2.90 s is 6.6, so the 4x goal is not met yet. What is left in a report is the
+kernel's start and imports (~3 s), the solve, the twenty figures' drawing (~6 s, half of it matplotlib's
+constrained layout) and the posterior's emcee import (scipy.stats, ~0.7 s).
 """
 
 from __future__ import annotations
