@@ -10,7 +10,7 @@ from boresight.reports.planning_report import plan_title
 
 def test_report_prints_both_paths_as_given(tmp_path, monkeypatch, capsys):
     import boresight.reports.pdf as pdf
-    import boresight.reports.session_report as sr
+    import boresight.reports.session_run as sr
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "s").mkdir()

@@ -23,7 +23,8 @@ def add_parser(sub):
     p.add_argument("--mc", type=integer(0, 10_000_000, unit="trials"), default=2000, metavar="N",
                    help="Monte Carlo trials (default 2000; 0 = off)")
     p.add_argument("--posterior-steps", type=integer(100, 1_000_000, unit="steps", off=0), default=1500, metavar="N",
-                   help="emcee steps of the posterior section (default 1500; 0 = off)")
+                   help="the most emcee steps per camera of the posterior section, sampled until its chain is 50 "
+                        "autocorrelation times long (default 1500; 0 = off)")
     p.add_argument("--lever-arm-m", type=real(0.001, 1000, unit="m"), default=1.0,
                    help="camera-AHRS separation for the parallax figure (m, default 1; not in the session)")
     p.add_argument("--pdf", action="store_true",
@@ -33,6 +34,9 @@ def add_parser(sub):
     p.add_argument("--posterior", action="store_true",
                    help="the solve samples each camera's posterior (result.json cameras[].posterior) and the report "
                         "shows its intervals instead of sampling its own (no corner plots)")
+    p.add_argument("--no-reuse", action="store_true",
+                   help="solve again even when --out holds this report's result.json of the same input files, "
+                        "software version and options (reused by default: re-rendering costs the figures only)")
     add_requirement_options(p)
     add_exit_zero(p)
 
@@ -43,7 +47,7 @@ def add_parser(sub):
         from ..formats.paths import check_folder_output, write_marker
         check_folder_output(out, command="report", force=True, option="--out", force_flag=None)
         from ..reports.runner import ReportError
-        from ..reports.session_report import run_report
+        from ..reports.session_run import run_report
         if args.pdf:
             from ..reports.pdf import find_chromium
             if find_chromium() is None:
@@ -53,7 +57,7 @@ def add_parser(sub):
         try:
             result = run_report(args.session, out, mc_trials=args.mc, posterior_steps=args.posterior_steps,
                        lever_arm_m=args.lever_arm_m, requirements=requirement_overrides(args), progress=not args.quiet,
-                       solve_posterior=args.posterior)
+                       solve_posterior=args.posterior, reuse=not args.no_reuse, say=print)
         except ReportError as err:
             raise report_error(args, err) from None
         write_marker(out, command="report")
