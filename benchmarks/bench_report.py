@@ -126,7 +126,8 @@ def main() -> int:
         goal = GOALS.get(name)
         print(f"{name:30s} {r:5.2f}" + (f"  (goal <= {goal}: {'OK' if r <= goal else 'NOT MET'})" if goal else ""))
     result = {"benchmark": "report", "sessions": [s.name for s in sessions], "times_s": times, "best_s": best,
-              "cpu_s": cpu, "best_cpu_s": best_cpu, "ratios": ratios, "goals": GOALS, "load_average_1min": load, "cpus": os.cpu_count(),
+              "cpu_s": cpu, "best_cpu_s": best_cpu, "ratios": ratios, "goals": GOALS, "load_average_1min": load,
+              "cpus": os.cpu_count(),
               "machine": platform.processor() or platform.machine(), "python": platform.python_version()}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(result, indent=2) + "\n")

@@ -67,8 +67,8 @@ def test_fifty_autocorrelation_times_in_a_few_hundred_steps_with_the_analytic_in
     # within their noise: a sigma from ESS samples has a relative sd of 1 / sqrt(2 ESS), ~1.3 %; 4 of them
     import numpy as np
 
-    from boresight.estimate.predict import analytic_covariance
     from boresight.estimate.posterior import posterior_summary, sample_until
+    from boresight.estimate.predict import analytic_covariance
     from boresight.geometry.attitude import ANGLES
     obs, M = obs_M
     analytic = np.degrees(np.sqrt(np.diag(analytic_covariance(obs, M)[0])))

@@ -28,7 +28,8 @@ from pathlib import Path
 
 from .. import __version__
 
-__all__ = ["SOLVE_FILE", "KEY_FILE", "SECRET_FILE", "solve_options", "reusable", "save_solve", "load_solve", "copy_reused"]
+__all__ = ["SOLVE_FILE", "KEY_FILE", "SECRET_FILE", "solve_options", "reusable", "save_solve", "load_solve",
+           "copy_reused"]
 
 SOLVE_FILE = ".solve.pickle"
 KEY_FILE = ".solve-key.json"
