@@ -7,16 +7,16 @@ counted once) must average 3 (3 degrees of freedom). The AHRS's bias cancels in 
 datum yaw sigma is below 0.4x its yaw sigma in the AHRS's axes."""
 
 import numpy as np
+from _observations import design_pod_cameras
 
-from boresight.estimate import error_model as em
 from boresight.estimate.datum import _joint
 from boresight.estimate.datum_fit import MarkInputs, fit_marks, mark_fit, mark_weights
-from boresight.estimate.observations import CameraObservations, line_of_sight_body
-from boresight.estimate.pod import PodCamera, pod_uncertainty
+from boresight.estimate.observations import line_of_sight_body
+from boresight.estimate.pod import pod_uncertainty
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.attitude import M321, euler321_from_matrix, wrap_pi
 from boresight.geometry.camera import pixel_to_cam
-from boresight.geometry.geodesy import M_ned_ecef, ecef_to_geodetic, enu_cov_to_ecef
+from boresight.geometry.geodesy import M_ned_ecef, enu_cov_to_ecef
 from boresight.simulate import design_geometry, make_config
 
 S = 1500
@@ -35,24 +35,10 @@ MOUNT_DEG = (0.4, -0.25, 0.2)
 def _setup():
     cfg = make_config("paper")
     geo = design_geometry(cfg, np.random.default_rng(11))
-    lat0, lon0 = np.radians(cfg.lat_deg), np.radians(cfg.lon_deg)
     ypr_true = np.radians([cfg.heading_deg, cfg.pitch_deg, cfg.roll_deg])
-    C_t = enu_cov_to_ecef(np.diag(TARGET_ENU_M ** 2), lat0, lon0)
-    cams = []
-    for k, cam in enumerate(cfg.cameras):
-        seen = np.flatnonzero(geo["seen"][:, k])
-        lat, lon, _ = ecef_to_geodetic(geo["camera_ecef_m"][k])
-        n, intr = len(seen), cam.intrinsics()
-        obs = CameraObservations(
-            camera_id=cam.id, acquisition_ids=tuple(map(str, seen)), uv_px=geo["uv_px"][seen, k],
-            b_cam=pixel_to_cam(geo["uv_px"][seen, k], intr), target_ecef_m=geo["target_ecef_m"][seen],
-            target_cov_ecef_m2=np.broadcast_to(C_t, (n, 3, 3)), camera_ecef_m=geo["camera_ecef_m"][k],
-            camera_cov_ecef_m2=np.eye(3) * CAMERA_M ** 2, ypr_body_ned_rad=np.broadcast_to(ypr_true, (n, 3)),
-            ypr_noise_sigma_rad=np.broadcast_to(np.radians(NOISE_OF_MEAN_DEG), (n, 3)), lat_rad=float(lat),
-            lon_rad=float(lon), intrinsics=intr, declination_sigma_deg=DECL_DEG, ahrs_bias_sigma_deg=tuple(BIAS_DEG),
-            pixel_sigma_px=PIXEL_PX)
-        J_euler, J_axes = em.jacobians_with_axes(obs, cam.M_cam_body())
-        cams.append((cam, seen, PodCamera(cam.id, obs, cam.M_cam_body(), J_euler, J_axes)))
+    cams = design_pod_cameras(cfg, geo, ypr_true, target_enu_m=TARGET_ENU_M, camera_m=CAMERA_M,
+                              noise_of_mean_deg=NOISE_OF_MEAN_DEG, declination_deg=DECL_DEG, bias_sigma_deg=BIAS_DEG,
+                              pixel_px=PIXEL_PX)
     return cfg, geo, ypr_true, cams
 
 

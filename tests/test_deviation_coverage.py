@@ -7,15 +7,16 @@ against their covariance averages 4 (4 degrees of freedom)."""
 
 import numpy as np
 import pytest
+from _observations import design_pod_cameras
 
-from boresight.estimate import error_model as em
 from boresight.estimate.deviation_cameras import camera_card
-from boresight.estimate.observations import CameraObservations, line_of_sight_body
-from boresight.estimate.pod import PodCamera, pod_uncertainty
+from boresight.estimate.observations import line_of_sight_body
+from boresight.estimate.pod import pod_uncertainty
+from boresight.estimate.predict import analytic_covariance
 from boresight.estimate.qmethod import q_method
 from boresight.geometry.attitude import ANGLES
 from boresight.geometry.camera import pixel_to_cam
-from boresight.geometry.geodesy import M_ned_ecef, ecef_to_geodetic, enu_cov_to_ecef
+from boresight.geometry.geodesy import M_ned_ecef
 from boresight.simulate import design_geometry, make_config
 
 CARD = np.array([0.2, 0.30, -0.20, 0.10, -0.12])      # A..E deg
@@ -41,24 +42,13 @@ def _session(H):
     geo = design_geometry(cfg, np.random.default_rng(11))
     lat0, lon0 = np.radians(cfg.lat_deg), np.radians(cfg.lon_deg)
     ypr = np.radians([cfg.heading_deg, cfg.pitch_deg, cfg.roll_deg])
-    C_t = enu_cov_to_ecef(np.diag(TARGET_ENU_M ** 2), lat0, lon0)
     cams = []
-    for k, cam in enumerate(cfg.cameras):
-        seen = np.flatnonzero(geo["seen"][:, k])
-        lat, lon, _ = ecef_to_geodetic(geo["camera_ecef_m"][k])
-        n, intr = len(seen), cam.intrinsics()
-        obs = CameraObservations(
-            camera_id=cam.id, acquisition_ids=tuple(map(str, seen)), uv_px=geo["uv_px"][seen, k],
-            b_cam=pixel_to_cam(geo["uv_px"][seen, k], intr), target_ecef_m=geo["target_ecef_m"][seen],
-            target_cov_ecef_m2=np.broadcast_to(C_t, (n, 3, 3)), camera_ecef_m=geo["camera_ecef_m"][k],
-            camera_cov_ecef_m2=np.eye(3) * CAMERA_M ** 2, ypr_body_ned_rad=np.broadcast_to(ypr, (n, 3)),
-            ypr_noise_sigma_rad=np.broadcast_to(np.radians(NOISE_OF_MEAN_DEG), (n, 3)), lat_rad=float(lat),
-            lon_rad=float(lon), intrinsics=intr, declination_sigma_deg=DECL_DEG,
-            ahrs_bias_sigma_deg=tuple(BIAS_SIGMA_DEG), pixel_sigma_px=PIXEL_PX)
-        J_euler, J_axes = em.jacobians_with_axes(obs, cam.M_cam_body())
-        _, parts = em.analytic_covariance(obs, cam.M_cam_body())
+    for cam, seen, pc in design_pod_cameras(cfg, geo, ypr, target_enu_m=TARGET_ENU_M, camera_m=CAMERA_M,
+                                            noise_of_mean_deg=NOISE_OF_MEAN_DEG, declination_deg=DECL_DEG,
+                                            bias_sigma_deg=BIAS_SIGMA_DEG, pixel_px=PIXEL_PX):
+        _, parts = analytic_covariance(pc.observations, cam.M_cam_body())
         budget = dict(zip(ANGLES, np.degrees(np.sqrt(np.diag(parts["ahrs_bias"]))).tolist()))
-        cams.append((cam, seen, PodCamera(cam.id, obs, cam.M_cam_body(), J_euler, J_axes), budget))
+        cams.append((cam, seen, pc, budget))
     cov = pod_uncertainty([c[2] for c in cams]).covariance_deg2
     return cfg, ypr, R_enu(lat0, lon0), len(geo["target_ecef_m"]), cams, cov
 

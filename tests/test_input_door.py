@@ -59,8 +59,8 @@ def test_every_path_argument_is_enumerated():
         assert not found & set(_outputs(p)), name
 
 
-def _hostile(kind: str, tmp: Path) -> Path:
-    p = tmp / f"hostile-{kind}"
+def _make_hostile(p: Path, kind: str, tmp: Path) -> Path:
+    """Make at the free path ``p`` a hostile input of ``kind`` (one of HOSTILE); "device" is a link to /dev/zero."""
     if kind == "loop":
         p.symlink_to(p.name)                                 # a link to itself
     elif kind == "fifo":
@@ -70,8 +70,15 @@ def _hostile(kind: str, tmp: Path) -> Path:
     elif kind == "dangling":
         p.symlink_to(tmp / "nothing-here")
     else:
-        return Path("/dev/zero")
+        p.symlink_to("/dev/zero")
     return p
+
+
+def _hostile(kind: str, tmp: Path) -> Path:
+    """A hostile path argument: made in ``tmp``, or /dev/zero itself for "device"."""
+    if kind == "device":
+        return Path("/dev/zero")
+    return _make_hostile(tmp / f"hostile-{kind}", kind, tmp)
 
 
 @pytest.fixture
@@ -131,17 +138,7 @@ def _replace(sess: Path, name: str, kind: str, tmp: Path) -> Path:
         (sess / name).write_text("acquisition,camera,u_px,v_px\n")
     p = sess / name
     p.unlink()
-    if kind == "loop":
-        p.symlink_to(p.name)
-    elif kind == "fifo":
-        os.mkfifo(p)
-    elif kind == "folder":
-        p.mkdir()
-    elif kind == "dangling":
-        p.symlink_to(tmp / "nothing-here")
-    else:
-        p.symlink_to("/dev/zero")
-    return p
+    return _make_hostile(p, kind, tmp)
 
 
 @pytest.mark.parametrize("name", SESSION_FILES)
