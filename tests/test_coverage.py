@@ -9,6 +9,7 @@ The analytic sigma of each angle must give normalised errors with mean square ~1
 
 import numpy as np
 import pytest
+from _observations import write_noisy_pixels
 
 from boresight.estimate.observations import CameraObservations, line_of_sight_body
 from boresight.estimate.predict import analytic_covariance
@@ -108,15 +109,7 @@ def _normalised_error_of_one_session(seed: int) -> list[float]:
         # coverage 0.685, 0.690, 0.655; at 20 Hz 0.996, 0.980, 1.005 and 0.685, 0.695, 0.660)
         truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",), blank_images=True,
                                  grid={"pan": (3, 2)}, ahrs_rate_hz=5.0)
-        rng = np.random.default_rng(10_000 + seed)
-        sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
-        rows = ["acquisition,camera,u_px,v_px"]
-        for acq in truth["acquisitions"]:
-            img = acq["images"].get("pan")
-            if img:
-                u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
-                rows.append(f"{acq['id']},pan,{u:.4f},{v:.4f}")
-        (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+        write_noisy_pixels(folder, truth, np.random.default_rng(10_000 + seed))
         cam = solve_session(folder).cameras["pan"]
     t = truth["cameras"]["pan"]
     err = np.array(cam.ypr_deg) - np.array([t["yaw_deg"], t["pitch_deg"], t["roll_deg"]])

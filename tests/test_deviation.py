@@ -4,6 +4,7 @@ the AHRS as it read perturbed by N(0, 0.05^2) deg about its down axis (the marks
 
 import numpy as np
 import pytest
+from _observations import write_noisy_pixels
 
 from boresight.estimate.deviation import card_lines, heading_deviation
 from boresight.geometry.attitude import M321, euler321_from_matrix, matrix_from_rotvec
@@ -92,15 +93,7 @@ def _simulated_with_marks(folder, heading_deg, seed):
     truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",), blank_images=True,
                              grid={"pan": (3, 2)}, ahrs_rate_hz=5.0, heading_deg=float(heading_deg),
                              ahrs_card_deg=SIM_CARD, **MARKS_OVERRIDES)
-    rng = np.random.default_rng(500 + seed)
-    sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
-    rows = ["acquisition,camera,u_px,v_px"]
-    for acq in truth["acquisitions"]:
-        img = acq["images"].get("pan")
-        if img:
-            u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
-            rows.append(f"{acq['id']},pan,{u:.4f},{v:.4f}")
-    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+    write_noisy_pixels(folder, truth, np.random.default_rng(500 + seed))
     return truth
 
 
@@ -135,14 +128,7 @@ def _simulated_without_marks(folder, heading_deg, seed):
                              grid=(3, 2), ahrs_rate_hz=5.0,
                              heading_deg=float(heading_deg), ahrs_card_deg=SIM_CARD,
                              ahrs_bias_sigma_deg=(0.3, 0.05, 0.05))
-    rng = np.random.default_rng(900 + seed)
-    sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
-    rows = ["acquisition,camera,u_px,v_px"]
-    for acq in truth["acquisitions"]:
-        for cid, img in acq["images"].items():
-            u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
-            rows.append(f"{acq['id']},{cid},{u:.4f},{v:.4f}")
-    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+    write_noisy_pixels(folder, truth, np.random.default_rng(900 + seed))
     return truth
 
 
