@@ -97,19 +97,26 @@ def _simulated_with_marks(folder, heading_deg, seed):
     return truth
 
 
-@pytest.mark.slow
-def test_eight_simulated_sessions_with_marks_give_the_card(tmp_path):
-    from boresight.estimate.combine import combine_results, format_combine
+def _eight_headings_combined(tmp_path, simulated, first_seed):
+    """(combine's dict of eight sessions made by ``simulated(folder, H, first_seed + k)`` on the headings
+    H = 0, 45, ..., 315 deg and each solved, the last session's truth)."""
+    from boresight.estimate.combine import combine_results
     from boresight.estimate.pipeline import solve_session
     from boresight.estimate.serialise import result_dict
     results, names = [], []
     for k, H in enumerate(np.arange(0.0, 360.0, 45.0)):
         folder = tmp_path / f"h{int(H)}"
-        truth = _simulated_with_marks(folder, H, 20 + k)
+        truth = simulated(folder, H, first_seed + k)
         results.append(result_dict(solve_session(folder)))
         names.append(folder.name)
+    return combine_results(results, names=names), truth
+
+
+@pytest.mark.slow
+def test_eight_simulated_sessions_with_marks_give_the_card(tmp_path):
+    from boresight.estimate.combine import format_combine
+    cmb, truth = _eight_headings_combined(tmp_path, _simulated_with_marks, 20)
     mount_yaw = truth["datum"]["ahrs_mount_deg"][0]
-    cmb = combine_results(results, names=names)
     dev = cmb["ahrs_heading_deviation"]
     expected = np.array(SIM_CARD) + [mount_yaw, 0, 0, 0, 0]
     coef = np.array([dev["coefficients_deg"][k] for k in "ABCDE"])
@@ -134,16 +141,8 @@ def _simulated_without_marks(folder, heading_deg, seed):
 
 @pytest.mark.slow
 def test_eight_simulated_sessions_without_marks_give_b_to_e_and_consistent_cameras(tmp_path):
-    from boresight.estimate.combine import combine_results, format_combine
-    from boresight.estimate.pipeline import solve_session
-    from boresight.estimate.serialise import result_dict
-    results, names = [], []
-    for k, H in enumerate(np.arange(0.0, 360.0, 45.0)):
-        folder = tmp_path / f"h{int(H)}"
-        truth = _simulated_without_marks(folder, H, 40 + k)
-        results.append(result_dict(solve_session(folder)))
-        names.append(folder.name)
-    cmb = combine_results(results, names=names)
+    from boresight.estimate.combine import format_combine
+    cmb, truth = _eight_headings_combined(tmp_path, _simulated_without_marks, 40)
     dev = cmb["ahrs_heading_deviation"]
     assert dev["source"] == "cameras" and dev["coefficients_deg"]["A"] is None
     coef = np.array([dev["coefficients_deg"][k] for k in "BCDE"])
