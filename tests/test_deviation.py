@@ -4,6 +4,7 @@ the AHRS as it read perturbed by N(0, 0.05^2) deg about its down axis (the marks
 
 import numpy as np
 import pytest
+from _observations import write_noisy_pixels
 
 from boresight.estimate.deviation import card_lines, heading_deviation
 from boresight.geometry.attitude import M321, euler321_from_matrix, matrix_from_rotvec
@@ -92,31 +93,30 @@ def _simulated_with_marks(folder, heading_deg, seed):
     truth = simulate_session(folder, preset="paper", seed=seed, camera_ids=("pan",), blank_images=True,
                              grid={"pan": (3, 2)}, ahrs_rate_hz=5.0, heading_deg=float(heading_deg),
                              ahrs_card_deg=SIM_CARD, **MARKS_OVERRIDES)
-    rng = np.random.default_rng(500 + seed)
-    sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
-    rows = ["acquisition,camera,u_px,v_px"]
-    for acq in truth["acquisitions"]:
-        img = acq["images"].get("pan")
-        if img:
-            u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
-            rows.append(f"{acq['id']},pan,{u:.4f},{v:.4f}")
-    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+    write_noisy_pixels(folder, truth, np.random.default_rng(500 + seed))
     return truth
 
 
-@pytest.mark.slow
-def test_eight_simulated_sessions_with_marks_give_the_card(tmp_path):
-    from boresight.estimate.combine import combine_results, format_combine
+def _eight_headings_combined(tmp_path, simulated, first_seed):
+    """(combine's dict of eight sessions made by ``simulated(folder, H, first_seed + k)`` on the headings
+    H = 0, 45, ..., 315 deg and each solved, the last session's truth)."""
+    from boresight.estimate.combine import combine_results
     from boresight.estimate.pipeline import solve_session
     from boresight.estimate.serialise import result_dict
     results, names = [], []
     for k, H in enumerate(np.arange(0.0, 360.0, 45.0)):
         folder = tmp_path / f"h{int(H)}"
-        truth = _simulated_with_marks(folder, H, 20 + k)
+        truth = simulated(folder, H, first_seed + k)
         results.append(result_dict(solve_session(folder)))
         names.append(folder.name)
+    return combine_results(results, names=names), truth
+
+
+@pytest.mark.slow
+def test_eight_simulated_sessions_with_marks_give_the_card(tmp_path):
+    from boresight.estimate.combine import format_combine
+    cmb, truth = _eight_headings_combined(tmp_path, _simulated_with_marks, 20)
     mount_yaw = truth["datum"]["ahrs_mount_deg"][0]
-    cmb = combine_results(results, names=names)
     dev = cmb["ahrs_heading_deviation"]
     expected = np.array(SIM_CARD) + [mount_yaw, 0, 0, 0, 0]
     coef = np.array([dev["coefficients_deg"][k] for k in "ABCDE"])
@@ -135,29 +135,14 @@ def _simulated_without_marks(folder, heading_deg, seed):
                              grid=(3, 2), ahrs_rate_hz=5.0,
                              heading_deg=float(heading_deg), ahrs_card_deg=SIM_CARD,
                              ahrs_bias_sigma_deg=(0.3, 0.05, 0.05))
-    rng = np.random.default_rng(900 + seed)
-    sigma_px = truth["noise_model"]["pixel"]["declared_sigma_px"]
-    rows = ["acquisition,camera,u_px,v_px"]
-    for acq in truth["acquisitions"]:
-        for cid, img in acq["images"].items():
-            u, v = np.array([img["u_px"], img["v_px"]]) + sigma_px * rng.standard_normal(2)
-            rows.append(f"{acq['id']},{cid},{u:.4f},{v:.4f}")
-    (folder / "pixels.csv").write_text("\n".join(rows) + "\n")
+    write_noisy_pixels(folder, truth, np.random.default_rng(900 + seed))
     return truth
 
 
 @pytest.mark.slow
 def test_eight_simulated_sessions_without_marks_give_b_to_e_and_consistent_cameras(tmp_path):
-    from boresight.estimate.combine import combine_results, format_combine
-    from boresight.estimate.pipeline import solve_session
-    from boresight.estimate.serialise import result_dict
-    results, names = [], []
-    for k, H in enumerate(np.arange(0.0, 360.0, 45.0)):
-        folder = tmp_path / f"h{int(H)}"
-        truth = _simulated_without_marks(folder, H, 40 + k)
-        results.append(result_dict(solve_session(folder)))
-        names.append(folder.name)
-    cmb = combine_results(results, names=names)
+    from boresight.estimate.combine import format_combine
+    cmb, truth = _eight_headings_combined(tmp_path, _simulated_without_marks, 40)
     dev = cmb["ahrs_heading_deviation"]
     assert dev["source"] == "cameras" and dev["coefficients_deg"]["A"] is None
     coef = np.array([dev["coefficients_deg"][k] for k in "BCDE"])
