@@ -347,8 +347,8 @@ def test_cli_plan_old_option_spellings_warn_and_mean_the_same(tmp_path, capsys):
     assert "--target-sigma-deg is deprecated, use --required-yaw-sigma-deg" in err
     assert json.loads(old.read_text()) == json.loads(new.read_text())
     assert "--target-sigma-deg" not in capsys.readouterr().out
-    assert main(base + ["--ahrs-sigma-deg", "-1"]) == 2               # checked under the new name
-    assert "--ahrs-bias-sigma-deg" in capsys.readouterr().err
+    assert main(base + ["--ahrs-sigma-deg", "-1"]) == 2               # checked as the new one, named as typed
+    assert "--ahrs-sigma-deg: -1: expected a number in [0, 10] deg" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -184,7 +184,8 @@ def test_pdf_printed(faults):
     data = pdf.read_bytes()
     assert data[:5] == b"%PDF-" and len(data) > 100_000
     assert max(int(n) for n in re.findall(rb"/Count (\d+)", data)) >= 5     # a document of pages
-    assert not [p for p in faults["out"].iterdir() if p.name.startswith(".") and p.name != ".boresight-output"]
+    kept = {".boresight-output", ".solve.pickle", ".solve-key.json"}      # the marker, the solve kept for reuse
+    assert not [p for p in faults["out"].iterdir() if p.name.startswith(".") and p.name not in kept]
 
 
 def test_pdf_without_chromium_is_one_line(tmp_path, capsys, monkeypatch):
