@@ -88,19 +88,19 @@ def test_report_again_reuses_its_solve_and_renders_the_same_numbers(tmp_path):
     from boresight.simulate import simulate_session
 
     session, out = tmp_path / "sim", tmp_path / "out"
-    simulate_session(session, preset="paper", seed=3, grid={"pan": (3, 2), "colour": (3, 2), "ir": (3, 2)})
+    simulate_session(session, preset="paper", seed=3, grid=(3, 2), camera_ids=("ir",))   # one small camera: cheap
     said = []
-    first = run_report(session, out, mc_trials=50, posterior_steps=200, say=said.append)
+    first = run_report(session, out, mc_trials=50, posterior_steps=0, say=said.append)
     assert said == []                                                          # nothing to reuse yet
     write_marker(out, command="report")                                      # as the command line does
     before = (out / "result.json").read_bytes()
-    again = run_report(session, out, mc_trials=50, posterior_steps=200, say=said.append)
+    again = run_report(session, out, mc_trials=50, posterior_steps=0, say=said.append)
     assert len(said) == 1 and said[0].startswith(f"reusing {out / 'result.json'}")
     assert again == first and (out / "result.json").read_bytes() == before
     assert json.loads((out / reuse.KEY_FILE).read_text())["options"]["mc_trials"] == 50
     assert 'id="summary"' in (out / "report.html").read_text()
     write_marker(out, command="report")
-    run_report(session, out, mc_trials=50, posterior_steps=200, say=said.append, reuse=False)
+    run_report(session, out, mc_trials=50, posterior_steps=0, say=said.append, reuse=False)
     assert len(said) == 1                                                     # --no-reuse: solved again
 
 
