@@ -82,6 +82,7 @@ SLOW_FIXTURES = ("paper_solution",)
 #: core idles. A file missing here only runs later.
 LONGEST_FIRST = ("test_print", "test_report_reuse", "test_identify", "test_coverage", "test_posterior", "test_pipeline", "test_report",
                  "test_mountings", "test_compare_pod", "test_report_browser", "test_hostile", "test_reading_side",
+                 "test_input_door", "test_report_counts", "test_deviation", "test_combine_many",
                  "test_planning_report", "test_exit_codes", "test_planning_report_pod", "test_posterior_chunks",
                  "test_fuzz", "test_rosbag", "test_compare", "test_readme_numbers", "test_bad_sessions", "test_pod")
 
