@@ -73,14 +73,15 @@ def paper_solution(paper_session):
 
 
 #: fixtures that make a test end to end (a solved session with its Monte Carlo): such a test is ``slow``
-SLOW_FIXTURES = ("paper_solution",)
+SLOW_FIXTURES = ("paper_solution", "fed", "two")   # fed: test_watch's session fed and watched; two: test_reading_side's
 
 
 #: the longest test files, longest first (seconds on an idle 2-core machine, docs/testing.md). make test's
 #: workers take whole files in collection order (--dist loadscope --no-loadscope-reorder; xdist's own order is
 #: by number of tests): started first, the long files do not finish alone at the end of the run while the other
 #: core idles. A file missing here only runs later.
-LONGEST_FIRST = ("test_print", "test_report_reuse", "test_identify", "test_coverage", "test_posterior", "test_pipeline", "test_report",
+LONGEST_FIRST = ("test_print", "test_report_reuse", "test_identify", "test_coverage", "test_posterior",
+                 "test_pipeline", "test_report",
                  "test_mountings", "test_compare_pod", "test_report_browser", "test_hostile", "test_reading_side",
                  "test_input_door", "test_report_counts", "test_deviation", "test_combine_many",
                  "test_planning_report", "test_exit_codes", "test_planning_report_pod", "test_posterior_chunks",

@@ -104,6 +104,7 @@ CASES = [(cmd, arg, kind) for cmd, args in INPUT_ARGS.items() for arg in args fo
          if not (kind == "folder" and cmd in ("report", "batch", "watch"))]
 
 
+@pytest.mark.slow  # every path argument x five hostile kinds through main (make test-fast deselects it)
 @pytest.mark.parametrize("command, arg, kind", CASES)
 def test_a_hostile_path_argument_is_refused_in_one_line(work, small, tmp_path, capsys, alarm, command, arg, kind):  # noqa: F811
     bad = _hostile(kind, tmp_path)
@@ -157,6 +158,7 @@ def test_a_hostile_file_named_by_the_session_is_refused_in_one_line(small, tmp_p
     assert not (tmp_path / "r.json").exists()
 
 
+@pytest.mark.slow  # every path argument x five hostile kinds through main (make test-fast deselects it)
 @pytest.mark.parametrize("name", ["ahrs.csv", "gnss/target.pos"])
 @pytest.mark.parametrize("kind", ["loop", "fifo", "device"])
 def test_watch_refuses_a_hostile_log_in_one_line(small, tmp_path, capsys, alarm, name, kind):

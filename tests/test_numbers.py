@@ -73,6 +73,7 @@ def test_every_option_is_a_number_or_declared_text():
     assert len(_numeric_options()) >= 50      # a hand count: 9 plan error sizes, 4 --require-* x 4 commands, ...
 
 
+@pytest.mark.slow  # every numeric option x nine values through main (make test-fast deselects it)
 @pytest.mark.parametrize("name, action", _numeric_options(), ids=lambda x: x if isinstance(x, str)
                          else x.option_strings[0])
 def test_hostile_numbers_refused_in_one_line_or_within_bounds(name, action, capsys):

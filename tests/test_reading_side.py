@@ -70,6 +70,7 @@ def _corrupt_idat(data: bytes) -> bytes:
     return data[:pos + 8] + bytes(body) + crc + data[pos + 12 + length:]
 
 
+@pytest.mark.slow  # end to end: solves and watches (make test-fast deselects it)
 @pytest.mark.parametrize("damage", ["truncated", "corrupt-rows"])
 def test_a_damaged_colour_image_is_one_rejected_point(two, tmp_path, capsys, damage):
     clean = _points(_solve(two, tmp_path, capsys))
@@ -113,6 +114,7 @@ def test_an_image_of_the_wrong_size_stays_a_refusal(two, tmp_path, capsys):
     assert err.count("\n") == 1 and "T04.png" in err and "50x40" in err
 
 
+@pytest.mark.slow  # end to end: solves and watches (make test-fast deselects it)
 def test_watch_rejects_the_damaged_point_after_grace(two, tmp_path):
     sess = Path(shutil.copytree(two, tmp_path / "s"))
     img = sess / "images" / "colour" / "T05.png"
@@ -188,6 +190,7 @@ def test_live_force_never_replaces_a_session_simulate_did_not_write(tmp_path, tw
     assert hashes(real) == before
 
 
+@pytest.mark.slow  # end to end: solves and watches (make test-fast deselects it)
 def test_live_force_keeps_the_users_file_in_a_folder_simulate_wrote(tmp_path):
     out = tmp_path / "sim"
     _live(out)
@@ -201,6 +204,7 @@ def test_live_force_keeps_the_users_file_in_a_folder_simulate_wrote(tmp_path):
 
 # ---------------------------------------------------------------------------------- watch and its scratch
 
+@pytest.mark.slow  # end to end: solves and watches (make test-fast deselects it)
 def test_watch_never_writes_through_a_scratch_link_into_the_session(two, tmp_path, capsys):
     sess = Path(shutil.copytree(two, tmp_path / "s"))
     before = hashes(sess)
@@ -228,6 +232,7 @@ def _broken_at(sess: Path, k: int) -> tuple[list[str], int]:
     return lines, epochs[k]
 
 
+@pytest.mark.slow  # end to end: solves and watches (make test-fast deselects it)
 def test_watch_started_on_a_broken_epoch_reports_and_waits_as_during_a_run(two, tmp_path):
     sess = Path(shutil.copytree(two, tmp_path / "s"))
     lines, i = _broken_at(sess, 200)
@@ -357,6 +362,7 @@ def test_a_200000_character_column_name_is_not_echoed(two, tmp_path, capsys):
     assert err.count("\n") == 1 and len(err) < 400 and "(200000 characters)" in err, err[:500]
 
 
+@pytest.mark.slow  # end to end: solves and watches (make test-fast deselects it)
 def test_watch_done_on_a_damaged_image_agrees_with_solve(two, tmp_path, capsys):
     """Done means the office can process the folder: watch's done status with one truncated colour image
     (that point rejected, the window's pan point kept) has the sigmas ``solve`` gives for the same folder."""
