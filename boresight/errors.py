@@ -48,8 +48,8 @@ class InputError(Exception):
         elif self.line is not None:
             where = f"line {self.line}: "
         field = self.field or ""
-        if len(field) > 2 * QUOTE_CHARS:       # a column name taken from a file's header: cut like a value
-            field = f"{field[:2 * QUOTE_CHARS - 3]}... ({len(field)} characters)"
+        if len(field) > QUOTE_CHARS:           # a column name taken from a file's header: cut like a value
+            field = f"{field[:QUOTE_CHARS - 3]}... ({len(field)} characters)"
         field = f"{field}: " if field else ""
         return f"{where}{field}{self.message}"
 

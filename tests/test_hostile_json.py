@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from boresight.cli import main
+from boresight.errors import QUOTE_CHARS
 from boresight.formats.result_json import MAX_RESULT_BYTES, read_result_json
 from boresight.geometry.attitude import M321
 
@@ -164,6 +165,8 @@ def test_every_command_refuses_every_case_writing_nothing(tmp_path, capsys, comm
         assert main(argv) == 2, name
         err = capsys.readouterr().err
         field = CASES[name][1]
+        if field is not None and len(field) > QUOTE_CHARS:   # a JSON path this long is cut, its length said
+            field = f"{field[:QUOTE_CHARS - 3]}... ({len(field)} characters)"
         assert err.count("\n") == 1 and str(bad) in err and (field is None or f": {field}: " in err), (name, err)
         assert not out.exists() and bad.read_bytes() == before, name
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(("out", "."))) == []
