@@ -10,10 +10,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..estimate.windows import acquisition_table, mean_attitude_rad
-from ..formats.session import load_session, load_session_setup
+from ..formats.session import load_session
 from ..formats.session_spec import ErrorSpec
 from ..planning.cameras import PlanCamera, cameras_from_dicts, cameras_from_session
-from ..planning.hangar import hangar_from
+from ..planning.hangar import DEFAULTS, hangar_from
 from ..planning.recorded import is_recorded, solved_nominal
 from .numbers import FOV_DEG, IFOV_DEG, NOMINAL_DEG
 
@@ -124,11 +124,11 @@ def plan_parameters(*, fov_deg=None, ifov_deg=None, session=None, cameras=None, 
         (h, v), i = fov_deg, ifov_deg
     hangar = None
     if pod is not None:
-        file = load_session_setup(session).hangar if session is not None else {}
-        try:
-            hangar = hangar_from(file, floor_m=floor_m, target_height_m=target_height_m, room_m=room_m).to_dict()
-        except InputError as err:                  # named as the user typed it
-            raise InputError(err.message, field=_HANGAR_OPTIONS.get(err.field, err.field)) from None
+        try:                                      # session.toml [hangar] (read with the cameras), the options winning
+            hangar = hangar_from(errors.get("hangar"), floor_m=floor_m, target_height_m=target_height_m,
+                                 room_m=room_m).to_dict()
+        except InputError as err:                  # an option's value: named as the user typed it
+            raise InputError(err.message, field=option_of(err.field) if err.field in DEFAULTS else err.field) from None
     elif any(v is not None for v in (floor_m, target_height_m, room_m)):
         raise InputError("the hangar places a pod's targets: give --session or --camera", field="--floor-m")
     return {"hfov_deg": float(h), "vfov_deg": float(v), "ifov_deg": float(i), "gps_sigma_mm": list(gps_sigma_mm),
@@ -136,5 +136,3 @@ def plan_parameters(*, fov_deg=None, ifov_deg=None, session=None, cameras=None, 
             "cameras": None if pod is None else [c.to_dict() for c in pod], "hangar": hangar,
             "level_ypr_deg": errors.get("level_ypr_deg")}
 
-
-_HANGAR_OPTIONS = {"floor_m": "--floor-m", "target_height_m": "--target-height-m", "room_m": "--room-m"}

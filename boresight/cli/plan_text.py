@@ -72,12 +72,8 @@ def format_pod(pod: dict) -> str:
 
 
 def _hangar_line(h: dict) -> str:
-    lo, hi = h["target_height_m"]
-    assumed = [k for k in ("floor_m", "target_height_m", "room_m") if k not in h["stated"]]
-    said = (f" (assumed: {', '.join(assumed)}; state them in session.toml [hangar] or --floor-m, "
-            "--target-height-m, --room-m)") if assumed else ""
-    return (f"hangar: floor {h['floor_m']:g} m below the cameras, targets {lo:g}-{hi:g} m above the floor, "
-            f"{h['room_m']:g} m free ahead" + said)
+    from ..planning.hangar import Hangar
+    return Hangar.from_dict(h).describe(how="--floor-m, --target-height-m, --room-m")
 
 
 def format_recorded(pod: dict) -> str:

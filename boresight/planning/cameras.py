@@ -160,7 +160,8 @@ def cameras_from_session(path, nominal: dict | None = None) -> tuple[tuple[PlanC
     "declination_sigma_deg" (None: WMM's, not known before the test), "target_sigma_m" ((horizontal,
     vertical) from ``[errors] target_sigma_m`` or the target's ``.pos`` sd; None when neither is there),
     "camera_sigma_m" (``[errors] camera_sigma_m`` or None), "weights" (``[solve] weights``)}`` and the target
-    the cameras must see, "target_diameter_m" (``[target] diameter_m`` or None). Other files are not read."""
+    the cameras must see, "target_diameter_m" (``[target] diameter_m`` or None), and where they can be put,
+    "hangar" (the ``[hangar]`` keys stated). Other files are not read."""
     s = load_session_setup(path)
     nominal = nominal or {}
     cameras = []
@@ -186,4 +187,4 @@ def cameras_from_session(path, nominal: dict | None = None) -> tuple[tuple[PlanC
     return tuple(cameras), {"ahrs_bias_sigma_deg": tuple(e.ahrs_bias_sigma_deg), "pixel_sigma_px": e.pixel_sigma_px,
                             "declination_sigma_deg": e.declination_sigma_deg, "target_sigma_m": target,
                             "camera_sigma_m": e.camera_sigma_m, "weights": s.solve.weights,
-                            "target_diameter_m": s.target_diameter_m}
+                            "target_diameter_m": s.target_diameter_m, "hangar": s.hangar}

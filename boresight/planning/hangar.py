@@ -77,14 +77,20 @@ class Hangar:
         return {"floor_m": float(self.floor_m), "target_height_m": [float(v) for v in self.target_height_m],
                 "room_m": float(self.room_m), "stated": list(self.stated)}
 
-    def describe(self) -> str:
-        """One line for the terminal: the hangar and which of it is assumed."""
+    @classmethod
+    def from_dict(cls, d: dict) -> "Hangar":
+        """The hangar of :meth:`to_dict`'s dict (the plan JSON's ``hangar``, the notebook's parameter)."""
+        return cls(float(d["floor_m"]), tuple(float(v) for v in d["target_height_m"]), float(d["room_m"]),
+                   tuple(d.get("stated", ())))
+
+    def describe(self, how: str = "as options") -> str:
+        """One line for the terminal: the hangar and which of it is assumed (``how``: where to state it)."""
         lo, hi = self.target_height_m
         text = (f"hangar: floor {self.floor_m:g} m below the cameras, targets {lo:g}-{hi:g} m above the floor, "
                 f"{self.room_m:g} m free ahead")
         assumed = [k for k in DEFAULTS if k not in self.stated]
         if assumed:
-            text += " (assumed: " + ", ".join(assumed) + "; state them in session.toml [hangar] or as options)"
+            text += f" (assumed: {', '.join(assumed)}; state them in session.toml [hangar] or {how})"
         return text
 
 

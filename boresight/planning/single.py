@@ -294,8 +294,7 @@ def planning_inputs(*, hfov_deg, vfov_deg, ifov_deg, gps_sigma_mm, gps_ppm, base
     scalar = {k: None if checked[k] is None else float(checked[k][0])
               for k in ("layout_distance_m", "required_yaw_sigma_deg", "target_diameter_m")}
     from .hangar import Hangar
-    room = None if hangar is None else Hangar(**{k: tuple(v) if k in ("target_height_m", "stated") else v
-                                                 for k, v in hangar.items()})
+    room = None if hangar is None else Hangar.from_dict(hangar)
     level = None if level_ypr_deg is None else M321(*np.radians(np.asarray(level_ypr_deg, float))).T
     return {"model": model, "distances_m": checked["distances_m"].tolist(), "hangar": room, "M_ned_body": level,
             "points": [int(p) for p in checked["points"]], "target_sigma_m": sigma, "target_sigma_hv_m": hv,

@@ -157,7 +157,7 @@ def _wait_for_toml(session: Path, timeout_s, poll_s, echo, sleep, clock, t0) -> 
     are started together); False when ``timeout_s`` ran out first (said on ``echo``)."""
     toml = session / "session.toml"
     said = False
-    while not (toml.exists() or toml.is_symlink()):         # a link is judged by the loader, not waited on
+    while not os.path.lexists(toml):                          # a link is judged by the loader, not waited on
         if not said and echo is not None:
             print(f"waiting: {toml} is not there yet", file=echo, flush=True)
         said = True

@@ -154,10 +154,9 @@ def pod_next(next_by_camera: dict) -> list[dict]:
     picks: dict = {}
     for cid, placements in next_by_camera.items():
         for p in placements:
-            key = (p.get("pick", 0), p["x_m"], p["y_m"], p["z_m"])
-            q = picks.setdefault(key, {"x_m": p["x_m"], "y_m": p["y_m"], "z_m": p["z_m"],
+            q = picks.setdefault(p["pick"], {"x_m": p["x_m"], "y_m": p["y_m"], "z_m": p["z_m"],
                                        "seen_by": list(p["seen_by"]), "cameras": {}})
             if "height_above_floor_m" in p:
                 q["height_above_floor_m"] = p["height_above_floor_m"]
             q["cameras"][cid] = {k: p[k] for k in ("distance_m", "azimuth_deg", "elevation_deg", "sigma_after_deg")}
-    return [picks[k] for k in sorted(picks, key=lambda k: k[0])]
+    return [picks[k] for k in sorted(picks)]
