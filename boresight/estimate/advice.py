@@ -93,18 +93,19 @@ def _sigma_advice(cam, angle: str, limit: float) -> list[dict]:
         out.append({"action": f"{size.words} {now * size.show:.3g} -> {new * size.show:.3g} {size.unit}",
                     "predicted_deg": pred})
     out += _points_advice(obs, M, j, limit, weights_of(obs)) + _distance_advice(obs, M, j, limit)
-    out += _headings_advice(obs, M, j, limit) + _marks_advice(obs, M, j, limit)
+    now_deg = float(predicted_sigma_deg(obs, M, weights_of(obs))[j])   # the session's, by the same linearisation
+    out += _headings_advice(obs, M, j, limit, now_deg) + _marks_advice(obs, M, j, limit, now_deg)
     return out + _nothing_passes(out, limit)
 
 
-def _headings_advice(obs, M, j: int, limit: float) -> list[dict]:
+def _headings_advice(obs, M, j: int, limit: float, now_deg: float) -> list[dict]:
     """Sessions on k different headings combined (``boresight combine``): the AHRS heading bias's part of the
     angle's variance (its heading column: the bias with its pitch and roll parts kept, heading set to 0,
     taken off) averages like 1 / k, the rest does not; the smallest k up to :data:`MAX_HEADINGS` that passes."""
     bias = np.asarray(obs.ahrs_bias_sigma_deg, float)
     if bias[0] <= 0:
         return []
-    v = float(predicted_sigma_deg(obs, M, weights_of(obs))[j]) ** 2
+    v = now_deg ** 2
     no_heading = replace(obs, ahrs_bias_sigma_deg=(0.0, bias[1], bias[2]))
     rest = float(predicted_sigma_deg(no_heading, M, weights_of(obs))[j]) ** 2
     v_h = max(v - rest, 0.0)
@@ -122,7 +123,7 @@ def _headings_advice(obs, M, j: int, limit: float) -> list[dict]:
              float(np.sqrt(v_h / k + rest))}]
 
 
-def _marks_advice(obs, M, j: int, limit: float) -> list[dict]:
+def _marks_advice(obs, M, j: int, limit: float, now_deg: float) -> list[dict]:
     """Reference marks surveyed on the airframe (session.toml ``[[marks]]``): the camera in the aircraft's own
     axes (result.json ``cameras[].datum``) carries the marks' attitude error instead of the AHRS bias, ~ sqrt(2)
     x the marks' RTK 1-sigma (the target's, with :data:`MARK_BODY_SIGMA_M`) over their baselines
@@ -134,7 +135,7 @@ def _marks_advice(obs, M, j: int, limit: float) -> list[dict]:
     long_m, wing_m = MARK_BASELINES_M
     marks = tuple(float(np.degrees(x)) for x in (s / long_m, s / long_m, s / wing_m))
     pred = float(predicted_sigma_deg(replace(obs, ahrs_bias_sigma_deg=marks), M, weights_of(obs))[j])
-    if pred >= float(predicted_sigma_deg(obs, M, weights_of(obs))[j]) * 0.97:
+    if pred >= now_deg * 0.97:
         return []
     return [{"action": f"reference marks surveyed on the airframe (4 marks, {long_m:g} m nose-tail and {wing_m:g} m "
                        f"wing-tip baselines at RTK {rtk * 1e3:.1f} mm; session.toml [[marks]]): the camera in the "
