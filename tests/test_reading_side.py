@@ -383,3 +383,19 @@ def test_watch_done_on_a_damaged_image_agrees_with_solve(two, tmp_path, capsys):
         assert watched["n_used"] == cam["n_used"]
         for a in ("yaw", "pitch", "roll"):
             assert watched["sigma_deg"][a] == pytest.approx(cam["sigma_deg"][a], rel=1e-9)
+
+
+def test_a_large_header_only_log_is_no_rows_as_a_small_one(monkeypatch):
+    """In pieces as whole: a log of its header and blank lines only is NoRowsError (watch reads it as "header
+    only, so far"), and a bad row's error keeps its type and its line in the whole text."""
+    from boresight.errors import NoRowsError
+    from boresight.formats import csvfile
+    COLUMNS = ("time", "heading_deg", "pitch_deg", "roll_deg")  # noqa: N806
+    monkeypatch.setattr(csvfile, "PIECE_BYTES", 1000)
+    data = b"time,heading_deg,pitch_deg,roll_deg\n" + b"\n" * 5000          # five pieces of blank lines
+    with pytest.raises(NoRowsError):
+        list(csvfile.csv_column_pieces(Path("ahrs.csv"), COLUMNS, "AHRS", data))
+    rows = b"".join(b"2026-06-15T08:30:%02d.000,1,2,3\n" % (k % 60) for k in range(200))
+    with pytest.raises(InputError) as err:
+        list(csvfile.csv_column_pieces(Path("ahrs.csv"), COLUMNS, "AHRS", data[:36] + rows + b"x,y\n" + rows))
+    assert err.value.line == 202 and not isinstance(err.value, NoRowsError)

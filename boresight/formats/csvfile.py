@@ -83,19 +83,18 @@ def csv_column_pieces(path: Path, columns, what: str, data: bytes, *, start: int
         end = data.find(b"\n", pos + PIECE_BYTES) + 1 or len(data)
         try:
             header, lines, cols = read_csv_columns(path, columns, what, head + data[pos:end])
+        except NoRowsError:
+            lines = None                                     # blank lines only: nothing in this piece
         except InputError as err:
-            if err.line is None and err.message == f"{what} file has no rows":
-                lines = None                                 # blank lines only: nothing in this piece
-            else:
-                line = err.line + done if err.line is not None and err.line > head_lines else err.line
-                raise InputError(err.message, file=err.file, line=line, field=err.field) from None
+            line = err.line + done if err.line is not None and err.line > head_lines else err.line
+            raise type(err)(err.message, file=err.file, line=line, field=err.field) from None
         if lines is not None:
             n_rows += len(lines)
             yield header, [n + done for n in lines], cols
         done += data.count(b"\n", pos, end)
         pos = end
     if not n_rows:
-        raise InputError(f"{what} file has no rows", file=path)
+        raise NoRowsError(f"{what} file has no rows", file=path)
 
 
 def _uniform_split(text: str):
