@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -42,7 +43,7 @@ def add_parser(sub):
         from ..estimate.verdict import override_requirements
         from ..formats.paths import check_folder_output
         from ..formats.session_spec import RequirementsSpec
-        from ..reports.batch import run_batch, summary, summary_text
+        from ..reports.batch import run_batch, summary_text
         from .exit_codes import FAILED_RUN, verdict_exit
         overrides = requirement_overrides(args)
         override_requirements(RequirementsSpec(), **overrides)   # bad values fail before any report
@@ -54,7 +55,7 @@ def add_parser(sub):
         failed = [r for r in rows if not r["ok"]]
         for r in failed:
             print(f"boresight batch: {r['name']}: {r['error']}", file=sys.stderr)
-        counts = summary(rows)
+        counts = json.loads((Path(args.out) / "index.json").read_text())["counts"]   # what the page states
         print(f"wrote {Path(args.out) / 'index.html'} and index.json: {summary_text(counts)}")
         if failed:
             raise SystemExit(FAILED_RUN)

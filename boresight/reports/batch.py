@@ -23,7 +23,7 @@ from ..geometry.attitude import ANGLES
 from .html import STYLE, escape, figure_png_base64, fmt, plural, table
 from .session_run import run_report  # not session_report: each worker process imports this module
 
-__all__ = ["INDEX_SCHEMA", "VERDICTS", "run_batch", "session_date", "ordered", "changes", "index_data", "summary",
+__all__ = ["INDEX_SCHEMA", "VERDICTS", "run_batch", "session_date", "ordered", "changes", "index_data",
            "summary_text", "index_html", "write_index"]
 
 INDEX_SCHEMA = "boresight.batch/1"
@@ -144,22 +144,18 @@ def _session_entry(r: dict, ch: dict) -> dict:
             "common_change": (True if True in common else "undecided") if common else (False if mine else None)}
 
 
-def index_data(rows: list[dict], alpha: float = 0.01) -> dict:
+def index_data(rows: list[dict], alpha: float = 0.01, ch: dict | None = None) -> dict:
     """index.json (schema ``boresight.batch/1``): ``{"schema", "alpha", "sessions": [{"name", "path",
     "report", "date", "verdict" (PASS, FAIL, no requirement, not reported), "reason", "failing_checks",
     "moved_cameras", "undecided_cameras", "common_change"}], "counts": {"sessions", "pass", "fail",
-    "no_requirement", "not_reported", "moved_cameras"}}``; index.html states these counts and no others."""
-    ch = changes(rows, alpha)
+    "no_requirement", "not_reported", "moved_cameras"}}``; index.html states these counts and no others.
+    ``ch``: :func:`changes` of ``rows`` when already computed."""
+    ch = changes(rows, alpha) if ch is None else ch
     sessions = [_session_entry(r, ch) for r in rows]
     n = {v: sum(s["verdict"] == v for s in sessions) for v in VERDICTS}
     counts = {"sessions": len(sessions), "pass": n["PASS"], "fail": n["FAIL"], "no_requirement": n["no requirement"],
               "not_reported": n["not reported"], "moved_cameras": sum(len(s["moved_cameras"]) for s in sessions)}
     return {"schema": INDEX_SCHEMA, "alpha": alpha, "sessions": sessions, "counts": counts}
-
-
-def summary(rows: list[dict], alpha: float = 0.01) -> dict:
-    """The ``counts`` of :func:`index_data`."""
-    return index_data(rows, alpha)["counts"]
 
 
 def summary_text(counts: dict) -> str:
@@ -202,15 +198,15 @@ def _change_cell(ch) -> tuple:
     return ("change", f"z {z} vs {escape(ch['previous'])}")
 
 
-def index_html(rows: list[dict], alpha: float = 0.01, index: dict | None = None) -> str:
+def index_html(rows: list[dict], alpha: float = 0.01, index: dict | None = None, ch: dict | None = None) -> str:
     """The batch index: the angles figure and one table, sessions in the order given (see :func:`ordered`),
     a row per camera with a link to the report, the date, the rejected counts and the change from the
     previous session ("moved" and its z per angle), a failed session as one row with its reason."""
     from .figures import plot_batch_angles
 
     good = [r for r in rows if r["ok"]]
-    index = index or index_data(rows, alpha)
-    ch = changes(rows, alpha)
+    ch = changes(rows, alpha) if ch is None else ch          # each pair of sessions compared once
+    index = index or index_data(rows, alpha, ch)
     counts = index["counts"]
     parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>boresight batch: "
              f"{plural(counts['sessions'], 'session')}</title>", STYLE,
@@ -256,11 +252,13 @@ def index_html(rows: list[dict], alpha: float = 0.01, index: dict | None = None)
     return "\n".join(parts)
 
 
-def write_index(rows: list[dict], path, alpha: float = 0.01) -> None:
+def write_index(rows: list[dict], path, alpha: float = 0.01) -> dict:
     """Write :func:`index_html` of ``rows`` to ``path`` and :func:`index_data`, the object its counts are drawn
-    from, to ``index.json`` next to it (both atomically)."""
+    from, to ``index.json`` next to it (both atomically); returns that object."""
     import json
 
-    index = index_data(rows, alpha)
+    ch = changes(rows, alpha)
+    index = index_data(rows, alpha, ch)
     atomic_write_text(Path(path).with_name("index.json"), json.dumps(index, indent=1, allow_nan=False) + "\n")
-    atomic_write_text(path, index_html(rows, alpha, index))
+    atomic_write_text(path, index_html(rows, alpha, index, ch))
+    return index
