@@ -80,7 +80,7 @@ def main(argv=None) -> int:
         args = build_parser().parse_args(argv)
     except OptionError as err:
         print(f"{err.prog}: error: {err}", file=sys.stderr)
-        return 2
+        return BAD_INPUT
     with warnings.catch_warnings():
         # the library's own warnings (NMEA precision, JPEG frames, export limits) as one line each; numerical
         # RuntimeWarnings of numpy are not for the user's terminal (a real failure raises)

@@ -130,7 +130,7 @@ def _marks_advice(obs, M, j: int, limit: float, now_deg: float) -> list[dict]:
     (:data:`MARK_BASELINES_M`: nose-tail for heading and pitch, wing tips for roll)."""
     if max(obs.ahrs_bias_sigma_deg) <= 0:
         return []
-    rtk = float(np.sqrt(np.mean(np.trace(obs.target_cov_ecef_m2, axis1=1, axis2=2)) / 3))
+    rtk = em.source("target_gps").size.of(obs)             # the target's RTK 1-sigma (rms per axis), m
     s = np.hypot(rtk, MARK_BODY_SIGMA_M) * np.sqrt(2.0)
     long_m, wing_m = MARK_BASELINES_M
     marks = tuple(float(np.degrees(x)) for x in (s / long_m, s / long_m, s / wing_m))

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..geometry.attitude import M321, circular_mean, euler321_from_matrix
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
-from .datum_fit import MarkFit, MarkInputs, collinear, mark_fit, mark_weights
+from .datum_fit import MarkFit, MarkInputs, mark_fit
 from .pod import PodCamera, block_quadratic, euler_from_axes_jacobian, joint_parameters
 from .reasons import Reason, reason
 
@@ -198,7 +198,7 @@ def solve_datum(session, acq, cams: list[PodCamera], outlier_sigma: float) -> Da
     for i, mid in enumerate(inputs.ids):
         rows.append(MarkRow(mid, bool(used[i]), reasons.get(i), 1000 * float(np.linalg.norm(residual[i]))))
     cameras, ahrs = _joint(cams, sub, fit, M_body_ned, ids)
-    line = collinear(sub.body_m, mark_weights(sub))
+    line = fit.collinear                                    # the final fit's own: the same marks, the same weights
     warnings = tuple(f"mark {inputs.ids[i]} rejected: {r}" for i, r in sorted(reasons.items()))
     warnings += tuple(f"mark {r.id} rejected: {r.reason}" for r in rows if r.reason is not None
                       and r.reason.code == "mark_no_fix")

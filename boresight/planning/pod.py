@@ -45,7 +45,7 @@ from ..errors import InputError
 from ..estimate.align import point_spread_deg
 from ..estimate.error_model import source_covariances
 from ..estimate.pod import PodCamera, pod_uncertainty
-from ..estimate.predict import FRAME_FILL, contributions, linearised
+from ..estimate.predict import FRAME_FILL, covariance, linearised
 from ..formats.session_spec import QualitySpec
 from ..geometry.attitude import ANGLES
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
@@ -213,7 +213,7 @@ def headings_to_reach(obs, J: dict, required_yaw_sigma_deg: float, *, listed: in
     ``{"sigma_yaw_deg" (k = 1), "heading_part_deg", "floor_deg" (k -> infinity), "headings" (the smallest
     k, None when the floor is above the target), "sigma_yaw_by_headings_deg" (k = 1 .. listed)}``."""
     C = source_covariances(obs)
-    v = float(sum(contributions(obs, J).values())[0, 0])
+    v = float(covariance(J, C)[0, 0])
     v_h = float(J["ahrs_bias"][0, 0] ** 2 * C["ahrs_bias"][0, 0])          # the heading column's part
     rest = max(v - v_h, 0.0)
     x = np.radians(required_yaw_sigma_deg) ** 2

@@ -34,9 +34,8 @@ from functools import lru_cache
 import numpy as np
 
 from ..errors import InputError, quoted
-from ..estimate.align import WEIGHTS
 from ..estimate.error_model import common_sources, source_names
-from ..estimate.predict import FRAME_FILL, contributions, linearised
+from ..estimate.predict import FRAME_FILL, WEIGHTS, contributions, linearised
 from ..formats.session_spec import ErrorSpec, QualitySpec
 from ..geometry.attitude import ANGLES, M321
 from ..geometry.camera import cam_to_pixel, pixel_to_cam
