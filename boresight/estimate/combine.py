@@ -148,7 +148,7 @@ def session_consistency(results: list[dict], names: list[str], alpha: float, ids
     ``ids`` (module docstring), Holm over the sessions at ``alpha``: ``{"test", "level", "comparisons": [{"old",
     "new", "p_value" (the session's Bonferroni p-value), "level" (Holm's level it was rejected at, else null),
     "moved": [camera ids], "finding"}]}``."""
-    from .compare import changed_ids, compare_results
+    from .compare import changed_ids, compare_results, holm
 
     K = len(results)
     tested = [1] if K == 2 else list(range(K))
@@ -160,11 +160,9 @@ def session_consistency(results: list[dict], names: list[str], alpha: float, ids
     first = {k: compare_results(rests[k], results[k], alpha / len(tested), old_name=old, new_name=names[k])
              for k in tested}
     p_values = {k: _bonferroni(first[k]) for k in tested}
-    levels, order = {}, sorted(tested, key=lambda k: p_values[k])
-    for rank, k in enumerate(order):                 # Holm's step-down over the sessions
-        if p_values[k] >= alpha / (len(tested) - rank):
-            break
-        levels[k] = alpha / (len(tested) - rank)
+    rejected = dict(zip(tested, holm([p_values[k] for k in tested], alpha)))   # Holm over the sessions
+    order = sorted(tested, key=lambda k: p_values[k])
+    levels = {k: alpha / (len(tested) - rank) for rank, k in enumerate(order) if rejected[k]}  # each one's step
     comparisons = []
     for k in tested:
         cmp = first[k]
