@@ -33,13 +33,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.attitude import M321, circular_mean, euler321_from_matrix
+from ..geometry.attitude import M321, euler321_from_matrix
 from ..geometry.geodesy import M_ned_ecef, ecef_to_geodetic
 from .datum_fit import MarkFit, MarkInputs, mark_fit
 from .pod import PodCamera, block_quadratic, euler_from_axes_jacobian, joint_parameters
 from .reasons import Reason, reason
+from .windows import mean_attitude_rad
 
-__all__ = ["DatumAttitude", "MarkRow", "DatumResult", "mark_inputs", "ahrs_reading", "fit_with_rejection",
+__all__ = ["DatumAttitude", "MarkRow", "DatumResult", "mark_inputs", "fit_with_rejection",
            "solve_datum"]
 
 ROLL_FROM_AHRS_WARNING = ("the marks lie on one line: the rotation about it (roll for marks along the nose-tail "
@@ -106,15 +107,6 @@ def mark_inputs(session) -> tuple[MarkInputs, list[MarkRow]]:
     ned[:, 2] += [m.antenna_height_m for m in keep]          # the mark is below its antenna: down is positive
     return MarkInputs(tuple(m.id for m in keep), ned, np.einsum("ij,njk,lk->nil", R, np.asarray(cov), R),
                       np.array([m.body_m for m in keep], float), np.array([m.body_sigma_m for m in keep])), rows
-
-
-def ahrs_reading(acq, acquisition_ids) -> np.ndarray:
-    """(heading_true, pitch, roll) rad: the AHRS's window means over ``acquisition_ids`` averaged (heading
-    circularly) -- the reading that ``M_body_ned`` of the body axes is."""
-    rows = acq.set_index("id").loc[list(acquisition_ids)]
-    return np.array([circular_mean(np.radians(rows["heading_true_deg"].to_numpy(float))),
-                     np.radians(rows["pitch_deg"].to_numpy(float).mean()),
-                     np.radians(rows["roll_deg"].to_numpy(float).mean())])
 
 
 def fit_with_rejection(inputs: MarkInputs, M_prior: np.ndarray, limit: float):
@@ -192,7 +184,7 @@ def solve_datum(session, acq, cams: list[PodCamera], outlier_sigma: float) -> Da
                 "in them")
         return DatumResult(_ordered(session, rows), None, {}, None, (warn,))
     ids = sorted({a for c in cams for a in c.observations.acquisition_ids})
-    M_body_ned = M321(*ahrs_reading(acq, ids))
+    M_body_ned = M321(*mean_attitude_rad(acq[acq["id"].isin(ids)]))   # the AHRS's reading over the cameras' windows
     fit, used, reasons, residual = fit_with_rejection(inputs, M_body_ned.T, outlier_sigma)
     sub = inputs.subset(used)
     for i, mid in enumerate(inputs.ids):
